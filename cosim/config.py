@@ -1,0 +1,328 @@
+"""Experiment configuration: TOML -> typed, validated, frozen pydantic models.
+
+One frozen section per concern, units in every name, unknown keys rejected.
+``load_config(path, overrides)`` reads a TOML file, applies ``--set
+dotted.key=value`` overrides and validates; every problem becomes a
+``ConfigError`` whose message names the file, the dotted key and what is
+allowed. docs/config.md is the reference of every key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+
+__all__ = ["RunConfig", "ConfigError", "load_config", "parse_config", "apply_overrides"]
+
+Point = tuple[float, float]
+
+
+class ConfigError(Exception):
+    """Bad configuration: the message names the file, the key and what is allowed."""
+
+
+class _Section(BaseModel):
+    # allow_inf_nan=False: NaN and infinity are rejected in every float field.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class TimeConfig(_Section):
+    """Simulated time. One controller step lasts control_period_s (the paper's h)."""
+
+    duration_s: float = Field(500.0, gt=0, description="simulated time to run (s)")
+    control_period_s: float = Field(1.0, gt=0, description="controller step h (s)")
+    stop_at_rule: bool = Field(
+        False,
+        description="stop the run the first time the paper's stop rule holds "
+        "(else record the time and go on to duration_s)",
+    )
+
+    @property
+    def steps(self) -> int:
+        """Number of controller steps in the run."""
+        return int(round(self.duration_s / self.control_period_s))
+
+    @model_validator(mode="after")
+    def _whole_steps(self):
+        k = self.duration_s / self.control_period_s
+        if abs(k - round(k)) > 1e-9 * max(1.0, k):
+            raise ValueError(
+                "time.duration_s must be a whole number of time.control_period_s "
+                f"({self.duration_s} / {self.control_period_s} = {k})"
+            )
+        return self
+
+
+class SwarmConfig(_Section):
+    positions_m: list[Point] = Field(..., min_length=1, description="start position of each agent (m)")
+
+
+class DestinationConfig(_Section):
+    position_m: Point = Field(..., description="destination (m)")
+    square_side_m: float = Field(4.0, gt=0, description="side of the destination square of the stop rule (m)")
+
+
+class ChannelConfig(_Section):
+    """The paper's channel (eqs. 4-10)."""
+
+    alpha: float = Field(1e-5, gt=0, description="antenna system parameter alpha")
+    delta: float = Field(2.0, gt=0, description="required data rate delta")
+    path_loss_exponent: float = Field(3.0, gt=0, description="path-loss exponent v")
+    reference_distance_m: float = Field(5.0, gt=0, description="near-field reference distance r0 (m)")
+    reception_threshold: float = Field(0.94, gt=0, le=1, description="neighbour threshold P_T on a_ij")
+
+
+class GradientConfig(_Section):
+    gain: float = Field(1.0, ge=0, description="gradient gain (authors' code: 1 for Fig 2, 0.5 otherwise)")
+    direction: Literal["paper", "unit"] = Field(
+        "paper", description="e_ij = (q_i - q_j)/sqrt(1 + r) (paper) or a unit vector"
+    )
+
+
+class MovementConfig(_Section):
+    """Movement controller (eqs. 14-20); paper symbols in brackets."""
+
+    destination_speed_mps: float = Field(0.1, ge=0, description="[a_m] speed towards the destination")
+    slowdown_radius_m: float = Field(1.0, gt=0, description="[b_m] f1 falls linearly inside this radius")
+    avoid_speed_mps: float = Field(0.0, ge=0, description="[a_0] jam-avoidance speed")
+    avoid_outer_m: float = Field(20.0, ge=0, description="[b_0] avoidance acts for d_0 <= b_0")
+    avoid_inner_m: float = Field(0.0, ge=0, description="[b_f] avoidance acts for d_0 >= b_f")
+    edge_speed_mps: float = Field(0.0, ge=0, description="[a_f] edge-following speed")
+    edge_radius_m: float = Field(5.0, ge=0, description="[e_f] edge following acts for d_0 <= e_f")
+    turn: Literal["clockwise", "counterclockwise"] = Field(
+        "clockwise", description="sign of eqs. (16)/(18); the authors' code turns clockwise"
+    )
+    start_s: float = Field(
+        0.0, ge=0, description="movement acts in controller steps that start at t >= start_s "
+        "(authors' code for Figs 3, 4, 6: iteration 25, i.e. 24 s)"
+    )
+    repeat: Literal["once", "per_other_agent"] = Field(
+        "once",
+        description="M_i added once per step (paper) or once per other agent, n-1 times (authors' code)",
+    )
+
+    @model_validator(mode="after")
+    def _radii(self):
+        if self.avoid_speed_mps > 0 and not self.avoid_inner_m < self.avoid_outer_m:
+            raise ValueError(
+                "controller.movement.avoid_inner_m must be smaller than avoid_outer_m "
+                f"(got {self.avoid_inner_m} >= {self.avoid_outer_m})"
+            )
+        return self
+
+
+class ControllerConfig(_Section):
+    gradient: GradientConfig = GradientConfig()
+    movement: MovementConfig = MovementConfig()
+
+
+class RectArea(_Section):
+    kind: Literal["rect"] = "rect"
+    min_m: Point = Field(..., description="lower-left corner (m)")
+    max_m: Point = Field(..., description="upper-right corner (m)")
+
+    @model_validator(mode="after")
+    def _non_degenerate(self):
+        if not (self.max_m[0] > self.min_m[0] and self.max_m[1] > self.min_m[1]):
+            raise ValueError(f"rect max_m {self.max_m} must exceed min_m {self.min_m} in x and y")
+        return self
+
+
+class DiscArea(_Section):
+    kind: Literal["disc"] = "disc"
+    center_m: Point
+    radius_m: float = Field(..., gt=0)
+
+
+class PolygonArea(_Section):
+    kind: Literal["polygon"] = "polygon"
+    vertices_m: list[Point] = Field(..., min_length=3)
+
+
+JammingArea = Annotated[Union[RectArea, DiscArea, PolygonArea], Field(discriminator="kind")]
+
+
+class JammingConfig(_Section):
+    areas: list[JammingArea] = Field(default_factory=list, description="jamming areas")
+    a_factor: float = Field(0.5, ge=0, le=1, description="a_ij multiplier on a jammed link")
+    g_factor: float = Field(0.5, ge=0, le=1, description="g_ij multiplier on a jammed link")
+    known_points_m: list[Point] = Field(
+        default_factory=list, description="jam points every agent knows from the start (Figs 3, 4)"
+    )
+
+
+class DetectionConfig(_Section):
+    """Jam detection by isolation (paper section V)."""
+
+    enabled: bool = Field(True, description="an isolated agent records a jam point and backs off")
+    isolation_test: Literal["phi", "a"] = Field(
+        "phi", description="isolated when every phi_ij (authors' code) or every a_ij is below P_T"
+    )
+    reverse_factor: float = Field(
+        1.2, ge=0, description="back off by this times the previous step (paper 1.1, authors' code 1.2)"
+    )
+
+
+class LockstepConfig(_Section):
+    update: Literal["gauss_seidel", "synchronous"] = Field(
+        "synchronous",
+        description="agents updated one after another seeing moved ones (authors' code) or all at once",
+    )
+
+
+class OutputConfig(_Section):
+    sample_every_steps: int = Field(1, ge=1, description="write agents/metrics rows every k controller steps")
+    row_group_rows: int = Field(65536, ge=1, description="rows buffered per Parquet row group")
+
+
+class RunConfig(_Section):
+    """A whole experiment."""
+
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$", description="experiment name")
+    description: str = ""
+    seed: int = Field(0, ge=0, description="root of the run's numpy SeedSequence")
+    engine: Literal["lockstep", "des"] = "lockstep"
+    time: TimeConfig = TimeConfig()
+    swarm: SwarmConfig
+    destination: DestinationConfig
+    channel: ChannelConfig = ChannelConfig()
+    controller: ControllerConfig = ControllerConfig()
+    jamming: JammingConfig = JammingConfig()
+    detection: DetectionConfig = DetectionConfig()
+    lockstep: LockstepConfig = LockstepConfig()
+    output: OutputConfig = OutputConfig()
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.swarm.positions_m)
+
+
+# ---------------------------------------------------------------- loading
+
+
+def _known_keys(model: type[BaseModel]) -> list[str]:
+    return list(model.model_fields)
+
+
+def _section_model(loc: tuple) -> type[BaseModel] | None:
+    """The pydantic model that owns the field at ``loc`` (for suggestions)."""
+    model: Any = RunConfig
+    for part in loc[:-1]:
+        if isinstance(part, int) or model is None:
+            return None
+        field = model.model_fields.get(part)
+        if field is None:
+            return None
+        ann = field.annotation
+        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+    return model
+
+
+def _format_error(source: str, err: dict) -> str:
+    loc = tuple(err.get("loc", ()))
+    # Discriminated unions add the tag to the location; drop it from the key.
+    parts = [str(p) if not isinstance(p, int) else f"[{p}]" for p in loc if p not in ("rect", "disc", "polygon")]
+    key = ".".join(parts).replace(".[", "[") or "(top level)"
+    kind = err.get("type", "")
+    if kind == "extra_forbidden":
+        model = _section_model(loc)
+        hint = ""
+        if model is not None:
+            near = difflib.get_close_matches(str(loc[-1]), _known_keys(model), n=1)
+            if near:
+                hint = f"; did you mean '{near[0]}'?"
+            allowed = ", ".join(_known_keys(model))
+            return f"{source}: unknown key '{key}'{hint} (allowed here: {allowed})"
+        return f"{source}: unknown key '{key}'"
+    msg = err.get("msg", "invalid")
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    got = err.get("input")
+    got_txt = "" if kind == "missing" or isinstance(got, dict) else f" (got {got!r})"
+    return f"{source}: {key}: {msg}{got_txt}"
+
+
+def parse_config(data: dict, source: str = "<config>") -> RunConfig:
+    """Validate a dict into a RunConfig; ConfigError lists every problem."""
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        lines = [_format_error(source, e) for e in exc.errors()]
+        raise ConfigError("\n".join(lines)) from None
+
+
+def _parse_value(text: str) -> Any:
+    """A --set value as TOML (numbers, booleans, arrays, quoted strings), else a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> dict:
+    """Apply ``dotted.key=value`` overrides to a raw config dict (returns a new dict)."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"{source}: '{item}' is not of the form dotted.key=value")
+        key, _, text = item.partition("=")
+        key = key.strip()
+        if not key or any(not p for p in key.split(".")):
+            raise ConfigError(f"{source}: '{item}' has an empty key; expected dotted.key=value")
+        node = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            nxt = node.get(part)
+            if nxt is None:
+                nxt = node[part] = {}
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"{source}: '{key}': '{part}' is a value, not a section")
+            node = nxt
+        node[parts[-1]] = _parse_value(text.strip())
+    return out
+
+
+def read_toml(path: str | Path) -> dict:
+    """Read a TOML file; every failure becomes one ConfigError naming the file."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(f"{p}: no such file")
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, expected a TOML file")
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot be read ({exc.strerror})") from None
+    if not raw.strip():
+        raise ConfigError(f"{p}: file is empty, expected a TOML experiment config")
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file, expected TOML") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+
+
+def load_config(path: str | Path, overrides: list[str] | None = None) -> RunConfig:
+    """Read, override and validate an experiment config."""
+    data = read_toml(path)
+    if overrides:
+        data = apply_overrides(data, overrides)
+    return parse_config(data, source=str(path))
+
+
+def config_to_dict(cfg: RunConfig) -> dict:
+    """JSON-ready dict of a resolved config (every default filled in)."""
+    return cfg.model_dump(mode="json")

@@ -1,0 +1,207 @@
+"""The recorder: buffered columns streamed to Parquet row groups, and run.json.
+
+Rows are appended as columns (numpy arrays or lists) and written as one row
+group every ``row_group_rows`` rows, so a long run holds little in memory.
+Writers are opened when the run starts and closed in ``RunFolder.finish`` on
+every way out (complete, failed, interrupted), so every file left reads in
+pandas. Each file carries the resolved config and seed in its metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from models.links import link_state
+from models.metrics import centroid, graph_measures, jn_rn, jn_rn_literal, min_pair_distance
+
+from . import __version__
+from .schema import SCHEMAS
+
+__all__ = ["TableWriter", "RunFolder", "Recorder"]
+
+
+class TableWriter:
+    """Buffered column writer for one Parquet file with a fixed schema."""
+
+    def __init__(self, path: Path, schema: pa.Schema, metadata: dict[str, str], row_group_rows: int = 65536):
+        self.path = Path(path)
+        self.schema = schema.with_metadata({**(schema.metadata or {}), **metadata})
+        self.row_group_rows = row_group_rows
+        self._cols: dict[str, list] = {f.name: [] for f in schema}
+        self._buffered = 0
+        self.rows = 0
+        self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
+
+    def append(self, **columns: Any) -> None:
+        """Append rows: every schema column as an equal-length array or list."""
+        lengths = {len(v) for v in columns.values()}
+        if set(columns) != set(self._cols) or len(lengths) != 1:
+            missing = set(self._cols) - set(columns)
+            extra = set(columns) - set(self._cols)
+            raise ValueError(f"{self.path.name}: bad columns (missing {missing}, extra {extra}, lengths {lengths})")
+        for k, v in columns.items():
+            self._cols[k].append(v)
+        self._buffered += lengths.pop()
+        if self._buffered >= self.row_group_rows:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered rows as one row group."""
+        if not self._buffered:
+            return
+        arrays = []
+        for f in self.schema:
+            parts = self._cols[f.name]
+            vals = np.concatenate([np.asarray(p) for p in parts]) if parts else []
+            if pa.types.is_dictionary(f.type):
+                arrays.append(pa.array([str(x) for x in vals], type=pa.string()).dictionary_encode().cast(f.type))
+            else:
+                mask = None
+                if f.nullable and np.asarray(vals).dtype == object:
+                    mask = np.array([x is None for x in vals])
+                    vals = [0 if x is None else x for x in vals]
+                arrays.append(pa.array(vals, type=f.type, mask=mask))
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
+        self.rows += self._buffered
+        self._cols = {f.name: [] for f in self.schema}
+        self._buffered = 0
+
+    def close(self) -> None:
+        """Flush and write the footer; the file is then complete and readable."""
+        if self._writer is None:
+            return
+        try:
+            self.flush()
+        finally:
+            self._writer.close()
+            self._writer = None
+
+
+def _write_json_atomic(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    os.replace(tmp, path)
+
+
+class RunFolder:
+    """A run folder: run.json plus one TableWriter per Parquet file."""
+
+    def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int):
+        self.path = Path(path)
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.config = config
+        self.seed = seed
+        self.engine = engine
+        self.t0 = time.time()
+        self.info: dict[str, Any] = {
+            "status": "running",
+            "engine": engine,
+            "seed": seed,
+            "cosim_version": __version__,
+            "python": platform.python_version(),
+            "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "wall_time_s": None,
+            "sim_time_s": 0.0,
+            "stop_rule_first_met_s": None,
+            "rows": {},
+            "error": None,
+            "config": config,
+        }
+        _write_json_atomic(self.path / "run.json", self.info)
+        meta = {
+            "cosim.config": json.dumps(config, sort_keys=True),
+            "cosim.seed": str(seed),
+            "cosim.engine": engine,
+            "cosim.version": __version__,
+        }
+        self.tables = {
+            name: TableWriter(self.path / f"{name}.parquet", SCHEMAS[name], meta, row_group_rows) for name in tables
+        }
+
+    def finish(self, status: str, sim_time_s: float, error: str | None = None, **extra: Any) -> dict:
+        """Close every writer and write the final run.json; returns it."""
+        close_errors = []
+        for name, w in self.tables.items():
+            try:
+                w.close()
+            except Exception as exc:  # keep closing the others
+                close_errors.append(f"{name}: {exc}")
+        self.info.update(extra)
+        self.info["status"] = status if not close_errors else "failed"
+        self.info["sim_time_s"] = float(sim_time_s)
+        self.info["wall_time_s"] = round(time.time() - self.t0, 6)
+        self.info["rows"] = {name: w.rows for name, w in self.tables.items()}
+        errs = [e for e in [error, *close_errors] if e]
+        self.info["error"] = "; ".join(errs) if errs else None
+        _write_json_atomic(self.path / "run.json", self.info)
+        return self.info
+
+
+class Recorder:
+    """What an engine sees of the run folder: samples, events, the stop rule.
+
+    ``sample`` computes the true measures (models.links / models.metrics) from
+    the positions and appends one agents row per agent and one metrics row.
+    The first time the stop rule holds it logs ``stop_rule_met``; with
+    ``stop_at_rule`` it then sets ``stop_requested``.
+    """
+
+    def __init__(self, folder: RunFolder, scenario, stop_at_rule: bool):
+        self.folder = folder
+        self.sc = scenario
+        self.stop_at_rule = stop_at_rule
+        self.stop_rule_first_met_s: float | None = None
+        self.stop_requested = False
+        self.counts: dict[str, int] = {}
+        self.last_metrics: dict[str, float] = {}
+
+    def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, hops=None, latency_s=None):
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        self.folder.tables["events"].append(
+            t_s=[t], agent=[agent], kind=[kind], x_m=[x], y_m=[y],
+            jam_x_m=np.array([None if jam is None else jam[0]], dtype=object),
+            jam_y_m=np.array([None if jam is None else jam[1]], dtype=object),
+            hops=np.array([hops], dtype=object),
+            latency_s=np.array([latency_s], dtype=object),
+        )
+
+    def check_stop_rule(self, t: float, q: np.ndarray) -> None:
+        if self.stop_rule_first_met_s is None and self.sc.stop_rule(q):
+            self.stop_rule_first_met_s = float(t)
+            c = q.mean(axis=0)
+            self.event(t, -1, "stop_rule_met", float(c[0]), float(c[1]))
+            if self.stop_at_rule:
+                self.stop_requested = True
+
+    def sample(self, t: float, q, v, isolated, fs, known_jams) -> None:
+        """One sample at time t: positions q (n, 2), velocities v, flags, f1/f2/f3 (3, n)."""
+        n = len(q)
+        idx = np.arange(n)
+        ls = link_state(q, q, idx, self.sc.channel, self.sc.areas, self.sc.a_factor, self.sc.g_factor)
+        self.folder.tables["agents"].append(
+            t_s=np.full(n, t), agent=idx.astype(np.int32), x_m=q[:, 0].copy(), y_m=q[:, 1].copy(),
+            vx_mps=v[:, 0].copy(), vy_mps=v[:, 1].copy(), n_neighbors=ls.neighbor.sum(1).astype(np.int32),
+            isolated=np.asarray(isolated, bool).copy(), f1=fs[0].copy(), f2=fs[1].copy(), f3=fs[2].copy(),
+            known_jams=np.asarray(known_jams, dtype=np.int32),
+        )
+        jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
+        jl, rl = jn_rn_literal(ls.phi, ls.r_m, ls.neighbor)
+        n_links, n_comp, ac = graph_measures(ls.neighbor)
+        c = centroid(q)
+        row = dict(
+            t_s=t, J_n=jn, r_n=rn, J_n_literal=jl, r_n_literal=rl, n_links=n_links, n_components=n_comp,
+            algebraic_connectivity=ac, centroid_x_m=float(c[0]), centroid_y_m=float(c[1]),
+            min_pair_distance_m=min_pair_distance(q),
+        )
+        self.last_metrics = row
+        self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})
+        self.check_stop_rule(t, q)

@@ -1,0 +1,73 @@
+"""A config turned into the model objects the engines use (parameters, areas).
+
+Built once per run; both engines read the same Scenario so they call
+``models`` with the same numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.channel import ChannelParams
+from models.controllers import MovementParams
+from models.geometry import Disc, Polygon, Rect
+
+from .config import DiscArea, PolygonArea, RectArea, RunConfig
+
+__all__ = ["Scenario", "build_scenario"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    channel: ChannelParams
+    movement: MovementParams
+    areas: tuple
+    a_factor: float
+    g_factor: float
+    start_positions: np.ndarray
+    destination: np.ndarray
+    square_side_m: float
+    known_jams: tuple
+
+    def stop_rule(self, q: np.ndarray) -> bool:
+        """The paper's stop rule: the centroid is inside the destination square (closed)."""
+        c = q.mean(axis=0)
+        half = self.square_side_m / 2.0
+        return bool(np.all(np.abs(c - self.destination) <= half))
+
+
+def _area(a):
+    if isinstance(a, RectArea):
+        return Rect(a.min_m[0], a.min_m[1], a.max_m[0], a.max_m[1])
+    if isinstance(a, DiscArea):
+        return Disc(a.center_m[0], a.center_m[1], a.radius_m)
+    if isinstance(a, PolygonArea):
+        return Polygon(tuple(tuple(v) for v in a.vertices_m))
+    raise TypeError(f"unknown area {a!r}")
+
+
+def build_scenario(cfg: RunConfig) -> Scenario:
+    ch = cfg.channel
+    mv = cfg.controller.movement
+    return Scenario(
+        channel=ChannelParams(ch.alpha, ch.delta, ch.path_loss_exponent, ch.reference_distance_m, ch.reception_threshold),
+        movement=MovementParams(
+            a_m=mv.destination_speed_mps,
+            b_m=mv.slowdown_radius_m,
+            a_0=mv.avoid_speed_mps,
+            b_0=mv.avoid_outer_m,
+            b_f=mv.avoid_inner_m,
+            a_f=mv.edge_speed_mps,
+            e_f=mv.edge_radius_m,
+            turn=mv.turn,
+        ),
+        areas=tuple(_area(a) for a in cfg.jamming.areas),
+        a_factor=cfg.jamming.a_factor,
+        g_factor=cfg.jamming.g_factor,
+        start_positions=np.array(cfg.swarm.positions_m, dtype=float).reshape(-1, 2),
+        destination=np.array(cfg.destination.position_m, dtype=float),
+        square_side_m=cfg.destination.square_side_m,
+        known_jams=tuple(tuple(map(float, p)) for p in cfg.jamming.known_points_m),
+    )

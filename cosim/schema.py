@@ -1,0 +1,91 @@
+"""Explicit pyarrow schemas of the run folder's Parquet files, with units.
+
+Each field carries ``unit`` and ``description`` in its metadata; docs/schema.md
+is generated from these definitions (``python -m cosim.schema``) so the two
+cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import pyarrow as pa
+
+__all__ = ["AGENTS", "EVENTS", "METRICS", "SCHEMAS", "EVENT_KINDS"]
+
+
+def _f(name: str, typ: pa.DataType, unit: str, desc: str, nullable: bool = False) -> pa.Field:
+    return pa.field(name, typ, nullable=nullable, metadata={"unit": unit, "description": desc})
+
+
+AGENTS = pa.schema(
+    [
+        _f("t_s", pa.float64(), "s", "simulated time of the sample"),
+        _f("agent", pa.int32(), "1", "agent index, 0-based"),
+        _f("x_m", pa.float64(), "m", "true position x"),
+        _f("y_m", pa.float64(), "m", "true position y"),
+        _f("vx_mps", pa.float64(), "m/s", "velocity over the step that ended at t_s (displacement / h); 0 at t = 0"),
+        _f("vy_mps", pa.float64(), "m/s", "as vx_mps, y component"),
+        _f("n_neighbors", pa.int32(), "1", "agents j with a_ij >= P_T (after jamming) at t_s"),
+        _f("isolated", pa.bool_(), "1", "the isolation test fired in the step that ended at t_s"),
+        _f("f1", pa.float64(), "m/s", "f1 (destination) used in that step; 0 before movement starts"),
+        _f("f2", pa.float64(), "m/s", "f2 (jam avoidance) used in that step"),
+        _f("f3", pa.float64(), "m/s", "f3 (edge following) used in that step"),
+        _f("known_jams", pa.int32(), "1", "jam points this agent knows at t_s"),
+    ]
+)
+
+EVENT_KINDS = ["isolated", "jam_detected", "stop_rule_met"]
+
+EVENTS = pa.schema(
+    [
+        _f("t_s", pa.float64(), "s", "simulated time of the event"),
+        _f("agent", pa.int32(), "1", "agent index, -1 for a swarm-level event"),
+        _f("kind", pa.dictionary(pa.int8(), pa.string()), "", "one of: " + ", ".join(EVENT_KINDS)),
+        _f("x_m", pa.float64(), "m", "agent (or centroid) position x at the event"),
+        _f("y_m", pa.float64(), "m", "agent (or centroid) position y at the event"),
+        _f("jam_x_m", pa.float64(), "m", "jam location x (jam events), else null", nullable=True),
+        _f("jam_y_m", pa.float64(), "m", "jam location y (jam events), else null", nullable=True),
+        _f("hops", pa.int32(), "1", "hops a jam report travelled (jam_learned), else null", nullable=True),
+        _f("latency_s", pa.float64(), "s", "time since the jam was detected (jam_learned), else null", nullable=True),
+    ]
+)
+
+METRICS = pa.schema(
+    [
+        _f("t_s", pa.float64(), "s", "simulated time of the sample"),
+        _f("J_n", pa.float64(), "1", "mean phi_ij over neighbour pairs (NaN with no pair)"),
+        _f("r_n", pa.float64(), "m", "mean r_ij over neighbour pairs (NaN with no pair)"),
+        _f("J_n_literal", pa.float64(), "1", "eq. (22) with its printed 2n|N_i| denominator"),
+        _f("r_n_literal", pa.float64(), "m", "eq. (23) with its printed 2n|N_i| denominator"),
+        _f("n_links", pa.int32(), "1", "neighbour pairs (a_ij >= P_T after jamming)"),
+        _f("n_components", pa.int32(), "1", "connected components of the link graph"),
+        _f("algebraic_connectivity", pa.float64(), "1", "second-smallest Laplacian eigenvalue of the link graph"),
+        _f("centroid_x_m", pa.float64(), "m", "swarm centroid x"),
+        _f("centroid_y_m", pa.float64(), "m", "swarm centroid y"),
+        _f("min_pair_distance_m", pa.float64(), "m", "smallest inter-agent distance"),
+    ]
+)
+
+SCHEMAS = {"agents": AGENTS, "events": EVENTS, "metrics": METRICS}
+
+
+def markdown() -> str:
+    """The schema reference as Markdown (docs/schema.md)."""
+    out = [
+        "# Parquet schema of a run folder",
+        "",
+        "Generated from `cosim/schema.py` by `python -m cosim.schema > docs/schema.md`; "
+        "a test checks the two agree. Every file's key-value metadata holds "
+        "`cosim.config` (the resolved config, JSON), `cosim.seed` and `cosim.version`.",
+        "",
+    ]
+    for name, schema in SCHEMAS.items():
+        out += [f"## {name}.parquet", "", "| column | type | unit | nullable | meaning |", "|---|---|---|---|---|"]
+        for f in schema:
+            md = {k.decode(): v.decode() for k, v in (f.metadata or {}).items()}
+            out.append(f"| `{f.name}` | {f.type} | {md.get('unit', '')} | {'yes' if f.nullable else 'no'} | {md.get('description', '')} |")
+        out.append("")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")

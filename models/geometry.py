@@ -1,0 +1,208 @@
+"""Jamming geometry: which agents are inside an area, which links touch one.
+
+Pure numpy, no I/O, no state. Every area is a closed set: its boundary
+belongs to it, so a point on an edge is inside and a segment that only grazes
+a corner or runs along an edge touches the area (as in the authors'
+``lineCrossesSquare``, which counts collinear contact).
+
+A link i-j is jammed when its segment touches an area: an endpoint inside, or
+the segment crossing, grazing or lying along the boundary, or lying wholly
+inside. ``segments_touch`` answers that for whole arrays of segments at once
+(all pairs of a swarm: pass ``P[:, None]`` and ``P[None, :]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+__all__ = [
+    "Rect",
+    "Disc",
+    "Polygon",
+    "inside_any",
+    "touch_any",
+    "pair_touch_matrix",
+    "jam_factors",
+]
+
+
+def _xy(a) -> tuple[np.ndarray, np.ndarray]:
+    a = np.asarray(a, dtype=float)
+    return a[..., 0], a[..., 1]
+
+
+@dataclass(frozen=True)
+class Rect:
+    """Axis-aligned rectangle [xmin, xmax] x [ymin, ymax] in metres (closed)."""
+
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+
+    def contains(self, pts) -> np.ndarray:
+        """Boolean array: points (..., 2) inside or on the boundary."""
+        x, y = _xy(pts)
+        return (x >= self.xmin) & (x <= self.xmax) & (y >= self.ymin) & (y <= self.ymax)
+
+    def segments_touch(self, p, q) -> np.ndarray:
+        """Boolean array: segments p->q (broadcast, (..., 2)) touch the rectangle.
+
+        Liang-Barsky clipping on the closed box: the segment's parameter
+        interval [0, 1] is cut by each slab; it touches iff something is left.
+        """
+        px, py = _xy(p)
+        qx, qy = _xy(q)
+        px, py, qx, qy = np.broadcast_arrays(px, py, qx, qy)
+        t0 = np.zeros(px.shape)
+        t1 = np.ones(px.shape)
+        ok = np.ones(px.shape, dtype=bool)
+        for s, e, lo, hi in ((px, qx, self.xmin, self.xmax), (py, qy, self.ymin, self.ymax)):
+            d = e - s
+            flat = d == 0.0
+            # A segment parallel to this slab is either within it for all t or never.
+            ok &= ~flat | ((s >= lo) & (s <= hi))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ta = (lo - s) / d
+                tb = (hi - s) / d
+            tmin = np.where(flat, -np.inf, np.minimum(ta, tb))
+            tmax = np.where(flat, np.inf, np.maximum(ta, tb))
+            t0 = np.maximum(t0, tmin)
+            t1 = np.minimum(t1, tmax)
+        return ok & (t0 <= t1)
+
+
+@dataclass(frozen=True)
+class Disc:
+    """Closed disc of centre (cx, cy) and radius in metres."""
+
+    cx: float
+    cy: float
+    radius: float
+
+    def contains(self, pts) -> np.ndarray:
+        x, y = _xy(pts)
+        return (x - self.cx) ** 2 + (y - self.cy) ** 2 <= self.radius**2
+
+    def segments_touch(self, p, q) -> np.ndarray:
+        """Segments p->q whose closest point to the centre is within the radius."""
+        px, py = _xy(p)
+        qx, qy = _xy(q)
+        px, py, qx, qy = np.broadcast_arrays(px, py, qx, qy)
+        dx, dy = qx - px, qy - py
+        dd = dx * dx + dy * dy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((self.cx - px) * dx + (self.cy - py) * dy) / dd
+        t = np.clip(np.where(dd == 0.0, 0.0, t), 0.0, 1.0)
+        ex = px + t * dx - self.cx
+        ey = py + t * dy - self.cy
+        return ex * ex + ey * ey <= self.radius**2
+
+
+def _orient(ax, ay, bx, by, cx, cy):
+    """Sign of the cross product (b - a) x (c - a): +1 left turn, -1 right, 0 collinear."""
+    return np.sign((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
+
+
+def _on_box(ax, ay, bx, by, cx, cy):
+    """c lies in the bounding box of segment a-b (used once collinearity is known)."""
+    return (
+        (cx >= np.minimum(ax, bx))
+        & (cx <= np.maximum(ax, bx))
+        & (cy >= np.minimum(ay, by))
+        & (cy <= np.maximum(ay, by))
+    )
+
+
+def _segments_intersect(ax, ay, bx, by, cx, cy, dx, dy):
+    """Closed segments a-b and c-d share a point (collinear overlap included)."""
+    o1 = _orient(ax, ay, bx, by, cx, cy)
+    o2 = _orient(ax, ay, bx, by, dx, dy)
+    o3 = _orient(cx, cy, dx, dy, ax, ay)
+    o4 = _orient(cx, cy, dx, dy, bx, by)
+    proper = (o1 * o2 < 0) & (o3 * o4 < 0)
+    return (
+        proper
+        | ((o1 == 0) & _on_box(ax, ay, bx, by, cx, cy))
+        | ((o2 == 0) & _on_box(ax, ay, bx, by, dx, dy))
+        | ((o3 == 0) & _on_box(cx, cy, dx, dy, ax, ay))
+        | ((o4 == 0) & _on_box(cx, cy, dx, dy, bx, by))
+    )
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """Closed simple polygon given by its vertices (k, 2) in metres, in order."""
+
+    vertices: tuple[tuple[float, float], ...]
+
+    def _edges(self):
+        v = np.asarray(self.vertices, dtype=float)
+        w = np.roll(v, -1, axis=0)
+        return v[:, 0], v[:, 1], w[:, 0], w[:, 1]
+
+    def contains(self, pts) -> np.ndarray:
+        """Even-odd rule, with points on an edge counted as inside."""
+        x, y = _xy(pts)
+        x = x[..., None]
+        y = y[..., None]
+        ax, ay, bx, by = self._edges()
+        on_edge = ((_orient(ax, ay, bx, by, x, y) == 0) & _on_box(ax, ay, bx, by, x, y)).any(-1)
+        straddle = (ay > y) != (by > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xcross = ax + (y - ay) * (bx - ax) / (by - ay)
+        crossings = (straddle & (x < xcross)).sum(-1)
+        return on_edge | (crossings % 2 == 1)
+
+    def segments_touch(self, p, q) -> np.ndarray:
+        px, py = _xy(p)
+        qx, qy = _xy(q)
+        px, py, qx, qy = np.broadcast_arrays(px, py, qx, qy)
+        ax, ay, bx, by = self._edges()
+        hit = _segments_intersect(
+            px[..., None], py[..., None], qx[..., None], qy[..., None], ax, ay, bx, by
+        ).any(-1)
+        pp = np.stack([px, py], -1)
+        qq = np.stack([qx, qy], -1)
+        # No edge crossed: the segment is wholly inside or wholly outside.
+        return hit | self.contains(pp) | self.contains(qq)
+
+
+Area = Rect | Disc | Polygon
+
+
+def inside_any(areas: Sequence[Area], pts) -> np.ndarray:
+    """Boolean (...,): each point inside at least one area."""
+    pts = np.asarray(pts, dtype=float)
+    out = np.zeros(pts.shape[:-1], dtype=bool)
+    for area in areas:
+        out |= area.contains(pts)
+    return out
+
+
+def touch_any(areas: Sequence[Area], p, q) -> np.ndarray:
+    """Boolean (broadcast shape): each segment p->q touches at least one area."""
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    out = np.zeros(np.broadcast_shapes(p.shape, q.shape)[:-1], dtype=bool)
+    for area in areas:
+        out |= area.segments_touch(p, q)
+    return out
+
+
+def pair_touch_matrix(areas: Sequence[Area], positions) -> np.ndarray:
+    """(n, n) symmetric boolean: link i-j touches an area (diagonal: i inside)."""
+    q = np.asarray(positions, dtype=float)
+    return touch_any(areas, q[:, None, :], q[None, :, :])
+
+
+def jam_factors(jammed, a_factor: float = 0.5, g_factor: float = 0.5):
+    """Multipliers (a_mult, g_mult) for a and g: a_factor/g_factor where jammed, else 1.
+
+    The authors' code halves both (phi x 0.25), so a jammed link has a <= 0.5.
+    """
+    jammed = np.asarray(jammed, dtype=bool)
+    return np.where(jammed, a_factor, 1.0), np.where(jammed, g_factor, 1.0)

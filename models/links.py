@@ -1,0 +1,68 @@
+"""Link state between agents: distances, jamming, attenuated a, g, phi, neighbours.
+
+Pure numpy (geometry and channel of this package), no I/O, no state. One call
+computes every link from a set of agents (rows) to all agents at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .channel import ChannelParams, near_field, reception_probability, rho_printed
+from .geometry import Area, touch_any
+
+__all__ = ["LinkState", "link_state"]
+
+
+@dataclass(frozen=True)
+class LinkState:
+    """Links from m agents (rows) to n agents (columns); arrays of shape (m, n).
+
+    r_m: distance; jammed: the segment touches a jamming area; a, g, phi: after
+    the jamming factors; neighbor: a >= P_T and not the agent itself; rho: eq.
+    (10) as printed where neighbour, else 0.
+    """
+
+    r_m: np.ndarray
+    jammed: np.ndarray
+    a: np.ndarray
+    g: np.ndarray
+    phi: np.ndarray
+    neighbor: np.ndarray
+    rho: np.ndarray
+    not_self: np.ndarray
+
+
+def link_state(
+    q_rows,
+    q_all,
+    rows,
+    p: ChannelParams,
+    areas: Sequence[Area] = (),
+    a_factor: float = 0.5,
+    g_factor: float = 0.5,
+) -> LinkState:
+    """Link state from agents ``rows`` (positions q_rows, (m, 2)) to all agents q_all (n, 2).
+
+    ``rows`` gives the column index of each row agent, so that the link of an
+    agent to itself is never a neighbour.
+    """
+    q_rows = np.asarray(q_rows, dtype=float)
+    q_all = np.asarray(q_all, dtype=float)
+    d = q_rows[:, None, :] - q_all[None, :, :]
+    r = np.hypot(d[..., 0], d[..., 1])
+    jammed = touch_any(areas, q_rows[:, None, :], q_all[None, :, :]) if areas else np.zeros(r.shape, bool)
+    a = reception_probability(r, p)
+    g = near_field(r, p)
+    if areas:
+        a = np.where(jammed, a * a_factor, a)
+        g = np.where(jammed, g * g_factor, g)
+    phi = a * g
+    not_self = np.ones(r.shape, dtype=bool)
+    not_self[np.arange(len(rows)), np.asarray(rows)] = False
+    neighbor = (a >= p.p_t) & not_self
+    rho = np.where(neighbor, rho_printed(r, p), 0.0)
+    return LinkState(r, jammed, a, g, phi, neighbor, rho, not_self)

@@ -1,0 +1,87 @@
+"""Swarm measures: J_n, r_n, links, connectivity, centroid, closest pair.
+
+numpy for the measures, networkx for the graph ones (connected components,
+algebraic connectivity). No I/O, no clock, no state.
+
+J_n and r_n (paper eqs. 22-23) are computed as the published values were:
+the mean of phi_ij and of r_ij over neighbour pairs (sum over neighbour pairs
+divided by their number). The literal printed denominator 2 n |N_i| is
+available as ``jn_rn_literal``; it does NOT reproduce the published numbers
+(for a full 7-agent hexagon it gives exactly half the mean).
+"""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+
+__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "centroid", "min_pair_distance"]
+
+
+def _upper(mask: np.ndarray) -> np.ndarray:
+    return np.triu(np.asarray(mask, dtype=bool), k=1)
+
+
+def jn_rn(phi, r, neighbor) -> tuple[float, float]:
+    """(J_n, r_n): means of phi and r over unordered neighbour pairs; NaN if none.
+
+    phi, r, neighbor: (n, n) symmetric arrays.
+    """
+    u = _upper(neighbor)
+    if not u.any():
+        return float("nan"), float("nan")
+    return float(np.asarray(phi)[u].mean()), float(np.asarray(r)[u].mean())
+
+
+def jn_rn_literal(phi, r, neighbor) -> tuple[float, float]:
+    """Eqs. (22)-(23) as printed: sum_i sum_{j in N_i} x_ij / (2 n |N_i|).
+
+    |N_i| is taken per agent; agents with no neighbour contribute 0. Kept to
+    document that it does not match the published J_n = 0.9720.
+    """
+    nb = np.asarray(neighbor, dtype=bool)
+    n = nb.shape[0]
+    deg = nb.sum(1)
+    safe = np.where(deg > 0, deg, 1)
+    jn = float((np.where(nb, phi, 0.0).sum(1) / (2 * n * safe)).sum())
+    rn = float((np.where(nb, r, 0.0).sum(1) / (2 * n * safe)).sum())
+    return jn, rn
+
+
+def link_graph(neighbor) -> nx.Graph:
+    """Undirected networkx graph of the agents with an edge per neighbour pair."""
+    nb = np.asarray(neighbor, dtype=bool)
+    g = nx.Graph()
+    g.add_nodes_from(range(nb.shape[0]))
+    i, j = np.nonzero(_upper(nb))
+    g.add_edges_from(zip(i.tolist(), j.tolist()))
+    return g
+
+
+def graph_measures(neighbor) -> tuple[int, int, float]:
+    """(n_links, n_components, algebraic connectivity) of the link graph.
+
+    Algebraic connectivity is the second-smallest Laplacian eigenvalue
+    (0 for a disconnected graph or a single agent).
+    """
+    g = link_graph(neighbor)
+    n_comp = nx.number_connected_components(g)
+    if g.number_of_nodes() < 2 or n_comp > 1:
+        ac = 0.0
+    else:
+        ac = float(np.sort(nx.laplacian_spectrum(g))[1])
+    return g.number_of_edges(), n_comp, ac
+
+
+def centroid(q) -> np.ndarray:
+    """Mean position (2,) in metres."""
+    return np.asarray(q, dtype=float).mean(axis=0)
+
+
+def min_pair_distance(q) -> float:
+    """Smallest distance between two agents in metres (NaN for one agent)."""
+    q = np.asarray(q, dtype=float)
+    if len(q) < 2:
+        return float("nan")
+    d = np.hypot(q[:, None, 0] - q[None, :, 0], q[:, None, 1] - q[None, :, 1])
+    return float(d[_upper(np.ones_like(d, dtype=bool))].min())
