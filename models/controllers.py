@@ -70,8 +70,8 @@ def f2(d_0, a_0: float, b_0: float, b_f: float) -> np.ndarray:
     """
     d = np.asarray(d_0, dtype=float)
     inside = (d >= b_f) & (d <= b_0)
-    val = a_0 * (d / (b_f - b_0) + b_0 / (b_0 - b_f))
-    return np.where(inside, val, 0.0)
+    d_in = np.where(inside, d, b_0)  # keeps d = inf (no known jam) out of the arithmetic
+    return np.where(inside, a_0 * (d_in / (b_f - b_0) + b_0 / (b_0 - b_f)), 0.0)
 
 
 def f3(d_0, a_f: float, e_f: float) -> np.ndarray:

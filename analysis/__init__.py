@@ -1,0 +1,1 @@
+"""Reads run folders: loaders, figures. Knows the files, not the engines' internals."""

@@ -1,0 +1,177 @@
+"""The ``cosim`` command line: run and validate experiments.
+
+Bad input (config files, arguments) ends with one line on stderr naming the
+file, the key and what is allowed, and exit status 2; ``--debug`` shows the
+traceback instead. A run that fails exits 1, an interrupted one 130; both
+leave their run folder readable and marked in run.json.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__
+from .config import ConfigError, config_to_dict, load_config
+
+EXIT_USAGE = 2
+
+
+class UsageProblem(Exception):
+    """Bad input found by cosim itself (not by click)."""
+
+
+def _fail(msg: str) -> None:
+    click.echo(f"cosim: error: {msg}", err=True)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="cosim")
+@click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
+@click.pass_context
+def cli(ctx: click.Context, debug: bool) -> None:
+    """cosim: network-plus-mobility co-simulation of UAV swarms under jamming."""
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+
+
+def _load(config: str, overrides: tuple[str, ...], seed: int | None, engine: str | None):
+    extra = list(overrides)
+    if seed is not None:
+        extra.append(f"seed={seed}")
+    if engine is not None:
+        extra.append(f'engine="{engine}"')
+    return load_config(config, extra)
+
+
+def _prepare_out(out: str | None, cfg, overwrite: bool) -> Path:
+    from .runner import default_run_dir
+
+    path = Path(out) if out else default_run_dir(cfg)
+    if path.exists() and not path.is_dir():
+        raise UsageProblem(f"--out {path}: exists and is not a directory")
+    if (path / "run.json").exists():
+        if not overwrite:
+            raise UsageProblem(f"--out {path}: already holds a run (run.json); pass --overwrite to replace it")
+        for child in path.iterdir():
+            if child.is_dir():
+                shutil.rmtree(child)
+            else:
+                child.unlink()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".cosim-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageProblem(f"--out {path}: cannot write there ({exc.strerror or exc})") from None
+    return path
+
+
+def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files closed, marked interrupted
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _fmt(x, spec: str) -> str:
+    return "n/a" if x is None or x != x else format(x, spec)
+
+
+@cli.command()
+@click.argument("config", type=click.Path(dir_okay=True, path_type=str))
+@click.option("--out", "out", type=str, default=None, help="Run folder to write (default runs/<name>/<stamp>-seed<N>).")
+@click.option("--seed", type=click.IntRange(min=0), default=None, help="Seed of the run (overrides the config's).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (dotted), repeatable.")
+@click.option("--engine", type=click.Choice(["lockstep", "des"]), default=None, help="Engine (overrides the config's).")
+@click.option("--overwrite", is_flag=True, help="Replace a run already in --out.")
+@click.option("--plot/--no-plot", default=True, show_default=True, help="Write figures into RUN/figures/.")
+@click.option("--quiet", is_flag=True, help="Print only the run folder's path.")
+def run(config, out, seed, overrides, engine, overwrite, plot, quiet):
+    """Run the experiment CONFIG (a TOML file) and print its run folder."""
+    from .runner import EngineUnavailable, run_experiment
+
+    cfg = _load(config, overrides, seed, engine)
+    if cfg.engine == "des":
+        raise EngineUnavailable(
+            "engine 'des' (the event-driven co-simulation) is not built yet; only --engine lockstep runs"
+        )
+    path = _prepare_out(out, cfg, overwrite)
+    old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        info = run_experiment(cfg, path)
+    except KeyboardInterrupt:
+        click.echo(str(path))
+        _fail(f"run interrupted; partial files in {path} (run.json status 'interrupted')")
+        sys.exit(130)
+    except Exception as exc:
+        click.echo(str(path))
+        _fail(f"run failed: {type(exc).__name__}: {exc} (details in {path / 'run.json'})")
+        sys.exit(1)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    if plot:
+        from analysis.figures import plot_run
+
+        plot_run(path)
+    click.echo(str(path))
+    if quiet:
+        return
+    fin = info.get("final", {})
+    counts = info.get("event_counts", {})
+    t_stop = info.get("stop_rule_first_met_s")
+    click.echo(f"  engine {info['engine']}, seed {info['seed']}, {info['sim_time_s']:g} s simulated in {info['wall_time_s']:.2f} s wall")
+    click.echo(f"  stop rule (centroid in destination square) first held at: {_fmt(t_stop, 'g') + ' s' if t_stop is not None else 'never'}")
+    click.echo(f"  jam detections: {counts.get('jam_detected', 0)}")
+    click.echo(f"  final J_n = {_fmt(fin.get('J_n'), '.4f')}, r_n = {_fmt(fin.get('r_n'), '.3f')} m, links {fin.get('n_links')}, components {fin.get('n_components')}")
+
+
+@cli.command()
+@click.argument("config", type=str)
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (dotted), repeatable.")
+def validate(config, overrides):
+    """Validate CONFIG and print the resolved config as JSON, or every problem found."""
+    try:
+        cfg = load_config(config, list(overrides))
+    except ConfigError as exc:
+        for line in str(exc).splitlines():
+            _fail(line)
+        sys.exit(EXIT_USAGE)
+    click.echo(json.dumps(config_to_dict(cfg), indent=2))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: turn every bad-input error into one line and exit status 2."""
+    args = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in args
+    from .runner import EngineUnavailable
+
+    try:
+        cli.main(args=args, prog_name="cosim", standalone_mode=False)
+    except click.exceptions.Abort:
+        _fail("aborted")
+        sys.exit(130)
+    except click.exceptions.UsageError as exc:
+        if debug:
+            raise
+        hint = f" (see 'cosim {exc.ctx.command.name} --help')" if exc.ctx is not None and exc.ctx.command is not None and exc.ctx.command.name != "cli" else " (see 'cosim --help')"
+        _fail(exc.format_message() + hint)
+        sys.exit(EXIT_USAGE)
+    except click.exceptions.ClickException as exc:
+        if debug:
+            raise
+        _fail(exc.format_message())
+        sys.exit(EXIT_USAGE)
+    except (ConfigError, UsageProblem, EngineUnavailable) as exc:
+        if debug:
+            raise
+        lines = str(exc).splitlines()
+        _fail(lines[0] + (f" (and {len(lines) - 1} more problem(s); run 'cosim validate' to list them)" if len(lines) > 1 else ""))
+        sys.exit(EXIT_USAGE)
+
+
+if __name__ == "__main__":
+    main()
