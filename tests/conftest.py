@@ -1,0 +1,47 @@
+"""Shared fixtures: paper runs made once per session, small configs."""
+
+from __future__ import annotations
+
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PAPER = ROOT / "experiments" / "paper"
+
+
+@pytest.fixture(scope="session")
+def paper_run(tmp_path_factory):
+    """paper_run(name, *overrides) -> loaded Run of experiments/paper/<name>.toml (cached)."""
+    from analysis.load import load_run
+    from cosim.config import load_config
+    from cosim.runner import run_experiment
+
+    cache = {}
+
+    def get(name: str, *overrides: str):
+        key = (name, overrides)
+        if key not in cache:
+            cfg = load_config(PAPER / f"{name}.toml", list(overrides))
+            out = tmp_path_factory.mktemp(name)
+            run_experiment(cfg, out)
+            cache[key] = load_run(out)
+        return cache[key]
+
+    return get
+
+
+def tiny_config(**sections) -> dict:
+    """A small valid config dict (3 agents, 10 steps); sections override keys."""
+    cfg = {
+        "name": "tiny",
+        "time": {"duration_s": 10.0, "control_period_s": 1.0},
+        "swarm": {"positions_m": [[0, 0], [30, 0], [15, 25]]},
+        "destination": {"position_m": [100, 100]},
+    }
+    for k, v in sections.items():
+        if isinstance(v, dict) and isinstance(cfg.get(k), dict):
+            cfg[k] = {**cfg[k], **v}
+        else:
+            cfg[k] = v
+    return cfg

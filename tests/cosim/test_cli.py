@@ -1,0 +1,95 @@
+"""The cosim CLI as a user runs it: a real subprocess, exit codes, one-line errors."""
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
+
+
+def cosim(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd or ROOT)
+
+
+def test_run_prints_folder_and_summary(tmp_path):
+    out = tmp_path / "run"
+    r = cosim("run", FIG6, "--out", out, "--no-plot")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == str(out)
+    text = r.stdout
+    assert "first held at: 156 s" in text
+    assert "jam detections: 8" in text
+    assert "J_n = 0.9720" in text and "r_n = 26.144 m" in text
+    assert {"run.json", "agents.parquet", "events.parquet", "metrics.parquet"} <= {p.name for p in out.iterdir()}
+
+
+def test_run_writes_figures_and_seed_and_set(tmp_path):
+    out = tmp_path / "run"
+    r = cosim("run", FIG6, "--out", out, "--seed", 5, "--set", "time.duration_s=40", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(out)
+    info = json.loads((out / "run.json").read_text())
+    assert info["seed"] == 5 and info["sim_time_s"] == 40.0
+    for png in ("trajectories.png", "metrics.png"):
+        data = (out / "figures" / png).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_default_run_folder_under_runs(tmp_path):
+    r = cosim("run", FIG6, "--set", "time.duration_s=5", "--no-plot", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    path = pathlib.Path(r.stdout.strip())
+    assert path.parts[:2] == ("runs", "fig6") and path.name.endswith("-seed0")
+    assert (tmp_path / path / "run.json").exists()
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["run", "nope.toml"], "nope.toml: no such file"),
+        (["run", FIG6, "--engine", "des"], "engine 'des'"),
+        (["run", FIG6, "--set", "controller.movement.turnn=1"], "did you mean 'turn'"),
+        (["run", FIG6, "--seed", "abc"], "--seed"),
+        (["run", FIG6, "--seed", "-4"], "--seed"),
+        (["run", FIG6, "--set", "noequals"], "dotted.key=value"),
+        (["run", FIG6, "--set", "time.duration_s=-1"], "time.duration_s"),
+        (["run", FIG6, "--engine", "ns3"], "--engine"),
+        (["run"], "CONFIG"),
+        (["bogus"], "bogus"),
+        (["validate", FIG6, "--set", "lockstep.update=jacobi"], "lockstep.update"),
+    ],
+)
+def test_bad_input_one_line_exit_2(args, needle):
+    r = cosim(*args)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1, r.stderr
+    assert needle in err[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_out_folder_holding_a_run_needs_overwrite(tmp_path):
+    out = tmp_path / "run"
+    assert cosim("run", FIG6, "--out", out, "--set", "time.duration_s=3", "--no-plot").returncode == 0
+    r = cosim("run", FIG6, "--out", out, "--set", "time.duration_s=3", "--no-plot")
+    assert r.returncode == 2 and "--overwrite" in r.stderr
+    r = cosim("run", FIG6, "--out", out, "--set", "time.duration_s=4", "--no-plot", "--overwrite")
+    assert r.returncode == 0
+    assert json.loads((out / "run.json").read_text())["sim_time_s"] == 4.0
+
+
+def test_validate_prints_resolved_config():
+    r = cosim("validate", FIG6)
+    assert r.returncode == 0
+    cfg = json.loads(r.stdout)
+    assert cfg["lockstep"]["update"] == "gauss_seidel" and cfg["output"]["row_group_rows"] == 65536
+
+
+def test_debug_shows_traceback():
+    r = cosim("--debug", "run", "nope.toml")
+    assert r.returncode != 0 and "Traceback" in r.stderr

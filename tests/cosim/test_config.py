@@ -1,0 +1,106 @@
+"""Config loading: defaults, validation messages, --set overrides, frozen objects."""
+
+import pathlib
+
+import pydantic
+import pytest
+
+from cosim.config import ConfigError, apply_overrides, load_config, parse_config
+from tests.conftest import tiny_config
+
+PAPER = pathlib.Path(__file__).resolve().parents[2] / "experiments" / "paper"
+
+
+def test_fig6_resolves_with_authors_choices():
+    cfg = load_config(PAPER / "fig6.toml")
+    assert cfg.time.steps == 500
+    assert cfg.lockstep.update == "gauss_seidel"
+    assert cfg.controller.movement.repeat == "per_other_agent"
+    assert cfg.controller.movement.destination_speed_mps == 0.2
+    assert cfg.detection.reverse_factor == 1.2
+    assert cfg.n_agents == 7
+    assert cfg.jamming.areas[0].kind == "rect"
+
+
+def test_configs_are_frozen():
+    cfg = parse_config(tiny_config())
+    with pytest.raises(pydantic.ValidationError):
+        cfg.seed = 3
+    with pytest.raises(pydantic.ValidationError):
+        cfg.time.duration_s = 3.0
+
+
+def test_set_overrides_types_and_nesting():
+    cfg = load_config(PAPER / "fig6.toml", ["seed=7", "controller.gradient.gain=0.25", 'lockstep.update="synchronous"', "time.stop_at_rule=true"])
+    assert cfg.seed == 7 and cfg.controller.gradient.gain == 0.25
+    assert cfg.lockstep.update == "synchronous" and cfg.time.stop_at_rule is True
+    # a bare word is taken as a string
+    cfg = load_config(PAPER / "fig6.toml", ["lockstep.update=synchronous"])
+    assert cfg.lockstep.update == "synchronous"
+
+
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["controller.movement.turnn=1"], "unknown key 'controller.movement.turnn'; did you mean 'turn'?"),
+        (["time.duration_s=-5"], "time.duration_s"),
+        (["channel.reception_threshold=1.5"], "channel.reception_threshold"),
+        (["seed=-1"], "seed"),
+        (["time.control_period_s=0.7"], "whole number"),
+        (["controller.movement.avoid_inner_m=30"], "avoid_inner_m must be smaller"),
+        (['lockstep.update="jacobi"'], "lockstep.update"),
+        (["swarm.positions_m=[[0, nan]]"], "swarm.positions_m[0][1]"),
+        (["jamming.areas=[{kind='disc', center_m=[0,0], radius_m=0}]"], "jamming.areas[0].radius_m"),
+        (["jamming.areas=[{kind='rect', min_m=[5,5], max_m=[5,9]}]"], "must exceed min_m"),
+        (["jamming.areas=[{kind='blob'}]"], "jamming.areas[0]"),
+    ],
+)
+def test_bad_values_name_file_and_key(overrides, needle):
+    with pytest.raises(ConfigError) as exc:
+        load_config(PAPER / "fig6.toml", overrides)
+    msg = str(exc.value)
+    assert str(PAPER / "fig6.toml") in msg
+    assert needle in msg
+
+
+def test_missing_required_section():
+    d = tiny_config()
+    del d["destination"]
+    with pytest.raises(ConfigError, match="destination: Field required"):
+        parse_config(d, "x.toml")
+
+
+def test_every_problem_listed():
+    d = tiny_config(time={"duration_s": -1}, seed=-3)
+    with pytest.raises(ConfigError) as exc:
+        parse_config(d, "x.toml")
+    assert len(str(exc.value).splitlines()) == 2
+
+
+@pytest.mark.parametrize("bad", ["noequals", "=3", "a..b=3"])
+def test_malformed_set(bad):
+    with pytest.raises(ConfigError):
+        apply_overrides({}, [bad])
+
+
+def test_set_into_a_value_is_refused():
+    with pytest.raises(ConfigError, match="is a value, not a section"):
+        apply_overrides({"seed": 1}, ["seed.x=3"])
+
+
+@pytest.mark.parametrize(
+    "content,needle",
+    [(b"", "file is empty"), (b"name = [", "not valid TOML"), (b"\xff\xfe\x00", "not a UTF-8")],
+)
+def test_bad_files(tmp_path, content, needle):
+    f = tmp_path / "c.toml"
+    f.write_bytes(content)
+    with pytest.raises(ConfigError, match=needle):
+        load_config(f)
+
+
+def test_missing_file_and_directory(tmp_path):
+    with pytest.raises(ConfigError, match="no such file"):
+        load_config(tmp_path / "nope.toml")
+    with pytest.raises(ConfigError, match="is a directory"):
+        load_config(tmp_path)

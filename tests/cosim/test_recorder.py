@@ -1,0 +1,90 @@
+"""Run folder files: schemas with units, metadata, row groups, run.json, docs in sync."""
+
+import json
+import pathlib
+
+import pyarrow.parquet as pq
+import pytest
+
+from cosim import schema
+from cosim.config import parse_config
+from cosim.recorder import RunFolder
+from cosim.runner import run_experiment
+from tests.conftest import tiny_config
+
+DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs"
+
+
+def test_files_carry_schema_units_and_config(tmp_path):
+    cfg = parse_config(tiny_config(seed=11))
+    run_experiment(cfg, tmp_path)
+    for name, sch in schema.SCHEMAS.items():
+        f = pq.ParquetFile(tmp_path / f"{name}.parquet")
+        s = f.schema_arrow
+        assert s.names == sch.names
+        assert [x.type for x in s] == [x.type for x in sch]
+        for fld in s:
+            assert b"unit" in fld.metadata
+        meta = s.metadata
+        assert json.loads(meta[b"cosim.config"]) == json.loads(json.dumps(cfg.model_dump(mode="json"), sort_keys=True))
+        assert meta[b"cosim.seed"] == b"11"
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "complete" and info["seed"] == 11 and info["engine"] == "lockstep"
+    assert info["rows"] == {"agents": 33, "events": 0, "metrics": 11}
+    assert info["config"]["time"]["duration_s"] == 10.0
+
+
+def test_rows_are_written_in_row_groups(tmp_path):
+    cfg = parse_config(tiny_config(time={"duration_s": 100.0}, output={"row_group_rows": 30}))
+    run_experiment(cfg, tmp_path)
+    f = pq.ParquetFile(tmp_path / "agents.parquet")
+    assert f.metadata.num_rows == 303
+    assert f.metadata.num_row_groups >= 10
+
+
+def test_failed_run_leaves_readable_files_marked_failed(tmp_path, monkeypatch):
+    import cosim.lockstep as ls
+
+    calls = {"n": 0}
+    real = ls.gradient
+
+    def boom(*a, **k):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise RuntimeError("injected failure")
+        return real(*a, **k)
+
+    monkeypatch.setattr(ls, "gradient", boom)
+    cfg = parse_config(tiny_config(lockstep={"update": "synchronous"}))
+    with pytest.raises(RuntimeError):
+        run_experiment(cfg, tmp_path)
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "failed" and "injected failure" in info["error"]
+    t = pq.read_table(tmp_path / "agents.parquet")
+    assert t.num_rows == 3 * 6  # t = 0 and the 5 steps before the sixth (failing) call
+
+
+def test_interrupted_run_is_marked(tmp_path, monkeypatch):
+    import cosim.lockstep as ls
+
+    def stop(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ls, "movement", stop)
+    cfg = parse_config(tiny_config())
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(cfg, tmp_path)
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    assert pq.read_table(tmp_path / "metrics.parquet").num_rows == 1
+
+
+def test_writer_rejects_wrong_columns(tmp_path):
+    folder = RunFolder(tmp_path, {}, 0, "lockstep", ("events",), 10)
+    with pytest.raises(ValueError, match="bad columns"):
+        folder.tables["events"].append(t_s=[0.0])
+    folder.finish("complete", 0.0)
+
+
+def test_schema_doc_is_current():
+    assert (DOCS / "schema.md").read_text() == schema.markdown()

@@ -1,0 +1,59 @@
+"""J_n and r_n over neighbour pairs, the literal eq. (22), graph measures."""
+
+import numpy as np
+import pytest
+
+from models.channel import ChannelParams
+from models.links import link_state
+from models.metrics import graph_measures, jn_rn, jn_rn_literal, min_pair_distance
+
+P = ChannelParams()
+
+
+def hexagon(d):
+    ang = np.radians(np.arange(6) * 60)
+    return np.vstack([[0, 0], np.c_[d * np.cos(ang), d * np.sin(ang)]])
+
+
+def test_hexagon_means_and_literal_half():
+    q = hexagon(20.0)
+    ls = link_state(q, q, np.arange(7), P)
+    jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
+    # 21 pairs: 12 at d, 6 at sqrt(3) d, 3 at 2 d, all within range
+    assert ls.neighbor.sum() == 42
+    assert rn == pytest.approx(20 * (12 + 6 * np.sqrt(3) + 6) / 21)
+    jl, rl = jn_rn_literal(ls.phi, ls.r_m, ls.neighbor)
+    assert jl == pytest.approx(jn / 2) and rl == pytest.approx(rn / 2)
+
+
+def test_no_neighbours_gives_nan():
+    q = np.array([[0.0, 0], [500.0, 0]])
+    ls = link_state(q, q, np.arange(2), P)
+    jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
+    assert np.isnan(jn) and np.isnan(rn)
+    assert graph_measures(ls.neighbor) == (0, 2, 0.0)
+
+
+def test_graph_measures_path_and_complete():
+    q = np.array([[0.0, 0], [30, 0], [60, 0]])  # 0-2 at 60 m is a neighbour too (a >= P_T)
+    ls = link_state(q, q, np.arange(3), P)
+    assert graph_measures(ls.neighbor) == (3, 1, pytest.approx(3.0))
+    q = np.array([[0.0, 0], [40, 0], [80, 0]])  # a path: 0-2 at 80 m is out of range
+    ls = link_state(q, q, np.arange(3), P)
+    n_links, n_comp, ac = graph_measures(ls.neighbor)
+    assert (n_links, n_comp) == (2, 1) and ac == pytest.approx(1.0)
+
+
+def test_min_pair_distance():
+    assert min_pair_distance(np.array([[0, 0], [3, 4], [10, 0]])) == 5.0
+    assert np.isnan(min_pair_distance(np.zeros((1, 2))))
+
+
+def test_jammed_links_are_never_neighbours():
+    from models.geometry import Rect
+
+    q = np.array([[0.0, 0], [30, 0]])
+    ls = link_state(q, q, np.arange(2), P, [Rect(10, -1, 12, 1)])
+    assert ls.jammed[0, 1] and not ls.neighbor[0, 1]
+    assert ls.a[0, 1] <= 0.5
+    assert ls.phi[0, 1] == pytest.approx(0.25 * ls.a[0, 1] / 0.5 * ls.g[0, 1] / 0.5)
