@@ -189,9 +189,11 @@ class RunConfig(_Section):
     """A whole experiment."""
 
     name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$", description="experiment name")
-    description: str = ""
+    description: str = Field("", description="free text, kept in run.json")
     seed: int = Field(0, ge=0, description="root of the run's numpy SeedSequence")
-    engine: Literal["lockstep", "des"] = "lockstep"
+    engine: Literal["lockstep", "des"] = Field(
+        "lockstep", description="discrete-time oracle loop (lockstep) or event-driven co-simulation (des)"
+    )
     time: TimeConfig = TimeConfig()
     swarm: SwarmConfig
     destination: DestinationConfig
@@ -326,3 +328,69 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> RunConf
 def config_to_dict(cfg: RunConfig) -> dict:
     """JSON-ready dict of a resolved config (every default filled in)."""
     return cfg.model_dump(mode="json")
+
+
+def reference_markdown() -> str:
+    """Every config key with its type, default and meaning (docs/config.md)."""
+    import typing
+
+    rows: list[str] = []
+
+    def walk(model: type[BaseModel], prefix: str) -> None:
+        for name, f in model.model_fields.items():
+            ann = f.annotation
+            key = f"{prefix}{name}"
+            if isinstance(ann, type) and issubclass(ann, BaseModel):
+                walk(ann, key + ".")
+                continue
+            if f.is_required():
+                default = "required"
+            elif f.default_factory is not None:
+                default = "`" + json_default(f.default_factory()) + "`"
+            else:
+                default = "`" + json_default(f.default) + "`"
+            typ = _type_name(ann)
+            rows.append(f"| `{key}` | {typ} | {default} | {f.description or ''} |")
+
+    def json_default(v) -> str:
+        import json as _json
+
+        return _json.dumps(v)
+
+    def _type_name(ann) -> str:
+        origin = typing.get_origin(ann)
+        if origin is Literal:
+            return " \\| ".join(f'"{a}"' for a in typing.get_args(ann))
+        text = getattr(ann, "__name__", None) or str(ann)
+        return text.replace("typing.", "").replace("|", "\\|")
+
+    walk(RunConfig, "")
+    area = [
+        "",
+        "## Jamming areas",
+        "",
+        "Each entry of `jamming.areas` is a table with `kind` and its geometry (metres, closed sets):",
+        "",
+        "| kind | keys |",
+        "|---|---|",
+        "| `rect` | `min_m = [x, y]`, `max_m = [x, y]` (max > min in x and y) |",
+        "| `disc` | `center_m = [x, y]`, `radius_m > 0` |",
+        "| `polygon` | `vertices_m = [[x, y], ...]` (3 or more, in order) |",
+        "",
+    ]
+    head = [
+        "# Config reference",
+        "",
+        "Generated from `cosim/config.py` by `python -m cosim.config > docs/config.md`; a test "
+        "checks the two agree. Unknown keys are errors; NaN and infinity are rejected everywhere. "
+        "Override any key from the command line with `--set dotted.key=value` (the value is read "
+        "as TOML; a bare word is a string).",
+        "",
+        "| key | type | default | meaning |",
+        "|---|---|---|---|",
+    ]
+    return "\n".join(head + rows + area)
+
+
+if __name__ == "__main__":
+    print(reference_markdown(), end="")

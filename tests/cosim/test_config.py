@@ -104,3 +104,10 @@ def test_missing_file_and_directory(tmp_path):
         load_config(tmp_path / "nope.toml")
     with pytest.raises(ConfigError, match="is a directory"):
         load_config(tmp_path)
+
+
+def test_config_doc_is_current():
+    from cosim.config import reference_markdown
+
+    doc = pathlib.Path(__file__).resolve().parents[2] / "docs" / "config.md"
+    assert doc.read_text() == reference_markdown()
