@@ -26,6 +26,8 @@ __all__ = ["RunConfig", "ConfigError", "load_config", "parse_config", "apply_ove
 
 Point = tuple[float, float]
 
+SPEED_OF_LIGHT_MPS = 299_792_458.0
+
 
 class ConfigError(Exception):
     """Bad configuration: the message names the file, the key and what is allowed."""
@@ -126,7 +128,19 @@ class ControllerConfig(_Section):
     movement: MovementConfig = MovementConfig()
 
 
-class RectArea(_Section):
+class _AreaBase(_Section):
+    active_s: Point | None = Field(
+        None, description="[start, end) in seconds when the jammer is on; always on if absent"
+    )
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.active_s is not None and not self.active_s[1] > self.active_s[0]:
+            raise ValueError(f"active_s end must be after start (got {list(self.active_s)})")
+        return self
+
+
+class RectArea(_AreaBase):
     kind: Literal["rect"] = "rect"
     min_m: Point = Field(..., description="lower-left corner (m)")
     max_m: Point = Field(..., description="upper-right corner (m)")
@@ -138,13 +152,13 @@ class RectArea(_Section):
         return self
 
 
-class DiscArea(_Section):
+class DiscArea(_AreaBase):
     kind: Literal["disc"] = "disc"
     center_m: Point
     radius_m: float = Field(..., gt=0)
 
 
-class PolygonArea(_Section):
+class PolygonArea(_AreaBase):
     kind: Literal["polygon"] = "polygon"
     vertices_m: list[Point] = Field(..., min_length=3)
 
@@ -180,6 +194,61 @@ class LockstepConfig(_Section):
     )
 
 
+class MediumConfig(_Section):
+    """The radio medium of the ``des`` engine: loss and delay of every packet."""
+
+    channel: Literal["paper", "ideal", "unit_disk"] = Field(
+        "paper",
+        description="paper: Bernoulli(a(r) x jamming factor); ideal: no loss, no delay, delivered exactly "
+        "when a x factor >= P_T; unit_disk: p = 1 within unit_disk_range_m (x jamming factor)",
+    )
+    unit_disk_range_m: float = Field(100.0, gt=0, description="range of the unit_disk channel (m)")
+    latency_s: float = Field(0.0, ge=0, description="fixed latency added to every delivery (s)")
+    bit_rate_bps: float = Field(1e6, gt=0, description="bit rate; airtime = packet bytes x 8 / bit rate")
+    propagation_delay: bool = Field(True, description="add distance / c to every delay")
+    jitter: Literal["none", "uniform"] = Field("none", description="random extra delay")
+    jitter_max_s: float = Field(0.0, ge=0, description="uniform jitter is drawn in [0, jitter_max_s)")
+    candidate_p_min: float = Field(
+        1e-9, gt=0, lt=1, description="receivers whose reception probability is below this are not candidates"
+    )
+    topology_period_s: float = Field(1.0, gt=0, description="how often the candidate graph is rebuilt (s)")
+
+
+class BeaconConfig(_Section):
+    period_s: float = Field(1.0, gt=0, description="beacon period per agent (s)")
+    phase: Literal["random", "zero"] = Field(
+        "random", description="first beacon at a uniform random time in [0, period_s) or at t = 0"
+    )
+    size_bytes: int = Field(30, ge=1, description="beacon size (for airtime)")
+
+
+class ReceiverConfig(_Section):
+    admission: Literal["threshold", "all"] = Field(
+        "threshold",
+        description="a packet enters the neighbour table only if its link quality a x factor >= P_T "
+        "(the paper's discard rule), or any delivered packet does",
+    )
+    entry_timeout_s: float = Field(3.0, gt=0, description="a table entry older than this is dropped (s)")
+    extrapolate: bool = Field(False, description="move table positions on with the sent velocity")
+
+
+class SharingConfig(_Section):
+    mode: Literal["piggyback", "flood", "oracle"] = Field(
+        "piggyback",
+        description="jam points ride on every beacon; are flooded in reports relayed once per agent; "
+        "or are known to all at once (the authors' global list)",
+    )
+    flood_ttl: int = Field(16, ge=1, description="hops a flooded jam report may travel")
+    report_bytes: int = Field(40, ge=1, description="size of a flooded jam report (for airtime)")
+
+
+class LoggingConfig(_Section):
+    packets: Literal["all", "sampled", "counters"] = Field(
+        "all", description="packets.parquet: every transmission x candidate, a sampled fraction, or none"
+    )
+    packet_sample_fraction: float = Field(0.01, gt=0, le=1, description="fraction kept when packets = sampled")
+
+
 class OutputConfig(_Section):
     sample_every_steps: int = Field(1, ge=1, description="write agents/metrics rows every k controller steps")
     row_group_rows: int = Field(65536, ge=1, description="rows buffered per Parquet row group")
@@ -192,7 +261,7 @@ class RunConfig(_Section):
     description: str = Field("", description="free text, kept in run.json")
     seed: int = Field(0, ge=0, description="root of the run's numpy SeedSequence")
     engine: Literal["lockstep", "des"] = Field(
-        "lockstep", description="discrete-time oracle loop (lockstep) or event-driven co-simulation (des)"
+        "des", description="discrete-time oracle loop (lockstep) or event-driven co-simulation (des)"
     )
     time: TimeConfig = TimeConfig()
     swarm: SwarmConfig
@@ -202,11 +271,41 @@ class RunConfig(_Section):
     jamming: JammingConfig = JammingConfig()
     detection: DetectionConfig = DetectionConfig()
     lockstep: LockstepConfig = LockstepConfig()
+    medium: MediumConfig = MediumConfig()
+    beacon: BeaconConfig = BeaconConfig()
+    receiver: ReceiverConfig = ReceiverConfig()
+    sharing: SharingConfig = SharingConfig()
+    logging: LoggingConfig = LoggingConfig()
     output: OutputConfig = OutputConfig()
 
     @property
     def n_agents(self) -> int:
         return len(self.swarm.positions_m)
+
+    def max_delay_s(self, max_distance_m: float) -> float:
+        """Largest delay a delivery over max_distance_m can have under this config (s)."""
+        md = self.medium
+        if md.channel == "ideal":
+            return 0.0
+        size = max(self.beacon.size_bytes, self.sharing.report_bytes)
+        d = md.latency_s + size * 8 / md.bit_rate_bps
+        if md.propagation_delay:
+            d += max_distance_m / SPEED_OF_LIGHT_MPS
+        if md.jitter == "uniform":
+            d += md.jitter_max_s
+        return d
+
+    @model_validator(mode="after")
+    def _delays_shorter_than_beacon_period(self):
+        # The des engine keeps one in-flight beacon per link (cosim/des.py): a beacon
+        # must arrive before the same sender's next one is sent.
+        worst = self.max_delay_s(100_000.0)
+        if self.engine == "des" and worst >= self.beacon.period_s:
+            raise ValueError(
+                f"medium delays (up to {worst:g} s: latency + airtime + jitter + propagation) must be "
+                f"shorter than beacon.period_s ({self.beacon.period_s:g} s)"
+            )
+        return self
 
 
 # ---------------------------------------------------------------- loading

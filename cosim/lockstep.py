@@ -59,8 +59,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     prev_step = np.zeros_like(q)
     jams: list[tuple[float, float]] = list(sc.known_jams)
 
-    def step_rows(rows: np.ndarray, q_now: np.ndarray, moving: bool):
-        ls = link_state(q_now[rows], q_now, rows, p, sc.areas, sc.a_factor, sc.g_factor)
+    def step_rows(rows: np.ndarray, q_now: np.ndarray, moving: bool, areas: tuple):
+        ls = link_state(q_now[rows], q_now, rows, p, areas, sc.a_factor, sc.g_factor)
         z = gradient(q_now[rows], q_now, ls.rho, grad.gain, grad.direction)
         if moving:
             m, s1, s2, s3 = movement(q_now[rows], sc.destination, jams, sc.movement)
@@ -77,13 +77,14 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     for k in range(1, cfg.time.steps + 1):
         t_start = (k - 1) * h
         moving = t_start >= mv.start_s - 1e-9 * h
+        areas = sc.areas_at(t_start)
         q_old = q.copy()
         iso_all = np.zeros(n, dtype=bool)
         fs = np.zeros((3, n))
         if gauss_seidel:
             for i in range(n):
                 rows = np.array([i])
-                z, iso, s1, s2, s3 = step_rows(rows, q, moving)
+                z, iso, s1, s2, s3 = step_rows(rows, q, moving, areas)
                 fs[:, i] = s1[0], s2[0], s3[0]
                 step = z[0] * h
                 if iso[0]:
@@ -95,7 +96,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
                 prev_step[i] = step
         else:
             rows = np.arange(n)
-            z, iso, s1, s2, s3 = step_rows(rows, q, moving)
+            z, iso, s1, s2, s3 = step_rows(rows, q, moving, areas)
             fs[:] = s1, s2, s3
             step = z * h
             for i in np.nonzero(iso)[0]:

@@ -164,12 +164,13 @@ class Recorder:
         self.counts: dict[str, int] = {}
         self.last_metrics: dict[str, float] = {}
 
-    def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, hops=None, latency_s=None):
+    def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None):
         self.counts[kind] = self.counts.get(kind, 0) + 1
         self.folder.tables["events"].append(
             t_s=[t], agent=[agent], kind=[kind], x_m=[x], y_m=[y],
             jam_x_m=np.array([None if jam is None else jam[0]], dtype=object),
             jam_y_m=np.array([None if jam is None else jam[1]], dtype=object),
+            peer=np.array([peer], dtype=object),
             hops=np.array([hops], dtype=object),
             latency_s=np.array([latency_s], dtype=object),
         )
@@ -182,18 +183,29 @@ class Recorder:
             if self.stop_at_rule:
                 self.stop_requested = True
 
-    def sample(self, t: float, q, v, isolated, fs, known_jams) -> None:
-        """One sample at time t: positions q (n, 2), velocities v, flags, f1/f2/f3 (3, n)."""
+    def sample(self, t: float, q, v, isolated, fs, known_jams, perceived=None) -> None:
+        """One sample at time t: positions q (n, 2), velocities v, flags, f1/f2/f3 (3, n).
+
+        ``perceived`` (des) is a dict with per-agent ``n_table`` and the swarm's
+        ``J_n_perceived``, ``r_n_perceived``, ``n_table_entries``,
+        ``mean_entry_age_s``; without it (lockstep, oracle knowledge) the
+        perceived measures are the true ones.
+        """
         n = len(q)
         idx = np.arange(n)
-        ls = link_state(q, q, idx, self.sc.channel, self.sc.areas, self.sc.a_factor, self.sc.g_factor)
+        ls = link_state(q, q, idx, self.sc.channel, self.sc.areas_at(t), self.sc.a_factor, self.sc.g_factor)
+        n_nb = ls.neighbor.sum(1).astype(np.int32)
+        jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
+        if perceived is None:
+            perceived = dict(n_table=n_nb, J_n_perceived=jn, r_n_perceived=rn,
+                             n_table_entries=int(n_nb.sum()), mean_entry_age_s=0.0)
         self.folder.tables["agents"].append(
             t_s=np.full(n, t), agent=idx.astype(np.int32), x_m=q[:, 0].copy(), y_m=q[:, 1].copy(),
-            vx_mps=v[:, 0].copy(), vy_mps=v[:, 1].copy(), n_neighbors=ls.neighbor.sum(1).astype(np.int32),
+            vx_mps=v[:, 0].copy(), vy_mps=v[:, 1].copy(), n_neighbors=n_nb,
             isolated=np.asarray(isolated, bool).copy(), f1=fs[0].copy(), f2=fs[1].copy(), f3=fs[2].copy(),
             known_jams=np.asarray(known_jams, dtype=np.int32),
+            n_table=np.asarray(perceived["n_table"], dtype=np.int32),
         )
-        jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
         jl, rl = jn_rn_literal(ls.phi, ls.r_m, ls.neighbor)
         n_links, n_comp, ac = graph_measures(ls.neighbor)
         c = centroid(q)
@@ -201,6 +213,9 @@ class Recorder:
             t_s=t, J_n=jn, r_n=rn, J_n_literal=jl, r_n_literal=rl, n_links=n_links, n_components=n_comp,
             algebraic_connectivity=ac, centroid_x_m=float(c[0]), centroid_y_m=float(c[1]),
             min_pair_distance_m=min_pair_distance(q),
+            J_n_perceived=float(perceived["J_n_perceived"]), r_n_perceived=float(perceived["r_n_perceived"]),
+            n_table_entries=int(perceived["n_table_entries"]), mean_entry_age_s=float(perceived["mean_entry_age_s"]),
+            known_jams_mean=float(np.mean(known_jams)),
         )
         self.last_metrics = row
         self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})

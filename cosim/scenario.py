@@ -30,6 +30,13 @@ class Scenario:
     destination: np.ndarray
     square_side_m: float
     known_jams: tuple
+    windows: tuple = ()  # (start_s, end_s) of each area
+
+    def areas_at(self, t: float) -> tuple:
+        """The jamming areas switched on at time t (an area is on for start_s <= t < end_s)."""
+        if not self.windows:
+            return self.areas
+        return tuple(a for a, (t0, t1) in zip(self.areas, self.windows) if t0 <= t < t1)
 
     def stop_rule(self, q: np.ndarray) -> bool:
         """The paper's stop rule: the centroid is inside the destination square (closed)."""
@@ -70,4 +77,5 @@ def build_scenario(cfg: RunConfig) -> Scenario:
         destination=np.array(cfg.destination.position_m, dtype=float),
         square_side_m=cfg.destination.square_side_m,
         known_jams=tuple(tuple(map(float, p)) for p in cfg.jamming.known_points_m),
+        windows=tuple((a.active_s[0], a.active_s[1]) if a.active_s else (-np.inf, np.inf) for a in cfg.jamming.areas),
     )

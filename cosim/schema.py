@@ -30,10 +30,11 @@ AGENTS = pa.schema(
         _f("f2", pa.float64(), "m/s", "f2 (jam avoidance) used in that step"),
         _f("f3", pa.float64(), "m/s", "f3 (edge following) used in that step"),
         _f("known_jams", pa.int32(), "1", "jam points this agent knows at t_s"),
+        _f("n_table", pa.int32(), "1", "neighbour-table entries the agent holds at t_s (lockstep: n_neighbors)"),
     ]
 )
 
-EVENT_KINDS = ["isolated", "jam_detected", "stop_rule_met"]
+EVENT_KINDS = ["isolated", "jam_detected", "reconnected", "jam_sent", "jam_learned", "stop_rule_met"]
 
 EVENTS = pa.schema(
     [
@@ -44,7 +45,8 @@ EVENTS = pa.schema(
         _f("y_m", pa.float64(), "m", "agent (or centroid) position y at the event"),
         _f("jam_x_m", pa.float64(), "m", "jam location x (jam events), else null", nullable=True),
         _f("jam_y_m", pa.float64(), "m", "jam location y (jam events), else null", nullable=True),
-        _f("hops", pa.int32(), "1", "hops a jam report travelled (jam_learned), else null", nullable=True),
+        _f("peer", pa.int32(), "1", "the agent it was learned from (jam_learned), else null", nullable=True),
+        _f("hops", pa.int32(), "1", "hops the jam point travelled from its detector (jam_learned, jam_sent), else null", nullable=True),
         _f("latency_s", pa.float64(), "s", "time since the jam was detected (jam_learned), else null", nullable=True),
     ]
 )
@@ -62,10 +64,34 @@ METRICS = pa.schema(
         _f("centroid_x_m", pa.float64(), "m", "swarm centroid x"),
         _f("centroid_y_m", pa.float64(), "m", "swarm centroid y"),
         _f("min_pair_distance_m", pa.float64(), "m", "smallest inter-agent distance"),
+        _f("J_n_perceived", pa.float64(), "1", "mean phi over the agents' table entries, from own position and the sent one (lockstep: J_n)"),
+        _f("r_n_perceived", pa.float64(), "m", "mean distance over the agents' table entries (lockstep: r_n)"),
+        _f("n_table_entries", pa.int32(), "1", "table entries over all agents (directed; lockstep: 2 n_links)"),
+        _f("mean_entry_age_s", pa.float64(), "s", "mean age of the table entries (lockstep: 0)"),
+        _f("known_jams_mean", pa.float64(), "1", "mean number of jam points an agent knows"),
     ]
 )
 
-SCHEMAS = {"agents": AGENTS, "events": EVENTS, "metrics": METRICS}
+PACKET_KINDS = ["beacon", "jam"]
+
+PACKETS = pa.schema(
+    [
+        _f("t_tx_s", pa.float64(), "s", "transmission time"),
+        _f("t_rx_s", pa.float64(), "s", "arrival time (delivered packets), else null", nullable=True),
+        _f("src", pa.int32(), "1", "sender"),
+        _f("dst", pa.int32(), "1", "candidate receiver"),
+        _f("kind", pa.dictionary(pa.int8(), pa.string()), "", "one of: " + ", ".join(PACKET_KINDS)),
+        _f("seq", pa.int64(), "1", "sender's packet sequence number"),
+        _f("distance_m", pa.float64(), "m", "sender-receiver distance at transmission"),
+        _f("p_receive", pa.float64(), "1", "reception probability used for the draw"),
+        _f("jammed", pa.bool_(), "1", "the link touched a jamming area, or an end was inside one"),
+        _f("delivered", pa.bool_(), "1", "the Bernoulli draw succeeded"),
+        _f("admitted", pa.bool_(), "1", "delivered and accepted by the receiver (link quality >= P_T by default)"),
+        _f("delay_s", pa.float64(), "s", "t_rx_s - t_tx_s (delivered packets), else null", nullable=True),
+    ]
+)
+
+SCHEMAS = {"agents": AGENTS, "events": EVENTS, "metrics": METRICS, "packets": PACKETS}
 
 
 def markdown() -> str:

@@ -35,6 +35,7 @@ def tiny_config(**sections) -> dict:
     """A small valid config dict (3 agents, 10 steps); sections override keys."""
     cfg = {
         "name": "tiny",
+        "engine": "lockstep",
         "time": {"duration_s": 10.0, "control_period_s": 1.0},
         "swarm": {"positions_m": [[0, 0], [30, 0], [15, 25]]},
         "destination": {"position_m": [100, 100]},

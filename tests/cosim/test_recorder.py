@@ -18,7 +18,9 @@ DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs"
 def test_files_carry_schema_units_and_config(tmp_path):
     cfg = parse_config(tiny_config(seed=11))
     run_experiment(cfg, tmp_path)
-    for name, sch in schema.SCHEMAS.items():
+    assert not (tmp_path / "packets.parquet").exists()  # lockstep sends no packets
+    for name in ("agents", "events", "metrics"):
+        sch = schema.SCHEMAS[name]
         f = pq.ParquetFile(tmp_path / f"{name}.parquet")
         s = f.schema_arrow
         assert s.names == sch.names
