@@ -77,6 +77,14 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+def _comm_range(info: dict) -> float:
+    from models.channel import ChannelParams, communication_range
+
+    ch = info["config"]["channel"]
+    return communication_range(ChannelParams(ch["alpha"], ch["delta"], ch["path_loss_exponent"],
+                                             ch["reference_distance_m"], ch["reception_threshold"]))
+
+
 def _fmt(x, spec: str) -> str:
     return "n/a" if x is None or x != x else format(x, spec)
 
@@ -90,15 +98,13 @@ def _fmt(x, spec: str) -> str:
 @click.option("--overwrite", is_flag=True, help="Replace a run already in --out.")
 @click.option("--plot/--no-plot", default=True, show_default=True, help="Write figures into RUN/figures/.")
 @click.option("--quiet", is_flag=True, help="Print only the run folder's path.")
-def run(config, out, seed, overrides, engine, overwrite, plot, quiet):
+@click.option("--baseline/--no-baseline", default=True, show_default=True,
+              help="For a des run, also run the same config on lockstep and report the difference.")
+def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     """Run the experiment CONFIG (a TOML file) and print its run folder."""
-    from .runner import EngineUnavailable, run_experiment
+    from .runner import run_experiment
 
     cfg = _load(config, overrides, seed, engine)
-    if cfg.engine == "des":
-        raise EngineUnavailable(
-            "engine 'des' (the event-driven co-simulation) is not built yet; only --engine lockstep runs"
-        )
     path = _prepare_out(out, cfg, overwrite)
     old = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
@@ -113,6 +119,12 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet):
         sys.exit(1)
     finally:
         signal.signal(signal.SIGTERM, old)
+    if info["engine"] == "des" and baseline:
+        from .recorder import update_run_json
+        from .runner import lockstep_baseline
+
+        info["lockstep_baseline"] = lockstep_baseline(cfg)
+        update_run_json(path, lockstep_baseline=info["lockstep_baseline"])
     if plot:
         from analysis.figures import plot_run
 
@@ -127,6 +139,21 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet):
     click.echo(f"  stop rule (centroid in destination square) first held at: {_fmt(t_stop, 'g') + ' s' if t_stop is not None else 'never'}")
     click.echo(f"  jam detections: {counts.get('jam_detected', 0)}")
     click.echo(f"  final J_n = {_fmt(fin.get('J_n'), '.4f')}, r_n = {_fmt(fin.get('r_n'), '.3f')} m, links {fin.get('n_links')}, components {fin.get('n_components')}")
+    pc = info.get("packet_counts")
+    if pc:
+        ratio = pc["delivered"] / pc["candidates"] if pc["candidates"] else float("nan")
+        in_r = pc["delivered_in_range"] / pc["candidates_in_range"] if pc["candidates_in_range"] else float("nan")
+        click.echo(f"  packets: {pc['transmissions']} sent, delivery ratio {_fmt(ratio, '.4f')} over all candidates, "
+                   f"{_fmt(in_r, '.4f')} within the {_comm_range(info):.1f} m range; {pc['admitted']} admitted")
+    b = info.get("lockstep_baseline")
+    if b:
+        tb = b["stop_rule_first_met_s"]
+        if t_stop is not None and tb is not None:
+            later = f"{t_stop - tb:+g} s than lockstep ({tb:g} s)"
+        else:
+            later = f"lockstep: {_fmt(tb, 'g') if tb is not None else 'never'}"
+        click.echo(f"  vs lockstep ({b['update']} update, same config): stop rule {later}; "
+                   f"jam detections {counts.get('jam_detected', 0) - b['jam_detections']:+d} ({b['jam_detections']} on lockstep)")
 
 
 @cli.command()
@@ -147,8 +174,6 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: turn every bad-input error into one line and exit status 2."""
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
-    from .runner import EngineUnavailable
-
     try:
         cli.main(args=args, prog_name="cosim", standalone_mode=False)
     except click.exceptions.Abort:
@@ -165,7 +190,7 @@ def main(argv: list[str] | None = None) -> None:
             raise
         _fail(exc.format_message())
         sys.exit(EXIT_USAGE)
-    except (ConfigError, UsageProblem, EngineUnavailable) as exc:
+    except (ConfigError, UsageProblem) as exc:
         if debug:
             raise
         lines = str(exc).splitlines()

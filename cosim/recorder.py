@@ -61,15 +61,18 @@ class TableWriter:
         arrays = []
         for f in self.schema:
             parts = self._cols[f.name]
-            vals = np.concatenate([np.asarray(p) for p in parts]) if parts else []
+            vals = np.concatenate([np.asarray(p) for p in parts])
             if pa.types.is_dictionary(f.type):
-                arrays.append(pa.array([str(x) for x in vals], type=pa.string()).dictionary_encode().cast(f.type))
+                arrays.append(pa.array(vals.astype(str)).dictionary_encode().cast(f.type))
+            elif vals.dtype == object:
+                # nullable columns given with None for null
+                mask = np.array([x is None for x in vals], dtype=bool)
+                filled = np.array([0 if x is None else x for x in vals])
+                arrays.append(pa.array(filled, type=f.type, mask=mask))
+            elif f.nullable and vals.dtype.kind == "f":
+                arrays.append(pa.array(vals, type=f.type, from_pandas=True))  # NaN -> null
             else:
-                mask = None
-                if f.nullable and np.asarray(vals).dtype == object:
-                    mask = np.array([x is None for x in vals])
-                    vals = [0 if x is None else x for x in vals]
-                arrays.append(pa.array(vals, type=f.type, mask=mask))
+                arrays.append(pa.array(vals, type=f.type))
         self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
         self.rows += self._buffered
         self._cols = {f.name: [] for f in self.schema}
@@ -90,6 +93,15 @@ def _write_json_atomic(path: Path, data: dict) -> None:
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
     os.replace(tmp, path)
+
+
+def update_run_json(path: Path, **fields: Any) -> dict:
+    """Add fields to a finished run's run.json (atomically)."""
+    p = Path(path) / "run.json"
+    info = json.loads(p.read_text())
+    info.update(fields)
+    _write_json_atomic(p, info)
+    return info
 
 
 class RunFolder:

@@ -16,13 +16,9 @@ from .config import RunConfig, config_to_dict
 from .recorder import Recorder, RunFolder
 from .scenario import build_scenario
 
-__all__ = ["run_experiment", "default_run_dir", "EngineUnavailable"]
+__all__ = ["run_experiment", "default_run_dir", "lockstep_baseline"]
 
-TABLES = ("agents", "events", "metrics")
-
-
-class EngineUnavailable(Exception):
-    """The requested engine does not exist yet."""
+TABLES = {"lockstep": ("agents", "events", "metrics"), "des": ("agents", "events", "metrics", "packets")}
 
 
 def default_run_dir(cfg: RunConfig, root: Path = Path("runs")) -> Path:
@@ -38,18 +34,17 @@ def default_run_dir(cfg: RunConfig, root: Path = Path("runs")) -> Path:
 
 def run_experiment(cfg: RunConfig, out_dir: Path) -> dict:
     """Run ``cfg`` into ``out_dir`` with its engine; returns the final run info."""
-    if cfg.engine == "des":
-        raise EngineUnavailable(
-            "engine 'des' (the event-driven co-simulation) is not built yet; use --engine lockstep"
-        )
+    from .des import run_des
     from .lockstep import run_lockstep
 
     sc = build_scenario(cfg)
-    folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, TABLES, cfg.output.row_group_rows)
+    tables = TABLES[cfg.engine]
+    if cfg.engine == "des" and cfg.logging.packets == "counters":
+        tables = tables[:-1]
+    folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows)
     rec = Recorder(folder, sc, cfg.time.stop_at_rule)
-    t_reached = 0.0
     try:
-        t_reached = run_lockstep(cfg, sc, rec)
+        t_reached = (run_des if cfg.engine == "des" else run_lockstep)(cfg, sc, rec)
     except KeyboardInterrupt:
         folder.finish("interrupted", rec.last_metrics.get("t_s", 0.0), error="interrupted by signal",
                       **_summary(rec))
@@ -63,8 +58,34 @@ def run_experiment(cfg: RunConfig, out_dir: Path) -> dict:
 
 def _summary(rec: Recorder) -> dict:
     m = rec.last_metrics
+    eng = getattr(rec, "engine", None)
+    counts = {"packet_counts": dict(eng.medium.counts)} if eng is not None else {}
     return {
+        **counts,
         "stop_rule_first_met_s": rec.stop_rule_first_met_s,
         "event_counts": dict(rec.counts),
         "final": {k: m.get(k) for k in ("t_s", "J_n", "r_n", "n_links", "n_components")} if m else {},
+    }
+
+
+def lockstep_baseline(cfg: RunConfig) -> dict:
+    """Run ``cfg`` on the lockstep engine (oracle knowledge) in a scratch folder; its summary.
+
+    Used by ``cosim run`` to say what real communication changed.
+    """
+    import shutil
+    import tempfile
+
+    base = cfg.model_copy(update={"engine": "lockstep"})
+    tmp = Path(tempfile.mkdtemp(prefix="cosim-baseline-"))
+    try:
+        info = run_experiment(base, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return {
+        "engine": "lockstep",
+        "update": cfg.lockstep.update,
+        "stop_rule_first_met_s": info["stop_rule_first_met_s"],
+        "jam_detections": info["event_counts"].get("jam_detected", 0),
+        "final": info["final"],
     }

@@ -1,0 +1,581 @@
+"""The ``des`` engine: the paper's controller, but every agent knows only what its radio received.
+
+SimPy processes, per agent: a control loop (every control period) and a beacon
+transmitter (every beacon period, first at a random phase from the run's
+seed). One sampler process writes agents/metrics rows; one topology process
+rebuilds the candidate graph. Between control ticks an agent follows its held
+displacement exactly, so the medium can ask where anyone is at any instant.
+
+The medium (``Medium``) owns loss, jamming and delay. At each transmission it
+computes, for every candidate receiver at once (numpy), the distance, a(r),
+the jamming factor (a x a_factor for a link touching an area, 0 to or from an
+agent inside one), draws one Bernoulli each, and gives every delivered packet
+a delay (latency + airtime + distance / c + jitter).
+
+Why beacons create no SimPy events of their own: a delivered beacon is written
+into the receiver's *pending* slot for that sender with its arrival time, and
+becomes part of the neighbour table the first time the receiver reads its
+table at or after that time (``Tables.promote``, called before every control
+tick, transmission and sample). This is exact as long as a beacon arrives
+before the same sender's next one, which the config validation guarantees,
+and it keeps the per-delivery cost to a few numpy element writes. Flooded jam
+reports, which must be relayed the moment they arrive, are SimPy events.
+
+Ordering of simultaneous events (SimPy orders by time, then priority, then
+insertion): topology rebuild, then samples, then transmissions and arrivals,
+then control ticks, then commits to the oracle jam list. So with an ideal
+channel and beacons at the control instants, every control tick at t sees
+the beacons sent at t, exactly as the lockstep engine's synchronous update
+sees the positions at t (docs/architecture.md, "time lines").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import simpy
+from scipy.spatial import cKDTree
+
+from models.channel import link_quality, near_field, reception_probability, rho_printed
+from models.controllers import gradient, movement
+from models.geometry import inside_any, touch_any
+from models.metrics import jn_rn
+
+from .config import SPEED_OF_LIGHT_MPS, RunConfig
+from .recorder import Recorder
+from .scenario import Scenario
+
+__all__ = ["run_des", "DesEngine"]
+
+P_TOPOLOGY, P_SAMPLE, P_RADIO, P_CONTROL, P_COMMIT = -2, -1, 0, 1, 2
+
+
+@dataclass
+class JamPoint:
+    x: float
+    y: float
+    t_detected: float
+    detector: int
+
+
+class Motion:
+    """Held displacements: agent i is at q0[i] + disp[i] (t - t0[i]) / h."""
+
+    def __init__(self, q: np.ndarray, h: float):
+        self.q0 = q.astype(float).copy()
+        self.disp = np.zeros_like(self.q0)
+        self.t0 = np.zeros(len(q))
+        self.h = h
+
+    def positions(self, t: float, idx=None) -> np.ndarray:
+        if idx is None:
+            return self.q0 + self.disp * ((t - self.t0) / self.h)[:, None]
+        return self.q0[idx] + self.disp[idx] * ((t - self.t0[idx]) / self.h)[:, None]
+
+    def position(self, i: int, t: float) -> np.ndarray:
+        return self.q0[i] + self.disp[i] * ((t - self.t0[i]) / self.h)
+
+    def hold(self, i: int, t: float, step: np.ndarray) -> None:
+        """From time t, move by ``step`` over the next control period."""
+        self.q0[i] = self.position(i, t)
+        self.t0[i] = t
+        self.disp[i] = step
+
+    def speeds(self) -> np.ndarray:
+        return np.hypot(self.disp[:, 0], self.disp[:, 1]) / self.h
+
+
+class Tables:
+    """Every agent's neighbour table as dense (n, n) arrays: row = receiver, column = sender.
+
+    ``c_*`` is the current entry (what the controller uses), ``p_*`` the one
+    pending beacon per link that has been delivered but not yet arrived.
+    """
+
+    def __init__(self, n: int):
+        z = lambda v, dt=float: np.full((n, n), v, dtype=dt)  # noqa: E731
+        self.c_rx, self.c_tx = z(-np.inf), z(-np.inf)
+        self.c_x, self.c_y, self.c_vx, self.c_vy = z(0.0), z(0.0), z(0.0), z(0.0)
+        self.c_jam = z(False, bool)
+        self.p_rx, self.p_tx = z(np.inf), z(np.inf)
+        self.p_x, self.p_y, self.p_vx, self.p_vy = z(0.0), z(0.0), z(0.0), z(0.0)
+        self.p_jam = z(False, bool)
+        self.p_cnt = z(0, np.int32)  # sender's known-jam count carried (piggyback)
+
+    def due(self, rows: np.ndarray, t: float, cols=None):
+        """(row, col) index pairs of pending entries that have arrived by t, earliest first."""
+        if cols is None:
+            r, c = np.nonzero(self.p_rx[rows] <= t)
+            r = rows[r]
+        else:
+            m = self.p_rx[rows, cols] <= t
+            r, c = rows[m], np.broadcast_to(cols, rows.shape)[m]
+        if len(r) > 1:
+            order = np.lexsort((c, self.p_rx[r, c]))
+            r, c = r[order], c[order]
+        return r, c
+
+    def move_pending(self, r: np.ndarray, c: np.ndarray) -> None:
+        for cur, pen in (("c_rx", "p_rx"), ("c_tx", "p_tx"), ("c_x", "p_x"), ("c_y", "p_y"),
+                         ("c_vx", "p_vx"), ("c_vy", "p_vy"), ("c_jam", "p_jam")):
+            getattr(self, cur)[r, c] = getattr(self, pen)[r, c]
+        self.p_rx[r, c] = np.inf
+
+
+class DesEngine:
+    """One co-simulation run. ``run()`` returns the simulated time reached."""
+
+    def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder):
+        self.cfg, self.sc, self.rec = cfg, sc, rec
+        self.n = n = cfg.n_agents
+        self.h = cfg.time.control_period_s
+        self.end = cfg.time.steps * self.h
+        self.env = simpy.Environment()
+        streams = np.random.SeedSequence(cfg.seed).spawn(5)
+        # Named child streams, in this fixed order (docs/architecture.md, "randomness").
+        self.rng_phase = np.random.default_rng(streams[0])
+        self.rng_channel = np.random.default_rng(streams[1])
+        self.rng_delay = np.random.default_rng(streams[2])
+        self.rng_log = np.random.default_rng(streams[3])
+        self.motion = Motion(sc.start_positions, self.h)
+        self.tables = Tables(n)
+        self.prev_step = np.zeros((n, 2))
+        self.fs = np.zeros((3, n))
+        self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
+        self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
+        self.had_neighbors = np.zeros(n, bool)
+        self.seq = np.zeros(n, dtype=np.int64)
+        # Jam knowledge: a registry of detected points; per agent the ids it knows, in learning order.
+        self.points: list[JamPoint] = []
+        self.known: list[list[int]] = [[] for _ in range(n)]
+        self.known_hops: list[dict[int, int]] = [dict() for _ in range(n)]
+        self.known_xy: list[np.ndarray] = [np.asarray(sc.known_jams, dtype=float).reshape(-1, 2) for _ in range(n)]
+        self.announced = np.zeros(n, dtype=np.int64)  # piggyback: known points already logged as sent
+        self.unsent: list[list[int]] = [[] for _ in range(n)]  # flood: own detections not yet reported
+        self.oracle: list[int] = []
+        self._oracle_pending: list[int] = []
+        self.flood_seen: list[set[int]] = [set() for _ in range(n)]
+        self.medium = Medium(self)
+        self.stop = self.env.event()
+        self.t_reached = 0.0
+
+    # ------------------------------------------------------------ helpers
+    def at(self, t: float, priority: int) -> simpy.Event:
+        """An event at absolute time t with the given priority (SimPy Timeout is always NORMAL)."""
+        ev = simpy.Event(self.env)
+        ev._ok = True
+        ev._value = None
+        self.env.schedule(ev, priority, max(0.0, t - self.env.now))
+        return ev
+
+    def jam_array(self, i: int) -> np.ndarray:
+        if self.cfg.sharing.mode == "oracle":
+            pts = [(self.points[k].x, self.points[k].y) for k in self.oracle]
+            base = np.asarray(self.sc.known_jams, dtype=float).reshape(-1, 2)
+            return np.vstack([base, np.asarray(pts, float).reshape(-1, 2)])
+        return self.known_xy[i]
+
+    def n_known(self, i: int) -> int:
+        extra = len(self.oracle) if self.cfg.sharing.mode == "oracle" else len(self.known[i])
+        return len(self.sc.known_jams) + extra
+
+    # ------------------------------------------------------------ knowledge
+    def learn(self, i: int, pid: int, t: float, peer: int, hops: int) -> bool:
+        """Agent i learns jam point pid at time t from ``peer`` after ``hops`` hops."""
+        if pid in self.known_hops[i]:
+            return False
+        self.known[i].append(pid)
+        self.known_hops[i][pid] = hops
+        p = self.points[pid]
+        self.known_xy[i] = np.vstack([self.known_xy[i], [[p.x, p.y]]])
+        q = self.motion.position(i, t)
+        self.rec.event(t, i, "jam_learned", float(q[0]), float(q[1]), jam=(p.x, p.y), peer=peer, hops=hops,
+                       latency_s=t - p.t_detected)
+        return True
+
+    def promote(self, rows, t: float, cols=None) -> None:
+        """Move arrived beacons into the tables and learn the jam points they carried."""
+        rows = np.atleast_1d(np.asarray(rows))
+        r, c = self.tables.due(rows, t, cols)
+        if not len(r):
+            return
+        cnt = self.tables.p_cnt[r, c].copy()
+        t_rx = self.tables.p_rx[r, c].copy()
+        self.tables.move_pending(r, c)
+        if self.cfg.sharing.mode != "piggyback":
+            return
+        for k in np.nonzero(cnt > 0)[0]:
+            i, j = int(r[k]), int(c[k])
+            for pid in self.known[j][: cnt[k]]:
+                if pid not in self.known_hops[i]:
+                    self.learn(i, pid, float(t_rx[k]), j, self.known_hops[j][pid] + 1)
+
+    def table_view(self, i: int, t: float):
+        """Valid entries of agent i's table at t: (columns, positions (k, 2), jammed, ages)."""
+        tb = self.tables
+        age = t - tb.c_rx[i]
+        valid = age < self.cfg.receiver.entry_timeout_s
+        valid[i] = False
+        js = np.nonzero(valid)[0]
+        qh = np.stack([tb.c_x[i, js], tb.c_y[i, js]], -1)
+        if self.cfg.receiver.extrapolate:
+            dt = (t - tb.c_tx[i, js])[:, None]
+            qh = qh + np.stack([tb.c_vx[i, js], tb.c_vy[i, js]], -1) * dt
+        return js, qh, tb.c_jam[i, js], age[js]
+
+    # ------------------------------------------------------------ processes
+    def control(self, i: int):
+        cfg, sc = self.cfg, self.sc
+        mv = cfg.controller.movement
+        grad = cfg.controller.gradient
+        det = cfg.detection
+        p = sc.channel
+        repeat = (self.n - 1) if mv.repeat == "per_other_agent" else 1
+        for k in range(cfg.time.steps):
+            t = k * self.h
+            yield self.at(t, P_CONTROL)
+            self.promote(i, t)
+            q_i = self.motion.position(i, t)
+            js, qh, jam, _ = self.table_view(i, t)
+            d = q_i[None, :] - qh
+            r = np.hypot(d[:, 0], d[:, 1])
+            z = gradient(q_i[None], qh, rho_printed(r, p)[None], grad.gain, grad.direction)[0]
+            if t >= mv.start_s - 1e-9 * self.h:
+                m, s1, s2, s3 = movement(q_i[None], sc.destination, self.jam_array(i), sc.movement)
+                z = z + repeat * m[0]
+                self.fs[:, i] = s1[0], s2[0], s3[0]
+            else:
+                self.fs[:, i] = 0.0
+            if det.isolation_test == "a":
+                linked = len(js) > 0
+            else:
+                a = reception_probability(r, p) * np.where(jam, sc.a_factor, 1.0)
+                g = near_field(r, p) * np.where(jam, sc.g_factor, 1.0)
+                linked = bool((a * g >= p.p_t).any())
+            iso = det.enabled and self.had_neighbors[i] and not linked
+            self.had_neighbors[i] |= len(js) > 0
+            step = z * self.h
+            if iso:
+                self.detect(i, t, q_i)
+                taken = -det.reverse_factor * self.prev_step[i]
+            else:
+                taken = step
+                if self.in_isolation[i]:
+                    self.in_isolation[i] = False
+                    self.rec.event(t, i, "reconnected", float(q_i[0]), float(q_i[1]))
+                if self.unsent[i]:
+                    self.send_reports(i, t)
+            self.isolated[i] = iso
+            self.prev_step[i] = step
+            self.motion.hold(i, t, taken)
+            if np.hypot(*taken) / self.h > self.medium.speed_bound:
+                self.medium.rebuild(t)
+
+    def detect(self, i: int, t: float, q_i: np.ndarray) -> None:
+        x, y = float(q_i[0]), float(q_i[1])
+        self.rec.event(t, i, "isolated", x, y, jam=(x, y))
+        self.in_isolation[i] = True
+        known = self.jam_array(i)
+        if self.cfg.sharing.mode == "oracle":  # points detected at this instant count as known too
+            known = np.vstack([known, [[self.points[k].x, self.points[k].y] for k in self._oracle_pending]]) \
+                if self._oracle_pending else known
+        if len(known) and ((known[:, 0] == x) & (known[:, 1] == y)).any():
+            return
+        pid = len(self.points)
+        self.points.append(JamPoint(x, y, t, i))
+        self.rec.event(t, i, "jam_detected", x, y, jam=(x, y), hops=0)
+        mode = self.cfg.sharing.mode
+        if mode == "oracle":
+            self._oracle_pending.append(pid)
+            ev = self.at(t, P_COMMIT)
+            ev.callbacks.append(lambda _ev, pid=pid: self.commit(pid, t))
+        else:
+            self.known[i].append(pid)
+            self.known_hops[i][pid] = 0
+            self.known_xy[i] = np.vstack([self.known_xy[i], [[x, y]]])
+            if mode == "flood":
+                self.unsent[i].append(pid)
+
+    def commit(self, pid: int, t: float) -> None:
+        """Oracle sharing: the point joins the one global list at the end of the instant."""
+        self._oracle_pending.remove(pid)
+        self.oracle.append(pid)
+        p = self.points[pid]
+        q = self.motion.positions(t)
+        for i in range(self.n):
+            if i != p.detector:
+                self.rec.event(t, i, "jam_learned", float(q[i, 0]), float(q[i, 1]), jam=(p.x, p.y),
+                               peer=p.detector, latency_s=0.0)
+
+    def send_reports(self, i: int, t: float) -> None:
+        """Flood: once reconnected, report each own detection not reported yet."""
+        for pid in self.unsent[i]:
+            self.flood_seen[i].add(pid)
+            self.medium.transmit(i, t, "jam", report=(pid, 0, self.cfg.sharing.flood_ttl))
+        self.unsent[i] = []
+
+    def on_report(self, i: int, j: int, t: float, report) -> None:
+        """A flooded jam report from j arrives at i: learn it and relay it once."""
+        pid, hops, ttl = report
+        if pid in self.flood_seen[i]:
+            return
+        self.flood_seen[i].add(pid)
+        self.learn(i, pid, t, j, hops + 1)
+        if ttl > 1:
+            self.medium.transmit(i, t, "jam", report=(pid, hops + 1, ttl - 1))
+
+    def beacon(self, i: int):
+        period = self.cfg.beacon.period_s
+        phase = 0.0 if self.cfg.beacon.phase == "zero" else float(self._phases[i])
+        m = 0
+        t = phase
+        while t < self.end:
+            yield self.at(t, P_RADIO)
+            self.promote(i, t)
+            self.medium.transmit(i, t, "beacon")
+            m += 1
+            t = phase + m * period
+
+    def sampler(self):
+        every = self.cfg.output.sample_every_steps
+        steps = self.cfg.time.steps
+        ks = list(range(0, steps + 1, every))
+        if ks[-1] != steps:
+            ks.append(steps)
+        for k in ks:
+            t = k * self.h
+            yield self.at(t, P_SAMPLE)
+            self.sample(t)
+            self.t_reached = t
+            if self.rec.stop_requested or k == steps:
+                self.stop.succeed()
+                return
+
+    def sample(self, t: float) -> None:
+        n = self.n
+        self.promote(np.arange(n), t)
+        q = self.motion.positions(t)
+        n_table = np.zeros(n, dtype=np.int32)
+        phis, rs, ages = [], [], []
+        p = self.sc.channel
+        for i in range(n):
+            js, qh, jam, age = self.table_view(i, t)
+            n_table[i] = len(js)
+            if len(js):
+                r = np.hypot(q[i, 0] - qh[:, 0], q[i, 1] - qh[:, 1])
+                fa = np.where(jam, self.sc.a_factor, 1.0)
+                fg = np.where(jam, self.sc.g_factor, 1.0)
+                phis.append(link_quality(r, p) * fa * fg)
+                rs.append(r)
+                ages.append(age)
+        if phis:
+            phi_all, r_all = np.concatenate(phis), np.concatenate(rs)
+            jn, rn = float(phi_all.mean()), float(r_all.mean())
+            mean_age = float(np.concatenate(ages).mean())
+        else:
+            jn = rn = mean_age = float("nan")
+        perceived = dict(n_table=n_table, J_n_perceived=jn, r_n_perceived=rn,
+                         n_table_entries=int(n_table.sum()), mean_entry_age_s=mean_age)
+        known = np.array([self.n_known(i) for i in range(n)])
+        self.rec.sample(t, q, self.motion.disp / self.h, self.isolated.copy(), self.fs.copy(), known, perceived)
+
+    def topology(self):
+        period = self.cfg.medium.topology_period_s
+        k = 1
+        while k * period < self.end:
+            yield self.at(k * period, P_TOPOLOGY)
+            self.medium.rebuild(k * period)
+            k += 1
+
+    # ------------------------------------------------------------ run
+    def run(self) -> float:
+        env = self.env
+        self._phases = self.rng_phase.uniform(0.0, self.cfg.beacon.period_s, self.n)
+        self.medium.rebuild(0.0)
+        env.process(self.sampler())
+        env.process(self.topology())
+        for i in range(self.n):
+            env.process(self.beacon(i))
+        for i in range(self.n):
+            env.process(self.control(i))
+        env.run(until=self.stop)
+        return self.t_reached
+
+
+class Medium:
+    """Loss, jamming and delay of every packet; candidates from the candidate graph."""
+
+    def __init__(self, eng: DesEngine):
+        self.eng = eng
+        cfg = eng.cfg
+        self.md = cfg.medium
+        p = eng.sc.channel
+        if self.md.channel == "paper":
+            # a(r) >= p_min: farther receivers cannot matter
+            self.reach = p.r0_m * (-np.log(self.md.candidate_p_min) / p.beta) ** (1.0 / p.v)
+        elif self.md.channel == "ideal":
+            self.reach = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
+        else:
+            self.reach = self.md.unit_disk_range_m
+        self.cand: list[np.ndarray] = []
+        self.speed_bound = np.inf
+        self.counts = {"transmissions": 0, "candidates": 0, "delivered": 0, "admitted": 0,
+                       "candidates_in_range": 0, "delivered_in_range": 0}
+        self.log_mode = cfg.logging.packets
+        self.fraction = cfg.logging.packet_sample_fraction
+        self.p_t = p.p_t
+        self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
+
+    def rebuild(self, t: float) -> None:
+        """Candidate lists: every agent that can come within reach before the next rebuild.
+
+        Built with a margin of 2 x speed bound x topology period; an agent that
+        speeds up past the bound triggers an immediate rebuild (DesEngine.control).
+        """
+        eng = self.eng
+        q = eng.motion.positions(t)
+        vmax = float(eng.motion.speeds().max()) if eng.n else 0.0
+        self.speed_bound = max(2.0 * vmax, 1.0)
+        radius = self.reach + 2.0 * self.speed_bound * self.md.topology_period_s
+        tree = cKDTree(q)
+        lists = tree.query_ball_point(q, radius)
+        self.cand = [np.array(sorted(j for j in lst if j != i), dtype=np.int64) for i, lst in enumerate(lists)]
+
+    def candidate_graph(self):
+        """The candidate graph as networkx (for inspection and tests)."""
+        import networkx as nx
+
+        g = nx.Graph()
+        g.add_nodes_from(range(self.eng.n))
+        for i, js in enumerate(self.cand):
+            g.add_edges_from((i, int(j)) for j in js if j > i)
+        return g
+
+    def transmit(self, src: int, t: float, kind: str, report=None) -> None:
+        eng = self.eng
+        sc = eng.sc
+        md = self.md
+        seq = int(eng.seq[src])
+        eng.seq[src] += 1
+        self.counts["transmissions"] += 1
+        cand = self.cand[src]
+        if kind == "beacon" and eng.cfg.sharing.mode == "piggyback":
+            self._log_announcements(src, t)
+        if kind == "jam":
+            p_ = eng.points[report[0]]
+            qs = eng.motion.position(src, t)
+            eng.rec.event(t, src, "jam_sent", float(qs[0]), float(qs[1]), jam=(p_.x, p_.y), hops=report[1])
+        if not len(cand):
+            return
+        q_src = eng.motion.position(src, t)
+        q_c = eng.motion.positions(t, cand)
+        dx = q_c[:, 0] - q_src[0]
+        dy = q_c[:, 1] - q_src[1]
+        r = np.hypot(dx, dy)
+        areas = sc.areas_at(t)
+        a = reception_probability(r, sc.channel)
+        if areas:
+            touch = touch_any(areas, q_src[None, :], q_c)
+            inside = inside_any(areas, q_c) | bool(inside_any(areas, q_src))
+            factor = np.where(touch, sc.a_factor, 1.0)
+            factor[inside] = 0.0
+            jammed = touch | inside
+        else:
+            factor = np.ones(len(cand))
+            jammed = np.zeros(len(cand), bool)
+        lq = a * factor
+        if md.channel == "paper":
+            p = lq
+            delivered = eng.rng_channel.random(len(cand)) < p
+        elif md.channel == "ideal":
+            delivered = lq >= self.p_t
+            p = delivered.astype(float)
+        else:
+            p = np.where(r <= md.unit_disk_range_m, 1.0, 0.0) * factor
+            delivered = eng.rng_channel.random(len(cand)) < p
+        nd = int(delivered.sum())
+        delay = np.full(len(cand), np.nan)
+        if nd:
+            if md.channel == "ideal":
+                dl = np.zeros(nd)
+            else:
+                size = eng.cfg.beacon.size_bytes if kind == "beacon" else eng.cfg.sharing.report_bytes
+                dl = np.full(nd, md.latency_s + size * 8.0 / md.bit_rate_bps)
+                if md.propagation_delay:
+                    dl = dl + r[delivered] / SPEED_OF_LIGHT_MPS
+                if md.jitter == "uniform" and md.jitter_max_s > 0:
+                    dl = dl + eng.rng_delay.uniform(0.0, md.jitter_max_s, nd)
+            delay[delivered] = dl
+        if eng.cfg.receiver.admission == "threshold":
+            admitted = delivered & (lq >= self.p_t)
+        else:
+            admitted = delivered.copy()
+        in_range = r <= self.comm_range
+        c = self.counts
+        c["candidates"] += len(cand)
+        c["delivered"] += nd
+        c["admitted"] += int(admitted.sum())
+        c["candidates_in_range"] += int(in_range.sum())
+        c["delivered_in_range"] += int((delivered & in_range).sum())
+        self._log(t, src, cand, kind, seq, r, p, jammed, delivered, admitted, delay)
+        dsts = cand[admitted]
+        if not len(dsts):
+            return
+        t_rx = t + delay[admitted]
+        if kind == "beacon":
+            tb = eng.tables
+            eng.promote(dsts, t, cols=src)  # an older beacon on the same link must land first
+            v = eng.motion.disp[src] / eng.h
+            tb.p_rx[dsts, src] = t_rx
+            tb.p_tx[dsts, src] = t
+            tb.p_x[dsts, src] = q_src[0]
+            tb.p_y[dsts, src] = q_src[1]
+            tb.p_vx[dsts, src] = v[0]
+            tb.p_vy[dsts, src] = v[1]
+            tb.p_jam[dsts, src] = jammed[admitted]
+            tb.p_cnt[dsts, src] = len(eng.known[src]) if eng.cfg.sharing.mode == "piggyback" else 0
+        else:
+            for dst, tr in zip(dsts.tolist(), t_rx.tolist()):
+                ev = eng.at(tr, P_RADIO)
+                ev.callbacks.append(lambda _e, dst=dst, tr=tr: eng.on_report(dst, src, tr, report))
+
+    def _log_announcements(self, src: int, t: float) -> None:
+        eng = self.eng
+        k0 = int(eng.announced[src])
+        if k0 < len(eng.known[src]):
+            q = eng.motion.position(src, t)
+            for pid in eng.known[src][k0:]:
+                p_ = eng.points[pid]
+                eng.rec.event(t, src, "jam_sent", float(q[0]), float(q[1]), jam=(p_.x, p_.y),
+                              hops=eng.known_hops[src][pid])
+            eng.announced[src] = len(eng.known[src])
+
+    def _log(self, t, src, cand, kind, seq, r, p, jammed, delivered, admitted, delay) -> None:
+        if self.log_mode == "counters":
+            return
+        keep = slice(None)
+        if self.log_mode == "sampled":
+            keep = self.eng.rng_log.random(len(cand)) < self.fraction
+            if not keep.any():
+                return
+        m = len(cand) if isinstance(keep, slice) else int(keep.sum())
+        d = delay[keep]
+        t_rx = np.where(np.isnan(d), np.nan, t + d)
+        self.eng.rec.folder.tables["packets"].append(
+            t_tx_s=np.full(m, t), t_rx_s=t_rx, src=np.full(m, src, np.int32),
+            dst=cand[keep].astype(np.int32), kind=[kind] * m, seq=np.full(m, seq, np.int64),
+            distance_m=r[keep], p_receive=p[keep], jammed=jammed[keep], delivered=delivered[keep],
+            admitted=admitted[keep], delay_s=d,
+        )
+
+
+def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
+    """Run the co-simulation, recording into ``rec``; returns the simulated time reached (s).
+
+    The packet counters reach run.json through ``rec.engine`` (also when the
+    run fails or is interrupted).
+    """
+    eng = DesEngine(cfg, sc, rec)
+    rec.engine = eng
+    return eng.run()
