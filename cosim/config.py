@@ -10,6 +10,7 @@ allowed. docs/config.md is the reference of every key.
 from __future__ import annotations
 
 import difflib
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -59,7 +60,7 @@ class TimeConfig(_Section):
         k = self.duration_s / self.control_period_s
         if abs(k - round(k)) > 1e-9 * max(1.0, k):
             raise ValueError(
-                "time.duration_s must be a whole number of time.control_period_s "
+                "duration_s: must be a whole number of control periods "
                 f"({self.duration_s} / {self.control_period_s} = {k})"
             )
         return self
@@ -117,7 +118,7 @@ class MovementConfig(_Section):
     def _radii(self):
         if self.avoid_speed_mps > 0 and not self.avoid_inner_m < self.avoid_outer_m:
             raise ValueError(
-                "controller.movement.avoid_inner_m must be smaller than avoid_outer_m "
+                "avoid_inner_m: must be smaller than avoid_outer_m "
                 f"(got {self.avoid_inner_m} >= {self.avoid_outer_m})"
             )
         return self
@@ -136,7 +137,7 @@ class _AreaBase(_Section):
     @model_validator(mode="after")
     def _window(self):
         if self.active_s is not None and not self.active_s[1] > self.active_s[0]:
-            raise ValueError(f"active_s end must be after start (got {list(self.active_s)})")
+            raise ValueError(f"active_s: end must be after start (got {list(self.active_s)})")
         return self
 
 
@@ -148,7 +149,7 @@ class RectArea(_AreaBase):
     @model_validator(mode="after")
     def _non_degenerate(self):
         if not (self.max_m[0] > self.min_m[0] and self.max_m[1] > self.min_m[1]):
-            raise ValueError(f"rect max_m {self.max_m} must exceed min_m {self.min_m} in x and y")
+            raise ValueError(f"max_m: must exceed min_m in x and y (got min_m {list(self.min_m)}, max_m {list(self.max_m)})")
         return self
 
 
@@ -302,8 +303,8 @@ class RunConfig(_Section):
         worst = self.max_delay_s(100_000.0)
         if self.engine == "des" and worst >= self.beacon.period_s:
             raise ValueError(
-                f"medium delays (up to {worst:g} s: latency + airtime + jitter + propagation) must be "
-                f"shorter than beacon.period_s ({self.beacon.period_s:g} s)"
+                f"beacon.period_s: must be longer than the largest medium delay ({worst:g} s: latency + "
+                f"airtime + jitter + propagation), got {self.beacon.period_s:g} s"
             )
         return self
 
@@ -348,6 +349,11 @@ def _format_error(source: str, err: dict) -> str:
     msg = err.get("msg", "invalid")
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
+        # Model-level checks name their field relative to the model: "field: what is wrong".
+        m = re.match(r"^([A-Za-z_][\w.\[\]]*): (.*)$", msg, re.S)
+        if m:
+            key = m.group(1) if key == "(top level)" else f"{key}.{m.group(1)}"
+            msg = m.group(2)
     got = err.get("input")
     got_txt = "" if kind == "missing" or isinstance(got, dict) else f" (got {got!r})"
     return f"{source}: {key}: {msg}{got_txt}"

@@ -22,8 +22,9 @@ and it keeps the per-delivery cost to a few numpy element writes. Flooded jam
 reports, which must be relayed the moment they arrive, are SimPy events.
 
 Ordering of simultaneous events (SimPy orders by time, then priority, then
-insertion): topology rebuild, then samples, then transmissions and arrivals,
-then control ticks, then commits to the oracle jam list. So with an ideal
+insertion): topology rebuild, then transmissions and arrivals, then samples
+(so a sample shows the tables the controllers are about to use), then
+control ticks, then commits to the oracle jam list. So with an ideal
 channel and beacons at the control instants, every control tick at t sees
 the beacons sent at t, exactly as the lockstep engine's synchronous update
 sees the positions at t (docs/architecture.md, "time lines").
@@ -48,7 +49,7 @@ from .scenario import Scenario
 
 __all__ = ["run_des", "DesEngine"]
 
-P_TOPOLOGY, P_SAMPLE, P_RADIO, P_CONTROL, P_COMMIT = -2, -1, 0, 1, 2
+P_TOPOLOGY, P_RADIO, P_SAMPLE, P_CONTROL, P_COMMIT = -1, 0, 1, 2, 3
 
 
 @dataclass
@@ -330,7 +331,7 @@ class DesEngine:
         phase = 0.0 if self.cfg.beacon.phase == "zero" else float(self._phases[i])
         m = 0
         t = phase
-        while t < self.end:
+        while t <= self.end:  # a beacon at the end instant still reaches the final sample
             yield self.at(t, P_RADIO)
             self.promote(i, t)
             self.medium.transmit(i, t, "beacon")

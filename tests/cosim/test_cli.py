@@ -52,7 +52,7 @@ def test_default_run_folder_under_runs(tmp_path):
     "args,needle",
     [
         (["run", "nope.toml"], "nope.toml: no such file"),
-        (["run", FIG6, "--engine", "des"], "engine 'des'"),
+        (["run", FIG6, "--engine", "des", "--set", "beacon.period_s=0.000001"], "beacon.period_s"),
         (["run", FIG6, "--set", "controller.movement.turnn=1"], "did you mean 'turn'"),
         (["run", FIG6, "--seed", "abc"], "--seed"),
         (["run", FIG6, "--seed", "-4"], "--seed"),
