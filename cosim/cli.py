@@ -17,7 +17,7 @@ from pathlib import Path
 import click
 
 from . import __version__
-from .config import ConfigError, config_to_dict, load_config
+from .config import ConfigError, config_to_dict, config_warnings, load_config
 
 EXIT_USAGE = 2
 
@@ -73,6 +73,11 @@ def _prepare_out(out: str | None, cfg, overwrite: bool) -> Path:
     return path
 
 
+def _warn(source: str, cfg) -> None:
+    for w in config_warnings(cfg):
+        click.echo(f"cosim: warning: {source}: {w}", err=True)
+
+
 def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files closed, marked interrupted
     raise KeyboardInterrupt(f"signal {signum}")
 
@@ -105,8 +110,10 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     from .runner import run_experiment
 
     cfg = _load(config, overrides, seed, engine)
+    _warn(config, cfg)
     path = _prepare_out(out, cfg, overwrite)
-    old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # Explicit handlers: a run started in the background by a shell inherits SIGINT ignored.
+    old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         info = run_experiment(cfg, path)
     except KeyboardInterrupt:
@@ -118,7 +125,8 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         _fail(f"run failed: {type(exc).__name__}: {exc} (details in {path / 'run.json'})")
         sys.exit(1)
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     if info["engine"] == "des" and baseline:
         from .recorder import update_run_json
         from .runner import lockstep_baseline
@@ -167,6 +175,7 @@ def validate(config, overrides):
         for line in str(exc).splitlines():
             _fail(line)
         sys.exit(EXIT_USAGE)
+    _warn(config, cfg)
     click.echo(json.dumps(config_to_dict(cfg), indent=2))
 
 

@@ -499,3 +499,45 @@ def reference_markdown() -> str:
 
 if __name__ == "__main__":
     print(reference_markdown(), end="")
+
+
+def config_warnings(cfg: RunConfig) -> list[str]:
+    """Suspicious but legal set-ups, as one line each (not errors)."""
+    import numpy as np
+
+    from models.geometry import Disc, Polygon, Rect
+
+    out: list[str] = []
+    q = np.asarray(cfg.swarm.positions_m, dtype=float)
+    for k, a in enumerate(cfg.jamming.areas):
+        if a.active_s is not None and not (a.active_s[0] <= 0.0 < a.active_s[1]):
+            continue
+        if isinstance(a, RectArea):
+            shape = Rect(a.min_m[0], a.min_m[1], a.max_m[0], a.max_m[1])
+        elif isinstance(a, DiscArea):
+            shape = Disc(a.center_m[0], a.center_m[1], a.radius_m)
+        else:
+            shape = Polygon(tuple(tuple(v) for v in a.vertices_m))
+        for i in np.nonzero(shape.contains(q))[0]:
+            out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start")
+    i, j = np.triu_indices(len(q), 1)
+    for a, b in zip(i, j):
+        if np.all(q[a] == q[b]):
+            out.append(f"swarm.positions_m[{b}]: agents {a} and {b} start at the same point")
+    mv = cfg.controller.movement
+    repeat = (cfg.n_agents - 1) if mv.repeat == "per_other_agent" else 1
+    speed = mv.destination_speed_mps * repeat
+    moving_s = max(0.0, cfg.time.duration_s - mv.start_s)
+    dist = float(np.hypot(*(q.mean(axis=0) - np.asarray(cfg.destination.position_m))))
+    if dist > speed * moving_s + cfg.destination.square_side_m / 2:
+        out.append(
+            f"controller.movement.destination_speed_mps: the destination is {dist:.1f} m from the swarm's centroid, "
+            f"but at {speed:g} m/s for {moving_s:g} s the swarm covers at most {speed * moving_s:.1f} m; "
+            "it cannot arrive before time.duration_s"
+        )
+    if cfg.engine == "des" and cfg.receiver.entry_timeout_s <= cfg.beacon.period_s:
+        out.append(
+            f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is not longer than beacon.period_s "
+            f"({cfg.beacon.period_s:g} s): one lost beacon empties a table entry"
+        )
+    return out

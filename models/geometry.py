@@ -65,7 +65,7 @@ class Rect:
             flat = d == 0.0
             # A segment parallel to this slab is either within it for all t or never.
             ok &= ~flat | ((s >= lo) & (s <= hi))
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 ta = (lo - s) / d
                 tb = (hi - s) / d
             tmin = np.where(flat, -np.inf, np.minimum(ta, tb))

@@ -1,0 +1,138 @@
+"""A corpus of malformed configs and bad command lines: each exits 2 with one line naming the key.
+
+Every case runs the real CLI in a subprocess, as a user would.
+"""
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FIG6 = (ROOT / "experiments" / "paper" / "fig6.toml").read_text()
+GOOD = FIG6  # a valid config to break in one place at a time
+
+
+def replace(old: str, new: str) -> str:
+    assert old in GOOD, old
+    return GOOD.replace(old, new, 1)
+
+
+CONFIGS = {
+    # (file content, text the message must contain: the offending key)
+    "unknown top-level key": ("speed = 3\n" + GOOD, "unknown key 'speed'"),
+    "unknown key in a section, with a suggestion": (replace("gain = 0.5", "gian = 0.5"), "did you mean 'gain'"),
+    "unknown section": (GOOD + "\n[radio]\npower = 1\n", "'radio'"),
+    "string for a float": (replace("duration_s = 500.0", 'duration_s = "long"'), "time.duration_s"),
+    "negative period": (replace("control_period_s = 1.0", "control_period_s = -1.0"), "time.control_period_s"),
+    "zero period": (replace("control_period_s = 1.0", "control_period_s = 0.0"), "time.control_period_s"),
+    "nan": (replace("alpha = 1e-5", "alpha = nan"), "channel.alpha"),
+    "infinity": (replace("avoid_outer_m = 20.0", "avoid_outer_m = inf"), "controller.movement.avoid_outer_m"),
+    "probability above 1": (replace("reception_threshold = 0.94", "reception_threshold = 1.2"), "channel.reception_threshold"),
+    "factor above 1": (replace("a_factor = 0.5", "a_factor = 1.5"), "jamming.a_factor"),
+    "bad choice": (replace('update = "gauss_seidel"', 'update = "jacobi"'), "lockstep.update"),
+    "bad turn": (replace('turn = "clockwise"', 'turn = "left"'), "controller.movement.turn"),
+    "position with three numbers": (replace("[7, 0], [7, -20]", "[7, 0, 1], [7, -20]"), "swarm.positions_m[0]"),
+    "no agents": (replace("positions_m = [[7, 0], [7, -20], [0, -10], [35, -20], [58, 0], [52, 13], [52, -18]]",
+                          "positions_m = []"), "swarm.positions_m"),
+    "degenerate rectangle": (replace("max_m = [75, 75]", "max_m = [25, 75]"), "jamming.areas[0].max_m"),
+    "unknown area kind": (replace('kind = "rect"', 'kind = "blob"'), "jamming.areas[0]"),
+    "disc without radius": (replace('{ kind = "rect", min_m = [25, 25], max_m = [75, 75] }',
+                                    '{ kind = "disc", center_m = [50, 50] }'), "jamming.areas[0].radius_m"),
+    "not a whole number of steps": (replace("duration_s = 500.0", "duration_s = 500.5"), "time.duration_s"),
+    "inner radius beyond outer": (replace("avoid_inner_m = 0.0", "avoid_inner_m = 25.0"), "controller.movement.avoid_inner_m"),
+    "bad name": (replace('name = "fig6"', 'name = "fig 6/x"'), "name"),
+    "missing destination": (GOOD.replace("[destination]\nposition_m = [130, 100]\n", "[destination]\n"), "destination.position_m"),
+    "negative seed": (replace("seed = 0", "seed = -1"), "seed"),
+    "float seed": (replace("seed = 0", "seed = 1.5"), "seed"),
+    "not TOML": ("name = [\n", "not valid TOML"),
+    "empty file": ("", "file is empty"),
+    "binary file": (b"\x89PNG\r\n\x1a\n\x00\xff", "not a UTF-8"),
+}
+
+
+def cosim(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+
+
+def check(r, needle):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("cosim: warning:")]
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("cosim: error: ")
+    assert needle in lines[0], lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_corpus_is_large_enough():
+    assert len(CONFIGS) + len(COMMAND_LINES) >= 20
+
+
+@pytest.mark.parametrize("case", sorted(CONFIGS))
+def test_malformed_config(tmp_path, case):
+    content, needle = CONFIGS[case]
+    f = tmp_path / "bad.toml"
+    f.write_bytes(content if isinstance(content, bytes) else content.encode())
+    r = cosim("run", f, "--out", tmp_path / "out")
+    check(r, needle)
+    assert str(f) in r.stderr  # names the file
+    assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+COMMAND_LINES = {
+    "no such file": (["run", "missing.toml"], "missing.toml: no such file"),
+    "directory as config": (["run", "experiments"], "is a directory"),
+    "path through a file": (["run", "README.md/x.toml"], "README.md/x.toml"),
+    "set without =": (["run", "experiments/paper/fig6.toml", "--set", "seed"], "dotted.key=value"),
+    "set with empty key": (["run", "experiments/paper/fig6.toml", "--set", "=3"], "empty key"),
+    "set unknown key": (["run", "experiments/paper/fig6.toml", "--set", "time.duraton_s=3"], "did you mean 'duration_s'"),
+    "set wrong type": (["run", "experiments/paper/fig6.toml", "--set", "time.duration_s=[1,2]"], "time.duration_s"),
+    "set into a value": (["run", "experiments/paper/fig6.toml", "--set", "seed.x=1"], "not a section"),
+    "seed not a number": (["run", "experiments/paper/fig6.toml", "--seed", "x"], "--seed"),
+    "negative seed": (["run", "experiments/paper/fig6.toml", "--seed", "-1"], "--seed"),
+    "unknown engine": (["run", "experiments/paper/fig6.toml", "--engine", "ns3"], "--engine"),
+    "unknown option": (["run", "experiments/paper/fig6.toml", "--fast"], "--fast"),
+    "unknown command": (["simulate"], "simulate"),
+    "missing argument": (["run"], "CONFIG"),
+    "out is a file": (["run", "experiments/paper/fig6.toml", "--out", "README.md"], "--out README.md"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(COMMAND_LINES))
+def test_bad_command_line(case):
+    args, needle = COMMAND_LINES[case]
+    check(cosim(*args), needle)
+
+
+def test_out_folder_that_cannot_be_written(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = cosim("run", ROOT / "experiments/paper/fig6.toml", "--out", blocker / "sub")
+    check(r, "cannot write there")
+
+
+def test_out_folder_holding_a_run(tmp_path):
+    (tmp_path / "run.json").write_text("{}")
+    check(cosim("run", ROOT / "experiments/paper/fig6.toml", "--out", tmp_path), "--overwrite")
+
+
+def test_validate_lists_every_problem(tmp_path):
+    f = tmp_path / "two.toml"
+    f.write_text(replace("seed = 0", "seed = -1").replace("gain = 0.5", "gain = -2"))
+    r = cosim("validate", f)
+    assert r.returncode == 2
+    errs = [ln for ln in r.stderr.splitlines() if ln.startswith("cosim: error:")]
+    assert len(errs) == 2 and any("seed" in e for e in errs) and any("gradient.gain" in e for e in errs)
+
+
+def test_warnings_for_suspicious_set_ups(tmp_path):
+    f = tmp_path / "w.toml"
+    f.write_text(replace("[7, 0], [7, -20]", "[50, 50], [7, -20]").replace("duration_s = 500.0", "duration_s = 60.0"))
+    r = cosim("validate", f)
+    assert r.returncode == 0
+    warns = [ln for ln in r.stderr.splitlines() if ln.startswith("cosim: warning:")]
+    assert any("swarm.positions_m[0]" in w and "inside jamming.areas[0]" in w for w in warns)
+    assert any("cannot arrive before time.duration_s" in w for w in warns)
+    r = cosim("validate", ROOT / "experiments/paper/fig6.toml")
+    assert r.returncode == 0 and "warning" not in r.stderr

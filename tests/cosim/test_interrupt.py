@@ -1,0 +1,72 @@
+"""A real `cosim run` stopped by SIGINT or SIGTERM leaves readable files marked interrupted."""
+
+import json
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_mid_run(tmp_path, sig):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim.cli", "run", str(ROOT / "experiments/paper/fig6_cosim.toml"),
+         "--set", "time.duration_s=20000", "--set", "output.row_group_rows=2000", "--out", str(out), "--no-plot"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+    )
+    # wait until the run is under way (a first row group of agents written), then stop it
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        info = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+        if info.get("status") == "running" and (out / "agents.parquet").exists() and \
+                (out / "agents.parquet").stat().st_size > 4096:
+            break
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    reached = info["sim_time_s"]
+    assert 0 < reached < 20000
+    frames = {t: pd.read_parquet(out / f"{t}.parquet") for t in ("agents", "events", "metrics", "packets")}
+    assert frames["metrics"].t_s.max() == reached
+    assert len(frames["agents"]) == 7 * len(frames["metrics"])
+    assert len(frames["packets"]) > 0
+    assert info["rows"]["packets"] == len(frames["packets"])
+    assert info["packet_counts"]["candidates"] >= len(frames["packets"])
+
+
+def test_exception_inside_a_run_marks_failed_and_exits_nonzero(tmp_path):
+    out = tmp_path / "run"
+    code = (
+        "import sys, cosim.lockstep as l\n"
+        "n = {'k': 0}\n"
+        "real = l.gradient\n"
+        "def boom(*a, **k):\n"
+        "    n['k'] += 1\n"
+        "    if n['k'] > 700: raise FloatingPointError('injected in step 101')\n"
+        "    return real(*a, **k)\n"
+        "l.gradient = boom\n"
+        "from cosim.cli import main\n"
+        f"main(['run', {str(ROOT / 'experiments/paper/fig6.toml')!r}, '--out', {str(out)!r}, '--no-plot'])\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 1
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "run failed: FloatingPointError: injected in step 101" in err[0]
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "failed" and "injected in step 101" in info["error"]
+    m = pd.read_parquet(out / "metrics.parquet")
+    assert m.t_s.max() == 100.0 and info["sim_time_s"] == 100.0  # 100 steps of 7 calls, then the 701st fails
+    assert len(pd.read_parquet(out / "agents.parquet")) == 7 * 101

@@ -1,0 +1,79 @@
+"""Property tests (hypothesis) of the pure models."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from models.channel import ChannelParams, optimal_distance, rho_printed
+from models.controllers import MovementParams, f2, gradient, movement
+from models.geometry import Disc, Polygon, Rect
+
+P = ChannelParams()
+coord = st.floats(-100, 100, allow_nan=False, allow_infinity=False)
+point = st.tuples(coord, coord)
+
+
+def sampled_touch(area, p, q, n=4001):
+    """Brute force: does any of n points along the segment lie in the area?"""
+    t = np.linspace(0, 1, n)[:, None]
+    pts = np.asarray(p)[None, :] * (1 - t) + np.asarray(q)[None, :] * t
+    return bool(area.contains(pts).any())
+
+
+def area_strategy():
+    rect = st.builds(lambda x, y, w, h: Rect(x, y, x + w, y + h), coord, coord, st.floats(1, 60), st.floats(1, 60))
+    disc = st.builds(Disc, coord, coord, st.floats(1, 40))
+    poly = st.builds(lambda x, y, s: Polygon(((x, y), (x + s, y), (x + s / 2, y + s), (x - s / 3, y + s / 2))),
+                     coord, coord, st.floats(5, 60))
+    return st.one_of(rect, disc, poly)
+
+
+@settings(max_examples=300, deadline=None)
+@given(area_strategy(), point, point)
+def test_link_touches_area_agrees_with_point_sampler(area, p, q):
+    exact = bool(area.segments_touch(np.asarray(p), np.asarray(q)))
+    sampled = sampled_touch(area, p, q)
+    # sampling can only miss contact (a graze between samples), never invent it
+    if sampled:
+        assert exact
+    if exact and not sampled:
+        # then the contact is tiny: a slightly grown area is hit by the sampler
+        grow = 0.1
+        if isinstance(area, Rect):
+            big = Rect(area.xmin - grow, area.ymin - grow, area.xmax + grow, area.ymax + grow)
+        elif isinstance(area, Disc):
+            big = Disc(area.cx, area.cy, area.radius + grow)
+        else:
+            return  # polygon growth is not a simple offset; the sampler check above suffices
+        assert sampled_touch(big, p, q)
+
+
+@given(st.floats(0.01, 50), st.floats(0.0, 30), st.floats(0.05, 30))
+def test_f2_continuous_on_its_interval(a0, bf, width):
+    b0 = bf + width
+    d = np.linspace(bf, b0, 2001)
+    v = f2(d, a0, b0, bf)
+    assert np.all(np.abs(np.diff(v)) <= a0 * (d[1] - d[0]) / width * (1 + 1e-9) + 1e-12)
+    assert abs(v[0] - a0) < 1e-9 * max(1, a0) and abs(v[-1]) < 1e-9 * max(1, a0)
+
+
+@given(st.floats(0, 2 * np.pi), st.floats(0.1, 2.0))
+def test_gradient_zero_at_optimal_distance_any_direction(theta, gain):
+    rs = optimal_distance(P)
+    q = np.array([[0.0, 0.0], [rs * np.cos(theta), rs * np.sin(theta)]])
+    rho = rho_printed(np.array([[0.0, rs]]), P) * np.array([[0.0, 1.0]])
+    for direction in ("paper", "unit"):
+        assert np.abs(gradient(q[:1], q, rho, gain, direction)).max() < 1e-9
+
+
+@given(point, st.integers(2, 6), point)
+def test_controllers_finite_when_agents_coincide(p, n, dest):
+    q = np.repeat(np.asarray([p], float), n, axis=0)
+    r = np.zeros((n, n))
+    rho = rho_printed(r, P)
+    np.fill_diagonal(rho, 0.0)
+    for direction in ("paper", "unit"):
+        g = gradient(q, q, rho, 1.0, direction)
+        assert np.isfinite(g).all() and (g == 0).all()  # r = 0: the direction is defined as zero
+    m, *_ = movement(q, dest, [p], MovementParams(a_m=0.2, a_0=0.6, a_f=1.0))
+    assert np.isfinite(m).all()
