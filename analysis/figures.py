@@ -1,4 +1,16 @@
-"""Figures of one run (matplotlib, Agg): trajectories (paper Fig 6) and J_n/r_n (Fig 7)."""
+"""Figures of one run (matplotlib, Agg backend), written as PNGs into RUN/figures/.
+
+Each ``plot_*`` function returns (path, data): ``data`` is the DataFrame it
+drew, so tests can check that what is plotted equals what the logs say.
+
+- trajectories.png   paths, jamming areas, destination square, jam detections (paper Fig 6)
+- snapshots.png      formation at chosen times, links coloured by quality phi
+- metrics.png        J_n and r_n over time, true and as the agents perceive them (paper Fig 7)
+- delivery.png       delivered fraction against distance, model a(r), binomial bands (des)
+- jam_knowledge.png  when each agent learned each jam point, after how many hops (des)
+- connectivity.png   links, connected components, algebraic connectivity over time
+- run.gif            an animation of the run (``--animate``)
+"""
 
 from __future__ import annotations
 
@@ -10,16 +22,43 @@ matplotlib.use("Agg")
 import matplotlib.patches as mpatches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
+
+from models.channel import communication_range, reception_probability  # noqa: E402
+from models.links import link_state  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
+from .metrics import areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
 
-__all__ = ["plot_run", "plot_trajectories", "plot_metrics"]
+__all__ = [
+    "plot_run",
+    "plot_trajectories",
+    "plot_snapshots",
+    "plot_metrics",
+    "plot_delivery",
+    "plot_jam_knowledge",
+    "plot_connectivity",
+    "animate",
+]
+
+COLORS = plt.get_cmap("tab10").colors
 
 
-def _draw_areas(ax, cfg: dict) -> None:
+def _color(a: int):
+    return COLORS[int(a) % len(COLORS)]
+
+
+def _draw_areas(ax, cfg: dict, t: float | None = None) -> None:
     for k, a in enumerate(cfg.get("jamming", {}).get("areas", [])):
+        w = a.get("active_s")
+        on = w is None or t is None or (w[0] <= t < w[1])
         label = "jamming area" if k == 0 else None
-        style = dict(facecolor=(1, 0, 0, 0.18), edgecolor="red", lw=1.2, label=label)
+        if w is not None and t is None:
+            label = f"jamming area (on {w[0]:g}-{w[1]:g} s)"
+        style = dict(facecolor=(1, 0, 0, 0.18 if on else 0.04), edgecolor="red", lw=1.2, label=label,
+                     ls="-" if on else ":")
         if a["kind"] == "rect":
             (x0, y0), (x1, y1) = a["min_m"], a["max_m"]
             ax.add_patch(mpatches.Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
@@ -33,20 +72,32 @@ def _draw_areas(ax, cfg: dict) -> None:
         ax.plot(k[:, 0], k[:, 1], "x", color="darkred", ms=6, label="known jam points")
 
 
-def plot_trajectories(run: Run, out: Path) -> Path:
-    """Agents' paths with the jamming area, the destination square and jam detections."""
-    cfg = run.config
-    ag = run.agents
-    fig, ax = plt.subplots(figsize=(7, 6))
-    _draw_areas(ax, cfg)
+def _draw_destination(ax, cfg: dict) -> None:
     dest = cfg["destination"]["position_m"]
     s = cfg["destination"]["square_side_m"]
     ax.add_patch(mpatches.Rectangle((dest[0] - s / 2, dest[1] - s / 2), s, s, fill=False, lw=2,
                                     edgecolor="black", label="destination square"))
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_trajectories(run: Run, out: Path):
+    """Agents' paths with the jamming areas, the destination square and jam detections (paper Fig 6)."""
+    cfg = run.config
+    ag = run.agents.sort_values(["agent", "t_s"])
+    fig, ax = plt.subplots(figsize=(7, 6))
+    _draw_areas(ax, cfg)
+    _draw_destination(ax, cfg)
     for a, g in ag.groupby("agent"):
-        line, = ax.plot(g.x_m, g.y_m, lw=1.2, label=f"agent {a}")
-        ax.plot(g.x_m.iloc[0], g.y_m.iloc[0], "o", color=line.get_color(), ms=5)
-        ax.plot(g.x_m.iloc[-1], g.y_m.iloc[-1], "s", color=line.get_color(), ms=6)
+        ax.plot(g.x_m, g.y_m, lw=1.2, color=_color(a), label=f"agent {a}" if a < 10 else None)
+        ax.plot(g.x_m.iloc[0], g.y_m.iloc[0], "o", color=_color(a), ms=5)
+        ax.plot(g.x_m.iloc[-1], g.y_m.iloc[-1], "s", color=_color(a), ms=6)
+    det = pd.DataFrame()
     ev = run.tables.get("events")
     if ev is not None and len(ev):
         det = ev[ev.kind == "jam_detected"]
@@ -55,44 +106,233 @@ def plot_trajectories(run: Run, out: Path) -> Path:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{cfg.get('name', '')}: trajectories (o start, square end)")
+    ax.set_title(f"{cfg.get('name', '')} ({run.info.get('engine')}): trajectories, o start, square end")
     ax.legend(fontsize=7, loc="upper left", ncol=2)
     ax.grid(alpha=0.3)
-    path = out / "trajectories.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    return _save(fig, out / "trajectories.png"), ag[["t_s", "agent", "x_m", "y_m"]]
+
+
+def _links_at(run: Run, t: float):
+    """Positions and true links (with phi) at sample time t, from agents.parquet and the config."""
+    cfg = run.config
+    g = run.agents[run.agents.t_s == t].sort_values("agent")
+    q = g[["x_m", "y_m"]].to_numpy()
+    ls = link_state(q, q, np.arange(len(q)), channel_params(cfg), areas_at(cfg, t),
+                    cfg["jamming"]["a_factor"], cfg["jamming"]["g_factor"])
+    i, j = np.nonzero(np.triu(ls.neighbor, 1))
+    return q, pd.DataFrame({"t_s": t, "i": i, "j": j, "phi": ls.phi[i, j], "r_m": ls.r_m[i, j]})
+
+
+def default_times(run: Run, k: int = 4) -> list[float]:
+    ts = np.sort(run.agents.t_s.unique())
+    idx = np.linspace(0, len(ts) - 1, k).round().astype(int)
+    return [float(ts[i]) for i in idx]
+
+
+def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
+    """The formation at chosen sample times, each link drawn and coloured by its quality phi."""
+    cfg = run.config
+    ts_all = np.sort(run.agents.t_s.unique())
+    times = [float(ts_all[np.argmin(np.abs(ts_all - t))]) for t in (at or default_times(run))]
+    n = len(times)
+    cols = min(n, 3)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.3 * rows), squeeze=False)
+    p_t = cfg["channel"]["reception_threshold"]
+    norm = plt.Normalize(p_t, 1.0)
+    cmap = plt.get_cmap("viridis")
+    all_links = []
+    xs, ys = run.agents.x_m, run.agents.y_m
+    pad = 10
+    for ax, t in zip(axes.flat, times):
+        q, links = _links_at(run, t)
+        all_links.append(links)
+        _draw_areas(ax, cfg, t)
+        _draw_destination(ax, cfg)
+        if len(links):
+            segs = [[q[a], q[b]] for a, b in zip(links.i, links.j)]
+            ax.add_collection(LineCollection(segs, colors=cmap(norm(links.phi.to_numpy())), lw=1.6))
+        ax.scatter(q[:, 0], q[:, 1], c=[_color(a) for a in range(len(q))], s=28, zorder=3, edgecolors="black", lw=0.5)
+        ax.set_xlim(xs.min() - pad, xs.max() + pad)
+        ax.set_ylim(ys.min() - pad, ys.max() + pad)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:g} s, {len(links)} links")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=axes.ravel().tolist(), shrink=0.8, label="link quality phi (links have a >= P_T)")
+    axes.flat[0].legend(fontsize=7, loc="upper left")
+    fig.savefig(out / "snapshots.png", dpi=110)
     plt.close(fig)
-    return path
+    return out / "snapshots.png", pd.concat(all_links, ignore_index=True)
 
 
-def plot_metrics(run: Run, out: Path) -> Path:
-    """J_n and r_n over time (paper Fig 7), with the stop rule's first time marked."""
+def plot_metrics(run: Run, out: Path):
+    """J_n and r_n over time (paper Fig 7): true, and as the agents perceive them from their tables."""
     m = run.metrics
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
-    a1.plot(m.t_s, m.J_n, color="tab:blue", label="J_n (mean phi over neighbour pairs)")
-    a1.set_xlabel("t (s)")
-    a1.set_ylabel("J_n")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    a1.plot(m.t_s, m.J_n, color="tab:blue", lw=1.4, label="J_n, true positions")
+    a2.plot(m.t_s, m.r_n, color="tab:green", lw=1.4, label="r_n, true positions")
+    if run.info.get("engine") == "des":
+        a1.plot(m.t_s, m.J_n_perceived, color="tab:orange", lw=1.0, ls="--", label="J_n as perceived (tables)")
+        a2.plot(m.t_s, m.r_n_perceived, color="tab:red", lw=1.0, ls="--", label="r_n as perceived (tables)")
+    a1.set_ylabel("J_n (mean phi over neighbour pairs)")
+    a2.set_ylabel("r_n (m, mean distance over neighbour pairs)")
     a1.set_title("Average communication quality J_n")
-    a2.plot(m.t_s, m.r_n, color="tab:green", label="r_n (mean distance over neighbour pairs)")
-    a2.set_xlabel("t (s)")
-    a2.set_ylabel("r_n (m)")
     a2.set_title("Average neighbour distance r_n")
     t_stop = run.info.get("stop_rule_first_met_s")
     for ax in (a1, a2):
+        ax.set_xlabel("t (s)")
         if t_stop is not None:
-            ax.axvline(t_stop, color="gray", ls="--", lw=1, label=f"stop rule first met ({t_stop:g} s)")
+            ax.axvline(t_stop, color="gray", ls=":", lw=1, label=f"stop rule first met ({t_stop:g} s)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "metrics.png"
-    fig.savefig(path, dpi=120)
+    cols = ["t_s", "J_n", "r_n", "J_n_perceived", "r_n_perceived"]
+    return _save(fig, out / "metrics.png"), m[cols]
+
+
+def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
+    """Delivered fraction against distance, jammed and unjammed links apart, with the model curve."""
+    cfg = run.config
+    p = channel_params(cfg)
+    d = delivery_by_distance(run, bin_m)
+    fig, ax = plt.subplots(figsize=(7.5, 5.6))
+    r = np.linspace(0, max(d.distance_lo_m.max() + bin_m, 10), 400)
+    a = reception_probability(r, p)
+    af = cfg["jamming"]["a_factor"]
+    channel = cfg.get("medium", {}).get("channel", "paper")
+    ax.plot(r, a, color="black", lw=1.2, label="model a(r)" + ("" if channel == "paper" else f" (channel is {channel})"))
+    ax.plot(r, af * a, color="gray", lw=1.2, ls="--", label=f"model {af:g} a(r), jammed")
+    classes = (("unjammed", "tab:blue", "unjammed links"), ("jammed", "tab:red", "jammed links (ends outside)"),
+               ("inside", "tab:purple", "an end inside an area (model 0)"))
+    for cls, color, label in classes:
+        g = d[d.link == cls]
+        if len(g):
+            ax.errorbar(g.distance_mid_m, g.ratio, yerr=[g.ratio - g.ci_low, g.ci_high - g.ratio], fmt="o", ms=4,
+                        color=color, capsize=3, label=f"{label}: delivered fraction, 95% binomial interval")
+    ax.axvline(communication_range(p), color="green", ls=":", label=f"range R = {communication_range(p):.1f} m (a = P_T)")
+    ax.set_xlabel("distance at transmission (m)")
+    ax.set_ylabel("delivered fraction")
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_title(f"Packet delivery against distance ({int(d.n.sum())} transmission x receiver pairs, {bin_m:g} m bins)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
+    return _save(fig, out / "delivery.png"), d
+
+
+def plot_jam_knowledge(run: Run, out: Path):
+    """For each agent, when it detected or learned each jam point, and after how many hops."""
+    ev = run.events
+    det = ev[ev.kind == "jam_detected"].reset_index(drop=True)
+    learned = jam_learning(run)
+    key = {xy: k for k, xy in enumerate(zip(det.jam_x_m, det.jam_y_m))}
+    fig, ax = plt.subplots(figsize=(8, 4.6))
+    if len(learned):
+        pid = np.array([key.get(xy, -1) for xy in zip(learned.jam_x_m, learned.jam_y_m)])
+        hops = learned.hops.fillna(0).to_numpy()
+        top = int(max(1, hops.max()))
+        disc = plt.get_cmap("viridis", top + 1)
+        sc = ax.scatter(learned.t_learned_s, learned.agent, c=hops, cmap=disc, s=18, marker="o",
+                        label="learned (colour: hops)", vmin=-0.5, vmax=top + 0.5)
+        cb = fig.colorbar(sc, ax=ax, label="hops from the detector", ticks=range(top + 1))
+        cb.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        learned = learned.assign(point=pid)
+    if len(det):
+        ax.scatter(det.t_s, det.agent, marker="*", s=140, color="red", edgecolors="black", label="detected", zorder=3)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("agent")
+    n = len(run.config["swarm"]["positions_m"])
+    ax.set_yticks(range(n))
+    ax.set_title(f"Jam knowledge spreading: {len(det)} points detected, {len(learned)} learnings "
+                 f"({run.config.get('sharing', {}).get('mode', 'oracle')} sharing)")
+    ax.grid(alpha=0.3)
+    if len(det) or len(learned):
+        ax.legend(fontsize=8, loc="upper left")
+    else:
+        ax.text(0.5, 0.5, "no jam point detected in this run", transform=ax.transAxes, ha="center")
+    return _save(fig, out / "jam_knowledge.png"), learned
+
+
+def plot_connectivity(run: Run, out: Path):
+    """Links, connected components and algebraic connectivity of the true link graph over time."""
+    m = run.metrics
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    a1.plot(m.t_s, m.n_links, color="tab:blue", label="links (a >= P_T)")
+    if run.info.get("engine") == "des":
+        a1.plot(m.t_s, m.n_table_entries / 2, color="tab:orange", ls="--", lw=1, label="table entries / 2 (perceived)")
+    a1.set_ylabel("links")
+    a1b = a1.twinx()
+    a1b.step(m.t_s, m.n_components, color="tab:red", where="post", label="connected components")
+    a1b.set_ylabel("components", color="tab:red")
+    a1b.yaxis.set_major_locator(MaxNLocator(integer=True))
+    h1, l1 = a1.get_legend_handles_labels()
+    h2, l2 = a1b.get_legend_handles_labels()
+    a1.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower right")
+    a2.plot(m.t_s, m.algebraic_connectivity, color="tab:purple", label="algebraic connectivity")
+    a2.set_ylabel("lambda_2 of the Laplacian")
+    a2.set_xlabel("t (s)")
+    a2.legend(fontsize=8)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    a1.set_title("Connectivity of the true link graph")
+    return _save(fig, out / "connectivity.png"), m[["t_s", "n_links", "n_components", "algebraic_connectivity"]]
+
+
+def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
+    """An animated GIF of the run (subsampled to at most max_frames frames)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    cfg = run.config
+    ts = np.sort(run.agents.t_s.unique())
+    frames = ts[np.unique(np.linspace(0, len(ts) - 1, min(max_frames, len(ts))).round().astype(int))]
+    fig, ax = plt.subplots(figsize=(6, 5.2))
+    xs, ys = run.agents.x_m, run.agents.y_m
+    ax.set_xlim(xs.min() - 10, xs.max() + 10)
+    ax.set_ylim(ys.min() - 10, ys.max() + 10)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(alpha=0.3)
+    _draw_areas(ax, cfg)
+    _draw_destination(ax, cfg)
+    n = len(cfg["swarm"]["positions_m"])
+    dots = ax.scatter(np.zeros(n), np.zeros(n), c=[_color(a) for a in range(n)], s=30, zorder=3, edgecolors="black", lw=0.5)
+    lines = LineCollection([], colors="tab:gray", lw=1.0)
+    ax.add_collection(lines)
+    title = ax.set_title("")
+
+    def draw(t):
+        q, links = _links_at(run, float(t))
+        dots.set_offsets(q)
+        lines.set_segments([[q[a], q[b]] for a, b in zip(links.i, links.j)])
+        title.set_text(f"{cfg.get('name', '')}: t = {t:g} s, {len(links)} links")
+        return dots, lines, title
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    path = out / "run.gif"
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=80)
     plt.close(fig)
-    return path
+    return path, pd.DataFrame({"t_s": frames})
 
 
-def plot_run(run_dir: str | Path) -> list[Path]:
-    """Write the run's figures into RUN/figures/ and return their paths."""
+def plot_run(run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False) -> dict[str, Path]:
+    """Write every figure the run's files allow into RUN/figures/; returns name -> path."""
     run = load_run(run_dir)
     out = Path(run_dir) / "figures"
     out.mkdir(exist_ok=True)
-    return [plot_trajectories(run, out), plot_metrics(run, out)]
+    made = {
+        "trajectories": plot_trajectories(run, out)[0],
+        "snapshots": plot_snapshots(run, out, at)[0],
+        "metrics": plot_metrics(run, out)[0],
+        "connectivity": plot_connectivity(run, out)[0],
+    }
+    if "packets" in run.tables and len(run.packets):
+        made["delivery"] = plot_delivery(run, out)[0]
+    if run.info.get("engine") == "des" or (len(run.events) and (run.events.kind == "jam_detected").any()):
+        made["jam_knowledge"] = plot_jam_knowledge(run, out)[0]
+    if animate_gif:
+        made["animation"] = animate(run, out)[0]
+    return made

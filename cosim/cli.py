@@ -164,6 +164,52 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
                    f"jam detections {counts.get('jam_detected', 0) - b['jam_detections']:+d} ({b['jam_detections']} on lockstep)")
 
 
+def _run_dir(path: str) -> Path:
+    p = Path(path)
+    if not (p / "run.json").is_file():
+        raise UsageProblem(f"{p}: not a run folder (no run.json)")
+    return p
+
+
+def _times(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UsageProblem(f"--at {text!r}: expected comma-separated times in seconds, e.g. --at 0,50,200") from None
+    if not vals or any(v != v or v < 0 for v in vals):
+        raise UsageProblem(f"--at {text!r}: expected one or more times >= 0 in seconds")
+    return vals
+
+
+@cli.command()
+@click.argument("run_dir", metavar="RUN", type=str)
+@click.option("--at", "at", default=None, metavar="T1,T2,...", help="Times (s) of the snapshot panels.")
+@click.option("--animate", is_flag=True, help="Also write RUN/figures/run.gif.")
+def plot(run_dir, at, animate):
+    """Write the figures of RUN (a run folder) into RUN/figures/."""
+    from analysis.figures import plot_run
+
+    path = _run_dir(run_dir)
+    made = plot_run(path, at=_times(at), animate_gif=animate)
+    for p in made.values():
+        click.echo(str(p))
+
+
+@cli.command()
+@click.argument("runs", metavar="RUN_A RUN_B ...", nargs=-1, required=True)
+@click.option("--out", "out", default="compare.png", show_default=True, help="Overlay figure of J_n and r_n.")
+def compare(runs, out):
+    """Tabulate and overlay several runs (e.g. one scenario on lockstep and on des)."""
+    from analysis.compare import compare_runs
+
+    dirs = [_run_dir(r) for r in runs]
+    table, fig = compare_runs(dirs, Path(out))
+    click.echo(table)
+    click.echo(f"overlay: {fig}")
+
+
 @cli.command()
 @click.argument("config", type=str)
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (dotted), repeatable.")

@@ -484,7 +484,7 @@ class Medium:
             jammed = touch | inside
         else:
             factor = np.ones(len(cand))
-            jammed = np.zeros(len(cand), bool)
+            jammed = inside = np.zeros(len(cand), bool)
         lq = a * factor
         if md.channel == "paper":
             p = lq
@@ -519,7 +519,7 @@ class Medium:
         c["admitted"] += int(admitted.sum())
         c["candidates_in_range"] += int(in_range.sum())
         c["delivered_in_range"] += int((delivered & in_range).sum())
-        self._log(t, src, cand, kind, seq, r, p, jammed, delivered, admitted, delay)
+        self._log(t, src, cand, kind, seq, r, p, jammed, inside, delivered, admitted, delay)
         dsts = cand[admitted]
         if not len(dsts):
             return
@@ -552,7 +552,7 @@ class Medium:
                               hops=eng.known_hops[src][pid])
             eng.announced[src] = len(eng.known[src])
 
-    def _log(self, t, src, cand, kind, seq, r, p, jammed, delivered, admitted, delay) -> None:
+    def _log(self, t, src, cand, kind, seq, r, p, jammed, inside, delivered, admitted, delay) -> None:
         if self.log_mode == "counters":
             return
         keep = slice(None)
@@ -566,7 +566,7 @@ class Medium:
         self.eng.rec.folder.tables["packets"].append(
             t_tx_s=np.full(m, t), t_rx_s=t_rx, src=np.full(m, src, np.int32),
             dst=cand[keep].astype(np.int32), kind=[kind] * m, seq=np.full(m, seq, np.int64),
-            distance_m=r[keep], p_receive=p[keep], jammed=jammed[keep], delivered=delivered[keep],
+            distance_m=r[keep], p_receive=p[keep], jammed=jammed[keep], inside=inside[keep], delivered=delivered[keep],
             admitted=admitted[keep], delay_s=d,
         )
 

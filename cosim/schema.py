@@ -85,6 +85,7 @@ PACKETS = pa.schema(
         _f("distance_m", pa.float64(), "m", "sender-receiver distance at transmission"),
         _f("p_receive", pa.float64(), "1", "reception probability used for the draw"),
         _f("jammed", pa.bool_(), "1", "the link touched a jamming area, or an end was inside one"),
+        _f("inside", pa.bool_(), "1", "the sender or the receiver was inside a jamming area (p = 0)"),
         _f("delivered", pa.bool_(), "1", "the Bernoulli draw succeeded"),
         _f("admitted", pa.bool_(), "1", "delivered and accepted by the receiver (link quality >= P_T by default)"),
         _f("delay_s", pa.float64(), "s", "t_rx_s - t_tx_s (delivered packets), else null", nullable=True),

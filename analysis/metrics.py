@@ -1,0 +1,140 @@
+"""Measures recomputed from a run's logs with ``models``: the check that metrics.parquet is right,
+and the per-link and per-agent views the engine does not write.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from models.channel import ChannelParams, communication_range, reception_probability
+from models.geometry import Disc, Polygon, Rect
+from models.links import link_state
+from models.metrics import centroid, graph_measures, jn_rn, min_pair_distance
+
+from .load import Run
+
+__all__ = [
+    "channel_params",
+    "areas_at",
+    "recompute_metrics",
+    "link_delivery",
+    "delivery_by_distance",
+    "jam_learning",
+    "summary",
+]
+
+
+def channel_params(cfg: dict) -> ChannelParams:
+    ch = cfg["channel"]
+    return ChannelParams(ch["alpha"], ch["delta"], ch["path_loss_exponent"], ch["reference_distance_m"],
+                         ch["reception_threshold"])
+
+
+def _area(a: dict):
+    if a["kind"] == "rect":
+        return Rect(a["min_m"][0], a["min_m"][1], a["max_m"][0], a["max_m"][1])
+    if a["kind"] == "disc":
+        return Disc(a["center_m"][0], a["center_m"][1], a["radius_m"])
+    return Polygon(tuple(tuple(v) for v in a["vertices_m"]))
+
+
+def areas_at(cfg: dict, t: float) -> tuple:
+    """The jamming areas of a config that are on at time t."""
+    out = []
+    for a in cfg.get("jamming", {}).get("areas", []):
+        w = a.get("active_s")
+        if w is None or w[0] <= t < w[1]:
+            out.append(_area(a))
+    return tuple(out)
+
+
+def recompute_metrics(run: Run) -> pd.DataFrame:
+    """metrics.parquet's true measures, recomputed from agents.parquet and the config."""
+    cfg = run.config
+    p = channel_params(cfg)
+    af, gf = cfg["jamming"]["a_factor"], cfg["jamming"]["g_factor"]
+    rows = []
+    for t, g in run.agents.groupby("t_s", sort=True):
+        q = g.sort_values("agent")[["x_m", "y_m"]].to_numpy()
+        ls = link_state(q, q, np.arange(len(q)), p, areas_at(cfg, t), af, gf)
+        jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
+        n_links, n_comp, ac = graph_measures(ls.neighbor)
+        c = centroid(q)
+        rows.append(dict(t_s=t, J_n=jn, r_n=rn, n_links=n_links, n_components=n_comp, algebraic_connectivity=ac,
+                         centroid_x_m=c[0], centroid_y_m=c[1], min_pair_distance_m=min_pair_distance(q)))
+    return pd.DataFrame(rows)
+
+
+def link_delivery(run: Run) -> pd.DataFrame:
+    """Per directed link: transmissions, deliveries, admissions, delivery ratio, mean distance."""
+    pk = run.packets
+    g = pk.groupby(["src", "dst"], observed=True)
+    out = g.agg(sent=("delivered", "size"), delivered=("delivered", "sum"), admitted=("admitted", "sum"),
+                jammed_fraction=("jammed", "mean"), mean_distance_m=("distance_m", "mean"),
+                mean_delay_s=("delay_s", "mean")).reset_index()
+    out["delivery_ratio"] = out.delivered / out.sent
+    return out
+
+
+LINK_CLASSES = ("unjammed", "jammed", "inside")
+
+
+def delivery_by_distance(run: Run, bin_m: float = 10.0, confidence: float = 0.95) -> pd.DataFrame:
+    """Delivered fraction per distance bin and link class, with Clopper-Pearson bounds and the
+    paper model's mean probability in the bin.
+
+    Classes: ``unjammed`` (model a(r)), ``jammed`` (the link touches an area, both
+    ends outside: a(r) x a_factor), ``inside`` (an end inside an area: 0).
+    """
+    cfg = run.config
+    p = channel_params(cfg)
+    af = cfg["jamming"]["a_factor"]
+    pk = run.packets[["distance_m", "delivered", "jammed", "inside", "p_receive"]].copy()
+    pk["bin"] = (pk.distance_m // bin_m).astype(int)
+    pk["link"] = np.where(pk.inside, "inside", np.where(pk.jammed, "jammed", "unjammed"))
+    factor = {"unjammed": 1.0, "jammed": af, "inside": 0.0}
+    rows = []
+    for (cls, b), g in pk.groupby(["link", "bin"], sort=True):
+        n, k = len(g), int(g.delivered.sum())
+        ci = stats.binomtest(k, n).proportion_ci(confidence, method="exact")
+        model = reception_probability(g.distance_m.to_numpy(), p) * factor[cls]
+        rows.append(dict(link=cls, distance_lo_m=b * bin_m, distance_mid_m=(b + 0.5) * bin_m,
+                         n=n, delivered=k, ratio=k / n, ci_low=ci.low, ci_high=ci.high,
+                         model_mean=float(model.mean()), p_receive_mean=float(g.p_receive.mean())))
+    return pd.DataFrame(rows)
+
+
+def jam_learning(run: Run) -> pd.DataFrame:
+    """Per agent and jam point: when it was learned, from whom, after how many hops and how long."""
+    ev = run.events
+    det = ev[ev.kind == "jam_detected"][["t_s", "agent", "jam_x_m", "jam_y_m"]]
+    det = det.rename(columns={"t_s": "t_detected_s", "agent": "detector"})
+    le = ev[ev.kind == "jam_learned"][["t_s", "agent", "jam_x_m", "jam_y_m", "peer", "hops", "latency_s"]]
+    le = le.rename(columns={"t_s": "t_learned_s"})
+    return le.merge(det, on=["jam_x_m", "jam_y_m"], how="left").sort_values(["t_learned_s", "agent"]).reset_index(drop=True)
+
+
+def summary(run: Run) -> dict:
+    """The numbers `cosim compare` tabulates for one run."""
+    m = run.metrics
+    ev = run.tables.get("events", pd.DataFrame(columns=["kind"]))
+    pc = run.info.get("packet_counts") or {}
+    learned = ev[ev.kind == "jam_learned"] if len(ev) else ev
+    cfg = run.config
+    return {
+        "run": str(run.path),
+        "engine": run.info.get("engine"),
+        "seed": run.info.get("seed"),
+        "status": run.info.get("status"),
+        "stop_rule_s": run.info.get("stop_rule_first_met_s"),
+        "detections": int((ev.kind == "jam_detected").sum()) if len(ev) else 0,
+        "min_J_n": float(np.nanmin(m.J_n)) if len(m) and m.J_n.notna().any() else float("nan"),
+        "final_J_n": float(m.J_n.iloc[-1]) if len(m) else float("nan"),
+        "final_r_n_m": float(m.r_n.iloc[-1]) if len(m) else float("nan"),
+        "delivery_ratio": (pc["delivered_in_range"] / pc["candidates_in_range"]) if pc.get("candidates_in_range") else float("nan"),
+        "packets_sent": int(pc.get("transmissions", 0)),
+        "jam_latency_mean_s": float(learned.latency_s.mean()) if len(learned) else float("nan"),
+        "range_m": communication_range(channel_params(cfg)) if cfg else float("nan"),
+    }

@@ -1,0 +1,159 @@
+"""Loaders, recomputed metrics, figures, and the plot/compare commands."""
+
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+from analysis.figures import (
+    animate,
+    plot_connectivity,
+    plot_delivery,
+    plot_jam_knowledge,
+    plot_metrics,
+    plot_run,
+    plot_snapshots,
+    plot_trajectories,
+)
+from analysis.load import find_runs, load_run, load_runs
+from analysis.metrics import delivery_by_distance, jam_learning, link_delivery, recompute_metrics
+from cosim.config import load_config
+from cosim.runner import run_experiment
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FIG6C = ROOT / "experiments/paper/fig6_cosim.toml"
+FIG6 = ROOT / "experiments/paper/fig6.toml"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A short co-simulated Fig 6 (with detections) for two seeds, and lockstep Fig 6."""
+    root = tmp_path_factory.mktemp("runs")
+    out = {}
+    for seed in (1, 2):
+        out[f"des{seed}"] = root / f"des-seed{seed}"
+        run_experiment(load_config(FIG6C, ["time.duration_s=120", f"seed={seed}"]), out[f"des{seed}"])
+    out["ls"] = root / "ls"
+    run_experiment(load_config(FIG6, ["time.duration_s=120"]), out["ls"])
+    out["root"] = root
+    return out
+
+
+def test_load_run_typed_and_partial(runs, tmp_path):
+    run = load_run(runs["des1"])
+    assert set(run.tables) == {"agents", "events", "metrics", "packets"}
+    assert isinstance(run.events.kind.dtype, pd.CategoricalDtype)
+    assert run.agents.t_s.dtype == np.float64 and run.agents.agent.dtype == np.int32
+    assert run.config["name"] == "fig6_cosim"
+    ls = load_run(runs["ls"])
+    assert "packets" not in ls.tables
+    with pytest.raises(AttributeError, match="no packets.parquet"):
+        ls.packets
+    with pytest.raises(FileNotFoundError):
+        load_run(tmp_path)
+
+
+def test_load_many_runs_with_filters(runs):
+    assert len(find_runs(runs["root"])) == 3
+    m = load_runs(runs["root"], "metrics", params=["seed", "engine"])
+    assert set(m.engine) == {"des", "lockstep"} and len(m) == 3 * 121
+    only = load_runs(runs["root"], "metrics", where={"engine": "des", "seed": 2}, t_min=10, t_max=20)
+    assert set(only.run) == {str(runs["des2"])} and only.t_s.between(10, 20).all() and len(only) == 11
+    pk = load_runs(runs["root"], "packets", agents=[3], columns=["t_tx_s", "src", "delivered"], t_max=5.0)
+    assert set(pk.src) == {3} and pk.t_tx_s.max() <= 5.0 and list(pk.columns[:3]) == ["t_tx_s", "src", "delivered"]
+    assert load_runs(runs["root"], "metrics", where={"seed": 99}).empty
+
+
+@pytest.mark.parametrize("name", ["des1", "ls"])
+def test_recomputed_metrics_equal_the_file(runs, name):
+    run = load_run(runs[name])
+    re = recompute_metrics(run)
+    m = run.metrics
+    for c in re.columns:
+        np.testing.assert_allclose(re[c].to_numpy(float), m[c].to_numpy(float), rtol=0, atol=1e-12, err_msg=c)
+
+
+def test_link_and_distance_delivery(runs):
+    run = load_run(runs["des1"])
+    ld = link_delivery(run)
+    assert ld.sent.sum() == len(run.packets)
+    assert ((ld.delivery_ratio >= 0) & (ld.delivery_ratio <= 1)).all()
+    d = delivery_by_distance(run)
+    assert d.n.sum() == len(run.packets)
+    assert (d.ci_low <= d.ratio).all() and (d.ratio <= d.ci_high).all()
+    unj = d[d.link == "unjammed"]
+    np.testing.assert_allclose(unj.model_mean, unj.p_receive_mean, rtol=1e-12)
+    assert (d[d.link == "inside"].delivered == 0).all()
+
+
+def test_jam_learning_table(runs):
+    run = load_run(runs["des1"])
+    jl = jam_learning(run)
+    assert len(jl) == (run.events.kind == "jam_learned").sum() > 0
+    assert (jl.t_learned_s >= jl.t_detected_s).all()
+    np.testing.assert_allclose(jl.latency_s, jl.t_learned_s - jl.t_detected_s, atol=1e-9)
+    assert (jl.hops >= 1).all()
+
+
+def is_image(path: pathlib.Path, min_bytes=15_000, min_px=(400, 250)):
+    data = path.read_bytes()
+    assert len(data) >= min_bytes, (path, len(data))
+    with Image.open(path) as im:
+        assert im.size[0] >= min_px[0] and im.size[1] >= min_px[1], im.size
+        return im.format
+
+
+def test_every_figure_is_a_real_image(runs, tmp_path):
+    run = load_run(runs["des1"])
+    for fn in (plot_trajectories, plot_metrics, plot_delivery, plot_jam_knowledge, plot_connectivity):
+        path, data = fn(run, tmp_path)
+        assert is_image(path) == "PNG"
+        assert len(data) > 0
+    path, links = plot_snapshots(run, tmp_path, at=[0, 30, 60, 119])
+    assert is_image(path) == "PNG" and set(links.t_s) == {0.0, 30.0, 60.0, 119.0}
+    path, frames = animate(run, tmp_path, max_frames=20)
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.n_frames == len(frames) == 20
+
+
+def test_plotted_series_equal_recomputed_metrics(runs, tmp_path):
+    run = load_run(runs["des1"])
+    _, plotted = plot_metrics(run, tmp_path)
+    re = recompute_metrics(run)
+    np.testing.assert_allclose(plotted.J_n, re.J_n, atol=1e-12)
+    np.testing.assert_allclose(plotted.r_n, re.r_n, atol=1e-12)
+    _, conn = plot_connectivity(run, tmp_path)
+    assert (conn.n_links.to_numpy() == re.n_links.to_numpy()).all()
+    _, links = plot_snapshots(run, tmp_path, at=[60])
+    assert len(links) == re.set_index("t_s").loc[60.0, "n_links"]
+
+
+def test_plot_run_writes_all(runs):
+    made = plot_run(runs["des2"], at=[0, 60], animate_gif=True)
+    assert set(made) == {"trajectories", "snapshots", "metrics", "connectivity", "delivery", "jam_knowledge", "animation"}
+    assert all(p.parent == runs["des2"] / "figures" and p.exists() for p in made.values())
+
+
+def cosim(*args):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_cli_plot_and_compare(runs, tmp_path):
+    r = cosim("plot", runs["ls"], "--at", "0,50,100")
+    assert r.returncode == 0, r.stderr
+    assert (runs["ls"] / "figures" / "snapshots.png").exists()
+    out = tmp_path / "cmp.png"
+    r = cosim("compare", runs["ls"], runs["des1"], "--out", out)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert "stop rule (s)" in lines[0] and "delivery ratio" in lines[0] and "jam learning latency (s)" in lines[0]
+    assert lines[1].lstrip().startswith("fig6 [lockstep]") and lines[2].lstrip().startswith("fig6_cosim [des]")
+    assert is_image(out) == "PNG"
+    r = cosim("plot", tmp_path)
+    assert r.returncode == 2 and "not a run folder" in r.stderr
+    r = cosim("plot", runs["ls"], "--at", "soon")
+    assert r.returncode == 2 and "--at" in r.stderr
