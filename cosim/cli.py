@@ -167,7 +167,7 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
 def _run_dir(path: str) -> Path:
     p = Path(path)
     if not (p / "run.json").is_file():
-        raise UsageProblem(f"{p}: not a run folder (no run.json)")
+        raise UsageProblem(f"{p}: not a run folder (no run.json) nor a sweep folder (no sweep.json)")
     return p
 
 
@@ -188,9 +188,15 @@ def _times(text: str | None) -> list[float] | None:
 @click.option("--at", "at", default=None, metavar="T1,T2,...", help="Times (s) of the snapshot panels.")
 @click.option("--animate", is_flag=True, help="Also write RUN/figures/run.gif.")
 def plot(run_dir, at, animate):
-    """Write the figures of RUN (a run folder) into RUN/figures/."""
+    """Write the figures of RUN (a run folder, or a sweep folder) into RUN/figures/."""
     from analysis.figures import plot_run
+    from analysis.sweep import is_sweep, plot_sweep
 
+    if is_sweep(run_dir):
+        png, table = plot_sweep(run_dir)
+        click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+        click.echo(str(png))
+        return
     path = _run_dir(run_dir)
     made = plot_run(path, at=_times(at), animate_gif=animate)
     for p in made.values():
@@ -208,6 +214,45 @@ def compare(runs, out):
     table, fig = compare_runs(dirs, Path(out))
     click.echo(table)
     click.echo(f"overlay: {fig}")
+
+
+@cli.command()
+@click.argument("sweep_file", metavar="SWEEP", type=str)
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Local worker processes (default: all cores).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run on an existing Dask scheduler (default: $DASK_SCHEDULER_ADDRESS, else an embedded local cluster).")
+@click.option("--resume", is_flag=True, help="Skip runs already complete; rerun failed or interrupted ones.")
+@click.option("--overwrite", is_flag=True, help="Delete a sweep already in --out and start over.")
+@click.option("--out", "out", default=None, help="Sweep folder (default runs/sweeps/<name>).")
+@click.option("--quiet", is_flag=True, help="No progress bar; print only the sweep folder.")
+def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet):
+    """Run every grid point x seed of SWEEP (a TOML sweep file)."""
+    from .sweep import load_sweep, run_sweep
+
+    if workers and scheduler:
+        raise UsageProblem("--workers and --scheduler exclude each other (a cluster has its own workers)")
+    sw, _, _ = load_sweep(sweep_file)
+    folder = Path(out) if out else Path("runs") / "sweeps" / sw.name
+    old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        df = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler, resume=resume,
+                       overwrite=overwrite, quiet=quiet)
+    except KeyboardInterrupt:
+        click.echo(str(folder))
+        _fail(f"sweep interrupted; finished runs are in {folder / 'summary.parquet'} (resume with --resume)")
+        sys.exit(130)
+    except OSError as exc:
+        raise UsageProblem(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    click.echo(str(folder))
+    if quiet:
+        return
+    ok = int((df.status == "complete").sum())
+    click.echo(f"  {len(df)} runs: {ok} complete, {len(df) - ok} failed; summary in {folder / 'summary.parquet'}")
+    for _, r in df[df.status != "complete"].iterrows():
+        click.echo(f"  failed {r['run']}: {r['error']}")
 
 
 @cli.command()

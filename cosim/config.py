@@ -146,6 +146,23 @@ class RectArea(_AreaBase):
     min_m: Point = Field(..., description="lower-left corner (m)")
     max_m: Point = Field(..., description="upper-right corner (m)")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _from_centre_and_size(cls, data):
+        # center_m + size_m is accepted as another way to give min_m / max_m
+        if isinstance(data, dict) and ("center_m" in data or "size_m" in data):
+            d = dict(data)
+            c, s = d.pop("center_m", None), d.pop("size_m", None)
+            if c is None or s is None or "min_m" in d or "max_m" in d:
+                raise ValueError("center_m: give center_m and size_m together, or min_m and max_m")
+            try:
+                d["min_m"] = [c[0] - s[0] / 2, c[1] - s[1] / 2]
+                d["max_m"] = [c[0] + s[0] / 2, c[1] + s[1] / 2]
+            except (TypeError, IndexError, KeyError):
+                raise ValueError("center_m: center_m and size_m must be [x, y] pairs of numbers") from None
+            return d
+        return data
+
     @model_validator(mode="after")
     def _non_degenerate(self):
         if not (self.max_m[0] > self.min_m[0] and self.max_m[1] > self.min_m[1]):
@@ -388,17 +405,33 @@ def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> 
         key = key.strip()
         if not key or any(not p for p in key.split(".")):
             raise ConfigError(f"{source}: '{item}' has an empty key; expected dotted.key=value")
-        node = out
-        parts = key.split(".")
-        for part in parts[:-1]:
-            nxt = node.get(part)
-            if nxt is None:
-                nxt = node[part] = {}
-            if not isinstance(nxt, dict):
-                raise ConfigError(f"{source}: '{key}': '{part}' is a value, not a section")
-            node = nxt
-        node[parts[-1]] = _parse_value(text.strip())
+        set_dotted(out, key, _parse_value(text.strip()), source)
     return out
+
+
+def set_dotted(data: dict, key: str, value: Any, source: str = "--set") -> None:
+    """Set ``data[a][b]...`` for key "a.b...", creating sections; an integer part indexes a list
+    ("jamming.areas.0.radius_m")."""
+    node: Any = data
+    parts = key.split(".")
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise ConfigError(f"{source}: '{key}': '{part}' is not an index of a list of {len(node)}")
+            if last:
+                node[int(part)] = value
+                return
+            node = node[int(part)]
+            continue
+        if not isinstance(node, dict):
+            raise ConfigError(f"{source}: '{key}': '{parts[depth - 1]}' is a value, not a section")
+        if last:
+            node[part] = value
+            return
+        if node.get(part) is None:
+            node[part] = {}
+        node = node[part]
 
 
 def read_toml(path: str | Path) -> dict:
@@ -474,11 +507,13 @@ def reference_markdown() -> str:
         "",
         "## Jamming areas",
         "",
-        "Each entry of `jamming.areas` is a table with `kind` and its geometry (metres, closed sets):",
+        "Each entry of `jamming.areas` is a table with `kind`, its geometry (metres, closed sets) and "
+        "optionally `active_s = [start, end]` (the jammer is on for start <= t < end). "
+        "`--set` reaches into lists by index: `--set jamming.areas.0.radius_m=30`.",
         "",
         "| kind | keys |",
         "|---|---|",
-        "| `rect` | `min_m = [x, y]`, `max_m = [x, y]` (max > min in x and y) |",
+        "| `rect` | `min_m = [x, y]`, `max_m = [x, y]` (max > min in x and y), or `center_m` and `size_m` |",
         "| `disc` | `center_m = [x, y]`, `radius_m > 0` |",
         "| `polygon` | `vertices_m = [[x, y], ...]` (3 or more, in order) |",
         "",

@@ -1,0 +1,105 @@
+"""A sweep folder in pandas: per-grid-point statistics with confidence intervals, and their plot."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy import stats  # noqa: E402
+
+__all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep"]
+
+
+def is_sweep(path: str | Path) -> bool:
+    return (Path(path) / "sweep.json").is_file()
+
+
+def load_sweep_summary(path: str | Path) -> tuple[dict, pd.DataFrame]:
+    """(sweep.json, summary.parquet) of a sweep folder."""
+    p = Path(path)
+    return json.loads((p / "sweep.json").read_text()), pd.read_parquet(p / "summary.parquet")
+
+
+def grid_keys(meta: dict) -> list[str]:
+    return list(meta.get("grid", {}))
+
+
+def _mean_ci(x: pd.Series, confidence: float) -> tuple[float, float, float]:
+    x = x.dropna().astype(float)
+    if len(x) == 0:
+        return (np.nan, np.nan, np.nan)
+    m = float(x.mean())
+    if len(x) < 2:
+        return (m, np.nan, np.nan)
+    lo, hi = stats.t.interval(confidence, len(x) - 1, loc=m, scale=stats.sem(x)) if x.std() > 0 else (m, m)
+    return (m, float(lo), float(hi))
+
+
+def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.DataFrame:
+    """Per grid point: runs, success rate (stop rule met) with a Clopper-Pearson interval, time to the
+    destination over the successful runs with a t interval, detections and delivery ratio means."""
+    rows = []
+    groups = df.groupby(by, dropna=False, sort=True) if by else [((), df)]
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        done = g[g.status == "complete"]
+        n, k = len(done), int(done.reached.sum())
+        if n:
+            ci = stats.binomtest(k, n).proportion_ci(confidence, method="exact")
+            rate, lo, hi = k / n, ci.low, ci.high
+        else:
+            rate = lo = hi = np.nan
+        t_m, t_lo, t_hi = _mean_ci(done.loc[done.reached, "stop_rule_s"], confidence)
+        d_m, d_lo, d_hi = _mean_ci(done.detections, confidence)
+        r_m, _, _ = _mean_ci(done.delivery_ratio, confidence)
+        rows.append({**dict(zip(by, key)), "runs": len(g), "failed": int((g.status != "complete").sum()),
+                     "success_rate": rate, "success_low": lo, "success_high": hi,
+                     "time_to_destination_s": t_m, "time_low_s": t_lo, "time_high_s": t_hi,
+                     "detections": d_m, "detections_low": d_lo, "detections_high": d_hi,
+                     "delivery_ratio": r_m})
+    return pd.DataFrame(rows)
+
+
+def plot_sweep(path: str | Path) -> tuple[Path, pd.DataFrame]:
+    """SWEEP/figures/sweep.png: success rate, time to destination and detections against the first
+    grid key, one line per combination of the other keys, with 95% intervals."""
+    meta, df = load_sweep_summary(path)
+    keys = grid_keys(meta)
+    table = summarise(df, keys)
+    out = Path(path) / "figures"
+    out.mkdir(exist_ok=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    x = keys[0] if keys else None
+    others = keys[1:]
+    series = table.groupby(others, sort=True) if others else [((), table)]
+    for key, g in series:
+        key = key if isinstance(key, tuple) else (key,)
+        label = ", ".join(f"{k}={v}" for k, v in zip(others, key)) or "all runs"
+        xs = g[x].to_numpy() if x else np.zeros(len(g))
+        for ax, col, lo, hi in ((axes[0], "success_rate", "success_low", "success_high"),
+                                (axes[1], "time_to_destination_s", "time_low_s", "time_high_s"),
+                                (axes[2], "detections", "detections_low", "detections_high")):
+            y = g[col].to_numpy(float)
+            err = np.vstack([y - g[lo].to_numpy(float), g[hi].to_numpy(float) - y])
+            ax.errorbar(xs, y, yerr=np.nan_to_num(err), marker="o", capsize=3, label=label)
+    names = ("stop rule met (fraction of runs)", "time to destination (s), runs that arrived",
+             "jam detections per run")
+    for ax, name in zip(axes, names):
+        ax.set_xlabel(x or "")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"sweep {meta.get('name')}: {len(df)} runs, mean and 95% interval per grid point "
+                 "(success: Clopper-Pearson; time, detections: t)")
+    fig.tight_layout()
+    path_png = out / "sweep.png"
+    fig.savefig(path_png, dpi=110)
+    plt.close(fig)
+    return path_png, table

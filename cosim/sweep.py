@@ -1,0 +1,334 @@
+"""Sweeps: a grid of dotted keys x seeds, run on a Dask cluster (embedded local one by default).
+
+A sweep file (TOML) names a base experiment, fixed overrides, a grid and a
+number of seeds per grid point:
+
+    name = "smoke"
+    base = "../paper/fig6_cosim.toml"      # relative to the sweep file
+    seed = 2024                            # the sweep seed
+    seeds = 2                              # runs per grid point
+    engine = "des"                         # optional
+    [set]                                  # applied to every run
+    "time.duration_s" = 30
+    [grid]                                 # crossed; lists or ranges
+    "beacon.period_s" = [0.2, 0.5]
+    "medium.latency_s" = { start = 0.0, stop = 0.02, num = 3 }
+
+Run seeds: replicate k of a grid point gets the first word of
+``SeedSequence([sweep seed, k, crc32(point as JSON)])``: independent streams,
+reproducible, and unchanged when other points are added to the grid.
+
+Each run writes its own folder ``OUT/key=value/.../seed=N/``; its summary row
+is also kept as ``row.json`` there, and ``OUT/summary.parquet`` (one row per
+run) is rewritten atomically as runs finish, so a stopped sweep keeps what
+it did. ``--resume`` skips runs whose row says complete and reruns the rest.
+
+Execution: Dask's concurrent.futures executor (``Client.get_executor``) on an
+embedded ``LocalCluster`` (worker processes, one thread each, loopback only)
+or on an existing scheduler (``--scheduler`` / ``DASK_SCHEDULER_ADDRESS``).
+A run that raises is recorded as ``failed`` with its error and the others go
+on; a run whose worker dies is rescheduled by Dask, and recorded as
+``failed`` after ``allowed-failures`` deaths.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+import zlib
+from dataclasses import dataclass
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from pydantic import Field, ValidationError
+
+from .config import ConfigError, _format_error, _Section, parse_config, read_toml, set_dotted
+
+__all__ = ["SweepFile", "RunTask", "load_sweep", "expand", "execute_run", "run_sweep", "SUMMARY_COLUMNS"]
+
+
+class RangeSpec(_Section):
+    start: float
+    stop: float
+    step: float | None = Field(None, gt=0)
+    num: int | None = Field(None, ge=1)
+
+    def values(self) -> list[float]:
+        if (self.step is None) == (self.num is None):
+            raise ValueError("give exactly one of step or num")
+        if self.num is not None:
+            return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
+        n = int(math.floor((self.stop - self.start) / self.step + 1e-9)) + 1
+        return [float(self.start + k * self.step) for k in range(max(n, 0))]
+
+
+class SweepFile(_Section):
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    base: str = Field(..., description="experiment config, relative to the sweep file")
+    seed: int = Field(0, ge=0, description="the sweep seed")
+    seeds: int = Field(1, ge=1, description="runs per grid point")
+    engine: str | None = Field(None, pattern="^(lockstep|des)$")
+    set: dict[str, Any] = Field(default_factory=dict, description="overrides applied to every run")
+    grid: dict[str, list[Any] | RangeSpec] = Field(default_factory=dict, description="dotted key -> values")
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a sweep: what a worker needs, and where the row goes."""
+
+    key: str  # relative run folder, unique
+    params: tuple  # ((dotted key, value), ...)
+    rep: int
+    seed: int
+    config: dict  # raw config dict (validated once on the driver)
+    out: str  # absolute run folder
+
+
+def _render(v: Any) -> str:
+    if isinstance(v, float) and v.is_integer():
+        return repr(v)
+    if isinstance(v, (int, float, str, bool)):
+        return str(v).replace("/", "_")
+    return json.dumps(v, separators=(",", ":")).replace("/", "_")
+
+
+def run_seed(sweep_seed: int, rep: int, params: dict) -> int:
+    word = zlib.crc32(json.dumps(params, sort_keys=True).encode())
+    return int(np.random.SeedSequence([sweep_seed, rep, word]).generate_state(1)[0])
+
+
+def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
+    """Read and validate a sweep file; returns (sweep, base config dict, base path)."""
+    p = Path(path)
+    data = read_toml(p)
+    try:
+        sw = SweepFile.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError("\n".join(_format_error(str(p), e) for e in exc.errors())) from None
+    for k, spec in sw.grid.items():
+        if isinstance(spec, RangeSpec):
+            try:
+                vals = spec.values()
+            except ValueError as exc:
+                raise ConfigError(f"{p}: grid.{k}: {exc}") from None
+        else:
+            vals = spec
+        if not vals:
+            raise ConfigError(f"{p}: grid.{k}: no values")
+    base = (p.parent / sw.base).resolve()
+    if not base.is_file():
+        raise ConfigError(f"{p}: base: no such file {base}")
+    return sw, read_toml(base), base
+
+
+def expand(sw: SweepFile, base: dict, base_path: Path, out: Path) -> list[RunTask]:
+    """Every run of the sweep, each config validated here (errors name the sweep key)."""
+    keys = list(sw.grid)
+    values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
+    tasks = []
+    for combo in product(*values) if keys else [()]:
+        params = dict(zip(keys, combo))
+        for rep in range(sw.seeds):
+            cfg = json.loads(json.dumps(base))
+            for k, v in sw.set.items():
+                set_dotted(cfg, k, v, source=f"{base_path}: set")
+            for k, v in params.items():
+                set_dotted(cfg, k, v, source=f"grid.{k}")
+            if sw.engine:
+                cfg["engine"] = sw.engine
+            seed = run_seed(sw.seed, rep, params)
+            cfg["seed"] = seed
+            parse_config(cfg, source=f"{base_path} with grid point {params}")
+            rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
+            tasks.append(RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel)))
+    return tasks
+
+
+SUMMARY_COLUMNS = [
+    "run", "rep", "seed", "status", "error", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
+    "detections", "min_J_n", "mean_J_n", "final_J_n", "final_r_n_m", "delivery_ratio", "packets_sent",
+    "jam_latency_mean_s",
+]
+
+
+def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metrics: pd.DataFrame | None,
+         events: pd.DataFrame | None) -> dict:
+    row: dict[str, Any] = {k: v for k, v in task.params}
+    row.update(run=task.key, rep=task.rep, seed=task.seed, error=error, wall_time_s=wall)
+    info = info or {}
+    row["status"] = info.get("status", "failed")
+    row["sim_time_s"] = info.get("sim_time_s")
+    row["stop_rule_s"] = info.get("stop_rule_first_met_s")
+    row["reached"] = row["stop_rule_s"] is not None
+    counts = info.get("event_counts", {})
+    row["detections"] = int(counts.get("jam_detected", 0))
+    if metrics is not None and len(metrics):
+        row["min_J_n"] = float(np.nanmin(metrics.J_n)) if metrics.J_n.notna().any() else None
+        row["mean_J_n"] = float(np.nanmean(metrics.J_n)) if metrics.J_n.notna().any() else None
+        row["final_J_n"] = float(metrics.J_n.iloc[-1])
+        row["final_r_n_m"] = float(metrics.r_n.iloc[-1])
+    pc = info.get("packet_counts") or {}
+    row["delivery_ratio"] = pc["delivered_in_range"] / pc["candidates_in_range"] if pc.get("candidates_in_range") else None
+    row["packets_sent"] = int(pc.get("transmissions", 0))
+    if events is not None and len(events):
+        lat = events[events.kind == "jam_learned"].latency_s
+        row["jam_latency_mean_s"] = float(lat.mean()) if len(lat) else None
+    for c in SUMMARY_COLUMNS:
+        row.setdefault(c, None)
+    return row
+
+
+def execute_run(task: RunTask) -> dict:
+    """Run one task in this process; never raises for a failing run (its row says failed)."""
+    from .runner import run_experiment
+
+    out = Path(task.out)
+    t0 = time.time()
+    info, error = None, None
+    try:
+        cfg = parse_config(task.config, source=task.key)
+        if out.exists():
+            for f in out.iterdir():
+                if f.is_file():
+                    f.unlink()
+        info = run_experiment(cfg, out)
+    except Exception as exc:  # recorded, the sweep goes on
+        error = f"{type(exc).__name__}: {exc}"
+        if (out / "run.json").exists():
+            info = json.loads((out / "run.json").read_text())
+        if info is not None:
+            info["status"] = "failed"
+    metrics = events = None
+    try:
+        if (out / "metrics.parquet").exists():
+            metrics = pd.read_parquet(out / "metrics.parquet", columns=["t_s", "J_n", "r_n"])
+        if (out / "events.parquet").exists():
+            events = pd.read_parquet(out / "events.parquet", columns=["kind", "latency_s"])
+    except Exception:  # a half-written file of a failed run: the row still goes in
+        pass
+    row = _row(task, info, error, time.time() - t0, metrics, events)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "row.json").write_text(json.dumps(row, default=str))
+    return row
+
+
+def _write_summary(out: Path, rows: list[dict], params: list[str]) -> Path:
+    df = pd.DataFrame(rows, columns=params + SUMMARY_COLUMNS) if rows else pd.DataFrame(columns=params + SUMMARY_COLUMNS)
+    for c in params:
+        if df[c].map(lambda v: isinstance(v, (list, dict))).any():
+            df[c] = df[c].map(lambda v: json.dumps(v))
+    df = df.sort_values("run").reset_index(drop=True)
+    tmp = out / "summary.parquet.tmp"
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, out / "summary.parquet")
+    return out / "summary.parquet"
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
+    os.replace(tmp, path)
+
+
+def run_sweep(
+    path: str | Path,
+    out: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    quiet: bool = False,
+    allowed_failures: int = 2,
+) -> pd.DataFrame:
+    """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet)."""
+    from concurrent.futures import as_completed
+
+    import dask
+    from distributed import Client, LocalCluster
+    from distributed.scheduler import KilledWorker
+    from tqdm import tqdm
+
+    sw, base, base_path = load_sweep(path)
+    out = Path(out) if out else Path("runs") / "sweeps" / sw.name
+    meta_path = out / "sweep.json"
+    if meta_path.exists() and not (resume or overwrite):
+        raise ConfigError(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to start over")
+    if overwrite and out.exists():
+        import shutil
+
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = expand(sw, base, base_path, out.resolve())
+    params = list(sw.grid)
+    rows: dict[str, dict] = {}
+    todo = []
+    for t in tasks:
+        rj = Path(t.out) / "row.json"
+        if resume and rj.exists():
+            row = json.loads(rj.read_text())
+            if row.get("status") == "complete":
+                rows[t.key] = row
+                continue
+        todo.append(t)
+    scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    n_workers = workers or os.cpu_count() or 1
+    meta = {"name": sw.name, "sweep_file": str(Path(path).resolve()), "base": str(base_path), "status": "running",
+            "grid": {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()},
+            "seeds": sw.seeds, "seed": sw.seed, "runs": len(tasks), "skipped_complete": len(rows),
+            "executor": scheduler or f"local:{n_workers}", "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    _write_json(meta_path, meta)
+    _write_summary(out, list(rows.values()), params)
+    t0 = time.time()
+    cluster = None
+    status = "complete"
+    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
+        try:
+            if scheduler:
+                client = Client(scheduler, timeout="10s")
+            else:
+                cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50)
+                client = Client(cluster)
+            with client:
+                ex = client.get_executor(pure=False)
+                futs = {ex.submit(execute_run, t): t for t in todo}
+                by_future = {f: t for f, t in futs.items()}
+                last_write = 0.0
+                bar = tqdm(total=len(tasks), initial=len(rows), disable=True if quiet else None, unit="run",
+                           desc=sw.name)
+                try:
+                    for fut in as_completed(list(futs)):
+                        t = by_future[fut]
+                        try:
+                            row = fut.result()
+                        except KilledWorker as exc:
+                            row = _row(t, None, f"worker died running this task ({exc})", 0.0, None, None)
+                            Path(t.out).mkdir(parents=True, exist_ok=True)
+                            (Path(t.out) / "row.json").write_text(json.dumps(row, default=str))
+                        except Exception as exc:
+                            row = _row(t, None, f"{type(exc).__name__}: {exc}", 0.0, None, None)
+                        rows[t.key] = row
+                        bar.update(1)
+                        if time.time() - last_write > 1.0:
+                            _write_summary(out, list(rows.values()), params)
+                            last_write = time.time()
+                finally:
+                    bar.close()
+        except KeyboardInterrupt:
+            status = "interrupted"
+            raise
+        finally:
+            if cluster is not None:
+                cluster.close()
+            summary_path = _write_summary(out, list(rows.values()), params)
+            failed = sum(1 for r in rows.values() if r.get("status") != "complete")
+            meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=len(rows),
+                        failed=failed, summary=str(summary_path))
+            _write_json(meta_path, meta)
+    return pd.read_parquet(out / "summary.parquet")

@@ -1,0 +1,167 @@
+"""Sweeps on a real Dask LocalCluster (worker processes, loopback) and on the embedded default."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pandas as pd
+import pytest
+
+from cosim.config import ConfigError
+from cosim.sweep import expand, load_sweep, run_seed, run_sweep
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SMOKE = ROOT / "experiments/sweeps/smoke.toml"
+
+
+def write_sweep(tmp_path, body, name="t"):
+    f = tmp_path / f"{name}.toml"
+    f.write_text(f'name = "{name}"\nbase = "{ROOT / "experiments/paper/fig6_cosim.toml"}"\n' + body)
+    return f
+
+
+def test_expand_grid_ranges_and_seeds(tmp_path):
+    f = write_sweep(tmp_path, 'seed = 5\nseeds = 3\n[grid]\n"beacon.period_s" = [0.2, 0.5]\n'
+                              '"medium.latency_s" = { start = 0.0, stop = 0.02, num = 3 }\n')
+    sw, base, bp = load_sweep(f)
+    tasks = expand(sw, base, bp, tmp_path / "out")
+    assert len(tasks) == 2 * 3 * 3
+    assert len({t.key for t in tasks}) == len(tasks) and len({t.seed for t in tasks}) == len(tasks)
+    t = tasks[0]
+    assert t.key.startswith("beacon.period_s=0.2/medium.latency_s=0.0/seed=")
+    # seeds depend only on (sweep seed, replicate, point): adding points changes none of them
+    assert t.seed == run_seed(5, 0, {"beacon.period_s": 0.2, "medium.latency_s": 0.0})
+    f2 = write_sweep(tmp_path, 'seed = 5\nseeds = 3\n[grid]\n"beacon.period_s" = [0.2, 0.5, 1.0]\n'
+                               '"medium.latency_s" = { start = 0.0, stop = 0.02, num = 3 }\n', "t2")
+    sw2, base2, bp2 = load_sweep(f2)
+    seeds2 = {x.key: x.seed for x in expand(sw2, base2, bp2, tmp_path / "out")}
+    assert all(seeds2[x.key] == x.seed for x in tasks)
+
+
+@pytest.mark.parametrize(
+    "body,needle",
+    [
+        ('[grid]\n"beacon.perod_s" = [0.1]\n', "beacon.perod_s"),
+        ('[grid]\n"beacon.period_s" = [-1.0]\n', "beacon.period_s"),
+        ('[grid]\n"beacon.period_s" = []\n', "no values"),
+        ('[grid]\n"beacon.period_s" = { start = 0.1, stop = 1.0 }\n', "exactly one of step or num"),
+        ("seeds = 0\n", "seeds"),
+        ("speed = 1\n", "unknown key 'speed'"),
+    ],
+)
+def test_bad_sweep_files(tmp_path, body, needle):
+    with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
+        f = write_sweep(tmp_path, body)
+        sw, base, bp = load_sweep(f)
+        expand(sw, base, bp, tmp_path / "out")
+
+
+def check_summary_against_runs(out: pathlib.Path, df: pd.DataFrame):
+    for _, row in df.iterrows():
+        run = out / row["run"]
+        info = json.loads((run / "run.json").read_text())
+        assert info["status"] == row["status"] == "complete"
+        assert info["seed"] == row["seed"]
+        assert info["stop_rule_first_met_s"] == (None if pd.isna(row["stop_rule_s"]) else row["stop_rule_s"])
+        assert info["event_counts"].get("jam_detected", 0) == row["detections"]
+        m = pd.read_parquet(run / "metrics.parquet")
+        assert m.J_n.iloc[-1] == row["final_J_n"] and m.J_n.min() == row["min_J_n"]
+        pc = info["packet_counts"]
+        assert pc["delivered_in_range"] / pc["candidates_in_range"] == row["delivery_ratio"]
+
+
+@pytest.mark.slow
+def test_smoke_sweep_on_a_local_cluster_with_a_failing_run(tmp_path):
+    from distributed import LocalCluster
+
+    out = tmp_path / "sweep"
+    sw, base, bp = load_sweep(SMOKE)
+    tasks = expand(sw, base, bp, out)
+    # make one run fail for real: its folder cannot be created (a file is in the way)
+    bad = pathlib.Path(tasks[1].out)
+    bad.parent.mkdir(parents=True)
+    bad.write_text("in the way")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as cluster:
+        df = run_sweep(SMOKE, out, scheduler=cluster.scheduler_address, quiet=True)
+    assert len(df) == 4
+    failed = df[df.status == "failed"]
+    assert failed.run.tolist() == [tasks[1].key] and failed.error.iloc[0]
+    check_summary_against_runs(out, df[df.status == "complete"])
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["status"] == "complete" and meta["failed"] == 1 and meta["executor"].startswith("tcp://127.0.0.1")
+    # resume: the failed run is rerun once its obstacle is gone; complete runs are not touched
+    bad.unlink()
+    stamps = {t.key: (pathlib.Path(t.out) / "run.json").stat().st_mtime_ns for t in tasks if t.key != tasks[1].key}
+    df2 = run_sweep(SMOKE, out, workers=1, resume=True, quiet=True)
+    assert (df2.status == "complete").all() and len(df2) == 4
+    for key, ns in stamps.items():
+        assert (out / key / "run.json").stat().st_mtime_ns == ns, f"{key} was redone"
+    check_summary_against_runs(out, df2)
+    with pytest.raises(ConfigError, match="--resume"):
+        run_sweep(SMOKE, out, quiet=True)
+
+
+@pytest.mark.slow
+def test_default_executor_and_a_killed_worker(tmp_path):
+    """The embedded default; then a worker killed mid-run on a cluster: its run is redone elsewhere."""
+    out = tmp_path / "default"
+    df = run_sweep(SMOKE, out, quiet=True)
+    assert (df.status == "complete").all()
+    assert json.loads((out / "sweep.json").read_text())["executor"] == f"local:{os.cpu_count()}"
+    from distributed import Client, LocalCluster
+
+    long = write_sweep(tmp_path, 'seeds = 3\n[set]\n"time.duration_s" = 300.0\n"logging.packets" = "counters"\n', "long")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+        result = {}
+        th = threading.Thread(target=lambda: result.update(df=run_sweep(long, tmp_path / "killed",
+                                                                          scheduler=cluster.scheduler_address, quiet=True)))
+        th.start()
+        deadline = time.time() + 60
+        while time.time() < deadline and not any(client.processing().values()):
+            time.sleep(0.1)
+        time.sleep(1.0)
+        pids = client.run(os.getpid)
+        busy = [w for w, tasks in client.processing().items() if tasks]
+        os.kill(pids[busy[0]], signal.SIGKILL)
+        th.join(timeout=240)
+    df = result["df"]
+    assert len(df) == 3 and (df.status == "complete").all()
+
+
+def test_cli_sweep_and_plot(tmp_path):
+    out = tmp_path / "s"
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "4 runs: 4 complete, 0 failed" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "plot", str(out)], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert (out / "figures" / "sweep.png").stat().st_size > 15_000
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2",
+                        "--scheduler", "tcp://127.0.0.1:1"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "exclude each other" in r.stderr
+
+
+def test_summary_statistics(tmp_path):
+    from analysis.sweep import summarise
+
+    df = pd.DataFrame({
+        "k": [1, 1, 1, 1, 2, 2], "status": ["complete"] * 5 + ["failed"],
+        "reached": [True, True, False, True, False, False], "stop_rule_s": [100.0, 110.0, None, 120.0, None, None],
+        "detections": [1, 2, 3, 4, 0, 0], "delivery_ratio": [0.9] * 6,
+    })
+    s = summarise(df, ["k"]).set_index("k")
+    assert s.loc[1, "runs"] == 4 and s.loc[1, "success_rate"] == 0.75
+    assert s.loc[1, "success_low"] < 0.75 < s.loc[1, "success_high"]
+    assert s.loc[1, "time_to_destination_s"] == 110.0 and s.loc[1, "time_low_s"] < 110 < s.loc[1, "time_high_s"]
+    assert s.loc[2, "failed"] == 1 and s.loc[2, "success_rate"] == 0.0
