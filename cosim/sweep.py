@@ -33,6 +33,7 @@ on; a run whose worker dies is rescheduled by Dask, and recorded as
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -135,11 +136,12 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path) -> list[RunTas
     for combo in product(*values) if keys else [()]:
         params = dict(zip(keys, combo))
         for rep in range(sw.seeds):
-            cfg = json.loads(json.dumps(base))
+            cfg = copy.deepcopy(base)
+            # deep copies: a [set] value is one object, and a grid key may write into it
             for k, v in sw.set.items():
-                set_dotted(cfg, k, v, source=f"{base_path}: set")
+                set_dotted(cfg, k, copy.deepcopy(v), source=f"{base_path}: set")
             for k, v in params.items():
-                set_dotted(cfg, k, v, source=f"grid.{k}")
+                set_dotted(cfg, k, copy.deepcopy(v), source=f"grid.{k}")
             if sw.engine:
                 cfg["engine"] = sw.engine
             seed = run_seed(sw.seed, rep, params)

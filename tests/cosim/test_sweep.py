@@ -54,6 +54,16 @@ def test_expand_grid_ranges_and_seeds(tmp_path):
         ("speed = 1\n", "unknown key 'speed'"),
     ],
 )
+def test_grid_into_a_list_set_for_every_run(tmp_path):
+    """Regression: a [set] list written into by a grid key must not be shared between runs."""
+    f = write_sweep(tmp_path, '[set]\n"jamming.areas" = [{ kind = "disc", center_m = [50.0, 50.0], radius_m = 25.0 }]\n'
+                              '[grid]\n"jamming.areas.0.radius_m" = [10.0, 20.0, 30.0]\n')
+    sw, base, bp = load_sweep(f)
+    tasks = expand(sw, base, bp, tmp_path / "out")
+    assert [t.config["jamming"]["areas"][0]["radius_m"] for t in tasks] == [10.0, 20.0, 30.0]
+    assert sw.set["jamming.areas"][0]["radius_m"] == 25.0
+
+
 def test_bad_sweep_files(tmp_path, body, needle):
     with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
         f = write_sweep(tmp_path, body)
@@ -61,10 +71,14 @@ def test_bad_sweep_files(tmp_path, body, needle):
         expand(sw, base, bp, tmp_path / "out")
 
 
-def check_summary_against_runs(out: pathlib.Path, df: pd.DataFrame):
+def check_summary_against_runs(out: pathlib.Path, df: pd.DataFrame, params=("beacon.period_s",)):
+    from analysis.load import config_value
+
     for _, row in df.iterrows():
         run = out / row["run"]
         info = json.loads((run / "run.json").read_text())
+        for k in params:  # the run really ran its own grid point
+            assert config_value(info["config"], k) == row[k]
         assert info["status"] == row["status"] == "complete"
         assert info["seed"] == row["seed"]
         assert info["stop_rule_first_met_s"] == (None if pd.isna(row["stop_rule_s"]) else row["stop_rule_s"])
