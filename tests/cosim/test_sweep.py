@@ -43,6 +43,16 @@ def test_expand_grid_ranges_and_seeds(tmp_path):
     assert all(seeds2[x.key] == x.seed for x in tasks)
 
 
+def test_grid_into_a_list_set_for_every_run(tmp_path):
+    """Regression: a [set] list written into by a grid key must not be shared between runs."""
+    f = write_sweep(tmp_path, '[set]\n"jamming.areas" = [{ kind = "disc", center_m = [50.0, 50.0], radius_m = 25.0 }]\n'
+                              '[grid]\n"jamming.areas.0.radius_m" = [10.0, 20.0, 30.0]\n')
+    sw, base, bp = load_sweep(f)
+    tasks = expand(sw, base, bp, tmp_path / "out")
+    assert [t.config["jamming"]["areas"][0]["radius_m"] for t in tasks] == [10.0, 20.0, 30.0]
+    assert sw.set["jamming.areas"][0]["radius_m"] == 25.0
+
+
 @pytest.mark.parametrize(
     "body,needle",
     [
@@ -54,16 +64,6 @@ def test_expand_grid_ranges_and_seeds(tmp_path):
         ("speed = 1\n", "unknown key 'speed'"),
     ],
 )
-def test_grid_into_a_list_set_for_every_run(tmp_path):
-    """Regression: a [set] list written into by a grid key must not be shared between runs."""
-    f = write_sweep(tmp_path, '[set]\n"jamming.areas" = [{ kind = "disc", center_m = [50.0, 50.0], radius_m = 25.0 }]\n'
-                              '[grid]\n"jamming.areas.0.radius_m" = [10.0, 20.0, 30.0]\n')
-    sw, base, bp = load_sweep(f)
-    tasks = expand(sw, base, bp, tmp_path / "out")
-    assert [t.config["jamming"]["areas"][0]["radius_m"] for t in tasks] == [10.0, 20.0, 30.0]
-    assert sw.set["jamming.areas"][0]["radius_m"] == 25.0
-
-
 def test_bad_sweep_files(tmp_path, body, needle):
     with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
         f = write_sweep(tmp_path, body)
