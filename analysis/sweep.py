@@ -58,6 +58,7 @@ def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.D
         t_m, t_lo, t_hi = _mean_ci(done.loc[done.reached, "stop_rule_s"], confidence)
         d_m, d_lo, d_hi = _mean_ci(done.detections, confidence)
         r_m, _, _ = _mean_ci(done.delivery_ratio, confidence)
+        t_lo, d_lo = max(0.0, t_lo) if t_lo == t_lo else t_lo, max(0.0, d_lo) if d_lo == d_lo else d_lo
         rows.append({**dict(zip(by, key)), "runs": len(g), "failed": int((g.status != "complete").sum()),
                      "success_rate": rate, "success_low": lo, "success_high": hi,
                      "time_to_destination_s": t_m, "time_low_s": t_lo, "time_high_s": t_hi,
