@@ -267,8 +267,27 @@ class LoggingConfig(_Section):
     packet_sample_fraction: float = Field(0.01, gt=0, le=1, description="fraction kept when packets = sampled")
 
 
+class MobilityConfig(_Section):
+    """How agents move: the paper's controller, or random waypoint (communication-only workloads)."""
+
+    model: Literal["controller", "random_waypoint"] = Field(
+        "controller", description="the paper's controller (G_i + M_i), or random waypoint inside arena_m"
+    )
+    speed_mps: float = Field(10.0, gt=0, description="random waypoint speed")
+    arena_m: Point = Field((300.0, 300.0), description="random waypoint arena [0, x] x [0, y] (m)")
+
+    @model_validator(mode="after")
+    def _arena(self):
+        if not (self.arena_m[0] > 0 and self.arena_m[1] > 0):
+            raise ValueError(f"arena_m: both sides must be > 0 (got {list(self.arena_m)})")
+        return self
+
+
 class OutputConfig(_Section):
     sample_every_steps: int = Field(1, ge=1, description="write agents/metrics rows every k controller steps")
+    algebraic_connectivity: bool = Field(
+        True, description="compute the Laplacian's second eigenvalue at each sample (dense; off for large swarms: NaN)"
+    )
     row_group_rows: int = Field(65536, ge=1, description="rows buffered per Parquet row group")
 
 
@@ -294,6 +313,7 @@ class RunConfig(_Section):
     receiver: ReceiverConfig = ReceiverConfig()
     sharing: SharingConfig = SharingConfig()
     logging: LoggingConfig = LoggingConfig()
+    mobility: MobilityConfig = MobilityConfig()
     output: OutputConfig = OutputConfig()
 
     @property

@@ -39,7 +39,7 @@ import simpy
 from scipy.spatial import cKDTree
 
 from models.channel import link_quality, near_field, reception_probability, rho_printed
-from models.controllers import gradient, movement
+from models.controllers import movement_to, nearest_points
 from models.geometry import inside_any, touch_any
 from models.metrics import jn_rn
 
@@ -83,6 +83,12 @@ class Motion:
         self.t0[i] = t
         self.disp[i] = step
 
+    def hold_many(self, idx: np.ndarray, t: float, steps: np.ndarray) -> None:
+        """``hold`` for several agents at once (same arithmetic, element by element)."""
+        self.q0[idx] = self.positions(t, idx)
+        self.t0[idx] = t
+        self.disp[idx] = steps
+
     def speeds(self) -> np.ndarray:
         return np.hypot(self.disp[:, 0], self.disp[:, 1]) / self.h
 
@@ -90,19 +96,25 @@ class Motion:
 class Tables:
     """Every agent's neighbour table as dense (n, n) arrays: row = receiver, column = sender.
 
-    ``c_*`` is the current entry (what the controller uses), ``p_*`` the one
-    pending beacon per link that has been delivered but not yet arrived.
+    ``c`` holds the current entry of each link (what the controller uses),
+    ``p`` the one pending beacon per link that has been delivered but not yet
+    arrived; both packed as (n, n, k) so that moving entries is one array
+    operation (the named attributes are views into them).
     """
 
+    C_FIELDS = ("rx", "tx", "x", "y", "vx", "vy", "jam")
+
     def __init__(self, n: int):
-        z = lambda v, dt=float: np.full((n, n), v, dtype=dt)  # noqa: E731
-        self.c_rx, self.c_tx = z(-np.inf), z(-np.inf)
-        self.c_x, self.c_y, self.c_vx, self.c_vy = z(0.0), z(0.0), z(0.0), z(0.0)
-        self.c_jam = z(False, bool)
-        self.p_rx, self.p_tx = z(np.inf), z(np.inf)
-        self.p_x, self.p_y, self.p_vx, self.p_vy = z(0.0), z(0.0), z(0.0), z(0.0)
-        self.p_jam = z(False, bool)
-        self.p_cnt = z(0, np.int32)  # sender's known-jam count carried (piggyback)
+        self.c = np.zeros((n, n, 7))
+        self.c[..., 0] = -np.inf
+        self.p = np.zeros((n, n, 8))  # the C_FIELDS, then the known-jam count carried (piggyback)
+        self.p[..., 0] = np.inf
+        for k, name in enumerate(self.C_FIELDS):
+            setattr(self, f"c_{name}", self.c[..., k])
+            setattr(self, f"p_{name}", self.p[..., k])
+        self.p_cnt = self.p[..., 7]
+        # piggyback: how many of sender j's known points receiver i has already looked at
+        self.seen = np.zeros((n, n), dtype=np.int64)
 
     def due(self, rows: np.ndarray, t: float, cols=None):
         """(row, col) index pairs of pending entries that have arrived by t, earliest first."""
@@ -118,9 +130,7 @@ class Tables:
         return r, c
 
     def move_pending(self, r: np.ndarray, c: np.ndarray) -> None:
-        for cur, pen in (("c_rx", "p_rx"), ("c_tx", "p_tx"), ("c_x", "p_x"), ("c_y", "p_y"),
-                         ("c_vx", "p_vx"), ("c_vy", "p_vy"), ("c_jam", "p_jam")):
-            getattr(self, cur)[r, c] = getattr(self, pen)[r, c]
+        self.c[r, c] = self.p[r, c, :7]
         self.p_rx[r, c] = np.inf
 
 
@@ -134,11 +144,13 @@ class DesEngine:
         self.end = cfg.time.steps * self.h
         self.env = simpy.Environment()
         streams = np.random.SeedSequence(cfg.seed).spawn(5)
-        # Named child streams, in this fixed order (docs/architecture.md, "randomness").
+        # Named child streams, in this fixed order (docs/architecture.md, "randomness"):
+        # phases, channel, delays, packet-log sampling, random-waypoint mobility.
         self.rng_phase = np.random.default_rng(streams[0])
         self.rng_channel = np.random.default_rng(streams[1])
         self.rng_delay = np.random.default_rng(streams[2])
         self.rng_log = np.random.default_rng(streams[3])
+        self.rng_mobility = np.random.default_rng(streams[4])
         self.motion = Motion(sc.start_positions, self.h)
         self.tables = Tables(n)
         self.prev_step = np.zeros((n, 2))
@@ -201,77 +213,158 @@ class DesEngine:
         r, c = self.tables.due(rows, t, cols)
         if not len(r):
             return
-        cnt = self.tables.p_cnt[r, c].copy()
-        t_rx = self.tables.p_rx[r, c].copy()
-        self.tables.move_pending(r, c)
+        tb = self.tables
+        cnt = tb.p_cnt[r, c].astype(np.int64)
+        t_rx = tb.p_rx[r, c].copy()
+        tb.move_pending(r, c)
         if self.cfg.sharing.mode != "piggyback":
             return
-        for k in np.nonzero(cnt > 0)[0]:
+        # Only links carrying points the receiver has not looked at yet (the sender's list is
+        # append-only, so a count says which) need the Python loop.
+        new = np.nonzero(cnt > tb.seen[r, c])[0]
+        for k in new:
             i, j = int(r[k]), int(c[k])
-            for pid in self.known[j][: cnt[k]]:
+            for pid in self.known[j][tb.seen[i, j]: cnt[k]]:
                 if pid not in self.known_hops[i]:
                     self.learn(i, pid, float(t_rx[k]), j, self.known_hops[j][pid] + 1)
+            tb.seen[i, j] = cnt[k]
 
     def table_view(self, i: int, t: float):
         """Valid entries of agent i's table at t: (columns, positions (k, 2), jammed, ages)."""
+        ri, cj, x, y, jam, age = self.table_entries(t)
+        m = ri == i
+        return cj[m], np.stack([x[m], y[m]], -1), jam[m], age[m]
+
+    def table_entries(self, t: float):
+        """Valid entries of every table at t, row-major: (rows, cols, x, y, jammed, ages)."""
         tb = self.tables
-        age = t - tb.c_rx[i]
+        age = t - tb.c_rx
         valid = age < self.cfg.receiver.entry_timeout_s
-        valid[i] = False
-        js = np.nonzero(valid)[0]
-        qh = np.stack([tb.c_x[i, js], tb.c_y[i, js]], -1)
+        np.fill_diagonal(valid, False)
+        ri, cj = np.nonzero(valid)
+        x, y = tb.c_x[ri, cj], tb.c_y[ri, cj]
         if self.cfg.receiver.extrapolate:
-            dt = (t - tb.c_tx[i, js])[:, None]
-            qh = qh + np.stack([tb.c_vx[i, js], tb.c_vy[i, js]], -1) * dt
-        return js, qh, tb.c_jam[i, js], age[js]
+            dt = t - tb.c_tx[ri, cj]
+            x = x + tb.c_vx[ri, cj] * dt
+            y = y + tb.c_vy[ri, cj] * dt
+        return ri, cj, x, y, tb.c_jam[ri, cj] > 0, age[ri, cj]
 
     # ------------------------------------------------------------ processes
-    def control(self, i: int):
+    def control_loop(self):
+        """All agents' control ticks at k h, computed at once (DESIGN.md: no per-agent event on a
+        global tick). Each agent uses only its own table, position and jam knowledge; the
+        per-agent parts (events, holds, rebuilds) run in agent order, so the result is the same
+        as one SimPy process per agent ticking in agent order."""
+        for k in range(self.cfg.time.steps):
+            t = k * self.h
+            yield self.at(t, P_CONTROL)
+            self.tick_all(t)
+
+    def nearest_known(self, q: np.ndarray):
+        """Each agent's nearest known jam point (first in its list on ties) and the distance."""
+        n = self.n
+        near = q.copy()
+        d0 = np.full(n, np.inf)
+        for i in range(n):
+            pts = self.jam_array(i)
+            if len(pts):
+                p_i, d_i = nearest_points(q[i:i + 1], pts)
+                near[i], d0[i] = p_i[0], d_i[0]
+        return near, d0
+
+    def tick_all(self, t: float) -> None:
         cfg, sc = self.cfg, self.sc
         mv = cfg.controller.movement
         grad = cfg.controller.gradient
         det = cfg.detection
         p = sc.channel
-        repeat = (self.n - 1) if mv.repeat == "per_other_agent" else 1
-        for k in range(cfg.time.steps):
-            t = k * self.h
-            yield self.at(t, P_CONTROL)
-            self.promote(i, t)
-            q_i = self.motion.position(i, t)
-            js, qh, jam, _ = self.table_view(i, t)
-            d = q_i[None, :] - qh
-            r = np.hypot(d[:, 0], d[:, 1])
-            z = gradient(q_i[None], qh, rho_printed(r, p)[None], grad.gain, grad.direction)[0]
-            if t >= mv.start_s - 1e-9 * self.h:
-                m, s1, s2, s3 = movement(q_i[None], sc.destination, self.jam_array(i), sc.movement)
-                z = z + repeat * m[0]
-                self.fs[:, i] = s1[0], s2[0], s3[0]
+        n = self.n
+        self.promote(np.arange(n), t)
+        q = self.motion.positions(t)
+        ri, cj, x, y, jam, _ = self.table_entries(t)
+        dx = q[ri, 0] - x
+        dy = q[ri, 1] - y
+        r = np.hypot(dx, dy)
+        rho = rho_printed(r, p)
+        if grad.direction == "paper":
+            s_ = np.sqrt(1.0 + r)
+            ex, ey = dx / s_, dy / s_
+        else:
+            safe = np.where(r > 0, r, 1.0)
+            ex, ey = np.where(r > 0, dx / safe, 0.0), np.where(r > 0, dy / safe, 0.0)
+        # per row, in column order: the same sums as models.controllers.gradient row by row
+        z = np.zeros((n, 2))
+        if len(ri):
+            z[:, 0] = np.bincount(ri, rho * ex, n)
+            z[:, 1] = np.bincount(ri, rho * ey, n)
+        z = grad.gain * z
+        if t >= mv.start_s - 1e-9 * self.h:
+            near, d0 = self.nearest_known(q)
+            m, s1, s2, s3 = movement_to(q, sc.destination, near, d0, sc.movement)
+            repeat = (n - 1) if mv.repeat == "per_other_agent" else 1
+            z = z + repeat * m
+            self.fs[:] = s1, s2, s3
+        else:
+            self.fs[:] = 0.0
+        n_entries = np.bincount(ri, minlength=n)
+        if det.isolation_test == "a":
+            linked = n_entries > 0
+        else:
+            a = reception_probability(r, p) * np.where(jam, sc.a_factor, 1.0)
+            g = near_field(r, p) * np.where(jam, sc.g_factor, 1.0)
+            linked = np.bincount(ri, (a * g >= p.p_t).astype(float), n) > 0
+        iso = (det.enabled & self.had_neighbors & ~linked) if det.enabled else np.zeros(n, bool)
+        self.had_neighbors |= n_entries > 0
+        step = z * self.h
+        taken = np.where(iso[:, None], -det.reverse_factor * self.prev_step, step)
+        speeds = np.hypot(taken[:, 0], taken[:, 1]) / self.h
+        special = np.nonzero(iso | (~iso & self.in_isolation) | (~iso & self._has_unsent))[0]
+        pos = 0
+        for i in special.tolist():
+            self._hold_range(pos, i, t, taken, speeds)
+            if iso[i]:
+                self.detect(i, t, q[i])
             else:
-                self.fs[:, i] = 0.0
-            if det.isolation_test == "a":
-                linked = len(js) > 0
-            else:
-                a = reception_probability(r, p) * np.where(jam, sc.a_factor, 1.0)
-                g = near_field(r, p) * np.where(jam, sc.g_factor, 1.0)
-                linked = bool((a * g >= p.p_t).any())
-            iso = det.enabled and self.had_neighbors[i] and not linked
-            self.had_neighbors[i] |= len(js) > 0
-            step = z * self.h
-            if iso:
-                self.detect(i, t, q_i)
-                taken = -det.reverse_factor * self.prev_step[i]
-            else:
-                taken = step
                 if self.in_isolation[i]:
                     self.in_isolation[i] = False
-                    self.rec.event(t, i, "reconnected", float(q_i[0]), float(q_i[1]))
+                    self.rec.event(t, i, "reconnected", float(q[i, 0]), float(q[i, 1]))
                 if self.unsent[i]:
                     self.send_reports(i, t)
-            self.isolated[i] = iso
-            self.prev_step[i] = step
-            self.motion.hold(i, t, taken)
-            if np.hypot(*taken) / self.h > self.medium.speed_bound:
+            self._hold_range(i, i + 1, t, taken, speeds)
+            pos = i + 1
+        self._hold_range(pos, n, t, taken, speeds)
+        self.isolated[:] = iso
+        self.prev_step = step
+
+    def _hold_range(self, a: int, b: int, t: float, taken: np.ndarray, speeds: np.ndarray) -> None:
+        """Hold agents a..b-1 in order; rebuild the candidates where one speeds past the bound."""
+        while a < b:
+            over = np.nonzero(speeds[a:b] > self.medium.speed_bound)[0]
+            end = a + int(over[0]) + 1 if len(over) else b
+            idx = np.arange(a, end)
+            self.motion.hold_many(idx, t, taken[a:end])
+            if len(over):
                 self.medium.rebuild(t)
+            a = end
+
+    @property
+    def _has_unsent(self) -> np.ndarray:
+        return np.array([bool(u) for u in self.unsent]) if self.cfg.sharing.mode == "flood" else np.zeros(self.n, bool)
+
+    def waypoints(self, i: int):
+        """Random waypoint mobility for agent i (communication-only workloads)."""
+        mob = self.cfg.mobility
+        arena = np.asarray(mob.arena_m, float)
+        t = 0.0
+        while t < self.end:
+            q = self.motion.position(i, t)
+            target = self.rng_mobility.uniform(0.0, 1.0, 2) * arena
+            dist = float(np.hypot(*(target - q)))
+            dt = dist / mob.speed_mps
+            v = (target - q) / dt if dt > 0 else np.zeros(2)
+            self.motion.hold(i, t, v * self.h)
+            t = t + dt
+            yield self.at(t, P_CONTROL)
 
     def detect(self, i: int, t: float, q_i: np.ndarray) -> None:
         x, y = float(q_i[0]), float(q_i[1])
@@ -357,23 +450,14 @@ class DesEngine:
         n = self.n
         self.promote(np.arange(n), t)
         q = self.motion.positions(t)
-        n_table = np.zeros(n, dtype=np.int32)
-        phis, rs, ages = [], [], []
-        p = self.sc.channel
-        for i in range(n):
-            js, qh, jam, age = self.table_view(i, t)
-            n_table[i] = len(js)
-            if len(js):
-                r = np.hypot(q[i, 0] - qh[:, 0], q[i, 1] - qh[:, 1])
-                fa = np.where(jam, self.sc.a_factor, 1.0)
-                fg = np.where(jam, self.sc.g_factor, 1.0)
-                phis.append(link_quality(r, p) * fa * fg)
-                rs.append(r)
-                ages.append(age)
-        if phis:
-            phi_all, r_all = np.concatenate(phis), np.concatenate(rs)
-            jn, rn = float(phi_all.mean()), float(r_all.mean())
-            mean_age = float(np.concatenate(ages).mean())
+        ri, cj, x, y, jam, age = self.table_entries(t)
+        n_table = np.bincount(ri, minlength=n).astype(np.int32)
+        if len(ri):
+            r = np.hypot(q[ri, 0] - x, q[ri, 1] - y)
+            fa = np.where(jam, self.sc.a_factor, 1.0)
+            fg = np.where(jam, self.sc.g_factor, 1.0)
+            phi = link_quality(r, self.sc.channel) * fa * fg
+            jn, rn, mean_age = float(phi.mean()), float(r.mean()), float(age.mean())
         else:
             jn = rn = mean_age = float("nan")
         perceived = dict(n_table=n_table, J_n_perceived=jn, r_n_perceived=rn,
@@ -398,8 +482,11 @@ class DesEngine:
         env.process(self.topology())
         for i in range(self.n):
             env.process(self.beacon(i))
-        for i in range(self.n):
-            env.process(self.control(i))
+        if self.cfg.mobility.model == "controller":
+            env.process(self.control_loop())
+        else:
+            for i in range(self.n):
+                env.process(self.waypoints(i))
         env.run(until=self.stop)
         return self.t_reached
 
@@ -425,6 +512,17 @@ class Medium:
                        "candidates_in_range": 0, "delivered_in_range": 0}
         self.log_mode = cfg.logging.packets
         self.fraction = cfg.logging.packet_sample_fraction
+        # constants of the hot path, looked up once
+        self.channel = self.md.channel
+        self.any_areas = bool(eng.sc.areas)
+        self.piggyback = cfg.sharing.mode == "piggyback"
+        self.threshold = cfg.receiver.admission == "threshold"
+        self.jitter = self.md.jitter == "uniform" and self.md.jitter_max_s > 0
+        self.fixed_delay = {
+            "beacon": self.md.latency_s + cfg.beacon.size_bytes * 8.0 / self.md.bit_rate_bps,
+            "jam": self.md.latency_s + cfg.sharing.report_bytes * 8.0 / self.md.bit_rate_bps,
+        }
+        self._zeros = np.zeros(0, bool)
         self.p_t = p.p_t
         self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
 
@@ -459,22 +557,25 @@ class Medium:
         md = self.md
         seq = int(eng.seq[src])
         eng.seq[src] += 1
-        self.counts["transmissions"] += 1
+        c = self.counts
+        c["transmissions"] += 1
         cand = self.cand[src]
-        if kind == "beacon" and eng.cfg.sharing.mode == "piggyback":
+        if kind == "beacon" and self.piggyback:
             self._log_announcements(src, t)
         if kind == "jam":
             p_ = eng.points[report[0]]
             qs = eng.motion.position(src, t)
             eng.rec.event(t, src, "jam_sent", float(qs[0]), float(qs[1]), jam=(p_.x, p_.y), hops=report[1])
-        if not len(cand):
+        k = len(cand)
+        if not k:
             return
-        q_src = eng.motion.position(src, t)
-        q_c = eng.motion.positions(t, cand)
+        mo = eng.motion
+        q_src = mo.position(src, t)
+        q_c = mo.positions(t, cand)
         dx = q_c[:, 0] - q_src[0]
         dy = q_c[:, 1] - q_src[1]
         r = np.hypot(dx, dy)
-        areas = sc.areas_at(t)
+        areas = sc.areas_at(t) if self.any_areas else ()
         a = reception_probability(r, sc.channel)
         if areas:
             touch = touch_any(areas, q_src[None, :], q_c)
@@ -482,64 +583,81 @@ class Medium:
             factor = np.where(touch, sc.a_factor, 1.0)
             factor[inside] = 0.0
             jammed = touch | inside
+            lq = a * factor
         else:
-            factor = np.ones(len(cand))
-            jammed = inside = np.zeros(len(cand), bool)
-        lq = a * factor
-        if md.channel == "paper":
+            factor = None
+            jammed = inside = self._false(k)
+            lq = a
+        if self.channel == "paper":
             p = lq
-            delivered = eng.rng_channel.random(len(cand)) < p
-        elif md.channel == "ideal":
+            delivered = eng.rng_channel.random(k) < p
+        elif self.channel == "ideal":
             delivered = lq >= self.p_t
             p = delivered.astype(float)
         else:
-            p = np.where(r <= md.unit_disk_range_m, 1.0, 0.0) * factor
-            delivered = eng.rng_channel.random(len(cand)) < p
-        nd = int(delivered.sum())
-        delay = np.full(len(cand), np.nan)
+            p = (r <= md.unit_disk_range_m).astype(float)
+            if factor is not None:
+                p = p * factor
+            delivered = eng.rng_channel.random(k) < p
+        nd = int(np.count_nonzero(delivered))
+        delay = None
         if nd:
-            if md.channel == "ideal":
+            if self.channel == "ideal":
                 dl = np.zeros(nd)
             else:
-                size = eng.cfg.beacon.size_bytes if kind == "beacon" else eng.cfg.sharing.report_bytes
-                dl = np.full(nd, md.latency_s + size * 8.0 / md.bit_rate_bps)
+                dl = np.full(nd, self.fixed_delay[kind])
                 if md.propagation_delay:
                     dl = dl + r[delivered] / SPEED_OF_LIGHT_MPS
-                if md.jitter == "uniform" and md.jitter_max_s > 0:
+                if self.jitter:
                     dl = dl + eng.rng_delay.uniform(0.0, md.jitter_max_s, nd)
-            delay[delivered] = dl
-        if eng.cfg.receiver.admission == "threshold":
+        if self.threshold:
             admitted = delivered & (lq >= self.p_t)
         else:
-            admitted = delivered.copy()
+            admitted = delivered
         in_range = r <= self.comm_range
-        c = self.counts
-        c["candidates"] += len(cand)
+        c["candidates"] += k
         c["delivered"] += nd
-        c["admitted"] += int(admitted.sum())
-        c["candidates_in_range"] += int(in_range.sum())
-        c["delivered_in_range"] += int((delivered & in_range).sum())
-        self._log(t, src, cand, kind, seq, r, p, jammed, inside, delivered, admitted, delay)
-        dsts = cand[admitted]
-        if not len(dsts):
+        na = int(np.count_nonzero(admitted))
+        c["admitted"] += na
+        c["candidates_in_range"] += int(np.count_nonzero(in_range))
+        c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
+        if self.log_mode != "counters":
+            delay = np.full(k, np.nan)
+            if nd:
+                delay[delivered] = dl
+            self._log(t, src, cand, kind, seq, r, p, jammed, inside, delivered, admitted, delay)
+        if not na:
             return
-        t_rx = t + delay[admitted]
+        dsts = cand[admitted]
+        if nd == na:
+            t_rx = t + dl
+        else:
+            full = np.full(k, np.nan)
+            full[delivered] = dl
+            t_rx = t + full[admitted]
         if kind == "beacon":
             tb = eng.tables
             eng.promote(dsts, t, cols=src)  # an older beacon on the same link must land first
-            v = eng.motion.disp[src] / eng.h
-            tb.p_rx[dsts, src] = t_rx
-            tb.p_tx[dsts, src] = t
-            tb.p_x[dsts, src] = q_src[0]
-            tb.p_y[dsts, src] = q_src[1]
-            tb.p_vx[dsts, src] = v[0]
-            tb.p_vy[dsts, src] = v[1]
-            tb.p_jam[dsts, src] = jammed[admitted]
-            tb.p_cnt[dsts, src] = len(eng.known[src]) if eng.cfg.sharing.mode == "piggyback" else 0
+            v = mo.disp[src] / eng.h
+            block = np.empty((na, 8))
+            block[:, 0] = t_rx
+            block[:, 1] = t
+            block[:, 2] = q_src[0]
+            block[:, 3] = q_src[1]
+            block[:, 4] = v[0]
+            block[:, 5] = v[1]
+            block[:, 6] = jammed[admitted]
+            block[:, 7] = len(eng.known[src]) if self.piggyback else 0
+            tb.p[dsts, src] = block
         else:
             for dst, tr in zip(dsts.tolist(), t_rx.tolist()):
                 ev = eng.at(tr, P_RADIO)
                 ev.callbacks.append(lambda _e, dst=dst, tr=tr: eng.on_report(dst, src, tr, report))
+
+    def _false(self, k: int) -> np.ndarray:
+        if len(self._zeros) < k:
+            self._zeros = np.zeros(k, bool)
+        return self._zeros[:k]
 
     def _log_announcements(self, src: int, t: float) -> None:
         eng = self.eng

@@ -167,8 +167,9 @@ class Recorder:
     ``stop_at_rule`` it then sets ``stop_requested``.
     """
 
-    def __init__(self, folder: RunFolder, scenario, stop_at_rule: bool):
+    def __init__(self, folder: RunFolder, scenario, stop_at_rule: bool, algebraic: bool = True):
         self.folder = folder
+        self.algebraic = algebraic
         self.sc = scenario
         self.stop_at_rule = stop_at_rule
         self.stop_rule_first_met_s: float | None = None
@@ -219,7 +220,7 @@ class Recorder:
             n_table=np.asarray(perceived["n_table"], dtype=np.int32),
         )
         jl, rl = jn_rn_literal(ls.phi, ls.r_m, ls.neighbor)
-        n_links, n_comp, ac = graph_measures(ls.neighbor)
+        n_links, n_comp, ac = graph_measures(ls.neighbor, self.algebraic)
         c = centroid(q)
         row = dict(
             t_s=t, J_n=jn, r_n=rn, J_n_literal=jl, r_n_literal=rl, n_links=n_links, n_components=n_comp,

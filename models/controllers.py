@@ -31,6 +31,7 @@ __all__ = [
     "nearest_points",
     "gradient",
     "movement",
+    "movement_to",
 ]
 
 Turn = Literal["clockwise", "counterclockwise"]
@@ -144,9 +145,16 @@ def movement(q, dest, jam_points, p: MovementParams):
     no known point f2 = f3 = 0. Returns (M (m, 2), f1 (m,), f2 (m,), f3 (m,)).
     """
     q = np.asarray(q, dtype=float)
+    jam, d_0 = nearest_points(q, jam_points)
+    return movement_to(q, dest, jam, d_0, p)
+
+
+def movement_to(q, dest, jam, d_0, p: MovementParams):
+    """As ``movement``, with each agent's nearest known jam point (m, 2) and its distance d_0 (m,)
+    already found (agents that know different points; d_0 = inf where none)."""
+    q = np.asarray(q, dtype=float)
     v_dest, d_m = unit_vectors(np.asarray(dest, dtype=float)[None, :] - q)
     s1 = f1(d_m, p.a_m, p.b_m)
-    jam, d_0 = nearest_points(q, jam_points)
     v_turn, _ = turn_vectors(q, jam, p.turn)
     s2 = f2(d_0, p.a_0, p.b_0, p.b_f)
     s3 = f3(d_0, p.a_f, p.e_f)

@@ -58,15 +58,18 @@ def link_graph(neighbor) -> nx.Graph:
     return g
 
 
-def graph_measures(neighbor) -> tuple[int, int, float]:
+def graph_measures(neighbor, algebraic: bool = True) -> tuple[int, int, float]:
     """(n_links, n_components, algebraic connectivity) of the link graph.
 
     Algebraic connectivity is the second-smallest Laplacian eigenvalue
-    (0 for a disconnected graph or a single agent).
+    (0 for a disconnected graph or a single agent; NaN when not asked for,
+    since the dense eigenproblem costs O(n^3)).
     """
     g = link_graph(neighbor)
     n_comp = nx.number_connected_components(g)
-    if g.number_of_nodes() < 2 or n_comp > 1:
+    if not algebraic:
+        ac = float("nan")
+    elif g.number_of_nodes() < 2 or n_comp > 1:
         ac = 0.0
     else:
         ac = float(np.sort(nx.laplacian_spectrum(g))[1])
