@@ -12,6 +12,7 @@ import json
 import shutil
 import signal
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -253,6 +254,53 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet):
     click.echo(f"  {len(df)} runs: {ok} complete, {len(df) - ok} failed; summary in {folder / 'summary.parquet'}")
     for _, r in df[df.status != "complete"].iterrows():
         click.echo(f"  failed {r['run']}: {r['error']}")
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        vals = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UsageProblem(f"--agents {text!r}: expected comma-separated agent counts, e.g. --agents 7,50,200") from None
+    if not vals or any(v < 2 for v in vals):
+        raise UsageProblem(f"--agents {text!r}: every count must be at least 2")
+    return vals
+
+
+@cli.command()
+@click.option("--workload", type=click.Choice(["comm-unit-disk", "swarm", "all"]), default="all", show_default=True)
+@click.option("--agents", "agents", default="7,50,200,1000", show_default=True, metavar="N[,N...]")
+@click.option("--duration-s", type=click.FloatRange(min=0.1), default=60.0, show_default=True, help="Simulated seconds.")
+@click.option("--repeat", type=click.IntRange(min=1), default=1, show_default=True, help="Runs per point; the table shows the median.")
+@click.option("--json", "as_json", is_flag=True, help="One JSON line per run instead of the table.")
+@click.option("--out", "out", default=None, help="Parquet file of the results (default runs/bench/bench-<stamp>.parquet).")
+def bench(workload, agents, duration_s, repeat, as_json, out):
+    """Measure the des engine: wall time, deliveries, cost per delivery, peak memory."""
+    import pandas as pd
+
+    from .bench import WORKLOADS, run_bench
+
+    ns = _int_list(agents)
+    wls = WORKLOADS if workload == "all" else (workload,)
+    out_path = Path(out) if out else Path("runs") / "bench" / f"bench-{time.strftime('%Y%m%d-%H%M%S')}.parquet"
+    rows = []
+    for row in run_bench(wls, ns, duration_s, repeat):
+        rows.append(row)
+        if as_json:
+            click.echo(json.dumps(row))
+        else:
+            click.echo(f"  {row['workload']:<15} N={row['agents']:<5} rep {row['repeat']}: {row['wall_s']:.2f} s wall for "
+                       f"{row['sim_s']:g} s simulated, {row['deliveries']} deliveries, {row['us_per_delivery']} us each, "
+                       f"peak {row['peak_rss_mb']} MB", err=True)
+    df = pd.DataFrame(rows)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    df.to_parquet(out_path, index=False)
+    if not as_json:
+        cols = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "control_ticks",
+                "realtime_factor", "peak_rss_mb"]
+        med = df.groupby(["workload", "agents"], sort=False)[cols].median().reset_index()
+        click.echo(f"median of {repeat} run(s) per point:")
+        click.echo(med.to_string(index=False))
+        click.echo(f"results: {out_path}")
 
 
 @cli.command()

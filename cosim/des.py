@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 
 from models.channel import link_quality, near_field, reception_probability, rho_printed
 from models.controllers import movement_to, nearest_points
-from models.geometry import inside_any, touch_any
+from models.geometry import Disc, Rect, inside_any, touch_any
 from models.metrics import jn_rn
 
 from .config import SPEED_OF_LIGHT_MPS, RunConfig
@@ -115,19 +115,6 @@ class Tables:
         self.p_cnt = self.p[..., 7]
         # piggyback: how many of sender j's known points receiver i has already looked at
         self.seen = np.zeros((n, n), dtype=np.int64)
-
-    def due(self, rows: np.ndarray, t: float, cols=None):
-        """(row, col) index pairs of pending entries that have arrived by t, earliest first."""
-        if cols is None:
-            r, c = np.nonzero(self.p_rx[rows] <= t)
-            r = rows[r]
-        else:
-            m = self.p_rx[rows, cols] <= t
-            r, c = rows[m], np.broadcast_to(cols, rows.shape)[m]
-        if len(r) > 1:
-            order = np.lexsort((c, self.p_rx[r, c]))
-            r, c = r[order], c[order]
-        return r, c
 
     def move_pending(self, r: np.ndarray, c: np.ndarray) -> None:
         self.c[r, c] = self.p[r, c, :7]
@@ -210,18 +197,32 @@ class DesEngine:
     def promote(self, rows, t: float, cols=None) -> None:
         """Move arrived beacons into the tables and learn the jam points they carried."""
         rows = np.atleast_1d(np.asarray(rows))
-        r, c = self.tables.due(rows, t, cols)
+        tb = self.tables
+        if self.cfg.sharing.mode != "piggyback":  # nothing to learn: just move what has arrived
+            if cols is None:
+                r, c = np.nonzero(tb.p_rx[rows] <= t)
+                r = rows[r]
+            else:
+                r = rows[tb.p_rx[rows, cols] <= t]
+                c = cols
+            tb.move_pending(r, c)
+            return
+        if cols is None:
+            r, c = np.nonzero(tb.p_rx[rows] <= t)
+            r = rows[r]
+        else:
+            r = rows[tb.p_rx[rows, cols] <= t]
+            c = np.full(len(r), cols)
         if not len(r):
             return
-        tb = self.tables
         cnt = tb.p_cnt[r, c].astype(np.int64)
         t_rx = tb.p_rx[r, c].copy()
         tb.move_pending(r, c)
-        if self.cfg.sharing.mode != "piggyback":
-            return
         # Only links carrying points the receiver has not looked at yet (the sender's list is
-        # append-only, so a count says which) need the Python loop.
+        # append-only, so a count says which) need the Python loop, earliest arrival first.
         new = np.nonzero(cnt > tb.seen[r, c])[0]
+        if len(new) > 1:
+            new = new[np.lexsort((c[new], t_rx[new]))]
         for k in new:
             i, j = int(r[k]), int(c[k])
             for pid in self.known[j][tb.seen[i, j]: cnt[k]]:
@@ -424,9 +425,11 @@ class DesEngine:
         phase = 0.0 if self.cfg.beacon.phase == "zero" else float(self._phases[i])
         m = 0
         t = phase
+        piggyback = self.cfg.sharing.mode == "piggyback"
         while t <= self.end:  # a beacon at the end instant still reaches the final sample
             yield self.at(t, P_RADIO)
-            self.promote(i, t)
+            if piggyback:  # the beacon carries what the sender knows: bring its table up to date
+                self.promote(i, t)
             self.medium.transmit(i, t, "beacon")
             m += 1
             t = phase + m * period
@@ -523,6 +526,7 @@ class Medium:
             "jam": self.md.latency_s + cfg.sharing.report_bytes * 8.0 / self.md.bit_rate_bps,
         }
         self._zeros = np.zeros(0, bool)
+        self.boxes = [_bbox(a) for a in eng.sc.areas]
         self.p_t = p.p_t
         self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
 
@@ -575,7 +579,7 @@ class Medium:
         dx = q_c[:, 0] - q_src[0]
         dy = q_c[:, 1] - q_src[1]
         r = np.hypot(dx, dy)
-        areas = sc.areas_at(t) if self.any_areas else ()
+        areas = self._areas_near(q_src, float(r.max()), t) if self.any_areas else ()
         a = reception_probability(r, sc.channel)
         if areas:
             touch = touch_any(areas, q_src[None, :], q_c)
@@ -654,6 +658,22 @@ class Medium:
                 ev = eng.at(tr, P_RADIO)
                 ev.callbacks.append(lambda _e, dst=dst, tr=tr: eng.on_report(dst, src, tr, report))
 
+    def _areas_near(self, q_src: np.ndarray, rad: float, t: float) -> tuple:
+        """Active areas that a link from the sender to one of its candidates could touch: those
+        whose bounding box comes within ``rad`` (the longest of these links) of the sender."""
+        out = []
+        x, y = float(q_src[0]), float(q_src[1])
+        for area, (x0, y0, x1, y1) in zip(self.eng.sc.areas_at(t), self._boxes_at(t)):
+            if x0 - rad <= x <= x1 + rad and y0 - rad <= y <= y1 + rad:
+                out.append(area)
+        return tuple(out)
+
+    def _boxes_at(self, t: float):
+        sc = self.eng.sc
+        if not sc.windows:
+            return self.boxes
+        return [b for b, (t0, t1) in zip(self.boxes, sc.windows) if t0 <= t < t1]
+
     def _false(self, k: int) -> np.ndarray:
         if len(self._zeros) < k:
             self._zeros = np.zeros(k, bool)
@@ -687,6 +707,16 @@ class Medium:
             distance_m=r[keep], p_receive=p[keep], jammed=jammed[keep], inside=inside[keep], delivered=delivered[keep],
             admitted=admitted[keep], delay_s=d,
         )
+
+
+def _bbox(area) -> tuple[float, float, float, float]:
+    """Axis-aligned bounding box of a jamming area."""
+    if isinstance(area, Rect):
+        return (area.xmin, area.ymin, area.xmax, area.ymax)
+    if isinstance(area, Disc):
+        return (area.cx - area.radius, area.cy - area.radius, area.cx + area.radius, area.cy + area.radius)
+    v = np.asarray(area.vertices, float)
+    return (float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max()))
 
 
 def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:

@@ -53,25 +53,24 @@ class Rect:
 
         Liang-Barsky clipping on the closed box: the segment's parameter
         interval [0, 1] is cut by each slab; it touches iff something is left.
+        Written with plain broadcasting (no broadcast_arrays) because the
+        medium calls it once per transmission.
         """
         px, py = _xy(p)
         qx, qy = _xy(q)
-        px, py, qx, qy = np.broadcast_arrays(px, py, qx, qy)
-        t0 = np.zeros(px.shape)
-        t1 = np.ones(px.shape)
-        ok = np.ones(px.shape, dtype=bool)
-        for s, e, lo, hi in ((px, qx, self.xmin, self.xmax), (py, qy, self.ymin, self.ymax)):
-            d = e - s
-            flat = d == 0.0
-            # A segment parallel to this slab is either within it for all t or never.
-            ok &= ~flat | ((s >= lo) & (s <= hi))
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t0 = 0.0
+        t1 = 1.0
+        ok = True
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for s, e, lo, hi in ((px, qx, self.xmin, self.xmax), (py, qy, self.ymin, self.ymax)):
+                d = e - s
+                flat = d == 0.0
+                # A segment parallel to this slab is either within it for all t or never.
+                ok = ok & (~flat | ((s >= lo) & (s <= hi)))
                 ta = (lo - s) / d
                 tb = (hi - s) / d
-            tmin = np.where(flat, -np.inf, np.minimum(ta, tb))
-            tmax = np.where(flat, np.inf, np.maximum(ta, tb))
-            t0 = np.maximum(t0, tmin)
-            t1 = np.minimum(t1, tmax)
+                t0 = np.maximum(t0, np.where(flat, -np.inf, np.minimum(ta, tb)))
+                t1 = np.minimum(t1, np.where(flat, np.inf, np.maximum(ta, tb)))
         return ok & (t0 <= t1)
 
 

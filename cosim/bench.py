@@ -1,0 +1,133 @@
+"""``cosim bench``: speed and memory of the des engine on two fixed workloads.
+
+- ``comm-unit-disk``: communication only, to compare with other simulators:
+  N nodes, random waypoint at 10 m/s in a 300 m x 300 m arena, a 30-byte
+  broadcast every 0.1 s per node (random phase), unit-disk range 100 m, no
+  loss, no delay; every delivered packet is admitted into a table.
+- ``swarm``: the full co-simulation: the paper's controller on N agents on a
+  jittered grid at about 20 neighbours in range (25.2 m spacing), beacons
+  and control at 10 Hz, the paper channel with 2 ms latency and 0-5 ms
+  jitter, one square jamming area in the middle of the swarm, piggybacked
+  jam points.
+
+Each (workload, N, repetition) runs in a fresh subprocess, so its peak RSS is
+its own. Only the simulation is timed (not interpreter start-up or imports).
+Packets are counted, not logged; metrics are sampled once per simulated
+second.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .config import parse_config
+
+__all__ = ["WORKLOADS", "workload_config", "run_one", "run_bench"]
+
+WORKLOADS = ("comm-unit-disk", "swarm")
+SPACING_M = math.sqrt(math.pi * 63.646**2 / 20.0)  # ~20 neighbours within the paper's range R
+
+
+def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
+    """The RunConfig of a benchmark workload with n agents."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, n, WORKLOADS.index(workload)]))
+    common = {
+        "name": f"bench-{workload}-{n}",
+        "engine": "des",
+        "seed": seed,
+        "logging": {"packets": "counters"},
+        "output": {"algebraic_connectivity": n <= 200},
+    }
+    if workload == "comm-unit-disk":
+        pos = rng.uniform(0, 300, (n, 2))
+        return parse_config({
+            **common,
+            "time": {"duration_s": duration_s, "control_period_s": 1.0},
+            "swarm": {"positions_m": pos.tolist()},
+            "destination": {"position_m": [150.0, 150.0]},
+            "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
+            "medium": {"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0,
+                       "bit_rate_bps": 1e12, "propagation_delay": False, "topology_period_s": 0.5},
+            "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
+            "receiver": {"admission": "all", "entry_timeout_s": 0.35},
+            "detection": {"enabled": False},
+            "output": {**common["output"], "sample_every_steps": 1},
+        })
+    if workload == "swarm":
+        side = math.ceil(math.sqrt(n))
+        grid = np.array([(i % side, i // side) for i in range(n)], dtype=float) * SPACING_M
+        pos = grid + rng.uniform(-2.0, 2.0, (n, 2))
+        extent = (side - 1) * SPACING_M
+        c = extent / 2
+        half = max(extent / 8, 10.0)
+        return parse_config({
+            **common,
+            "time": {"duration_s": duration_s, "control_period_s": 0.1},
+            "swarm": {"positions_m": pos.tolist()},
+            "destination": {"position_m": [extent * 3, extent * 3]},
+            "controller": {"gradient": {"gain": 0.5}, "movement": {
+                "destination_speed_mps": 2.0, "avoid_speed_mps": 3.0, "avoid_outer_m": 20.0,
+                "edge_speed_mps": 1.0, "edge_radius_m": 5.0, "repeat": "once"}},
+            "jamming": {"areas": [{"kind": "rect", "min_m": [c - half, c - half], "max_m": [c + half, c + half]}]},
+            "medium": {"channel": "paper", "latency_s": 0.002, "bit_rate_bps": 250000.0, "jitter": "uniform",
+                       "jitter_max_s": 0.005, "candidate_p_min": 0.94, "topology_period_s": 1.0},
+            "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
+            "receiver": {"entry_timeout_s": 0.35},
+            "sharing": {"mode": "piggyback"},
+            "output": {**common["output"], "sample_every_steps": 10},
+        })
+    raise ValueError(f"unknown workload {workload!r}; choose from {', '.join(WORKLOADS)}")
+
+
+def run_one(workload: str, n: int, duration_s: float, seed: int = 0) -> dict:
+    """Run one workload in this process and return its measurements."""
+    from .runner import run_experiment
+
+    cfg = workload_config(workload, n, duration_s, seed)
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
+        t0 = time.perf_counter()
+        info = run_experiment(cfg, Path(tmp))
+        wall = time.perf_counter() - t0
+    pc = info["packet_counts"]
+    ticks = cfg.time.steps * n if cfg.mobility.model == "controller" else 0
+    return {
+        "workload": workload,
+        "agents": n,
+        "wall_s": round(wall, 4),
+        "sim_s": info["sim_time_s"],
+        "transmissions": pc["transmissions"],
+        "deliveries": pc["delivered"],
+        "admitted": pc["admitted"],
+        "us_per_delivery": round(wall / pc["delivered"] * 1e6, 4) if pc["delivered"] else None,
+        "control_ticks": ticks,
+        "realtime_factor": round(info["sim_time_s"] / wall, 3),
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
+    }
+
+
+def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int = 0, echo=print):
+    """Every (workload, N, repetition) in its own subprocess; yields result dicts as they come."""
+    for w in workloads:
+        for n in agents:
+            for rep in range(repeat):
+                cmd = [sys.executable, "-m", "cosim.bench", w, str(n), repr(float(duration_s)), str(seed)]
+                r = subprocess.run(cmd, capture_output=True, text=True)
+                if r.returncode != 0:
+                    raise RuntimeError(f"bench {w} N={n}: {r.stderr.strip().splitlines()[-1] if r.stderr else r.returncode}")
+                row = json.loads(r.stdout.strip().splitlines()[-1])
+                row["repeat"] = rep
+                yield row
+
+
+if __name__ == "__main__":  # one measurement, as a JSON line (used by run_bench)
+    w, n, d, s = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+    print(json.dumps(run_one(w, n, d, s)))
