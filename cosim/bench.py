@@ -56,10 +56,11 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
             "destination": {"position_m": [150.0, 150.0]},
             "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
             "medium": {"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0,
-                       "bit_rate_bps": 1e12, "propagation_delay": False, "topology_period_s": 0.5},
+                       "airtime": False, "propagation_delay": False, "topology_period_s": 0.5},
             "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
             "receiver": {"admission": "all", "entry_timeout_s": 0.35},
             "detection": {"enabled": False},
+            "sharing": {"mode": "oracle"},  # no jam payload on beacons: communication only
             "output": {**common["output"], "sample_every_steps": 1},
         })
     if workload == "swarm":

@@ -223,6 +223,7 @@ class MediumConfig(_Section):
     unit_disk_range_m: float = Field(100.0, gt=0, description="range of the unit_disk channel (m)")
     latency_s: float = Field(0.0, ge=0, description="fixed latency added to every delivery (s)")
     bit_rate_bps: float = Field(1e6, gt=0, description="bit rate; airtime = packet bytes x 8 / bit rate")
+    airtime: bool = Field(True, description="add the airtime to every delay (off: no transmission time)")
     propagation_delay: bool = Field(True, description="add distance / c to every delay")
     jitter: Literal["none", "uniform"] = Field("none", description="random extra delay")
     jitter_max_s: float = Field(0.0, ge=0, description="uniform jitter is drawn in [0, jitter_max_s)")
@@ -326,7 +327,7 @@ class RunConfig(_Section):
         if md.channel == "ideal":
             return 0.0
         size = max(self.beacon.size_bytes, self.sharing.report_bytes)
-        d = md.latency_s + size * 8 / md.bit_rate_bps
+        d = md.latency_s + (size * 8 / md.bit_rate_bps if md.airtime else 0.0)
         if md.propagation_delay:
             d += max_distance_m / SPEED_OF_LIGHT_MPS
         if md.jitter == "uniform":

@@ -521,12 +521,19 @@ class Medium:
         self.piggyback = cfg.sharing.mode == "piggyback"
         self.threshold = cfg.receiver.admission == "threshold"
         self.jitter = self.md.jitter == "uniform" and self.md.jitter_max_s > 0
-        self.fixed_delay = {
-            "beacon": self.md.latency_s + cfg.beacon.size_bytes * 8.0 / self.md.bit_rate_bps,
-            "jam": self.md.latency_s + cfg.sharing.report_bytes * 8.0 / self.md.bit_rate_bps,
-        }
+        def fixed(size: int) -> float:
+            if not self.md.airtime:
+                return self.md.latency_s
+            return self.md.latency_s + size * 8.0 / self.md.bit_rate_bps
+
+        self.fixed_delay = {"beacon": fixed(cfg.beacon.size_bytes), "jam": fixed(cfg.sharing.report_bytes)}
         self._zeros = np.zeros(0, bool)
         self.boxes = [_bbox(a) for a in eng.sc.areas]
+        # every delay is exactly 0 (ideal channel, or no latency, airtime, propagation, jitter),
+        # and no piggybacked knowledge needs processing at arrival
+        no_delay = self.channel == "ideal" or (
+            self.fixed_delay["beacon"] == 0.0 and not self.md.propagation_delay and not self.jitter)
+        self.zero_delay = no_delay and not self.piggyback
         self.p_t = p.p_t
         self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
 
@@ -641,8 +648,21 @@ class Medium:
             t_rx = t + full[admitted]
         if kind == "beacon":
             tb = eng.tables
-            eng.promote(dsts, t, cols=src)  # an older beacon on the same link must land first
             v = mo.disp[src] / eng.h
+            if self.zero_delay:
+                # Nothing is ever pending when no packet is delayed: write the entry itself
+                # (what promote would do at the next read, which cannot come before t).
+                block = np.empty((na, 7))
+                block[:, 0] = t
+                block[:, 1] = t
+                block[:, 2] = q_src[0]
+                block[:, 3] = q_src[1]
+                block[:, 4] = v[0]
+                block[:, 5] = v[1]
+                block[:, 6] = jammed[admitted]
+                tb.c[dsts, src] = block
+                return
+            eng.promote(dsts, t, cols=src)  # an older beacon on the same link must land first
             block = np.empty((na, 8))
             block[:, 0] = t_rx
             block[:, 1] = t
