@@ -146,6 +146,7 @@ class DesEngine:
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
         self.had_neighbors = np.zeros(n, bool)
         self.seq = np.zeros(n, dtype=np.int64)
+        self.pending_info = np.full(n, np.inf)
         # Jam knowledge: a registry of detected points; per agent the ids it knows, in learning order.
         self.points: list[JamPoint] = []
         self.known: list[list[int]] = [[] for _ in range(n)]
@@ -232,6 +233,7 @@ class DesEngine:
 
     def table_view(self, i: int, t: float):
         """Valid entries of agent i's table at t: (columns, positions (k, 2), jammed, ages)."""
+        self.promote(np.arange(self.n), t)
         ri, cj, x, y, jam, age = self.table_entries(t)
         m = ri == i
         return cj[m], np.stack([x[m], y[m]], -1), jam[m], age[m]
@@ -428,8 +430,13 @@ class DesEngine:
         piggyback = self.cfg.sharing.mode == "piggyback"
         while t <= self.end:  # a beacon at the end instant still reaches the final sample
             yield self.at(t, P_RADIO)
-            if piggyback:  # the beacon carries what the sender knows: bring its table up to date
+            # The beacon carries what the sender knows. Only a pending beacon that carries jam
+            # points new to it can change that (pending_info: a lower bound of their arrival).
+            if piggyback and self.pending_info[i] <= t:
                 self.promote(i, t)
+                tb = self.tables
+                informative = tb.p_cnt[i] > tb.seen[i]
+                self.pending_info[i] = tb.p_rx[i][informative].min() if informative.any() else np.inf
             self.medium.transmit(i, t, "beacon")
             m += 1
             t = phase + m * period
@@ -662,7 +669,16 @@ class Medium:
                 block[:, 6] = jammed[admitted]
                 tb.c[dsts, src] = block
                 return
-            eng.promote(dsts, t, cols=src)  # an older beacon on the same link must land first
+            # The previous beacon on each of these links has arrived (every delay is shorter
+            # than the beacon period): it becomes the table entry before the new one is pending.
+            prev = tb.p[dsts, src]
+            arrived = prev[:, 0] <= t
+            if self.piggyback and (arrived & (prev[:, 7] > tb.seen[dsts, src])).any():
+                eng.promote(dsts, t, cols=src)  # it carries jam points: learn them in order
+            elif arrived.all():
+                tb.c[dsts, src] = prev[:, :7]
+            else:
+                tb.c[dsts[arrived], src] = prev[arrived, :7]
             block = np.empty((na, 8))
             block[:, 0] = t_rx
             block[:, 1] = t
@@ -673,6 +689,11 @@ class Medium:
             block[:, 6] = jammed[admitted]
             block[:, 7] = len(eng.known[src]) if self.piggyback else 0
             tb.p[dsts, src] = block
+            if self.piggyback:
+                informative = block[:, 7] > tb.seen[dsts, src]
+                if informative.any():
+                    d_i = dsts[informative]
+                    eng.pending_info[d_i] = np.minimum(eng.pending_info[d_i], t_rx[informative])
         else:
             for dst, tr in zip(dsts.tolist(), t_rx.tolist()):
                 ev = eng.at(tr, P_RADIO)
