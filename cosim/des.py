@@ -196,25 +196,25 @@ class DesEngine:
         return True
 
     def promote(self, rows, t: float, cols=None) -> None:
-        """Move arrived beacons into the tables and learn the jam points they carried."""
-        rows = np.atleast_1d(np.asarray(rows))
+        """Move arrived beacons into the tables and learn the jam points they carried.
+
+        ``rows=None`` means every agent (cheaper than passing them all).
+        """
         tb = self.tables
-        if self.cfg.sharing.mode != "piggyback":  # nothing to learn: just move what has arrived
+        if rows is None:
+            r, c = np.nonzero(tb.p_rx <= t)
+        else:
+            rows = np.atleast_1d(np.asarray(rows))
             if cols is None:
                 r, c = np.nonzero(tb.p_rx[rows] <= t)
                 r = rows[r]
             else:
                 r = rows[tb.p_rx[rows, cols] <= t]
-                c = cols
-            tb.move_pending(r, c)
-            return
-        if cols is None:
-            r, c = np.nonzero(tb.p_rx[rows] <= t)
-            r = rows[r]
-        else:
-            r = rows[tb.p_rx[rows, cols] <= t]
-            c = np.full(len(r), cols)
+                c = np.full(len(r), cols)
         if not len(r):
+            return
+        if self.cfg.sharing.mode != "piggyback":  # nothing to learn: just move what has arrived
+            tb.move_pending(r, c)
             return
         cnt = tb.p_cnt[r, c].astype(np.int64)
         t_rx = tb.p_rx[r, c].copy()
@@ -233,7 +233,7 @@ class DesEngine:
 
     def table_view(self, i: int, t: float):
         """Valid entries of agent i's table at t: (columns, positions (k, 2), jammed, ages)."""
-        self.promote(np.arange(self.n), t)
+        self.promote(None, t)
         ri, cj, x, y, jam, age = self.table_entries(t)
         m = ri == i
         return cj[m], np.stack([x[m], y[m]], -1), jam[m], age[m]
@@ -282,7 +282,7 @@ class DesEngine:
         det = cfg.detection
         p = sc.channel
         n = self.n
-        self.promote(np.arange(n), t)
+        self.promote(None, t)
         q = self.motion.positions(t)
         ri, cj, x, y, jam, _ = self.table_entries(t)
         dx = q[ri, 0] - x
@@ -458,7 +458,7 @@ class DesEngine:
 
     def sample(self, t: float) -> None:
         n = self.n
-        self.promote(np.arange(n), t)
+        self.promote(None, t)
         q = self.motion.positions(t)
         ri, cj, x, y, jam, age = self.table_entries(t)
         n_table = np.bincount(ri, minlength=n).astype(np.int32)

@@ -20,8 +20,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from models.links import link_state
-from models.metrics import centroid, graph_measures, jn_rn, jn_rn_literal, min_pair_distance
+from models.channel import communication_range
+from models.links import pair_links
+from models.metrics import centroid, graph_measures_edges
 
 from . import __version__
 from .schema import SCHEMAS
@@ -196,6 +197,24 @@ class Recorder:
             if self.stop_at_rule:
                 self.stop_requested = True
 
+    def _neighbour_pairs(self, q: np.ndarray, t: float):
+        """Pairs i < j within the range R (row-major order), with phi, r and the neighbour flag.
+
+        Only pairs with a(r) >= P_T can be neighbours, so a k-d tree finds them instead
+        of testing all n^2; the per-pair arithmetic and the order of the pairs are those
+        of the dense ``models.links.link_state`` (so the means come out bit for bit).
+        """
+        from scipy.spatial import cKDTree
+
+        p = self.sc.channel
+        rng = communication_range(p) * (1 + 1e-9)
+        pairs = cKDTree(q).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
+        if len(pairs):
+            pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+        pi, pj = pairs[:, 0], pairs[:, 1]
+        r, _, _, _, phi, nb = pair_links(q, pi, pj, p, self.sc.areas_at(t), self.sc.a_factor, self.sc.g_factor)
+        return pi, pj, phi, r, nb
+
     def sample(self, t: float, q, v, isolated, fs, known_jams, perceived=None) -> None:
         """One sample at time t: positions q (n, 2), velocities v, flags, f1/f2/f3 (3, n).
 
@@ -206,9 +225,10 @@ class Recorder:
         """
         n = len(q)
         idx = np.arange(n)
-        ls = link_state(q, q, idx, self.sc.channel, self.sc.areas_at(t), self.sc.a_factor, self.sc.g_factor)
-        n_nb = ls.neighbor.sum(1).astype(np.int32)
-        jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
+        pi, pj, phi, r, nb = self._neighbour_pairs(q, t)
+        n_nb = (np.bincount(pi[nb], minlength=n) + np.bincount(pj[nb], minlength=n)).astype(np.int32)
+        jn = float(phi[nb].mean()) if nb.any() else float("nan")
+        rn = float(r[nb].mean()) if nb.any() else float("nan")
         if perceived is None:
             perceived = dict(n_table=n_nb, J_n_perceived=jn, r_n_perceived=rn,
                              n_table_entries=int(n_nb.sum()), mean_entry_age_s=0.0)
@@ -219,13 +239,13 @@ class Recorder:
             known_jams=np.asarray(known_jams, dtype=np.int32),
             n_table=np.asarray(perceived["n_table"], dtype=np.int32),
         )
-        jl, rl = jn_rn_literal(ls.phi, ls.r_m, ls.neighbor)
-        n_links, n_comp, ac = graph_measures(ls.neighbor, self.algebraic)
+        jl, rl = _literal(n, pi[nb], pj[nb], phi[nb], r[nb])
+        n_links, n_comp, ac = graph_measures_edges(n, pi[nb], pj[nb], self.algebraic)
         c = centroid(q)
         row = dict(
             t_s=t, J_n=jn, r_n=rn, J_n_literal=jl, r_n_literal=rl, n_links=n_links, n_components=n_comp,
             algebraic_connectivity=ac, centroid_x_m=float(c[0]), centroid_y_m=float(c[1]),
-            min_pair_distance_m=min_pair_distance(q),
+            min_pair_distance_m=_closest_pair(q),
             J_n_perceived=float(perceived["J_n_perceived"]), r_n_perceived=float(perceived["r_n_perceived"]),
             n_table_entries=int(perceived["n_table_entries"]), mean_entry_age_s=float(perceived["mean_entry_age_s"]),
             known_jams_mean=float(np.mean(known_jams)),
@@ -233,3 +253,35 @@ class Recorder:
         self.last_metrics = row
         self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})
         self.check_stop_rule(t, q)
+
+
+def _literal(n: int, i, j, phi, r) -> tuple[float, float]:
+    """Eq. (22)/(23) with the printed 2 n |N_i| denominator, from the neighbour pairs.
+
+    Up to 300 agents through the dense ``models.metrics.jn_rn_literal`` (bit for bit what it
+    gives); beyond, the same sum taken pair by pair (equal up to rounding), to stay O(pairs).
+    """
+    from models.metrics import jn_rn_literal
+
+    if n > 300:
+        deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+        w = 1.0 / (2 * n * np.maximum(deg, 1))
+        return float((phi * (w[i] + w[j])).sum()), float((r * (w[i] + w[j])).sum())
+    nb = np.zeros((n, n), dtype=bool)
+    P = np.zeros((n, n))
+    R = np.zeros((n, n))
+    nb[i, j] = nb[j, i] = True
+    P[i, j] = P[j, i] = phi
+    R[i, j] = R[j, i] = r
+    return jn_rn_literal(P, R, nb)
+
+
+def _closest_pair(q: np.ndarray) -> float:
+    """Smallest inter-agent distance, np.hypot of the closest pair found by a k-d tree."""
+    if len(q) < 2:
+        return float("nan")
+    from scipy.spatial import cKDTree
+
+    _, k = cKDTree(q).query(q, k=2)
+    other = k[:, 1]
+    return float(np.hypot(q[:, 0] - q[other, 0], q[:, 1] - q[other, 1]).min())

@@ -14,7 +14,7 @@ import numpy as np
 from .channel import ChannelParams, near_field, reception_probability, rho_printed
 from .geometry import Area, touch_any
 
-__all__ = ["LinkState", "link_state"]
+__all__ = ["LinkState", "link_state", "pair_links"]
 
 
 @dataclass(frozen=True)
@@ -66,3 +66,22 @@ def link_state(
     neighbor = (a >= p.p_t) & not_self
     rho = np.where(neighbor, rho_printed(r, p), 0.0)
     return LinkState(r, jammed, a, g, phi, neighbor, rho, not_self)
+
+
+def pair_links(q, i, j, p: ChannelParams, areas: Sequence[Area] = (), a_factor: float = 0.5, g_factor: float = 0.5):
+    """Link quantities for the listed pairs (i[k], j[k]) of positions q (n, 2): (r, jammed, a, g, phi, neighbor).
+
+    The same arithmetic as ``link_state`` element by element, for a sparse set
+    of pairs (the recorder passes the pairs a k-d tree found within range).
+    """
+    q = np.asarray(q, dtype=float)
+    d = q[i] - q[j]
+    r = np.hypot(d[:, 0], d[:, 1])
+    jammed = touch_any(areas, q[i], q[j]) if areas else np.zeros(r.shape, bool)
+    a = reception_probability(r, p)
+    g = near_field(r, p)
+    if areas:
+        a = np.where(jammed, a * a_factor, a)
+        g = np.where(jammed, g * g_factor, g)
+    phi = a * g
+    return r, jammed, a, g, phi, a >= p.p_t

@@ -15,7 +15,8 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 
-__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "centroid", "min_pair_distance"]
+__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges", "centroid",
+           "min_pair_distance"]
 
 
 def _upper(mask: np.ndarray) -> np.ndarray:
@@ -48,6 +49,14 @@ def jn_rn_literal(phi, r, neighbor) -> tuple[float, float]:
     return jn, rn
 
 
+def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int, float]:
+    """``graph_measures`` from an edge list (i[k] < j[k], row-major order) of n agents."""
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
+    return _measures(g, algebraic)
+
+
 def link_graph(neighbor) -> nx.Graph:
     """Undirected networkx graph of the agents with an edge per neighbour pair."""
     nb = np.asarray(neighbor, dtype=bool)
@@ -65,7 +74,10 @@ def graph_measures(neighbor, algebraic: bool = True) -> tuple[int, int, float]:
     (0 for a disconnected graph or a single agent; NaN when not asked for,
     since the dense eigenproblem costs O(n^3)).
     """
-    g = link_graph(neighbor)
+    return _measures(link_graph(neighbor), algebraic)
+
+
+def _measures(g: nx.Graph, algebraic: bool) -> tuple[int, int, float]:
     n_comp = nx.number_connected_components(g)
     if not algebraic:
         ac = float("nan")
