@@ -656,18 +656,19 @@ class Medium:
         if kind == "beacon":
             tb = eng.tables
             v = mo.disp[src] / eng.h
+            block = np.empty((na, 8))  # the Tables fields: rx, tx, x, y, vx, vy, jam, then the count
+            block[:, 0] = t_rx
+            block[:, 1] = t
+            block[:, 2] = q_src[0]
+            block[:, 3] = q_src[1]
+            block[:, 4] = v[0]
+            block[:, 5] = v[1]
+            block[:, 6] = jammed[admitted]
+            block[:, 7] = len(eng.known[src]) if self.piggyback else 0
             if self.zero_delay:
                 # Nothing is ever pending when no packet is delayed: write the entry itself
                 # (what promote would do at the next read, which cannot come before t).
-                block = np.empty((na, 7))
-                block[:, 0] = t
-                block[:, 1] = t
-                block[:, 2] = q_src[0]
-                block[:, 3] = q_src[1]
-                block[:, 4] = v[0]
-                block[:, 5] = v[1]
-                block[:, 6] = jammed[admitted]
-                tb.c[dsts, src] = block
+                tb.c[dsts, src] = block[:, :7]
                 return
             # The previous beacon on each of these links has arrived (every delay is shorter
             # than the beacon period): it becomes the table entry before the new one is pending.
@@ -679,15 +680,6 @@ class Medium:
                 tb.c[dsts, src] = prev[:, :7]
             else:
                 tb.c[dsts[arrived], src] = prev[arrived, :7]
-            block = np.empty((na, 8))
-            block[:, 0] = t_rx
-            block[:, 1] = t
-            block[:, 2] = q_src[0]
-            block[:, 3] = q_src[1]
-            block[:, 4] = v[0]
-            block[:, 5] = v[1]
-            block[:, 6] = jammed[admitted]
-            block[:, 7] = len(eng.known[src]) if self.piggyback else 0
             tb.p[dsts, src] = block
             if self.piggyback:
                 informative = block[:, 7] > tb.seen[dsts, src]

@@ -55,12 +55,7 @@ def link_state(
     d = q_rows[:, None, :] - q_all[None, :, :]
     r = np.hypot(d[..., 0], d[..., 1])
     jammed = touch_any(areas, q_rows[:, None, :], q_all[None, :, :]) if areas else np.zeros(r.shape, bool)
-    a = reception_probability(r, p)
-    g = near_field(r, p)
-    if areas:
-        a = np.where(jammed, a * a_factor, a)
-        g = np.where(jammed, g * g_factor, g)
-    phi = a * g
+    a, g, phi = _attenuated(r, jammed, p, bool(areas), a_factor, g_factor)
     not_self = np.ones(r.shape, dtype=bool)
     not_self[np.arange(len(rows)), np.asarray(rows)] = False
     neighbor = (a >= p.p_t) & not_self
@@ -78,10 +73,15 @@ def pair_links(q, i, j, p: ChannelParams, areas: Sequence[Area] = (), a_factor: 
     d = q[i] - q[j]
     r = np.hypot(d[:, 0], d[:, 1])
     jammed = touch_any(areas, q[i], q[j]) if areas else np.zeros(r.shape, bool)
+    a, g, phi = _attenuated(r, jammed, p, bool(areas), a_factor, g_factor)
+    return r, jammed, a, g, phi, a >= p.p_t
+
+
+def _attenuated(r, jammed, p: ChannelParams, any_area: bool, a_factor: float, g_factor: float):
+    """a, g and phi of links of length r, with the jamming factors where jammed."""
     a = reception_probability(r, p)
     g = near_field(r, p)
-    if areas:
+    if any_area:
         a = np.where(jammed, a * a_factor, a)
         g = np.where(jammed, g * g_factor, g)
-    phi = a * g
-    return r, jammed, a, g, phi, a >= p.p_t
+    return a, g, a * g
