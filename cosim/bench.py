@@ -10,6 +10,13 @@
   jitter, one square jamming area in the middle of the swarm, piggybacked
   jam points.
 
+The candidate graph is rebuilt every 0.25 s (comm) and 0.1 s (swarm): its
+margin is 2 x twice the fastest agent's speed x the period, and at 1 s it
+made twice as many candidates as receivers in range (measured: 40 against
+19 per beacon at N = 1000, 23.8 s against 18.4 s wall for 20 s simulated).
+The swarm workload keeps only candidates with a(r) >= P_T
+(``medium.candidate_p_min = 0.94``): farther packets can never be admitted.
+
 Each (workload, N, repetition) runs in a fresh subprocess, so its peak RSS is
 its own. Only the simulation is timed (not interpreter start-up or imports).
 Packets are counted, not logged; metrics are sampled once per simulated
@@ -56,7 +63,7 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
             "destination": {"position_m": [150.0, 150.0]},
             "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
             "medium": {"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0,
-                       "airtime": False, "propagation_delay": False, "topology_period_s": 0.5},
+                       "airtime": False, "propagation_delay": False, "topology_period_s": 0.25},
             "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
             "receiver": {"admission": "all", "entry_timeout_s": 0.35},
             "detection": {"enabled": False},
@@ -80,7 +87,7 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
                 "edge_speed_mps": 1.0, "edge_radius_m": 5.0, "repeat": "once"}},
             "jamming": {"areas": [{"kind": "rect", "min_m": [c - half, c - half], "max_m": [c + half, c + half]}]},
             "medium": {"channel": "paper", "latency_s": 0.002, "bit_rate_bps": 250000.0, "jitter": "uniform",
-                       "jitter_max_s": 0.005, "candidate_p_min": 0.94, "topology_period_s": 1.0},
+                       "jitter_max_s": 0.005, "candidate_p_min": 0.94, "topology_period_s": 0.1},
             "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
             "receiver": {"entry_timeout_s": 0.35},
             "sharing": {"mode": "piggyback"},
