@@ -151,7 +151,13 @@ class DesEngine:
         self.points: list[JamPoint] = []
         self.known: list[list[int]] = [[] for _ in range(n)]
         self.known_hops: list[dict[int, int]] = [dict() for _ in range(n)]
-        self.known_xy: list[np.ndarray] = [np.asarray(sc.known_jams, dtype=float).reshape(-1, 2) for _ in range(n)]
+        self._base_xy = np.asarray(sc.known_jams, dtype=float).reshape(-1, 2)
+        self._xy_cache: list[np.ndarray | None] = [self._base_xy for _ in range(n)]
+        # rank[i, k]: position of point k (config-known first, then the registry) in agent i's
+        # list of known points, -1 if unknown; ties between equally near points go to the lowest
+        self.rank = np.full((n, len(self._base_xy) + 16), -1, dtype=np.int64)
+        self.rank[:, : len(self._base_xy)] = np.arange(len(self._base_xy))
+        self._pts_tree = None
         self.announced = np.zeros(n, dtype=np.int64)  # piggyback: known points already logged as sent
         self.unsent: list[list[int]] = [[] for _ in range(n)]  # flood: own detections not yet reported
         self.oracle: list[int] = []
@@ -171,11 +177,30 @@ class DesEngine:
         return ev
 
     def jam_array(self, i: int) -> np.ndarray:
+        """Agent i's known jam points in its order (config-known first), as an (k, 2) array."""
         if self.cfg.sharing.mode == "oracle":
             pts = [(self.points[k].x, self.points[k].y) for k in self.oracle]
-            base = np.asarray(self.sc.known_jams, dtype=float).reshape(-1, 2)
-            return np.vstack([base, np.asarray(pts, float).reshape(-1, 2)])
-        return self.known_xy[i]
+            return np.vstack([self._base_xy, np.asarray(pts, float).reshape(-1, 2)])
+        if self._xy_cache[i] is None:
+            pts = [(self.points[k].x, self.points[k].y) for k in self.known[i]]
+            self._xy_cache[i] = np.vstack([self._base_xy, np.asarray(pts, float).reshape(-1, 2)])
+        return self._xy_cache[i]
+
+    def _rank_column(self, pid: int) -> int:
+        """The rank column of registry point pid (grown on demand)."""
+        col = len(self._base_xy) + pid
+        if col >= self.rank.shape[1]:
+            grown = np.full((self.n, 2 * col + 16), -1, dtype=np.int64)
+            grown[:, : self.rank.shape[1]] = self.rank
+            self.rank = grown
+        return col
+
+    def _know(self, agents, pid: int) -> None:
+        """Record that ``agents`` now know registry point pid, at the end of their lists."""
+        col = self._rank_column(pid)
+        for i in np.atleast_1d(agents).tolist():
+            self.rank[i, col] = self.n_known(i) - 1
+            self._xy_cache[i] = None
 
     def n_known(self, i: int) -> int:
         extra = len(self.oracle) if self.cfg.sharing.mode == "oracle" else len(self.known[i])
@@ -188,8 +213,8 @@ class DesEngine:
             return False
         self.known[i].append(pid)
         self.known_hops[i][pid] = hops
+        self._know(i, pid)
         p = self.points[pid]
-        self.known_xy[i] = np.vstack([self.known_xy[i], [[p.x, p.y]]])
         q = self.motion.position(i, t)
         self.rec.event(t, i, "jam_learned", float(q[0]), float(q[1]), jam=(p.x, p.y), peer=peer, hops=hops,
                        latency_s=t - p.t_detected)
@@ -264,15 +289,43 @@ class DesEngine:
             self.tick_all(t)
 
     def nearest_known(self, q: np.ndarray):
-        """Each agent's nearest known jam point (first in its list on ties) and the distance."""
+        """Each agent's nearest known jam point (first in its list on ties) and the distance.
+
+        Only points within the reach of f2 and f3 (max(b_0, e_f)) can change the movement
+        term, so a k-d tree over every point finds those; an agent with none gets d_0 = inf,
+        for which f2 = f3 = 0 exactly as for a farther point.
+        """
         n = self.n
         near = q.copy()
         d0 = np.full(n, np.inf)
-        for i in range(n):
-            pts = self.jam_array(i)
-            if len(pts):
-                p_i, d_i = nearest_points(q[i:i + 1], pts)
-                near[i], d0[i] = p_i[0], d_i[0]
+        k0 = len(self._base_xy)
+        total = k0 + len(self.points)
+        if total == 0:
+            return near, d0
+        pts = np.vstack([self._base_xy, np.asarray([(p.x, p.y) for p in self.points], float).reshape(-1, 2)]) \
+            if self._pts_tree is None else self._pts_xy
+        if self._pts_tree is None:
+            self._pts_xy = pts
+            self._pts_tree = cKDTree(pts)
+        mp = self.sc.movement
+        reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6
+        lists = self._pts_tree.query_ball_point(q, reach)
+        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+        if not lens.sum():
+            return near, d0
+        ag = np.repeat(np.arange(n), lens)
+        pk = np.fromiter((k for x in lists for k in x), dtype=np.int64, count=int(lens.sum()))
+        rk = self.rank[ag, pk]
+        keep = rk >= 0
+        ag, pk, rk = ag[keep], pk[keep], rk[keep]
+        if not len(ag):
+            return near, d0
+        d = np.hypot(q[ag, 0] - pts[pk, 0], q[ag, 1] - pts[pk, 1])
+        order = np.lexsort((rk, d, ag))
+        ag, pk, d = ag[order], pk[order], d[order]
+        first = np.unique(ag, return_index=True)[1]
+        near[ag[first]] = pts[pk[first]]
+        d0[ag[first]] = d[first]
         return near, d0
 
     def tick_all(self, t: float) -> None:
@@ -381,6 +434,8 @@ class DesEngine:
             return
         pid = len(self.points)
         self.points.append(JamPoint(x, y, t, i))
+        self._rank_column(pid)
+        self._pts_tree = None
         self.rec.event(t, i, "jam_detected", x, y, jam=(x, y), hops=0)
         mode = self.cfg.sharing.mode
         if mode == "oracle":
@@ -390,7 +445,7 @@ class DesEngine:
         else:
             self.known[i].append(pid)
             self.known_hops[i][pid] = 0
-            self.known_xy[i] = np.vstack([self.known_xy[i], [[x, y]]])
+            self._know(i, pid)
             if mode == "flood":
                 self.unsent[i].append(pid)
 
@@ -398,6 +453,7 @@ class DesEngine:
         """Oracle sharing: the point joins the one global list at the end of the instant."""
         self._oracle_pending.remove(pid)
         self.oracle.append(pid)
+        self._know(np.arange(self.n), pid)
         p = self.points[pid]
         q = self.motion.positions(t)
         for i in range(self.n):

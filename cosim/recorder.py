@@ -38,6 +38,7 @@ class TableWriter:
         self.schema = schema.with_metadata({**(schema.metadata or {}), **metadata})
         self.row_group_rows = row_group_rows
         self._cols: dict[str, list] = {f.name: [] for f in schema}
+        self._rows: list[tuple] = []
         self._buffered = 0
         self.rows = 0
         self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
@@ -55,10 +56,22 @@ class TableWriter:
         if self._buffered >= self.row_group_rows:
             self.flush()
 
+    def append_row(self, *values: Any) -> None:
+        """Append one row as values in schema order (None for null); cheaper than ``append``
+        for tables written a row at a time (events)."""
+        self._rows.append(values)
+        self._buffered += 1
+        if self._buffered >= self.row_group_rows:
+            self.flush()
+
     def flush(self) -> None:
         """Write the buffered rows as one row group."""
         if not self._buffered:
             return
+        if self._rows:
+            for f, col in zip(self.schema, zip(*self._rows)):
+                self._cols[f.name].append(np.array(col, dtype=object) if f.nullable else list(col))
+            self._rows = []
         arrays = []
         for f in self.schema:
             parts = self._cols[f.name]
@@ -180,14 +193,8 @@ class Recorder:
 
     def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None):
         self.counts[kind] = self.counts.get(kind, 0) + 1
-        self.folder.tables["events"].append(
-            t_s=[t], agent=[agent], kind=[kind], x_m=[x], y_m=[y],
-            jam_x_m=np.array([None if jam is None else jam[0]], dtype=object),
-            jam_y_m=np.array([None if jam is None else jam[1]], dtype=object),
-            peer=np.array([peer], dtype=object),
-            hops=np.array([hops], dtype=object),
-            latency_s=np.array([latency_s], dtype=object),
-        )
+        jx, jy = (None, None) if jam is None else jam
+        self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s)
 
     def check_stop_rule(self, t: float, q: np.ndarray) -> None:
         if self.stop_rule_first_met_s is None and self.sc.stop_rule(q):

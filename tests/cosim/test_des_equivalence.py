@@ -14,7 +14,7 @@ IDEAL = (
 )
 
 
-@pytest.mark.parametrize("name", ["fig2", "fig6"])
+@pytest.mark.parametrize("name", ["fig2", "fig3", "fig4", "fig6"])
 def test_des_ideal_equals_lockstep_synchronous(paper_run, name):
     des = paper_run(name, *IDEAL)
     ls = paper_run(name, 'lockstep.update="synchronous"')
