@@ -39,9 +39,8 @@ import simpy
 from scipy.spatial import cKDTree
 
 from models.channel import link_quality, near_field, reception_probability, rho_printed
-from models.controllers import movement_to, nearest_points
+from models.controllers import movement_to
 from models.geometry import Disc, Rect, inside_any, touch_any
-from models.metrics import jn_rn
 
 from .config import SPEED_OF_LIGHT_MPS, RunConfig
 from .recorder import Recorder

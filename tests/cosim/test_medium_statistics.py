@@ -8,7 +8,6 @@ same test with p x 0.98 must fail for every pair where that is detectable.
 """
 
 import numpy as np
-import pandas as pd
 import pytest
 from scipy import stats
 
