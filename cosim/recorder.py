@@ -65,16 +65,24 @@ class TableWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Write the buffered rows as one row group."""
-        if not self._buffered:
-            return
+        """Write the buffered rows as one row group.
+
+        A signal can stop ``append`` half way (some columns appended, the count not
+        updated); only the batches every column received are written, and the row
+        count is taken from what is written, so run.json always matches the file.
+        """
         if self._rows:
-            for f, col in zip(self.schema, zip(*self._rows)):
+            rows, self._rows = self._rows, []
+            for f, col in zip(self.schema, zip(*rows)):
                 self._cols[f.name].append(np.array(col, dtype=object) if f.nullable else list(col))
-            self._rows = []
+        complete = min(len(self._cols[f.name]) for f in self.schema)
+        if complete == 0:
+            self._cols = {f.name: [] for f in self.schema}
+            self._buffered = 0
+            return
         arrays = []
         for f in self.schema:
-            parts = self._cols[f.name]
+            parts = self._cols[f.name][:complete]
             vals = np.concatenate([np.asarray(p) for p in parts])
             if pa.types.is_dictionary(f.type):
                 arrays.append(pa.array(vals.astype(str)).dictionary_encode().cast(f.type))
@@ -87,8 +95,9 @@ class TableWriter:
                 arrays.append(pa.array(vals, type=f.type, from_pandas=True))  # NaN -> null
             else:
                 arrays.append(pa.array(vals, type=f.type))
-        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
-        self.rows += self._buffered
+        table = pa.Table.from_arrays(arrays, schema=self.schema)
+        self._writer.write_table(table)
+        self.rows += table.num_rows
         self._cols = {f.name: [] for f in self.schema}
         self._buffered = 0
 

@@ -90,3 +90,20 @@ def test_writer_rejects_wrong_columns(tmp_path):
 
 def test_schema_doc_is_current():
     assert (DOCS / "schema.md").read_text() == schema.markdown()
+
+
+def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
+    """Regression: a signal between the column appends and the row count made run.json disagree with the file."""
+    from cosim.schema import PACKETS
+    from cosim.recorder import TableWriter
+
+    w = TableWriter(tmp_path / "p.parquet", PACKETS, {}, 1000)
+    row = dict(t_tx_s=[0.0], t_rx_s=[0.1], src=[0], dst=[1], kind=["beacon"], seq=[0], distance_m=[10.0],
+               p_receive=[0.9], jammed=[False], inside=[False], delivered=[True], admitted=[True], delay_s=[0.1])
+    w.append(**row)
+    # an interrupted second append: some columns got their batch, the count did not move
+    for name in list(row)[:5]:
+        w._cols[name].append(row[name])
+    w.close()
+    t = pq.read_table(tmp_path / "p.parquet")
+    assert t.num_rows == w.rows == 1
