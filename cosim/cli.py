@@ -80,6 +80,11 @@ def _warn(source: str, cfg) -> None:
 
 
 def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files closed, marked interrupted
+    from .recorder import CRITICAL
+
+    if CRITICAL.depth:  # the recorder is writing one sample into two tables: let it finish
+        CRITICAL.pending = True
+        return
     raise KeyboardInterrupt(f"signal {signum}")
 
 

@@ -13,6 +13,7 @@ import json
 import os
 import platform
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,29 @@ from . import __version__
 from .schema import SCHEMAS
 
 __all__ = ["TableWriter", "RunFolder", "Recorder"]
+
+
+class _Critical:
+    """A section during which the CLI's SIGINT/SIGTERM handler defers its KeyboardInterrupt."""
+
+    depth = 0
+    pending = False
+
+
+CRITICAL = _Critical()
+
+
+@contextmanager
+def critical():
+    """Hold back an interrupting signal until the block is done (see cosim.cli)."""
+    CRITICAL.depth += 1
+    try:
+        yield
+    finally:
+        CRITICAL.depth -= 1
+        if CRITICAL.depth == 0 and CRITICAL.pending:
+            CRITICAL.pending = False
+            raise KeyboardInterrupt("signal")
 
 
 class TableWriter:
@@ -248,7 +272,7 @@ class Recorder:
         if perceived is None:
             perceived = dict(n_table=n_nb, J_n_perceived=jn, r_n_perceived=rn,
                              n_table_entries=int(n_nb.sum()), mean_entry_age_s=0.0)
-        self.folder.tables["agents"].append(
+        agents_cols = dict(
             t_s=np.full(n, t), agent=idx.astype(np.int32), x_m=q[:, 0].copy(), y_m=q[:, 1].copy(),
             vx_mps=v[:, 0].copy(), vy_mps=v[:, 1].copy(), n_neighbors=n_nb,
             isolated=np.asarray(isolated, bool).copy(), f1=fs[0].copy(), f2=fs[1].copy(), f3=fs[2].copy(),
@@ -266,8 +290,12 @@ class Recorder:
             n_table_entries=int(perceived["n_table_entries"]), mean_entry_age_s=float(perceived["mean_entry_age_s"]),
             known_jams_mean=float(np.mean(known_jams)),
         )
-        self.last_metrics = row
-        self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})
+        # Both tables get their sample together, with a signal held back in between, so an
+        # interrupted run never has an agents sample without its metrics row (or the reverse).
+        with critical():
+            self.folder.tables["agents"].append(**agents_cols)
+            self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})
+            self.last_metrics = row
         self.check_stop_rule(t, q)
 
 

@@ -107,3 +107,18 @@ def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
     w.close()
     t = pq.read_table(tmp_path / "p.parquet")
     assert t.num_rows == w.rows == 1
+
+
+def test_signal_inside_a_sample_waits_for_both_tables():
+    from cosim.cli import _raise_interrupt
+    from cosim.recorder import CRITICAL, critical
+
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with critical():
+            _raise_interrupt(15, None)  # held back
+            done.append("agents")
+            done.append("metrics")
+    assert done == ["agents", "metrics"] and not CRITICAL.pending and CRITICAL.depth == 0
+    with pytest.raises(KeyboardInterrupt):
+        _raise_interrupt(15, None)  # outside a section: at once
