@@ -41,6 +41,13 @@ class _Critical:
 CRITICAL = _Critical()
 
 
+def _leave() -> None:
+    CRITICAL.depth -= 1
+    if CRITICAL.depth == 0 and CRITICAL.pending:
+        CRITICAL.pending = False
+        raise KeyboardInterrupt("signal")
+
+
 @contextmanager
 def critical():
     """Hold back an interrupting signal until the block is done (see cosim.cli)."""
@@ -48,10 +55,7 @@ def critical():
     try:
         yield
     finally:
-        CRITICAL.depth -= 1
-        if CRITICAL.depth == 0 and CRITICAL.pending:
-            CRITICAL.pending = False
-            raise KeyboardInterrupt("signal")
+        _leave()
 
 
 class TableWriter:
@@ -74,27 +78,40 @@ class TableWriter:
             missing = set(self._cols) - set(columns)
             extra = set(columns) - set(self._cols)
             raise ValueError(f"{self.path.name}: bad columns (missing {missing}, extra {extra}, lengths {lengths})")
-        for k, v in columns.items():
-            self._cols[k].append(v)
-        self._buffered += lengths.pop()
+        CRITICAL.depth += 1  # all columns and the count change together (see critical())
+        try:
+            for k, v in columns.items():
+                self._cols[k].append(v)
+            self._buffered += lengths.pop()
+        finally:
+            _leave()
         if self._buffered >= self.row_group_rows:
             self.flush()
 
     def append_row(self, *values: Any) -> None:
         """Append one row as values in schema order (None for null); cheaper than ``append``
         for tables written a row at a time (events)."""
-        self._rows.append(values)
-        self._buffered += 1
+        CRITICAL.depth += 1
+        try:
+            self._rows.append(values)
+            self._buffered += 1
+        finally:
+            _leave()
         if self._buffered >= self.row_group_rows:
             self.flush()
 
     def flush(self) -> None:
         """Write the buffered rows as one row group.
 
-        A signal can stop ``append`` half way (some columns appended, the count not
-        updated); only the batches every column received are written, and the row
+        Appends and flushes hold back an interrupting signal (``critical``), so a row
+        group is never written without being forgotten, nor an append left half done;
+        as a second guard only batches every column received are written, and the row
         count is taken from what is written, so run.json always matches the file.
         """
+        with critical():  # a signal must not land between writing a row group and forgetting it
+            self._flush()
+
+    def _flush(self) -> None:
         if self._rows:
             rows, self._rows = self._rows, []
             for f, col in zip(self.schema, zip(*rows)):

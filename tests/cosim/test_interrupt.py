@@ -44,6 +44,10 @@ def test_signal_mid_run(tmp_path, sig):
     assert len(frames["agents"]) == 7 * len(frames["metrics"])
     assert len(frames["packets"]) > 0
     assert info["rows"]["packets"] == len(frames["packets"])
+    # no row group written twice (a signal between writing and forgetting it once did that)
+    assert not frames["packets"].duplicated(["src", "seq", "dst"]).any()
+    assert not frames["agents"].duplicated(["t_s", "agent"]).any()
+    assert all(info["rows"][t] == len(frames[t]) for t in frames)
     assert info["packet_counts"]["candidates"] >= len(frames["packets"])
 
 
