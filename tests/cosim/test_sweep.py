@@ -179,3 +179,14 @@ def test_summary_statistics(tmp_path):
     assert s.loc[1, "success_low"] < 0.75 < s.loc[1, "success_high"]
     assert s.loc[1, "time_to_destination_s"] == 110.0 and s.loc[1, "time_low_s"] < 110 < s.loc[1, "time_high_s"]
     assert s.loc[2, "failed"] == 1 and s.loc[2, "success_rate"] == 0.0
+
+
+@pytest.mark.parametrize("name", ["smoke", "realistic_comm", "jam_area_size"])
+def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
+    sw, base, bp = load_sweep(ROOT / "experiments/sweeps" / f"{name}.toml")
+    tasks = expand(sw, base, bp, tmp_path)  # every run config is validated here
+    n_points = 1
+    for v in sw.grid.values():
+        n_points *= len(v)
+    assert len(tasks) == n_points * sw.seeds
+    assert (name != "smoke") or len(tasks) <= 8
