@@ -159,3 +159,18 @@ def test_run_json_records_packet_counts(tmp_path):
     pc = info["packet_counts"]
     assert pc["transmissions"] > 0 and pc["delivered"] <= pc["candidates"]
     assert json.loads((tmp_path / "run.json").read_text())["packet_counts"] == pc
+
+
+def test_candidate_graph_holds_every_pair_within_reach(tmp_path):
+    cfg = small(medium={"candidate_p_min": 0.5})
+    eng = engine_after_run(tmp_path, cfg)
+    eng.medium.rebuild(eng.t_reached)
+    g = eng.medium.candidate_graph()
+    q = eng.motion.positions(eng.t_reached)
+    d = np.hypot(*(q[:, None] - q[None]).transpose(2, 0, 1))
+    reach = eng.medium.reach
+    for i in range(eng.n):
+        for j in range(i + 1, eng.n):
+            if d[i, j] <= reach:
+                assert g.has_edge(i, j), (i, j, d[i, j])
+    assert g.number_of_nodes() == eng.n
