@@ -1,10 +1,19 @@
 """The ``des`` engine: the paper's controller, but every agent knows only what its radio received.
 
-SimPy processes, per agent: a control loop (every control period) and a beacon
-transmitter (every beacon period, first at a random phase from the run's
-seed). One sampler process writes agents/metrics rows; one topology process
-rebuilds the candidate graph. Between control ticks an agent follows its held
-displacement exactly, so the medium can ask where anyone is at any instant.
+SimPy processes: one control process ticking every agent at each control instant,
+one radio process sending every agent's beacons (every beacon period, first at a
+random phase from the run's seed), one sampler writing agents/metrics rows, one
+topology process rebuilding the candidate graph (random-waypoint runs have one
+mobility process per agent instead of the control process). Between control
+ticks an agent follows its held displacement exactly, so the medium can ask
+where anyone is at any instant.
+
+The radio process handles the beacons that fall before the next other event
+in SimPy's queue as one window (``DesEngine.radio``, ``Medium.beacon_window``):
+the same results, bit for bit, as one SimPy event per beacon
+(``DesEngine.beacon``, kept as the reference and selected by
+``DesEngine.batch_beacons = False``), with numpy calls per window instead of
+per beacon.
 
 The medium (``Medium``) owns loss, jamming and delay. At each transmission it
 computes, for every candidate receiver at once (numpy), the distance, a(r),
@@ -123,6 +132,10 @@ class Tables:
 class DesEngine:
     """One co-simulation run. ``run()`` returns the simulated time reached."""
 
+    #: handle beacons a window at a time (``radio``); False: one SimPy event per beacon
+    #: (``beacon``), the reference the batched path is tested against
+    batch_beacons = True
+
     def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder):
         self.cfg, self.sc, self.rec = cfg, sc, rec
         self.n = n = cfg.n_agents
@@ -163,6 +176,7 @@ class DesEngine:
         self._oracle_pending: list[int] = []
         self.flood_seen: list[set[int]] = [set() for _ in range(n)]
         self.medium = Medium(self)
+        self._phases = self.rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         self.stop = self.env.event()
         self.t_reached = 0.0
 
@@ -478,23 +492,80 @@ class DesEngine:
             self.medium.transmit(i, t, "jam", report=(pid, hops + 1, ttl - 1))
 
     def beacon(self, i: int):
+        """Agent i's beacons, one SimPy event each (the reference for ``radio``; used when
+        ``batch_beacons`` is off)."""
         period = self.cfg.beacon.period_s
         phase = 0.0 if self.cfg.beacon.phase == "zero" else float(self._phases[i])
         m = 0
         t = phase
-        piggyback = self.cfg.sharing.mode == "piggyback"
         while t <= self.end:  # a beacon at the end instant still reaches the final sample
             yield self.at(t, P_RADIO)
-            # The beacon carries what the sender knows. Only a pending beacon that carries jam
-            # points new to it can change that (pending_info: a lower bound of their arrival).
-            if piggyback and self.pending_info[i] <= t:
-                self.promote(i, t)
-                tb = self.tables
-                informative = tb.p_cnt[i] > tb.seen[i]
-                self.pending_info[i] = tb.p_rx[i][informative].min() if informative.any() else np.inf
-            self.medium.transmit(i, t, "beacon")
+            self.send_beacon(i, t)
             m += 1
             t = phase + m * period
+
+    def send_beacon(self, i: int, t: float) -> None:
+        """Agent i's beacon at t, on its own."""
+        # The beacon carries what the sender knows. Only a pending beacon that carries jam
+        # points new to it can change that (pending_info: a lower bound of their arrival).
+        if self.cfg.sharing.mode == "piggyback" and self.pending_info[i] <= t:
+            self.promote(i, t)
+            tb = self.tables
+            informative = tb.p_cnt[i] > tb.seen[i]
+            self.pending_info[i] = tb.p_rx[i][informative].min() if informative.any() else np.inf
+        self.medium.transmit(i, t, "beacon")
+
+    def radio(self):
+        """Every agent's beacons, handled a window at a time (``Medium.beacon_window``).
+
+        The result is the one ``beacon`` gives (one SimPy event per beacon), bit for bit:
+
+        - a window holds the beacons that the per-beacon events would have run before the
+          next other event in SimPy's queue (time, then priority; a beacon goes before a
+          packet arrival at the same instant, which was always scheduled after the beacon
+          was, since every delay is shorter than the beacon period) and within half a
+          beacon period, so each agent sends at most once in it;
+        - nothing but beacons happens in a window, and a beacon changes no position, so each
+          is computed at its own time from the same state it would have seen alone;
+        - the event times are SimPy's own (``now + (t - now)`` as ``at`` computes them), so
+          the order against other events is the one the heap gave;
+        - the draws are taken in the same order from the same streams.
+        """
+        period = self.cfg.beacon.period_s
+        phase = np.zeros(self.n) if self.cfg.beacon.phase == "zero" else self._phases.astype(float)
+        m = np.zeros(self.n, dtype=np.int64)
+        exact = phase.copy()  # the beacon's own time, phase + m x period
+        sim = phase.copy()  # its SimPy event time: at() from the agent's previous beacon
+        queue = self.env._queue  # simpy >= 4: a heap of (time, priority, id, event)
+        half = period / 2.0
+        while True:
+            live = exact <= self.end
+            if not live.any():
+                return
+            t_min = float(sim[live].min())
+            yield self._at_exact(t_min, P_RADIO - 0.5)
+            limit, upto = t_min + half, np.inf
+            if queue:
+                tq, pq_ = queue[0][0], queue[0][1]
+                upto = tq if pq_ >= P_RADIO else np.nextafter(tq, -np.inf)
+            sel = live & (sim < limit) & (sim <= upto)
+            idx = np.nonzero(sel)[0]
+            idx = idx[np.lexsort((idx, sim[idx]))]  # time order; simultaneous beacons in agent order
+            self.medium.beacon_window(idx, exact[idx])
+            m[idx] += 1
+            nxt = phase[idx] + m[idx] * period
+            sim[idx] = sim[idx] + np.maximum(0.0, nxt - sim[idx])
+            exact[idx] = nxt
+
+    def _at_exact(self, t: float, priority: float) -> simpy.Event:
+        """An event at exactly time t (``at`` adds a delay to now, which can round)."""
+        import heapq
+
+        ev = simpy.Event(self.env)
+        ev._ok = True
+        ev._value = None
+        heapq.heappush(self.env._queue, (t, priority, next(self.env._eid), ev))
+        return ev
 
     def sampler(self):
         every = self.cfg.output.sample_every_steps
@@ -541,17 +612,19 @@ class DesEngine:
     # ------------------------------------------------------------ run
     def run(self) -> float:
         env = self.env
-        self._phases = self.rng_phase.uniform(0.0, self.cfg.beacon.period_s, self.n)
         self.medium.rebuild(0.0)
         env.process(self.sampler())
         env.process(self.topology())
-        for i in range(self.n):
-            env.process(self.beacon(i))
+        if not self.batch_beacons:
+            for i in range(self.n):
+                env.process(self.beacon(i))
         if self.cfg.mobility.model == "controller":
             env.process(self.control_loop())
         else:
             for i in range(self.n):
                 env.process(self.waypoints(i))
+        if self.batch_beacons:
+            env.process(self.radio())
         env.run(until=self.stop)
         return self.t_reached
 
@@ -612,7 +685,15 @@ class Medium:
         radius = self.reach + 2.0 * self.speed_bound * self.md.topology_period_s
         tree = cKDTree(q)
         lists = tree.query_ball_point(q, radius)
-        self.cand = [np.array(sorted(j for j in lst if j != i), dtype=np.int64) for i, lst in enumerate(lists)]
+        # as CSR (ptr, idx): agent i's candidates, ascending, are idx[ptr[i]:ptr[i + 1]]
+        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=eng.n)
+        rows = np.repeat(np.arange(eng.n, dtype=np.int64), lens)
+        cols = np.fromiter((j for x in lists for j in x), dtype=np.int64, count=int(lens.sum()))
+        key = np.sort((rows * eng.n + cols)[rows != cols])
+        self.cand_idx = key % eng.n
+        self.cand_len = np.bincount(key // eng.n, minlength=eng.n)
+        self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
+        self.cand = np.split(self.cand_idx, self.cand_ptr[1:-1])
 
     def candidate_graph(self):
         """The candidate graph as networkx (for inspection and tests)."""
@@ -746,6 +827,221 @@ class Medium:
                 ev = eng.at(tr, P_RADIO)
                 ev.callbacks.append(lambda _e, dst=dst, tr=tr: eng.on_report(dst, src, tr, report))
 
+    # ------------------------------------------------------------ beacons a window at a time
+    def beacon_window(self, srcs: np.ndarray, ts: np.ndarray) -> None:
+        """Beacons of agents ``srcs`` at times ``ts`` (time order, each agent at most once,
+        nothing else happening in between): the effects of ``DesEngine.send_beacon`` for each
+        in turn, bit for bit, with one set of numpy calls for many beacons.
+
+        Distances, jamming and reception probabilities depend only on positions, which
+        beacons do not change, so they are computed for the whole window at once
+        (``_window_geometry``). With piggybacked jam points a beacon can depend on the ones
+        before it; a beacon that must first learn (its sender has a pending beacon with new
+        points that has arrived), or that may make receivers learn (a link whose pending
+        beacon with new points has arrived), is sent on its own, and the window goes on
+        after it (``_send_plain``).
+        """
+        if not len(srcs):
+            return
+        g = self._window_geometry(srcs, ts)
+        b0, nb = 0, len(srcs)
+        while b0 < nb:
+            b = self._send_plain(g, b0)
+            if b < nb:
+                self.eng.send_beacon(int(srcs[b]), float(ts[b]))
+                b += 1
+            b0 = b
+
+    def _window_geometry(self, srcs: np.ndarray, ts: np.ndarray) -> "_Window":
+        """Every (beacon, candidate) link of a window, beacon by beacon, candidates ascending:
+        the arrays ``transmit`` computes per beacon, by the same arithmetic."""
+        eng, sc = self.eng, self.eng.sc
+        mo = eng.motion
+        g = _Window()
+        nb = len(srcs)
+        g.srcs, g.ts = srcs, ts
+        lens = self.cand_len[srcs]
+        g.off = off = np.zeros(nb + 1, dtype=np.int64)
+        np.cumsum(lens, out=off[1:])
+        k = int(off[-1])
+        g.bid = bid = np.repeat(np.arange(nb), lens)
+        g.dst = self.cand_idx[np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)]
+        g.src = srcs[bid]
+        g.t = ts[bid]
+        g.qs = qs = mo.q0[srcs] + mo.disp[srcs] * ((ts - mo.t0[srcs]) / mo.h)[:, None]
+        qc = mo.q0[g.dst] + mo.disp[g.dst] * ((g.t - mo.t0[g.dst]) / mo.h)[:, None]
+        g.v = mo.disp[srcs] / eng.h
+        g.r = r = np.hypot(qc[:, 0] - qs[bid, 0], qc[:, 1] - qs[bid, 1])
+        a = reception_probability(r, sc.channel)
+        touch = np.zeros(k, bool)
+        inside = np.zeros(k, bool)
+        if self.any_areas and k:
+            full = lens > 0
+            rmax = np.full(nb, -np.inf)
+            rmax[full] = np.maximum.reduceat(r, off[:-1][full])
+            windows = sc.windows or [(-np.inf, np.inf)] * len(sc.areas)
+            for area, (x0, y0, x1, y1), (w0, w1) in zip(sc.areas, self.boxes, windows):
+                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= qs[:, 0]) & (qs[:, 0] <= x1 + rmax)
+                        & (y0 - rmax <= qs[:, 1]) & (qs[:, 1] <= y1 + rmax))
+                if not near.any():
+                    continue
+                m = near[bid]
+                ps, pc = qs[bid[m]], qc[m]
+                touch[m] |= area.segments_touch(ps, pc)
+                inside[m] |= area.contains(pc) | area.contains(ps)
+        factor = np.where(touch, sc.a_factor, 1.0)
+        factor[inside] = 0.0
+        g.jammed, g.inside = touch | inside, inside
+        g.lq = lq = a * factor
+        if self.channel == "paper":
+            g.p = lq
+        elif self.channel == "ideal":
+            g.p = (lq >= self.p_t).astype(float)
+        else:
+            g.p = (r <= self.md.unit_disk_range_m).astype(float) * factor
+        g.in_range = r <= self.comm_range
+        g.pos = np.full(eng.n, -1, dtype=np.int64)
+        g.pos[srcs] = np.arange(nb)
+        return g
+
+    def _draws(self, g: "_Window", l0: int, l1: int):
+        """Reception, delays and log sampling of links l0..l1-1, in the order ``transmit``
+        draws them (each stream's draws of successive beacons are one sequence)."""
+        eng, md = self.eng, self.md
+        p = g.p[l0:l1]
+        if self.channel == "ideal":
+            delivered = p > 0.0
+        else:
+            delivered = eng.rng_channel.random(l1 - l0) < p
+        nd = int(np.count_nonzero(delivered))
+        dl = np.zeros(nd)
+        if nd and self.channel != "ideal":
+            dl = np.full(nd, self.fixed_delay["beacon"])
+            if md.propagation_delay:
+                dl = dl + g.r[l0:l1][delivered] / SPEED_OF_LIGHT_MPS
+            if self.jitter:
+                dl = dl + eng.rng_delay.uniform(0.0, md.jitter_max_s, nd)
+        keep = None
+        if self.log_mode == "sampled":
+            keep = eng.rng_log.random(l1 - l0) < self.fraction
+        return delivered, dl, keep
+
+    def _send_plain(self, g: "_Window", b0: int) -> int:
+        """Send beacons b0, b0+1, ... of the window up to the first that must go on its own;
+        returns its index (len(window) when all went)."""
+        eng = self.eng
+        tb = eng.tables
+        nb = len(g.srcs)
+        b1 = nb
+        if self.piggyback:
+            late = np.nonzero(eng.pending_info[g.srcs[b0:]] <= g.ts[b0:])[0]
+            if len(late):
+                b1 = b0 + int(late[0])
+            l0, l1 = g.off[b0], g.off[b1]
+            d, s_ = g.dst[l0:l1], g.src[l0:l1]
+            prev = tb.p[d, s_]
+            hit = np.nonzero((prev[:, 0] <= g.t[l0:l1]) & (prev[:, 7] > tb.seen[d, s_]))[0]
+            if len(hit):
+                b1 = min(b1, int(g.bid[l0 + hit[0]]))
+            if b1 == b0:
+                return b0
+            states = [r.bit_generator.state for r in (eng.rng_channel, eng.rng_delay, eng.rng_log)]
+        l0, l1 = int(g.off[b0]), int(g.off[b1])
+        delivered, dl, keep = self._draws(g, l0, l1)
+        admitted = delivered & (g.lq[l0:l1] >= self.p_t) if self.threshold else delivered
+        cnt = None
+        if self.piggyback:
+            cnt = np.fromiter((len(eng.known[i]) for i in g.srcs[b0:b1].tolist()), dtype=np.int64, count=b1 - b0)
+            # A receiver that beacons later in the window and whose new pending beacon (with
+            # points new to it) has arrived by then must learn first: it goes on its own.
+            d = g.dst[l0:l1]
+            new = admitted & (cnt[g.bid[l0:l1] - b0] > tb.seen[d, g.src[l0:l1]])
+            if new.any():
+                full = np.full(l1 - l0, np.nan)
+                full[delivered] = dl
+                t_rx = g.t[l0:l1] + full
+                at = g.pos[d]
+                first = at > g.bid[l0:l1]
+                first &= new
+                if first.any():
+                    w = np.nonzero(first)[0]
+                    arrived = t_rx[w] <= g.ts[at[w]]
+                    if arrived.any():
+                        cut = int(at[w][arrived].min())
+                        if cut < b1:
+                            b1 = cut
+                            for r, st in zip((eng.rng_channel, eng.rng_delay, eng.rng_log), states):
+                                r.bit_generator.state = st
+                            l1 = int(g.off[b1])
+                            delivered, dl, keep = self._draws(g, l0, l1)
+                            admitted = delivered & (g.lq[l0:l1] >= self.p_t) if self.threshold else delivered
+                            cnt = cnt[: b1 - b0]
+        self._commit(g, b0, b1, l0, l1, delivered, dl, keep, admitted, cnt)
+        return b1
+
+    def _commit(self, g, b0, b1, l0, l1, delivered, dl, keep, admitted, cnt) -> None:
+        """The effects of beacons b0..b1-1 (links l0..l1-1) in ``transmit``'s order."""
+        eng = self.eng
+        tb = eng.tables
+        c = self.counts
+        srcs = g.srcs[b0:b1]
+        seqs = eng.seq[srcs].copy()
+        eng.seq[srcs] += 1
+        c["transmissions"] += b1 - b0
+        if self.piggyback:
+            for k in np.nonzero(eng.announced[srcs] < cnt)[0].tolist():
+                self._log_announcements(int(srcs[k]), float(g.ts[b0 + k]))
+        if l1 == l0:
+            return
+        nd = len(dl)
+        na = int(np.count_nonzero(admitted))
+        in_range = g.in_range[l0:l1]
+        c["candidates"] += l1 - l0
+        c["delivered"] += nd
+        c["admitted"] += na
+        c["candidates_in_range"] += int(np.count_nonzero(in_range))
+        c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
+        full = None
+        if self.log_mode != "counters" or na != nd:
+            full = np.full(l1 - l0, np.nan)
+            full[delivered] = dl
+        if self.log_mode != "counters":
+            sl = slice(l0, l1) if keep is None else np.nonzero(keep)[0] + l0
+            d = full if keep is None else full[keep]
+            t = g.t[sl]
+            m = len(d)
+            if m:
+                eng.rec.folder.tables["packets"].append(
+                    t_tx_s=t, t_rx_s=np.where(np.isnan(d), np.nan, t + d), src=g.src[sl].astype(np.int32),
+                    dst=g.dst[sl].astype(np.int32), kind=["beacon"] * m, seq=seqs[g.bid[sl] - b0],
+                    distance_m=g.r[sl], p_receive=g.p[sl], jammed=g.jammed[sl], inside=g.inside[sl],
+                    delivered=delivered if keep is None else delivered[keep],
+                    admitted=admitted if keep is None else admitted[keep], delay_s=d,
+                )
+        if not na:
+            return
+        sel = np.nonzero(admitted)[0] + l0
+        dsts, src, bid = g.dst[sel], g.src[sel], g.bid[sel]
+        t_rx = g.t[sel] + (dl if na == nd else full[admitted])
+        block = np.empty((na, 8))
+        block[:, 0] = t_rx
+        block[:, 1] = g.t[sel]
+        block[:, 2:4] = g.qs[bid]
+        block[:, 4:6] = g.v[bid]
+        block[:, 6] = g.jammed[sel]
+        block[:, 7] = cnt[bid - b0] if self.piggyback else 0
+        if self.zero_delay:
+            tb.c[dsts, src] = block[:, :7]
+            return
+        prev = tb.p[dsts, src]
+        arrived = prev[:, 0] <= g.t[sel]
+        tb.c[dsts[arrived], src[arrived]] = prev[arrived, :7]
+        tb.p[dsts, src] = block
+        if self.piggyback:
+            new = block[:, 7] > tb.seen[dsts, src]
+            if new.any():
+                np.minimum.at(eng.pending_info, dsts[new], t_rx[new])
+
     def _areas_near(self, q_src: np.ndarray, rad: float, t: float) -> tuple:
         """Active areas that a link from the sender to one of its candidates could touch: those
         whose bounding box comes within ``rad`` (the longest of these links) of the sender."""
@@ -795,6 +1091,10 @@ class Medium:
             distance_m=r[keep], p_receive=p[keep], jammed=jammed[keep], inside=inside[keep], delivered=delivered[keep],
             admitted=admitted[keep], delay_s=d,
         )
+
+
+class _Window:
+    """The links of a window of beacons (``Medium._window_geometry``)."""
 
 
 def _bbox(area) -> tuple[float, float, float, float]:

@@ -1,0 +1,164 @@
+"""Beacons handled a window at a time (DesEngine.radio) give the files one SimPy event per
+beacon (DesEngine.beacon) gives, bit for bit.
+
+The cases cover every branch of the window code: piggyback sharing with jam points spreading
+(beacons that must go on their own), flood sharing with reports arriving between beacons,
+zero phases (simultaneous beacons) without jitter, oracle sharing, the ideal channel (zero
+delay), the unit-disk channel with random-waypoint mobility, sampled and full packet logs,
+and a jammer that switches off during the run.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from cosim import des
+from cosim.bench import workload_config
+from cosim.config import apply_overrides, config_to_dict, load_config, parse_config
+from cosim.runner import run_experiment
+from tests.conftest import PAPER
+
+IDEAL = ['medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
+         "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"']
+
+
+def _bench(workload, n, duration_s, *sets):
+    return parse_config(apply_overrides(config_to_dict(workload_config(workload, n, duration_s)), list(sets)))
+
+
+CASES = {
+    "fig6_cosim_piggyback": lambda: load_config(PAPER / "fig6_cosim.toml", ["time.duration_s=200.0"]),
+    "fig6_cosim_flood": lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=4", 'sharing.mode="flood"', "time.duration_s=200.0", 'logging.packets="sampled"']),
+    "fig6_cosim_flood_zero_phase_no_jitter": lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=2", 'sharing.mode="flood"', 'beacon.phase="zero"', 'medium.jitter="none"', "time.duration_s=200.0"]),
+    "fig6_cosim_oracle_jammer_off_at_90s": lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=5", 'sharing.mode="oracle"', "jamming.areas.0.active_s=[0.0, 90.0]", "time.duration_s=200.0"]),
+    "fig6_ideal_zero_delay": lambda: load_config(PAPER / "fig6.toml", ['engine="des"', *IDEAL]),
+    "swarm_100_piggyback_all_packets": lambda: _bench("swarm", 100, 20.0, 'logging.packets="all"'),
+    "comm_unit_disk_50_random_waypoint": lambda: _bench("comm-unit-disk", 50, 5.0, 'logging.packets="sampled"'),
+    # beacons at the instants of candidate-graph rebuilds (which go first)
+    "comm_unit_disk_50_zero_phase": lambda: _bench("comm-unit-disk", 50, 5.0, 'beacon.phase="zero"'),
+}
+
+
+def _run(cfg, out, batch: bool, monkeypatch, calls: list):
+    monkeypatch.setattr(des.DesEngine, "batch_beacons", batch)
+    alone = des.DesEngine.send_beacon
+
+    def counted(self, i, t):
+        calls.append(i)
+        return alone(self, i, t)
+
+    monkeypatch.setattr(des.DesEngine, "send_beacon", counted)
+    return run_experiment(cfg, out)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_windows_give_the_files_of_one_event_per_beacon(case, tmp_path, monkeypatch):
+    cfg = CASES[case]()
+    alone, windowed = [], []
+    ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, alone)
+    new = _run(cfg, tmp_path / "windows", True, monkeypatch, windowed)
+    assert ref["status"] == new["status"] == "complete"
+    for key in ("packet_counts", "event_counts", "final", "sim_time_s", "stop_rule_first_met_s"):
+        assert new[key] == ref[key], key
+    files = sorted(p.name for p in (tmp_path / "per_beacon").glob("*.parquet"))
+    assert files == sorted(p.name for p in (tmp_path / "windows").glob("*.parquet"))
+    assert "agents.parquet" in files and "events.parquet" in files
+    for name in files:
+        a = pd.read_parquet(tmp_path / "per_beacon" / name)
+        b = pd.read_parquet(tmp_path / "windows" / name)
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
+    # the reference sent every beacon on its own; the windows sent (almost) none that way
+    n_beacons = len(alone)
+    assert n_beacons > 1000
+    assert len(windowed) < n_beacons / 4
+    run = json.loads((tmp_path / "windows" / "run.json").read_text())
+    assert run["status"] == "complete"
+
+
+def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
+    """The jam-point spreading case really takes the on-its-own branch, and still matches."""
+    cfg = CASES["swarm_100_piggyback_all_packets"]()
+    windowed = []
+    info = _run(cfg, tmp_path / "w", True, monkeypatch, windowed)
+    assert info["event_counts"]["jam_learned"] > 1000
+    assert 0 < len(windowed) < info["packet_counts"]["transmissions"]
+
+
+def test_a_beacon_at_the_instant_of_a_rebuild_goes_after_it(tmp_path, monkeypatch):
+    """Beacons inside a window that fall exactly on a candidate-graph rebuild wait for it, as
+    their own events would have (the rebuild has the higher priority). Phases are chosen so
+    that this happens at every rebuild: half the agents beacon at k/8 s, the others 1/32 s
+    earlier, rebuilds every 1/4 s; the candidate lists change as the nodes move."""
+    cfg = _bench("comm-unit-disk", 50, 5.0, "beacon.period_s=0.125")
+    init = des.DesEngine.__init__
+
+    def phased(self, *a, **k):
+        init(self, *a, **k)
+        self._phases = (0.125 - 1 / 32) * (self.n // 2 <= des.np.arange(self.n))
+
+    monkeypatch.setattr(des.DesEngine, "__init__", phased)
+    alone, windowed = [], []
+    ref = _run(cfg, tmp_path / "a", False, monkeypatch, alone)
+    new = _run(cfg, tmp_path / "b", True, monkeypatch, windowed)
+    assert new["packet_counts"] == ref["packet_counts"]
+    for name in ("agents", "metrics"):
+        pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "a" / f"{name}.parquet"),
+                                      pd.read_parquet(tmp_path / "b" / f"{name}.parquet"), check_exact=True)
+
+
+def _engine(tmp_path, cfg):
+    from cosim.recorder import Recorder, RunFolder
+    from cosim.scenario import build_scenario
+
+    sc = build_scenario(cfg)
+    folder = RunFolder(tmp_path, config_to_dict(cfg), cfg.seed, "des", ("agents", "events", "metrics"), 1000)
+    rec = Recorder(folder, sc, False, False)
+    eng = des.DesEngine(cfg, sc, rec)
+    eng.medium.rebuild(0.0)
+    return eng
+
+
+def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path):
+    """Agent 1 knows a jam point and beacons at 0 s; its beacon has arrived at 0 and 2 but
+    neither has read its table when agent 1 beacons again at 0.05 s: that beacon makes them
+    learn the point (at the first beacon's arrival), in a window as on its own."""
+    cfg = parse_config({
+        "name": "learn", "engine": "des", "seed": 3,
+        "time": {"duration_s": 1.0, "control_period_s": 0.1},
+        "swarm": {"positions_m": [[0, 0], [10, 0], [0, 10]]},
+        "destination": {"position_m": [100, 100]},
+        "medium": {"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.002},
+        "beacon": {"period_s": 0.1},
+        "receiver": {"entry_timeout_s": 0.35},
+        "sharing": {"mode": "piggyback"},
+        "logging": {"packets": "counters"},
+    })
+    engines = []
+    for k, how in enumerate(("alone", "window")):
+        eng = _engine(tmp_path / how, cfg)
+        eng.points.append(des.JamPoint(50.0, 50.0, 0.0, 1))
+        eng.known[1].append(0)
+        eng.known_hops[1][0] = 0
+        eng._know(1, 0)
+        eng.send_beacon(1, 0.0)
+        assert eng.tables.p_cnt[0, 1] == 1 and eng.tables.p_rx[0, 1] <= 0.05
+        if how == "alone":
+            eng.send_beacon(1, 0.05)
+        else:
+            eng.medium.beacon_window(des.np.array([1]), des.np.array([0.05]))
+        engines.append(eng)
+    a, b = engines
+    assert a.known == b.known == [[0], [0], [0]]
+    assert a.known_hops == b.known_hops
+    des.np.testing.assert_array_equal(a.tables.c, b.tables.c)
+    des.np.testing.assert_array_equal(a.tables.p, b.tables.p)
+    des.np.testing.assert_array_equal(a.tables.seen, b.tables.seen)
+    des.np.testing.assert_array_equal(a.pending_info, b.pending_info)
+    rows_a, rows_b = a.rec.folder.tables["events"]._rows, b.rec.folder.tables["events"]._rows
+    assert rows_a == rows_b and [r[2] for r in rows_a].count("jam_learned") == 2
