@@ -852,7 +852,7 @@ class Medium:
                 b += 1
             b0 = b
 
-    def _window_geometry(self, srcs: np.ndarray, ts: np.ndarray) -> "_Window":
+    def _window_geometry(self, srcs: np.ndarray, ts: np.ndarray) -> _Window:
         """Every (beacon, candidate) link of a window, beacon by beacon, candidates ascending:
         the arrays ``transmit`` computes per beacon, by the same arithmetic."""
         eng, sc = self.eng, self.eng.sc
@@ -904,7 +904,7 @@ class Medium:
         g.pos[srcs] = np.arange(nb)
         return g
 
-    def _draws(self, g: "_Window", l0: int, l1: int):
+    def _draws(self, g: _Window, l0: int, l1: int):
         """Reception, delays and log sampling of links l0..l1-1, in the order ``transmit``
         draws them (each stream's draws of successive beacons are one sequence)."""
         eng, md = self.eng, self.md
@@ -926,7 +926,7 @@ class Medium:
             keep = eng.rng_log.random(l1 - l0) < self.fraction
         return delivered, dl, keep
 
-    def _send_plain(self, g: "_Window", b0: int) -> int:
+    def _send_plain(self, g: _Window, b0: int) -> int:
         """Send beacons b0, b0+1, ... of the window up to the first that must go on its own;
         returns its index (len(window) when all went)."""
         eng = self.eng
