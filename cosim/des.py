@@ -108,6 +108,13 @@ class Tables:
     ``p`` the one pending beacon per link that has been delivered but not yet
     arrived; both packed as (n, n, k) so that moving entries is one array
     operation (the named attributes are views into them).
+
+    Every write goes through ``set_c`` / ``set_p``, which remember the links
+    written, so that finding the arrived pending beacons (``due``) and the
+    valid entries (``valid``) costs in proportion to the links in use, not to
+    n^2: both keep a sorted list of link keys (row x n + column) that can
+    still qualify, and return their links in row-major order, as
+    ``np.nonzero`` over the dense arrays would.
     """
 
     C_FIELDS = ("rx", "tx", "x", "y", "vx", "vy", "jam")
@@ -123,10 +130,46 @@ class Tables:
         self.p_cnt = self.p[..., 7]
         # piggyback: how many of sender j's known points receiver i has already looked at
         self.seen = np.zeros((n, n), dtype=np.int64)
+        self.n = n
+        self._keys = {"c": np.zeros(0, np.int64), "p": np.zeros(0, np.int64)}
+        self._new: dict[str, list] = {"c": [], "p": []}
+
+    def set_c(self, r: np.ndarray, c, values) -> None:
+        self.c[r, c] = values
+        self._new["c"].append(r * self.n + c)
+
+    def set_p(self, r: np.ndarray, c, block) -> None:
+        self.p[r, c] = block
+        self._new["p"].append(r * self.n + c)
 
     def move_pending(self, r: np.ndarray, c: np.ndarray) -> None:
-        self.c[r, c] = self.p[r, c, :7]
+        self.set_c(r, c, self.p[r, c, :7])
         self.p_rx[r, c] = np.inf
+
+    def _links(self, which: str):
+        new = self._new[which]
+        if new:
+            keys = np.unique(np.concatenate([self._keys[which], *new]))
+            self._keys[which] = keys
+            self._new[which] = []
+        keys = self._keys[which]
+        return keys, keys // self.n, keys % self.n
+
+    def due(self, t: float):
+        """(rows, cols) of the pending beacons that have arrived by t, row-major."""
+        keys, r, c = self._links("p")
+        rx = self.p_rx[r, c]
+        due = rx <= t
+        self._keys["p"] = keys[~due & (rx < np.inf)]  # still pending
+        return r[due], c[due]
+
+    def valid(self, t: float, timeout: float):
+        """(rows, cols) of the entries younger than timeout at t, row-major (times only grow:
+        an entry too old now stays too old until it is written again)."""
+        keys, r, c = self._links("c")
+        ok = (t - self.c_rx[r, c] < timeout) & (r != c)
+        self._keys["c"] = keys[ok]
+        return r[ok], c[ok]
 
 
 class DesEngine:
@@ -240,7 +283,7 @@ class DesEngine:
         """
         tb = self.tables
         if rows is None:
-            r, c = np.nonzero(tb.p_rx <= t)
+            r, c = tb.due(t)
         else:
             rows = np.atleast_1d(np.asarray(rows))
             if cols is None:
@@ -279,16 +322,13 @@ class DesEngine:
     def table_entries(self, t: float):
         """Valid entries of every table at t, row-major: (rows, cols, x, y, jammed, ages)."""
         tb = self.tables
-        age = t - tb.c_rx
-        valid = age < self.cfg.receiver.entry_timeout_s
-        np.fill_diagonal(valid, False)
-        ri, cj = np.nonzero(valid)
+        ri, cj = tb.valid(t, self.cfg.receiver.entry_timeout_s)
         x, y = tb.c_x[ri, cj], tb.c_y[ri, cj]
         if self.cfg.receiver.extrapolate:
             dt = t - tb.c_tx[ri, cj]
             x = x + tb.c_vx[ri, cj] * dt
             y = y + tb.c_vy[ri, cj] * dt
-        return ri, cj, x, y, tb.c_jam[ri, cj] > 0, age[ri, cj]
+        return ri, cj, x, y, tb.c_jam[ri, cj] > 0, t - tb.c_rx[ri, cj]
 
     # ------------------------------------------------------------ processes
     def control_loop(self):
@@ -683,13 +723,10 @@ class Medium:
         vmax = float(eng.motion.speeds().max()) if eng.n else 0.0
         self.speed_bound = max(2.0 * vmax, 1.0)
         radius = self.reach + 2.0 * self.speed_bound * self.md.topology_period_s
-        tree = cKDTree(q)
-        lists = tree.query_ball_point(q, radius)
+        # every pair within radius (the same squared-distance test as a ball query per agent)
+        pairs = cKDTree(q).query_pairs(radius, output_type="ndarray").astype(np.int64).reshape(-1, 2)
         # as CSR (ptr, idx): agent i's candidates, ascending, are idx[ptr[i]:ptr[i + 1]]
-        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=eng.n)
-        rows = np.repeat(np.arange(eng.n, dtype=np.int64), lens)
-        cols = np.fromiter((j for x in lists for j in x), dtype=np.int64, count=int(lens.sum()))
-        key = np.sort((rows * eng.n + cols)[rows != cols])
+        key = np.sort(np.concatenate([pairs[:, 0] * eng.n + pairs[:, 1], pairs[:, 1] * eng.n + pairs[:, 0]]))
         self.cand_idx = key % eng.n
         self.cand_len = np.bincount(key // eng.n, minlength=eng.n)
         self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
@@ -804,7 +841,7 @@ class Medium:
             if self.zero_delay:
                 # Nothing is ever pending when no packet is delayed: write the entry itself
                 # (what promote would do at the next read, which cannot come before t).
-                tb.c[dsts, src] = block[:, :7]
+                tb.set_c(dsts, src, block[:, :7])
                 return
             # The previous beacon on each of these links has arrived (every delay is shorter
             # than the beacon period): it becomes the table entry before the new one is pending.
@@ -813,10 +850,10 @@ class Medium:
             if self.piggyback and (arrived & (prev[:, 7] > tb.seen[dsts, src])).any():
                 eng.promote(dsts, t, cols=src)  # it carries jam points: learn them in order
             elif arrived.all():
-                tb.c[dsts, src] = prev[:, :7]
+                tb.set_c(dsts, src, prev[:, :7])
             else:
-                tb.c[dsts[arrived], src] = prev[arrived, :7]
-            tb.p[dsts, src] = block
+                tb.set_c(dsts[arrived], src, prev[arrived, :7])
+            tb.set_p(dsts, src, block)
             if self.piggyback:
                 informative = block[:, 7] > tb.seen[dsts, src]
                 if informative.any():
@@ -1031,12 +1068,12 @@ class Medium:
         block[:, 6] = g.jammed[sel]
         block[:, 7] = cnt[bid - b0] if self.piggyback else 0
         if self.zero_delay:
-            tb.c[dsts, src] = block[:, :7]
+            tb.set_c(dsts, src, block[:, :7])
             return
         prev = tb.p[dsts, src]
         arrived = prev[:, 0] <= g.t[sel]
-        tb.c[dsts[arrived], src[arrived]] = prev[arrived, :7]
-        tb.p[dsts, src] = block
+        tb.set_c(dsts[arrived], src[arrived], prev[arrived, :7])
+        tb.set_p(dsts, src, block)
         if self.piggyback:
             new = block[:, 7] > tb.seen[dsts, src]
             if new.any():
