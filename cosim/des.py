@@ -207,10 +207,12 @@ class DesEngine:
         self.known: list[list[int]] = [[] for _ in range(n)]
         self.known_hops: list[dict[int, int]] = [dict() for _ in range(n)]
         self._base_xy = np.asarray(sc.known_jams, dtype=float).reshape(-1, 2)
-        self._xy_cache: list[np.ndarray | None] = [self._base_xy for _ in range(n)]
+        self._base_set = {(float(x), float(y)) for x, y in self._base_xy}
+        self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
+        self._pid_at: dict[tuple[float, float], list[int]] = {}  # registry ids by exact position
         # rank[i, k]: position of point k (config-known first, then the registry) in agent i's
         # list of known points, -1 if unknown; ties between equally near points go to the lowest
-        self.rank = np.full((n, len(self._base_xy) + 16), -1, dtype=np.int64)
+        self.rank = np.full((n, len(self._base_xy) + 16), -1, dtype=np.int32)
         self.rank[:, : len(self._base_xy)] = np.arange(len(self._base_xy))
         self._pts_tree = None
         self.announced = np.zeros(n, dtype=np.int64)  # piggyback: known points already logged as sent
@@ -232,21 +234,21 @@ class DesEngine:
         self.env.schedule(ev, priority, max(0.0, t - self.env.now))
         return ev
 
-    def jam_array(self, i: int) -> np.ndarray:
-        """Agent i's known jam points in its order (config-known first), as an (k, 2) array."""
-        if self.cfg.sharing.mode == "oracle":
-            pts = [(self.points[k].x, self.points[k].y) for k in self.oracle]
-            return np.vstack([self._base_xy, np.asarray(pts, float).reshape(-1, 2)])
-        if self._xy_cache[i] is None:
-            pts = [(self.points[k].x, self.points[k].y) for k in self.known[i]]
-            self._xy_cache[i] = np.vstack([self._base_xy, np.asarray(pts, float).reshape(-1, 2)])
-        return self._xy_cache[i]
+    def knows_point_at(self, i: int, x: float, y: float) -> bool:
+        """Agent i knows a jam point at exactly (x, y) (oracle: also one detected this instant)."""
+        if (x, y) in self._base_set:
+            return True
+        k0 = len(self._base_xy)
+        for pid in self._pid_at.get((x, y), ()):
+            if self.rank[i, k0 + pid] >= 0 or pid in self._oracle_pending:
+                return True
+        return False
 
     def _rank_column(self, pid: int) -> int:
         """The rank column of registry point pid (grown on demand)."""
         col = len(self._base_xy) + pid
         if col >= self.rank.shape[1]:
-            grown = np.full((self.n, 2 * col + 16), -1, dtype=np.int64)
+            grown = np.full((self.n, 2 * col + 16), -1, dtype=np.int32)
             grown[:, : self.rank.shape[1]] = self.rank
             self.rank = grown
         return col
@@ -256,7 +258,6 @@ class DesEngine:
         col = self._rank_column(pid)
         for i in np.atleast_1d(agents).tolist():
             self.rank[i, col] = self.n_known(i) - 1
-            self._xy_cache[i] = None
 
     def n_known(self, i: int) -> int:
         extra = len(self.oracle) if self.cfg.sharing.mode == "oracle" else len(self.known[i])
@@ -355,11 +356,10 @@ class DesEngine:
         total = k0 + len(self.points)
         if total == 0:
             return near, d0
-        pts = np.vstack([self._base_xy, np.asarray([(p.x, p.y) for p in self.points], float).reshape(-1, 2)]) \
-            if self._pts_tree is None else self._pts_xy
         if self._pts_tree is None:
-            self._pts_xy = pts
-            self._pts_tree = cKDTree(pts)
+            self._pts_xy = np.vstack([self._base_xy, self._xy[: len(self.points)]])
+            self._pts_tree = cKDTree(self._pts_xy)
+        pts = self._pts_xy
         mp = self.sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6
         lists = self._pts_tree.query_ball_point(q, reach)
@@ -479,14 +479,14 @@ class DesEngine:
         x, y = float(q_i[0]), float(q_i[1])
         self.rec.event(t, i, "isolated", x, y, jam=(x, y))
         self.in_isolation[i] = True
-        known = self.jam_array(i)
-        if self.cfg.sharing.mode == "oracle":  # points detected at this instant count as known too
-            known = np.vstack([known, [[self.points[k].x, self.points[k].y] for k in self._oracle_pending]]) \
-                if self._oracle_pending else known
-        if len(known) and ((known[:, 0] == x) & (known[:, 1] == y)).any():
+        if self.knows_point_at(i, x, y):
             return
         pid = len(self.points)
         self.points.append(JamPoint(x, y, t, i))
+        if pid >= len(self._xy):
+            self._xy = np.vstack([self._xy, np.zeros_like(self._xy)])
+        self._xy[pid] = x, y
+        self._pid_at.setdefault((x, y), []).append(pid)
         self._rank_column(pid)
         self._pts_tree = None
         self.rec.event(t, i, "jam_detected", x, y, jam=(x, y), hops=0)
