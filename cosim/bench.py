@@ -18,7 +18,9 @@ The swarm workload keeps only candidates with a(r) >= P_T
 (``medium.candidate_p_min = 0.94``): farther packets can never be admitted.
 
 Each (workload, N, repetition) runs in a fresh subprocess, so its peak RSS is
-its own. Only the simulation is timed (not interpreter start-up or imports).
+its own (it includes the interpreter, the imports and the one-time set-up of
+the Parquet writer, done before the run: ``_warm_parquet``). Only the
+simulation is timed (not interpreter start-up or imports).
 Packets are counted, not logged; metrics are sampled once per simulated
 second.
 """
@@ -96,12 +98,28 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
     raise ValueError(f"unknown workload {workload!r}; choose from {', '.join(WORKLOADS)}")
 
 
+def _warm_parquet(path: Path) -> None:
+    """Write one row with the run folders' writer settings before the run.
+
+    The first Parquet write of a process costs about 43 MB of resident memory once
+    (pyarrow's compression and memory pool set themselves up; measured), whatever the
+    run's length. A short run may not write a row group before its end while a long one
+    does, so without this the peak RSS of a short and a long run would differ by that
+    one-time cost, not by anything that grows with run length.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.table({"x": [0.0]}), path, compression="zstd")
+
+
 def run_one(workload: str, n: int, duration_s: float, seed: int = 0) -> dict:
     """Run one workload in this process and return its measurements."""
     from .runner import run_experiment
 
     cfg = workload_config(workload, n, duration_s, seed)
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
+        _warm_parquet(Path(tmp) / "warm.parquet")
         t0 = time.perf_counter()
         info = run_experiment(cfg, Path(tmp))
         wall = time.perf_counter() - t0

@@ -205,7 +205,8 @@ class DesEngine:
         # Jam knowledge: a registry of detected points; per agent the ids it knows, in learning order.
         self.points: list[JamPoint] = []
         self.known: list[list[int]] = [[] for _ in range(n)]
-        self.known_hops: list[dict[int, int]] = [dict() for _ in range(n)]
+        # hops[i, pid]: hops over which agent i learned registry point pid (0: its own), -1 unknown
+        self.hops = np.full((n, 16), -1, dtype=np.int32)
         self._base_xy = np.asarray(sc.known_jams, dtype=float).reshape(-1, 2)
         self._base_set = {(float(x), float(y)) for x, y in self._base_xy}
         self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
@@ -219,7 +220,7 @@ class DesEngine:
         self.unsent: list[list[int]] = [[] for _ in range(n)]  # flood: own detections not yet reported
         self.oracle: list[int] = []
         self._oracle_pending: list[int] = []
-        self.flood_seen: list[set[int]] = [set() for _ in range(n)]
+        self.flood_seen = np.zeros((n, 16), dtype=bool)  # flood: agent i has handled a report of pid
         self.medium = Medium(self)
         self._phases = self.rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         self.stop = self.env.event()
@@ -245,12 +246,13 @@ class DesEngine:
         return False
 
     def _rank_column(self, pid: int) -> int:
-        """The rank column of registry point pid (grown on demand)."""
+        """The rank column of registry point pid; the per-point arrays grow on demand."""
         col = len(self._base_xy) + pid
         if col >= self.rank.shape[1]:
-            grown = np.full((self.n, 2 * col + 16), -1, dtype=np.int32)
-            grown[:, : self.rank.shape[1]] = self.rank
-            self.rank = grown
+            self.rank = _grown(self.rank, 2 * col + 16, -1)
+        if pid >= self.hops.shape[1]:
+            self.hops = _grown(self.hops, 2 * pid + 16, -1)
+            self.flood_seen = _grown(self.flood_seen, 2 * pid + 16, False)
         return col
 
     def _know(self, agents, pid: int) -> None:
@@ -266,10 +268,10 @@ class DesEngine:
     # ------------------------------------------------------------ knowledge
     def learn(self, i: int, pid: int, t: float, peer: int, hops: int) -> bool:
         """Agent i learns jam point pid at time t from ``peer`` after ``hops`` hops."""
-        if pid in self.known_hops[i]:
+        if self.hops[i, pid] >= 0:
             return False
         self.known[i].append(pid)
-        self.known_hops[i][pid] = hops
+        self.hops[i, pid] = hops
         self._know(i, pid)
         p = self.points[pid]
         q = self.motion.position(i, t)
@@ -309,8 +311,8 @@ class DesEngine:
         for k in new:
             i, j = int(r[k]), int(c[k])
             for pid in self.known[j][tb.seen[i, j]: cnt[k]]:
-                if pid not in self.known_hops[i]:
-                    self.learn(i, pid, float(t_rx[k]), j, self.known_hops[j][pid] + 1)
+                if self.hops[i, pid] < 0:
+                    self.learn(i, pid, float(t_rx[k]), j, int(self.hops[j, pid]) + 1)
             tb.seen[i, j] = cnt[k]
 
     def table_view(self, i: int, t: float):
@@ -497,7 +499,7 @@ class DesEngine:
             ev.callbacks.append(lambda _ev, pid=pid: self.commit(pid, t))
         else:
             self.known[i].append(pid)
-            self.known_hops[i][pid] = 0
+            self.hops[i, pid] = 0
             self._know(i, pid)
             if mode == "flood":
                 self.unsent[i].append(pid)
@@ -517,16 +519,16 @@ class DesEngine:
     def send_reports(self, i: int, t: float) -> None:
         """Flood: once reconnected, report each own detection not reported yet."""
         for pid in self.unsent[i]:
-            self.flood_seen[i].add(pid)
+            self.flood_seen[i, pid] = True
             self.medium.transmit(i, t, "jam", report=(pid, 0, self.cfg.sharing.flood_ttl))
         self.unsent[i] = []
 
     def on_report(self, i: int, j: int, t: float, report) -> None:
         """A flooded jam report from j arrives at i: learn it and relay it once."""
         pid, hops, ttl = report
-        if pid in self.flood_seen[i]:
+        if self.flood_seen[i, pid]:
             return
-        self.flood_seen[i].add(pid)
+        self.flood_seen[i, pid] = True
         self.learn(i, pid, t, j, hops + 1)
         if ttl > 1:
             self.medium.transmit(i, t, "jam", report=(pid, hops + 1, ttl - 1))
@@ -1108,7 +1110,7 @@ class Medium:
             for pid in eng.known[src][k0:]:
                 p_ = eng.points[pid]
                 eng.rec.event(t, src, "jam_sent", float(q[0]), float(q[1]), jam=(p_.x, p_.y),
-                              hops=eng.known_hops[src][pid])
+                              hops=int(eng.hops[src, pid]))
             eng.announced[src] = len(eng.known[src])
 
     def _log(self, t, src, cand, kind, seq, r, p, jammed, inside, delivered, admitted, delay) -> None:
@@ -1128,6 +1130,13 @@ class Medium:
             distance_m=r[keep], p_receive=p[keep], jammed=jammed[keep], inside=inside[keep], delivered=delivered[keep],
             admitted=admitted[keep], delay_s=d,
         )
+
+
+def _grown(a: np.ndarray, cols: int, fill) -> np.ndarray:
+    """``a`` with its columns extended to ``cols``, the new ones set to ``fill``."""
+    out = np.full((a.shape[0], cols), fill, dtype=a.dtype)
+    out[:, : a.shape[1]] = a
+    return out
 
 
 class _Window:

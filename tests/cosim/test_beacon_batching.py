@@ -144,7 +144,7 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
         eng = _engine(tmp_path / how, cfg)
         eng.points.append(des.JamPoint(50.0, 50.0, 0.0, 1))
         eng.known[1].append(0)
-        eng.known_hops[1][0] = 0
+        eng.hops[1, 0] = 0
         eng._know(1, 0)
         eng.send_beacon(1, 0.0)
         assert eng.tables.p_cnt[0, 1] == 1 and eng.tables.p_rx[0, 1] <= 0.05
@@ -155,7 +155,7 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
         engines.append(eng)
     a, b = engines
     assert a.known == b.known == [[0], [0], [0]]
-    assert a.known_hops == b.known_hops
+    des.np.testing.assert_array_equal(a.hops, b.hops)
     des.np.testing.assert_array_equal(a.tables.c, b.tables.c)
     des.np.testing.assert_array_equal(a.tables.p, b.tables.p)
     des.np.testing.assert_array_equal(a.tables.seen, b.tables.seen)
