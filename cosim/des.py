@@ -131,16 +131,28 @@ class Tables:
         # piggyback: how many of sender j's known points receiver i has already looked at
         self.seen = np.zeros((n, n), dtype=np.int64)
         self.n = n
+        # per table: the sorted keys listed, a flag per link that is listed (or about to be),
+        # and the keys written since the last look that were not listed yet
         self._keys = {"c": np.zeros(0, np.int64), "p": np.zeros(0, np.int64)}
+        self._listed = {"c": np.zeros((n, n), bool), "p": np.zeros((n, n), bool)}
         self._new: dict[str, list] = {"c": [], "p": []}
+
+    def _note(self, which: str, r: np.ndarray, c) -> None:
+        listed = self._listed[which]
+        fresh = ~listed[r, c]
+        if fresh.any():
+            r = r[fresh]
+            c = c[fresh] if np.ndim(c) else c
+            listed[r, c] = True
+            self._new[which].append(r * self.n + c)
 
     def set_c(self, r: np.ndarray, c, values) -> None:
         self.c[r, c] = values
-        self._new["c"].append(r * self.n + c)
+        self._note("c", r, c)
 
     def set_p(self, r: np.ndarray, c, block) -> None:
         self.p[r, c] = block
-        self._new["p"].append(r * self.n + c)
+        self._note("p", r, c)
 
     def move_pending(self, r: np.ndarray, c: np.ndarray) -> None:
         self.set_c(r, c, self.p[r, c, :7])
@@ -149,18 +161,22 @@ class Tables:
     def _links(self, which: str):
         new = self._new[which]
         if new:
-            keys = np.unique(np.concatenate([self._keys[which], *new]))
-            self._keys[which] = keys
+            self._keys[which] = np.sort(np.concatenate([self._keys[which], *new]))
             self._new[which] = []
         keys = self._keys[which]
         return keys, keys // self.n, keys % self.n
+
+    def _keep(self, which: str, keys, r, c, keep) -> None:
+        self._keys[which] = keys[keep]
+        drop = ~keep
+        self._listed[which][r[drop], c[drop]] = False
 
     def due(self, t: float):
         """(rows, cols) of the pending beacons that have arrived by t, row-major."""
         keys, r, c = self._links("p")
         rx = self.p_rx[r, c]
         due = rx <= t
-        self._keys["p"] = keys[~due & (rx < np.inf)]  # still pending
+        self._keep("p", keys, r, c, ~due & (rx < np.inf))  # still pending
         return r[due], c[due]
 
     def valid(self, t: float, timeout: float):
@@ -168,7 +184,7 @@ class Tables:
         an entry too old now stays too old until it is written again)."""
         keys, r, c = self._links("c")
         ok = (t - self.c_rx[r, c] < timeout) & (r != c)
-        self._keys["c"] = keys[ok]
+        self._keep("c", keys, r, c, ok)
         return r[ok], c[ok]
 
 
@@ -178,6 +194,8 @@ class DesEngine:
     #: handle beacons a window at a time (``radio``); False: one SimPy event per beacon
     #: (``beacon``), the reference the batched path is tested against
     batch_beacons = True
+    #: most (beacon, candidate) links in one window: bounds its arrays (about 40 of them)
+    WINDOW_LINKS = 1 << 16
 
     def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder):
         self.cfg, self.sc, self.rec = cfg, sc, rec
@@ -593,6 +611,9 @@ class DesEngine:
             sel = live & (sim < limit) & (sim <= upto)
             idx = np.nonzero(sel)[0]
             idx = idx[np.lexsort((idx, sim[idx]))]  # time order; simultaneous beacons in agent order
+            # at most WINDOW_LINKS links per window (memory); the rest go in the next one
+            links = np.cumsum(self.medium.cand_len[idx])
+            idx = idx[: max(1, int(np.searchsorted(links, self.WINDOW_LINKS, side="right")))]
             self.medium.beacon_window(idx, exact[idx])
             m[idx] += 1
             nxt = phase[idx] + m[idx] * period

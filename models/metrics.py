@@ -54,7 +54,13 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
     g = nx.Graph()
     g.add_nodes_from(range(n))
     g.add_edges_from(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
-    return _measures(g, algebraic)
+    try:
+        return _measures(g, algebraic)
+    finally:
+        # A networkx graph sits in reference cycles (its cached views), so it is freed only
+        # by the cyclic collector; emptied now, its adjacency does not pile up meanwhile
+        # (measured: +18 MB per sample second at 1000 agents with about 70,000 links).
+        g.clear()
 
 
 def link_graph(neighbor) -> nx.Graph:

@@ -162,3 +162,27 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
     des.np.testing.assert_array_equal(a.pending_info, b.pending_info)
     rows_a, rows_b = a.rec.folder.tables["events"]._rows, b.rec.folder.tables["events"]._rows
     assert rows_a == rows_b and [r[2] for r in rows_a].count("jam_learned") == 2
+
+
+@pytest.mark.parametrize("case, links", [("fig6_cosim_flood_zero_phase_no_jitter", 13),
+                                         ("comm_unit_disk_50_zero_phase", 200)])
+def test_windows_cut_by_the_link_cap_give_the_same_files(case, links, tmp_path, monkeypatch):
+    """A window is cut after WINDOW_LINKS links (memory); the rest, simultaneous beacons
+    included, go in the next one: the files do not change."""
+    cfg = CASES[case]()
+    ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, [])
+    monkeypatch.setattr(des.DesEngine, "WINDOW_LINKS", links)
+    windows = []
+    orig = des.Medium.beacon_window
+
+    def counted(self, srcs, ts):
+        windows.append(len(srcs))
+        return orig(self, srcs, ts)
+
+    monkeypatch.setattr(des.Medium, "beacon_window", counted)
+    new = _run(cfg, tmp_path / "windows", True, monkeypatch, [])
+    assert new["packet_counts"] == ref["packet_counts"] and new["event_counts"] == ref["event_counts"]
+    for p in sorted((tmp_path / "per_beacon").glob("*.parquet")):
+        pd.testing.assert_frame_equal(pd.read_parquet(p), pd.read_parquet(tmp_path / "windows" / p.name),
+                                      check_exact=True)
+    assert max(windows) < cfg.n_agents  # the cap did cut windows of simultaneous beacons
