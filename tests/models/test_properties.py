@@ -16,8 +16,21 @@ point = st.tuples(coord, coord)
 def sampled_touch(area, p, q, n=4001):
     """Brute force: does any of n points along the segment lie in the area?"""
     t = np.linspace(0, 1, n)[:, None]
-    pts = np.asarray(p)[None, :] * (1 - t) + np.asarray(q)[None, :] * t
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    pts = p[None, :] + (q - p)[None, :] * t  # exactly p at t = 0 (and everywhere when p = q)
     return bool(area.contains(pts).any())
+
+
+def grown(area, d):
+    """The area grown outward by about d (polygons: scaled about their vertex mean)."""
+    if isinstance(area, Rect):
+        return Rect(area.xmin - d, area.ymin - d, area.xmax + d, area.ymax + d)
+    if isinstance(area, Disc):
+        return Disc(area.cx, area.cy, area.radius + d)
+    v = np.asarray(area.vertices, float)
+    c = v.mean(0)
+    size = float(np.abs(v - c).max())
+    return Polygon(tuple(map(tuple, c + (v - c) * (1 + d / size))))
 
 
 def area_strategy():
@@ -33,19 +46,17 @@ def area_strategy():
 def test_link_touches_area_agrees_with_point_sampler(area, p, q):
     exact = bool(area.segments_touch(np.asarray(p), np.asarray(q)))
     sampled = sampled_touch(area, p, q)
-    # sampling can only miss contact (a graze between samples), never invent it
-    if sampled:
-        assert exact
+    # Sampling can only miss contact (a graze between samples), never invent it, except by
+    # its own rounding (~1e-14 m: a sample a hair inside an area the segment passes within
+    # rounding distance of; hypothesis found one at a polygon edge 1e-296 m from the segment):
+    # then the exact test touches the area grown by 1e-9 m.
+    if sampled and not exact:
+        assert bool(grown(area, 1e-9).segments_touch(np.asarray(p), np.asarray(q)))
     if exact and not sampled:
         # then the contact is tiny: a slightly grown area is hit by the sampler
-        grow = 0.1
-        if isinstance(area, Rect):
-            big = Rect(area.xmin - grow, area.ymin - grow, area.xmax + grow, area.ymax + grow)
-        elif isinstance(area, Disc):
-            big = Disc(area.cx, area.cy, area.radius + grow)
-        else:
-            return  # polygon growth is not a simple offset; the sampler check above suffices
-        assert sampled_touch(big, p, q)
+        if isinstance(area, Polygon):
+            return  # scaling is not a uniform offset; the sampler check above suffices
+        assert sampled_touch(grown(area, 0.1), p, q)
 
 
 @given(st.floats(0.01, 50), st.floats(0.0, 30), st.floats(0.05, 30))
