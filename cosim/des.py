@@ -41,6 +41,7 @@ sees the positions at t (docs/architecture.md, "time lines").
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 
 import numpy as np
@@ -609,6 +610,8 @@ class DesEngine:
                 tq, pq_ = queue[0][0], queue[0][1]
                 upto = tq if pq_ >= P_RADIO else np.nextafter(tq, -np.inf)
             sel = live & (sim < limit) & (sim <= upto)
+            if not sel.any():  # cannot happen (nothing before a beacon is left at t_min); never stall
+                sel = live & (sim == t_min)
             idx = np.nonzero(sel)[0]
             idx = idx[np.lexsort((idx, sim[idx]))]  # time order; simultaneous beacons in agent order
             # at most WINDOW_LINKS links per window (memory); the rest go in the next one
@@ -622,8 +625,6 @@ class DesEngine:
 
     def _at_exact(self, t: float, priority: float) -> simpy.Event:
         """An event at exactly time t (``at`` adds a delay to now, which can round)."""
-        import heapq
-
         ev = simpy.Event(self.env)
         ev._ok = True
         ev._value = None
