@@ -121,8 +121,9 @@ class Tables:
     C_FIELDS = ("rx", "tx", "x", "y", "vx", "vy", "jam")
 
     def __init__(self, n: int):
+        # Entries are read only for listed links (``valid``), so the never-written ones need no
+        # sentinel and the array's pages stay untouched until used (np.zeros is lazy).
         self.c = np.zeros((n, n, 7))
-        self.c[..., 0] = -np.inf
         self.p = np.zeros((n, n, 8))  # the C_FIELDS, then the known-jam count carried (piggyback)
         self.p[..., 0] = np.inf
         for k, name in enumerate(self.C_FIELDS):
