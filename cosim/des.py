@@ -967,8 +967,8 @@ class Medium:
         return g
 
     def _draws(self, g: _Window, l0: int, l1: int):
-        """Reception, delays and log sampling of links l0..l1-1, in the order ``transmit``
-        draws them (each stream's draws of successive beacons are one sequence)."""
+        """Reception, delays, log sampling and admission of links l0..l1-1, drawn in the order
+        ``transmit`` draws them (each stream's draws of successive beacons are one sequence)."""
         eng, md = self.eng, self.md
         p = g.p[l0:l1]
         if self.channel == "ideal":
@@ -986,7 +986,8 @@ class Medium:
         keep = None
         if self.log_mode == "sampled":
             keep = eng.rng_log.random(l1 - l0) < self.fraction
-        return delivered, dl, keep
+        admitted = delivered & (g.lq[l0:l1] >= self.p_t) if self.threshold else delivered
+        return delivered, dl, keep, admitted
 
     def _send_plain(self, g: _Window, b0: int) -> int:
         """Send beacons b0, b0+1, ... of the window up to the first that must go on its own;
@@ -1009,8 +1010,7 @@ class Medium:
                 return b0
             states = [r.bit_generator.state for r in (eng.rng_channel, eng.rng_delay, eng.rng_log)]
         l0, l1 = int(g.off[b0]), int(g.off[b1])
-        delivered, dl, keep = self._draws(g, l0, l1)
-        admitted = delivered & (g.lq[l0:l1] >= self.p_t) if self.threshold else delivered
+        delivered, dl, keep, admitted = self._draws(g, l0, l1)
         cnt = None
         if self.piggyback:
             cnt = np.fromiter((len(eng.known[i]) for i in g.srcs[b0:b1].tolist()), dtype=np.int64, count=b1 - b0)
@@ -1035,8 +1035,7 @@ class Medium:
                             for r, st in zip((eng.rng_channel, eng.rng_delay, eng.rng_log), states):
                                 r.bit_generator.state = st
                             l1 = int(g.off[b1])
-                            delivered, dl, keep = self._draws(g, l0, l1)
-                            admitted = delivered & (g.lq[l0:l1] >= self.p_t) if self.threshold else delivered
+                            delivered, dl, keep, admitted = self._draws(g, l0, l1)
                             cnt = cnt[: b1 - b0]
         self._commit(g, b0, b1, l0, l1, delivered, dl, keep, admitted, cnt)
         return b1
