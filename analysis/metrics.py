@@ -9,7 +9,7 @@ import pandas as pd
 from scipy import stats
 
 from models.channel import ChannelParams, communication_range, reception_probability
-from models.geometry import Disc, Polygon, Rect
+from cosim.config import ChannelConfig, JammingConfig
 from models.links import link_state
 from models.metrics import centroid, graph_measures, jn_rn, min_pair_distance
 
@@ -27,27 +27,14 @@ __all__ = [
 
 
 def channel_params(cfg: dict) -> ChannelParams:
-    ch = cfg["channel"]
-    return ChannelParams(ch["alpha"], ch["delta"], ch["path_loss_exponent"], ch["reference_distance_m"],
-                         ch["reception_threshold"])
-
-
-def _area(a: dict):
-    if a["kind"] == "rect":
-        return Rect(a["min_m"][0], a["min_m"][1], a["max_m"][0], a["max_m"][1])
-    if a["kind"] == "disc":
-        return Disc(a["center_m"][0], a["center_m"][1], a["radius_m"])
-    return Polygon(tuple(tuple(v) for v in a["vertices_m"]))
+    """The channel of a run's config (run.json), through the config's own conversion."""
+    return ChannelConfig.model_validate(cfg.get("channel", {})).params()
 
 
 def areas_at(cfg: dict, t: float) -> tuple:
-    """The jamming areas of a config that are on at time t."""
-    out = []
-    for a in cfg.get("jamming", {}).get("areas", []):
-        w = a.get("active_s")
-        if w is None or w[0] <= t < w[1]:
-            out.append(_area(a))
-    return tuple(out)
+    """The jamming areas of a run's config that are on at time t."""
+    jam = JammingConfig.model_validate(cfg.get("jamming", {}))
+    return tuple(a.shape() for a in jam.areas if a.window()[0] <= t < a.window()[1])
 
 
 def recompute_metrics(run: Run) -> pd.DataFrame:

@@ -89,11 +89,11 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
 
 
 def _comm_range(info: dict) -> float:
-    from models.channel import ChannelParams, communication_range
+    from models.channel import communication_range
 
-    ch = info["config"]["channel"]
-    return communication_range(ChannelParams(ch["alpha"], ch["delta"], ch["path_loss_exponent"],
-                                             ch["reference_distance_m"], ch["reception_threshold"]))
+    from .config import ChannelConfig
+
+    return communication_range(ChannelConfig.model_validate(info["config"]["channel"]).params())
 
 
 def _fmt(x, spec: str) -> str:

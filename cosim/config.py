@@ -84,6 +84,13 @@ class ChannelConfig(_Section):
     reference_distance_m: float = Field(5.0, gt=0, description="near-field reference distance r0 (m)")
     reception_threshold: float = Field(0.94, gt=0, le=1, description="neighbour threshold P_T on a_ij")
 
+    def params(self):
+        """The channel as ``models.channel.ChannelParams``."""
+        from models.channel import ChannelParams
+
+        return ChannelParams(self.alpha, self.delta, self.path_loss_exponent, self.reference_distance_m,
+                             self.reception_threshold)
+
 
 class GradientConfig(_Section):
     gain: float = Field(1.0, ge=0, description="gradient gain (authors' code: 1 for Fig 2, 0.5 otherwise)")
@@ -127,6 +134,24 @@ class MovementConfig(_Section):
 class ControllerConfig(_Section):
     gradient: GradientConfig = GradientConfig()
     movement: MovementConfig = MovementConfig()
+    behaviour: str = Field(
+        "paper",
+        description="the controller: 'paper' (the paper's gradient + movement controller) or your own "
+        "class as 'package.module:Name' (docs/behaviours.md)",
+    )
+    behaviour_options: dict[str, Union[bool, int, float, str]] = Field(
+        default_factory=dict, description="free parameters for your own behaviour (its config.controller.behaviour_options)"
+    )
+
+    @model_validator(mode="after")
+    def _behaviour_importable(self):
+        from .behaviour import load_behaviour
+
+        try:
+            load_behaviour(self.behaviour)
+        except ValueError as exc:
+            raise ValueError(f"behaviour: {exc}") from None
+        return self
 
 
 class _AreaBase(_Section):
@@ -139,6 +164,14 @@ class _AreaBase(_Section):
         if self.active_s is not None and not self.active_s[1] > self.active_s[0]:
             raise ValueError(f"active_s: end must be after start (got {list(self.active_s)})")
         return self
+
+    def window(self) -> tuple[float, float]:
+        """[start, end) in seconds when the area is on ((-inf, inf) if always)."""
+        return (self.active_s[0], self.active_s[1]) if self.active_s else (float("-inf"), float("inf"))
+
+    def shape(self):
+        """The area as a ``models.geometry`` shape (``Rect``, ``Disc`` or ``Polygon``)."""
+        raise NotImplementedError
 
 
 class RectArea(_AreaBase):
@@ -169,16 +202,31 @@ class RectArea(_AreaBase):
             raise ValueError(f"max_m: must exceed min_m in x and y (got min_m {list(self.min_m)}, max_m {list(self.max_m)})")
         return self
 
+    def shape(self):
+        from models.geometry import Rect
+
+        return Rect(self.min_m[0], self.min_m[1], self.max_m[0], self.max_m[1])
+
 
 class DiscArea(_AreaBase):
     kind: Literal["disc"] = "disc"
     center_m: Point
     radius_m: float = Field(..., gt=0)
 
+    def shape(self):
+        from models.geometry import Disc
+
+        return Disc(self.center_m[0], self.center_m[1], self.radius_m)
+
 
 class PolygonArea(_AreaBase):
     kind: Literal["polygon"] = "polygon"
     vertices_m: list[Point] = Field(..., min_length=3)
+
+    def shape(self):
+        from models.geometry import Polygon
+
+        return Polygon(tuple(tuple(v) for v in self.vertices_m))
 
 
 JammingArea = Annotated[Union[RectArea, DiscArea, PolygonArea], Field(discriminator="kind")]
@@ -321,6 +369,11 @@ class RunConfig(_Section):
     def n_agents(self) -> int:
         return len(self.swarm.positions_m)
 
+    @property
+    def movement_repeat(self) -> int:
+        """How many times M_i is applied per step (controller.movement.repeat)."""
+        return (self.n_agents - 1) if self.controller.movement.repeat == "per_other_agent" else 1
+
     def max_delay_s(self, max_distance_m: float) -> float:
         """Largest delay a delivery over max_distance_m can have under this config (s)."""
         md = self.medium
@@ -336,7 +389,7 @@ class RunConfig(_Section):
 
     @model_validator(mode="after")
     def _delays_shorter_than_beacon_period(self):
-        # The des engine keeps one in-flight beacon per link (cosim/des.py): a beacon
+        # The des engine keeps one in-flight beacon per link (cosim/des/tables.py): a beacon
         # must arrive before the same sender's next one is sent.
         worst = self.max_delay_s(100_000.0)
         if self.engine == "des" and worst >= self.beacon.period_s:
@@ -561,28 +614,19 @@ def config_warnings(cfg: RunConfig) -> list[str]:
     """Suspicious but legal set-ups, as one line each (not errors)."""
     import numpy as np
 
-    from models.geometry import Disc, Polygon, Rect
-
     out: list[str] = []
     q = np.asarray(cfg.swarm.positions_m, dtype=float)
     for k, a in enumerate(cfg.jamming.areas):
         if a.active_s is not None and not (a.active_s[0] <= 0.0 < a.active_s[1]):
             continue
-        if isinstance(a, RectArea):
-            shape = Rect(a.min_m[0], a.min_m[1], a.max_m[0], a.max_m[1])
-        elif isinstance(a, DiscArea):
-            shape = Disc(a.center_m[0], a.center_m[1], a.radius_m)
-        else:
-            shape = Polygon(tuple(tuple(v) for v in a.vertices_m))
-        for i in np.nonzero(shape.contains(q))[0]:
+        for i in np.nonzero(a.shape().contains(q))[0]:
             out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start")
     i, j = np.triu_indices(len(q), 1)
     for a, b in zip(i, j):
         if np.all(q[a] == q[b]):
             out.append(f"swarm.positions_m[{b}]: agents {a} and {b} start at the same point")
     mv = cfg.controller.movement
-    repeat = (cfg.n_agents - 1) if mv.repeat == "per_other_agent" else 1
-    speed = mv.destination_speed_mps * repeat
+    speed = mv.destination_speed_mps * cfg.movement_repeat
     moving_s = max(0.0, cfg.time.duration_s - mv.start_s)
     dist = float(np.hypot(*(q.mean(axis=0) - np.asarray(cfg.destination.position_m))))
     if dist > speed * moving_s + cfg.destination.square_side_m / 2:

@@ -2,7 +2,7 @@
 
 Every agent knows every true position at once and the swarm shares one global
 list of jam points, as in the authors' MATLAB code. Every choice of that code
-is a config option (MODEL.md section 6):
+is a config option (docs/config.md):
 
 - ``lockstep.update``: "gauss_seidel" (agents one after another, each seeing
   the already-moved earlier ones: the authors' code) or "synchronous";
@@ -22,22 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.controllers import gradient, movement
+from models.controllers import nearest_points
 from models.links import link_state
+from models.step import AgentViews
 
+from .behaviour import make_behaviour
 from .config import RunConfig
 from .recorder import Recorder
 from .scenario import Scenario
 
 __all__ = ["run_lockstep"]
-
-
-def _isolated(ls, test: str, p_t: float, n: int) -> np.ndarray:
-    """Per row: every link (other than to itself) below P_T, on phi or on a."""
-    if n < 2:
-        return np.zeros(ls.r_m.shape[0], dtype=bool)
-    vals = ls.phi if test == "phi" else ls.a
-    return ((vals < p_t) | ~ls.not_self).all(axis=1)
 
 
 def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
@@ -48,62 +42,45 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     """
     n = cfg.n_agents
     h = cfg.time.control_period_s
-    mv = cfg.controller.movement
-    grad = cfg.controller.gradient
-    det = cfg.detection
-    p = sc.channel
-    repeat = (n - 1) if mv.repeat == "per_other_agent" else 1
     gauss_seidel = cfg.lockstep.update == "gauss_seidel"
+    behaviour = make_behaviour(cfg, sc)
 
     q = sc.start_positions.copy()
     prev_step = np.zeros_like(q)
     jams: list[tuple[float, float]] = list(sc.known_jams)
 
-    def step_rows(rows: np.ndarray, q_now: np.ndarray, moving: bool, areas: tuple):
-        ls = link_state(q_now[rows], q_now, rows, p, areas, sc.a_factor, sc.g_factor)
-        z = gradient(q_now[rows], q_now, ls.rho, grad.gain, grad.direction)
-        if moving:
-            m, s1, s2, s3 = movement(q_now[rows], sc.destination, jams, sc.movement)
-            z = z + repeat * m
-        else:
-            s1 = s2 = s3 = np.zeros(len(rows))
-        iso = _isolated(ls, det.isolation_test, p.p_t, n) if det.enabled else np.zeros(len(rows), bool)
-        return z, iso, s1, s2, s3
+    def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
+        return behaviour.step(oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], jams, sc))
 
     t = 0.0
     rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
     if rec.stop_requested:
         return t
+    v = np.zeros_like(q)  # the step each agent flew last, per second
     for k in range(1, cfg.time.steps + 1):
         t_start = (k - 1) * h
-        moving = t_start >= mv.start_s - 1e-9 * h
         areas = sc.areas_at(t_start)
         q_old = q.copy()
         iso_all = np.zeros(n, dtype=bool)
         fs = np.zeros((3, n))
         if gauss_seidel:
             for i in range(n):
-                rows = np.array([i])
-                z, iso, s1, s2, s3 = step_rows(rows, q, moving, areas)
-                fs[:, i] = s1[0], s2[0], s3[0]
-                step = z[0] * h
-                if iso[0]:
+                st = step_rows(np.array([i]), q, t_start, areas, v)
+                fs[:, i] = st.f[:, 0]
+                if st.isolated[0]:
                     iso_all[i] = True
                     _detect(i, q[i], jams, rec, t_start)
-                    q[i] = q[i] - det.reverse_factor * prev_step[i]
-                else:
-                    q[i] = q[i] + step
-                prev_step[i] = step
+                q[i] = q[i] + st.taken[0]
+                prev_step[i] = st.computed[0]
         else:
-            rows = np.arange(n)
-            z, iso, s1, s2, s3 = step_rows(rows, q, moving, areas)
-            fs[:] = s1, s2, s3
-            step = z * h
-            for i in np.nonzero(iso)[0]:
+            st = step_rows(np.arange(n), q, t_start, areas, v)
+            fs[:] = st.f
+            for i in np.nonzero(st.isolated)[0]:
                 _detect(int(i), q[i], jams, rec, t_start)
-            q = np.where(iso[:, None], q - det.reverse_factor * prev_step, q + step)
-            prev_step = step
-            iso_all = iso
+            q = q + st.taken
+            prev_step = st.computed
+            iso_all = st.isolated
+        v = (q - q_old) / h
         t = k * h
         if k % cfg.output.sample_every_steps == 0 or k == cfg.time.steps:
             rec.sample(t, q, (q - q_old) / h, iso_all, fs, np.full(n, len(jams)))
@@ -112,6 +89,22 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
         if rec.stop_requested:
             break
     return t
+
+
+def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
+                 jams: list, sc: Scenario) -> AgentViews:
+    """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
+    after jamming) at its true position, the one global jam list."""
+    ls = link_state(q[rows], q, rows, sc.channel, areas, sc.a_factor, sc.g_factor)
+    ri, cj = np.nonzero(ls.neighbor)
+    near, d0 = nearest_points(q[rows], jams)
+    m = len(rows)
+    return AgentViews(
+        t_s=t, position=q[rows], velocity=v[rows], prev_step=prev_step, link_agent=ri, link_peer=cj,
+        link_position=q[cj], link_velocity=v[cj], link_age_s=np.zeros(len(ri)), link_jammed=ls.jammed[ri, cj],
+        nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)), destination=sc.destination,
+        may_isolate=np.full(m, len(q) >= 2),
+    )
 
 
 def _detect(i: int, pos: np.ndarray, jams: list, rec: Recorder, t: float) -> None:

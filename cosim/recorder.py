@@ -228,7 +228,8 @@ class Recorder:
     ``sample`` computes the true measures (models.links / models.metrics) from
     the positions and appends one agents row per agent and one metrics row.
     The first time the stop rule holds it logs ``stop_rule_met``; with
-    ``stop_at_rule`` it then sets ``stop_requested``.
+    ``stop_at_rule`` it then sets ``stop_requested``. The des engine's medium
+    writes the packet log through ``packets`` and counts into ``packet_counts``.
     """
 
     def __init__(self, folder: RunFolder, scenario, stop_at_rule: bool, algebraic: bool = True):
@@ -240,6 +241,10 @@ class Recorder:
         self.stop_requested = False
         self.counts: dict[str, int] = {}
         self.last_metrics: dict[str, float] = {}
+        #: the packet log's writer (des with a packet log), else None
+        self.packets = folder.tables.get("packets")
+        #: the medium's packet counters (des), kept also when a run fails or is interrupted
+        self.packet_counts: dict[str, int] | None = None
 
     def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None):
         self.counts[kind] = self.counts.get(kind, 0) + 1

@@ -58,8 +58,7 @@ def run_experiment(cfg: RunConfig, out_dir: Path) -> dict:
 
 def _summary(rec: Recorder) -> dict:
     m = rec.last_metrics
-    eng = getattr(rec, "engine", None)
-    counts = {"packet_counts": dict(eng.medium.counts)} if eng is not None else {}
+    counts = {"packet_counts": dict(rec.packet_counts)} if rec.packet_counts is not None else {}
     return {
         **counts,
         "stop_rule_first_met_s": rec.stop_rule_first_met_s,

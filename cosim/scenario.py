@@ -1,7 +1,10 @@
 """A config turned into the model objects the engines use (parameters, areas).
 
 Built once per run; both engines read the same Scenario so they call
-``models`` with the same numbers.
+``models`` with the same numbers. The config sections own their conversion
+(``ChannelConfig.params``, each area's ``shape`` and ``window``), so the
+engines, the config warnings and ``analysis`` turn a config into model
+objects through the same code.
 """
 
 from __future__ import annotations
@@ -10,11 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.channel import ChannelParams
 from models.controllers import MovementParams
-from models.geometry import Disc, Polygon, Rect
 
-from .config import DiscArea, PolygonArea, RectArea, RunConfig
+from .config import RunConfig
 
 __all__ = ["Scenario", "build_scenario"]
 
@@ -45,21 +46,10 @@ class Scenario:
         return bool(np.all(np.abs(c - self.destination) <= half))
 
 
-def _area(a):
-    if isinstance(a, RectArea):
-        return Rect(a.min_m[0], a.min_m[1], a.max_m[0], a.max_m[1])
-    if isinstance(a, DiscArea):
-        return Disc(a.center_m[0], a.center_m[1], a.radius_m)
-    if isinstance(a, PolygonArea):
-        return Polygon(tuple(tuple(v) for v in a.vertices_m))
-    raise TypeError(f"unknown area {a!r}")
-
-
 def build_scenario(cfg: RunConfig) -> Scenario:
-    ch = cfg.channel
     mv = cfg.controller.movement
     return Scenario(
-        channel=ChannelParams(ch.alpha, ch.delta, ch.path_loss_exponent, ch.reference_distance_m, ch.reception_threshold),
+        channel=cfg.channel.params(),
         movement=MovementParams(
             a_m=mv.destination_speed_mps,
             b_m=mv.slowdown_radius_m,
@@ -70,12 +60,12 @@ def build_scenario(cfg: RunConfig) -> Scenario:
             e_f=mv.edge_radius_m,
             turn=mv.turn,
         ),
-        areas=tuple(_area(a) for a in cfg.jamming.areas),
+        areas=tuple(a.shape() for a in cfg.jamming.areas),
         a_factor=cfg.jamming.a_factor,
         g_factor=cfg.jamming.g_factor,
         start_positions=np.array(cfg.swarm.positions_m, dtype=float).reshape(-1, 2),
         destination=np.array(cfg.destination.position_m, dtype=float),
         square_side_m=cfg.destination.square_side_m,
         known_jams=tuple(tuple(map(float, p)) for p in cfg.jamming.known_points_m),
-        windows=tuple((a.active_s[0], a.active_s[1]) if a.active_s else (-np.inf, np.inf) for a in cfg.jamming.areas),
+        windows=tuple(a.window() for a in cfg.jamming.areas),
     )

@@ -43,6 +43,10 @@ class Rect:
     xmax: float
     ymax: float
 
+    def bbox(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
+        return (self.xmin, self.ymin, self.xmax, self.ymax)
+
     def contains(self, pts) -> np.ndarray:
         """Boolean array: points (..., 2) inside or on the boundary."""
         x, y = _xy(pts)
@@ -81,6 +85,10 @@ class Disc:
     cx: float
     cy: float
     radius: float
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
+        return (self.cx - self.radius, self.cy - self.radius, self.cx + self.radius, self.cy + self.radius)
 
     def contains(self, pts) -> np.ndarray:
         x, y = _xy(pts)
@@ -142,6 +150,11 @@ class Polygon:
         v = np.asarray(self.vertices, dtype=float)
         w = np.roll(v, -1, axis=0)
         return v[:, 0], v[:, 1], w[:, 0], w[:, 1]
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
+        v = np.asarray(self.vertices, float)
+        return (float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max()))
 
     def contains(self, pts) -> np.ndarray:
         """Even-odd rule, with points on an edge counted as inside."""

@@ -1,5 +1,5 @@
-"""Beacons handled a window at a time (DesEngine.radio) give the files one SimPy event per
-beacon (DesEngine.beacon) gives, bit for bit.
+"""Beacons handled a window at a time (Radio.process) give the files one SimPy event per
+beacon (tests/cosim/des/reference.py) gives, bit for bit.
 
 The cases cover every branch of the window code: piggyback sharing with jam points spreading
 (beacons that must go on their own), flood sharing with reports arriving between beacons,
@@ -15,11 +15,15 @@ import json
 import pandas as pd
 import pytest
 
-from cosim import des
+import numpy as np
+
 from cosim.bench import workload_config
 from cosim.config import apply_overrides, config_to_dict, load_config, parse_config
 from cosim.runner import run_experiment
+from cosim.des.beacons import Radio
+from cosim.des.engine import DesEngine
 from tests.conftest import PAPER
+from tests.cosim.des.reference import PerBeaconEngine, use_engine
 
 IDEAL = ['medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
          "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"']
@@ -45,15 +49,15 @@ CASES = {
 }
 
 
-def _run(cfg, out, batch: bool, monkeypatch, calls: list):
-    monkeypatch.setattr(des.DesEngine, "batch_beacons", batch)
-    alone = des.DesEngine.send_beacon
+def _run(cfg, out, batch: bool, monkeypatch, calls: list, engine=None):
+    use_engine(monkeypatch, engine or (DesEngine if batch else PerBeaconEngine))
+    alone = Radio._send_alone
 
-    def counted(self, i, t):
-        calls.append(i)
-        return alone(self, i, t)
+    def counted(self, g, b):
+        calls.append(int(g.srcs[b]))
+        return alone(self, g, b)
 
-    monkeypatch.setattr(des.DesEngine, "send_beacon", counted)
+    monkeypatch.setattr(Radio, "_send_alone", counted)
     return run_experiment(cfg, out)
 
 
@@ -96,16 +100,17 @@ def test_a_beacon_at_the_instant_of_a_rebuild_goes_after_it(tmp_path, monkeypatc
     that this happens at every rebuild: half the agents beacon at k/8 s, the others 1/32 s
     earlier, rebuilds every 1/4 s; the candidate lists change as the nodes move."""
     cfg = _bench("comm-unit-disk", 50, 5.0, "beacon.period_s=0.125")
-    init = des.DesEngine.__init__
 
-    def phased(self, *a, **k):
-        init(self, *a, **k)
-        self._phases = (0.125 - 1 / 32) * (self.n // 2 <= des.np.arange(self.n))
+    def phased(cls):
+        class Phased(cls):
+            def __init__(self, *a, **k):
+                super().__init__(*a, **k)
+                self.radio.phases = (0.125 - 1 / 32) * (self.n // 2 <= np.arange(self.n))
+        return Phased
 
-    monkeypatch.setattr(des.DesEngine, "__init__", phased)
     alone, windowed = [], []
-    ref = _run(cfg, tmp_path / "a", False, monkeypatch, alone)
-    new = _run(cfg, tmp_path / "b", True, monkeypatch, windowed)
+    ref = _run(cfg, tmp_path / "a", False, monkeypatch, alone, phased(PerBeaconEngine))
+    new = _run(cfg, tmp_path / "b", True, monkeypatch, windowed, phased(DesEngine))
     assert new["packet_counts"] == ref["packet_counts"]
     for name in ("agents", "metrics"):
         pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "a" / f"{name}.parquet"),
@@ -119,7 +124,7 @@ def _engine(tmp_path, cfg):
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, config_to_dict(cfg), cfg.seed, "des", ("agents", "events", "metrics"), 1000)
     rec = Recorder(folder, sc, False, False)
-    eng = des.DesEngine(cfg, sc, rec)
+    eng = DesEngine(cfg, sc, rec)
     eng.medium.rebuild(0.0)
     return eng
 
@@ -142,24 +147,23 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
     engines = []
     for k, how in enumerate(("alone", "window")):
         eng = _engine(tmp_path / how, cfg)
-        eng.points.append(des.JamPoint(50.0, 50.0, 0.0, 1))
-        eng.known[1].append(0)
-        eng.hops[1, 0] = 0
-        eng._know(1, 0)
-        eng.send_beacon(1, 0.0)
-        assert eng.tables.p_cnt[0, 1] == 1 and eng.tables.p_rx[0, 1] <= 0.05
+        kn = eng.knowledge
+        pid = kn.add_point(50.0, 50.0, 0.0, 1)
+        kn.add_known(1, pid, 0)
+        eng.radio.send_one(1, 0.0)
+        assert eng.tables.pending_carried[0, 1] == 1 and eng.tables.pending_t_rx[0, 1] <= 0.05
         if how == "alone":
-            eng.send_beacon(1, 0.05)
+            eng.radio.send_one(1, 0.05)
         else:
-            eng.medium.beacon_window(des.np.array([1]), des.np.array([0.05]))
+            eng.radio.send_window(np.array([1]), np.array([0.05]))
         engines.append(eng)
     a, b = engines
-    assert a.known == b.known == [[0], [0], [0]]
-    des.np.testing.assert_array_equal(a.hops, b.hops)
-    des.np.testing.assert_array_equal(a.tables.c, b.tables.c)
-    des.np.testing.assert_array_equal(a.tables.p, b.tables.p)
-    des.np.testing.assert_array_equal(a.tables.seen, b.tables.seen)
-    des.np.testing.assert_array_equal(a.pending_info, b.pending_info)
+    assert a.knowledge.known == b.knowledge.known == [[0], [0], [0]]
+    np.testing.assert_array_equal(a.knowledge.hops, b.knowledge.hops)
+    np.testing.assert_array_equal(a.tables.entry, b.tables.entry)
+    np.testing.assert_array_equal(a.tables.pending, b.tables.pending)
+    np.testing.assert_array_equal(a.tables.jams_read, b.tables.jams_read)
+    np.testing.assert_array_equal(a.sharing.pending_info, b.sharing.pending_info)
     rows_a, rows_b = a.rec.folder.tables["events"]._rows, b.rec.folder.tables["events"]._rows
     assert rows_a == rows_b and [r[2] for r in rows_a].count("jam_learned") == 2
 
@@ -171,15 +175,15 @@ def test_windows_cut_by_the_link_cap_give_the_same_files(case, links, tmp_path, 
     included, go in the next one: the files do not change."""
     cfg = CASES[case]()
     ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, [])
-    monkeypatch.setattr(des.DesEngine, "WINDOW_LINKS", links)
+    monkeypatch.setattr(Radio, "WINDOW_LINKS", links)
     windows = []
-    orig = des.Medium.beacon_window
+    orig = Radio.send_window
 
     def counted(self, srcs, ts):
         windows.append(len(srcs))
         return orig(self, srcs, ts)
 
-    monkeypatch.setattr(des.Medium, "beacon_window", counted)
+    monkeypatch.setattr(Radio, "send_window", counted)
     new = _run(cfg, tmp_path / "windows", True, monkeypatch, [])
     assert new["packet_counts"] == ref["packet_counts"] and new["event_counts"] == ref["event_counts"]
     for p in sorted((tmp_path / "per_beacon").glob("*.parquet")):

@@ -126,10 +126,12 @@ def test_table_positions_as_sent_or_extrapolated(tmp_path, extrapolate):
     )
     eng = engine_after_run(tmp_path, cfg)
     t = 5.05  # after the last beacon; agent 1 keeps its held velocity
-    js, qh, _, _ = eng.table_view(0, t)
+    views = eng.control.views(t)
+    mine = views.links_of(0)
+    js, qh = views.link_peer[mine], views.link_position[mine]
     assert list(js) == [1]
-    sent_x = eng.tables.c_x[0, 1]
-    t_tx = eng.tables.c_tx[0, 1]
+    sent_x = eng.tables.entry_x[0, 1]
+    t_tx = eng.tables.entry_t_tx[0, 1]
     true_x = eng.motion.position(1, t)[0]
     if extrapolate:
         assert qh[0, 0] == pytest.approx(sent_x + 0.5 * (t - t_tx))

@@ -56,12 +56,12 @@ def test_exception_inside_a_run_marks_failed_and_exits_nonzero(tmp_path):
     code = (
         "import sys, cosim.lockstep as l\n"
         "n = {'k': 0}\n"
-        "real = l.gradient\n"
+        "real = l.oracle_views\n"
         "def boom(*a, **k):\n"
         "    n['k'] += 1\n"
         "    if n['k'] > 700: raise FloatingPointError('injected in step 101')\n"
         "    return real(*a, **k)\n"
-        "l.gradient = boom\n"
+        "l.oracle_views = boom\n"
         "from cosim.cli import main\n"
         f"main(['run', {str(ROOT / 'experiments/paper/fig6.toml')!r}, '--out', {str(out)!r}, '--no-plot'])\n"
     )

@@ -48,7 +48,7 @@ def test_failed_run_leaves_readable_files_marked_failed(tmp_path, monkeypatch):
     import cosim.lockstep as ls
 
     calls = {"n": 0}
-    real = ls.gradient
+    real = ls.oracle_views
 
     def boom(*a, **k):
         calls["n"] += 1
@@ -56,7 +56,7 @@ def test_failed_run_leaves_readable_files_marked_failed(tmp_path, monkeypatch):
             raise RuntimeError("injected failure")
         return real(*a, **k)
 
-    monkeypatch.setattr(ls, "gradient", boom)
+    monkeypatch.setattr(ls, "oracle_views", boom)
     cfg = parse_config(tiny_config(lockstep={"update": "synchronous"}))
     with pytest.raises(RuntimeError):
         run_experiment(cfg, tmp_path)
@@ -72,7 +72,7 @@ def test_interrupted_run_is_marked(tmp_path, monkeypatch):
     def stop(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ls, "movement", stop)
+    monkeypatch.setattr(ls, "oracle_views", stop)
     cfg = parse_config(tiny_config())
     with pytest.raises(KeyboardInterrupt):
         run_experiment(cfg, tmp_path)

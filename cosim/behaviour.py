@@ -1,0 +1,88 @@
+"""Behaviours: the controller an agent runs, and the extension point for your own.
+
+A behaviour turns what the agents know into what they do: ``step(views)``
+takes ``models.step.AgentViews`` (for m agents at once: own position,
+velocity and previous step; one row per link with the peer's position as
+the agent knows it, its velocity, age and jammed flag; the nearest known jam
+point and how many it knows; the destination; who may be declared isolated)
+and returns a ``models.step.Step`` (the step computed, the displacement taken
+over the next control period, who is isolated, f1..f3 for the log). Both
+engines call it: lockstep with oracle views (true neighbours), des with each
+agent's own table.
+
+The default, ``"paper"``, is the paper's controller (``models.step.paper_step``).
+A config names another with ``controller.behaviour = "package.module:Name"``:
+``Name`` is a subclass of ``Behaviour`` (or any class with the same
+constructor and ``step``), imported when the config is validated. The engine
+does what the step says: it records a jam point where an agent is isolated,
+shares it, and moves every agent by ``taken``. docs/behaviours.md has a
+worked example.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from models.step import AgentViews, Step, StepParams, paper_step
+
+__all__ = ["Behaviour", "PaperBehaviour", "load_behaviour", "make_behaviour", "step_params", "BUILTIN"]
+
+
+class Behaviour:
+    """Base class of behaviours. ``params`` are the paper's constants from the config
+    (``models.step.StepParams``); ``config`` is the whole frozen run config."""
+
+    def __init__(self, params: StepParams, config):
+        self.params = params
+        self.config = config
+
+    def step(self, views: AgentViews) -> Step:  # pragma: no cover - the interface
+        raise NotImplementedError
+
+
+class PaperBehaviour(Behaviour):
+    """The paper's controller: gradient + movement, isolation test, back-off."""
+
+    def step(self, views: AgentViews) -> Step:
+        return paper_step(views, self.params)
+
+
+BUILTIN = {"paper": PaperBehaviour}
+
+
+def load_behaviour(spec: str) -> type:
+    """The class a ``controller.behaviour`` value names; ValueError with the reason otherwise."""
+    if spec in BUILTIN:
+        return BUILTIN[spec]
+    module, sep, name = spec.partition(":")
+    if not sep or not module or not name:
+        raise ValueError(f"'{spec}' is neither a built-in behaviour ({', '.join(BUILTIN)}) "
+                         "nor 'package.module:Name'")
+    try:
+        mod = importlib.import_module(module)
+    except Exception as exc:  # the user's module may fail in any way on import
+        raise ValueError(f"cannot import module '{module}': {type(exc).__name__}: {exc}") from None
+    obj = mod
+    for part in name.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise ValueError(f"module '{module}' has no '{name}'")
+    if not isinstance(obj, type) or not callable(getattr(obj, "step", None)):
+        raise ValueError(f"'{spec}' is not a class with a step(views) method")
+    return obj
+
+
+def step_params(cfg, sc) -> StepParams:
+    """The paper's step constants of a run."""
+    grad = cfg.controller.gradient
+    det = cfg.detection
+    return StepParams(
+        channel=sc.channel, movement=sc.movement, h_s=cfg.time.control_period_s, gain=grad.gain,
+        direction=grad.direction, repeat=cfg.movement_repeat, movement_start_s=cfg.controller.movement.start_s, detection=det.enabled, isolation_test=det.isolation_test,
+        reverse_factor=det.reverse_factor, a_factor=sc.a_factor, g_factor=sc.g_factor,
+    )
+
+
+def make_behaviour(cfg, sc) -> Behaviour:
+    """The run's behaviour object."""
+    return load_behaviour(cfg.controller.behaviour)(step_params(cfg, sc), cfg)

@@ -1,0 +1,242 @@
+"""Beacons, a window at a time; flooded reports; what a delivered packet does at its receiver.
+
+One radio process sends every agent's beacons (period ``beacon.period_s``,
+first at the agent's phase). It wakes at the earliest pending beacon and
+sends, as one window, every beacon that one SimPy event per beacon would run
+before the next other event in SimPy's heap (at most half a beacon period
+ahead, so each agent sends at most once in a window, and at most
+``WINDOW_LINKS`` links):
+
+- nothing but beacons happens in a window, and beacons move no one, so the
+  links of the whole window are computed at once (``Medium.links``), each at
+  its beacon's own time;
+- the draws of successive beacons are one sequence from the same streams;
+- event times are SimPy's own (``now + (t - now)``), so the order against
+  other events is the one the heap gives; a rebuild at the same instant goes
+  first (``Priority.TOPOLOGY``), a packet arriving at the same instant after
+  (it was scheduled after the beacon: every delay is shorter than the period);
+  simultaneous beacons go in agent order.
+
+Jam knowledge is the one thing a beacon can pass to a later one in the same
+window (piggyback sharing). A beacon whose sender must first read an arrived
+beacon carrying new points, or one of whose links delivers onto an arrived
+pending beacon carrying new points, is sent on its own (``send_one``: a
+window of one); and a receiver that would learn from a window beacon before
+its own beacon in the window cuts the window there (the draws past the cut
+are given back). A single beacon is a window of one: there is one beacon
+path. tests/cosim/des/reference.py sends every beacon as its own SimPy event
+through ``send_one``; the windows give its files bit for bit
+(tests/cosim/test_beacon_batching.py).
+
+A delivered, admitted beacon is written into the receiver's pending slot
+(``NeighbourTables``) with its arrival time: no event. A flooded report's
+arrival is a SimPy event (it is relayed the moment it arrives).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .medium import Draws, Links, Medium
+from .motion import Motion
+from .scheduling import Priority, at, at_exact, next_event
+from .sharing import Flood, Piggyback, Sharing
+from .tables import N_ENTRY, NeighbourTables
+
+__all__ = ["Radio"]
+
+
+class Radio:
+    """Sends beacons (windows) and flooded reports through the medium into the tables."""
+
+    #: most (beacon, candidate) links in one window: bounds its arrays (about 40 of them)
+    WINDOW_LINKS = 1 << 16
+
+    def __init__(self, env, medium: Medium, tables: NeighbourTables, sharing: Sharing, motion: Motion,
+                 event, period_s: float, phases: np.ndarray, end_s: float):
+        self.env = env
+        self.medium = medium
+        self.tables = tables
+        self.sharing = sharing
+        self.motion = motion
+        self.event = event
+        self.period = period_s
+        self.phases = phases
+        self.end = end_s
+        self.piggyback = sharing if isinstance(sharing, Piggyback) else None
+        # Nothing is ever pending when no packet is delayed and no carried knowledge needs
+        # reading at arrival: a delivered beacon is written as the entry itself.
+        self.direct = medium.no_delay and self.piggyback is None
+        if isinstance(sharing, Flood):
+            sharing.send = self.send_report
+
+    # ------------------------------------------------------------ the radio process
+    def process(self):
+        """Every agent's beacons, a window at a time (see the module docstring)."""
+        period = self.period
+        n = len(self.phases)
+        phase = self.phases.astype(float)
+        m = np.zeros(n, dtype=np.int64)
+        exact = phase.copy()  # the beacon's own time, phase + m x period
+        sim = phase.copy()  # its SimPy event time: at() from the agent's previous beacon
+        half = period / 2.0
+        while True:
+            live = exact <= self.end  # a beacon at the end instant still reaches the final sample
+            if not live.any():
+                return
+            t_min = float(sim[live].min())
+            yield at_exact(self.env, t_min, Priority.BEACONS)
+            limit, upto = t_min + half, np.inf
+            head = next_event(self.env)
+            if head is not None:
+                tq, pq_ = head
+                # a beacon at the head's time goes before it when the head is a packet or later
+                upto = tq if pq_ >= Priority.RADIO else np.nextafter(tq, -np.inf)
+            sel = live & (sim < limit) & (sim <= upto)
+            if not sel.any():  # cannot happen (nothing before a beacon is left at t_min); never stall
+                sel = live & (sim == t_min)
+            idx = np.nonzero(sel)[0]
+            idx = idx[np.lexsort((idx, sim[idx]))]  # time order; simultaneous beacons in agent order
+            links = np.cumsum(self.medium.cand_len[idx])
+            idx = idx[: max(1, int(np.searchsorted(links, self.WINDOW_LINKS, side="right")))]
+            self.send_window(idx, exact[idx])
+            m[idx] += 1
+            nxt = phase[idx] + m[idx] * period
+            sim[idx] = sim[idx] + np.maximum(0.0, nxt - sim[idx])
+            exact[idx] = nxt
+
+    # ------------------------------------------------------------ beacons
+    def send_window(self, srcs: np.ndarray, ts: np.ndarray) -> None:
+        """Beacons of ``srcs`` at ``ts`` (time order, each agent at most once, nothing else
+        happening in between): the effects of sending each in turn, bit for bit."""
+        if not len(srcs):
+            return
+        g = self.medium.links(srcs, ts)
+        pos = np.full(len(self.phases), -1, dtype=np.int64)  # each sender's beacon in the window
+        pos[srcs] = np.arange(len(srcs))
+        b0, nb = 0, len(srcs)
+        while b0 < nb:
+            b = self._send_run(g, pos, b0)
+            if b < nb:
+                self._send_alone(g, b)
+                b += 1
+            b0 = b
+
+    def send_one(self, i: int, t: float) -> None:
+        """Agent i's beacon at t, on its own (a window of one)."""
+        g = self.medium.links(np.array([i]), np.array([t]))
+        self._send_alone(g, 0)
+
+    def _send_alone(self, g: Links, b: int) -> None:
+        if self.piggyback is not None:
+            self.piggyback.prepare_sender(int(g.srcs[b]), float(g.ts[b]))
+        l0, l1 = int(g.off[b]), int(g.off[b + 1])
+        self._commit(g, b, b + 1, l0, l1, self.medium.draw(g, l0, l1, "beacon"), alone=True)
+
+    def _send_run(self, g: Links, pos: np.ndarray, b0: int) -> int:
+        """Send beacons b0, b0+1, ... up to the first that must go on its own; returns its index
+        (len(window) when all went)."""
+        pig, tb, md = self.piggyback, self.tables, self.medium
+        nb = len(g.srcs)
+        b1 = nb
+        if pig is not None:
+            late = np.nonzero(pig.must_read_first(g.srcs[b0:], g.ts[b0:]))[0]
+            if len(late):
+                b1 = b0 + int(late[0])
+            l0, l1 = g.off[b0], g.off[b1]
+            d_, s_ = g.dst[l0:l1], g.src[l0:l1]
+            prev = tb.pending[d_, s_]
+            hit = np.nonzero((prev[:, 0] <= g.t[l0:l1]) & (prev[:, N_ENTRY] > tb.jams_read[d_, s_]))[0]
+            if len(hit):
+                b1 = min(b1, int(g.tx[l0 + hit[0]]))
+            if b1 == b0:
+                return b0
+            states = md.streams_state()
+        l0, l1 = int(g.off[b0]), int(g.off[b1])
+        d = md.draw(g, l0, l1, "beacon")
+        if pig is not None:
+            carried = pig.carried_counts(g.srcs[b0:b1])
+            # A receiver that beacons later in the window and whose new pending beacon (with
+            # points new to it) has arrived by then must read it first: cut the window there.
+            dst = g.dst[l0:l1]
+            new = d.admitted & (carried[g.tx[l0:l1] - b0] > tb.jams_read[dst, g.src[l0:l1]])
+            if new.any():
+                full = np.full(l1 - l0, np.nan)
+                full[d.delivered] = d.delay
+                t_rx = g.t[l0:l1] + full
+                later = pos[dst]
+                first = (later > g.tx[l0:l1]) & new
+                if first.any():
+                    w = np.nonzero(first)[0]
+                    arrived = t_rx[w] <= g.ts[later[w]]
+                    if arrived.any():
+                        cut = int(later[w][arrived].min())
+                        if cut < b1:
+                            b1 = cut
+                            md.restore_streams(states)
+                            l1 = int(g.off[b1])
+                            d = md.draw(g, l0, l1, "beacon")
+        self._commit(g, b0, b1, l0, l1, d)
+        return b1
+
+    def _commit(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
+        """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""
+        pig, tb = self.piggyback, self.tables
+        srcs = g.srcs[b0:b1]
+        seqs = self.medium.next_seqs(srcs)
+        carried = None
+        if pig is not None:
+            carried = pig.carried_counts(srcs)
+            for k in np.nonzero(pig.announced[srcs] < carried)[0].tolist():
+                pig.announce(int(srcs[k]), float(g.ts[b0 + k]), self.motion.position)
+        if l1 == l0:
+            return
+        t_rx = self.medium.account(g, b0, l0, l1, d, "beacon", seqs)
+        na = len(t_rx)
+        if not na:
+            return
+        sel = np.nonzero(d.admitted)[0] + l0
+        dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
+        block = np.empty((na, N_ENTRY + 1))  # the table fields: t_rx, t_tx, x, y, vx, vy, jammed, carried
+        block[:, 0] = t_rx
+        block[:, 1] = g.t[sel]
+        block[:, 2:4] = g.q_src[tx]
+        block[:, 4:6] = g.v_src[tx]
+        block[:, 6] = g.jammed[sel]
+        block[:, 7] = carried[tx - b0] if pig is not None else 0
+        if self.direct:
+            tb.write_entries(dsts, src, block[:, :N_ENTRY])
+            return
+        # The previous beacon on each of these links has arrived (every delay is shorter than
+        # the beacon period): it becomes the table entry before the new one is pending.
+        prev = tb.pending[dsts, src]
+        arrived = prev[:, 0] <= g.t[sel]
+        if alone and pig is not None and (arrived & (prev[:, N_ENTRY] > tb.jams_read[dsts, src])).any():
+            # it carries jam points: the receivers read them, in arrival order
+            self.sharing.promote(dsts, float(g.ts[b0]), col=int(srcs[0]))
+        else:
+            tb.write_entries(dsts[arrived], src[arrived], prev[arrived, :N_ENTRY])
+        tb.write_pending(dsts, src, block)
+        if pig is not None:
+            pig.noted_pending(dsts, block[:, 7], src, t_rx, many=not alone)
+
+    # ------------------------------------------------------------ flooded reports
+    def send_report(self, src: int, t: float, report) -> None:
+        """A flooded jam report (pid, hops, ttl) from src at t; each admitted copy arrives as a
+        SimPy event at its receiver (``Flood.on_report``)."""
+        md = self.medium
+        seqs = md.next_seqs(np.array([src]))
+        kn = self.sharing.knowledge
+        p_ = kn.points[report[0]]
+        qs = self.motion.position(src, t)
+        self.event(t, src, "jam_sent", float(qs[0]), float(qs[1]), jam=(p_.x, p_.y), hops=report[1])
+        g = md.links(np.array([src]), np.array([t]))
+        l1 = int(g.off[1])
+        if not l1:
+            return
+        d = md.draw(g, 0, l1, "jam")
+        t_rx = md.account(g, 0, 0, l1, d, "jam", seqs)
+        on_report = self.sharing.on_report
+        for dst, tr in zip(g.dst[d.admitted].tolist(), t_rx.tolist()):
+            ev = at(self.env, tr, Priority.RADIO)
+            ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))

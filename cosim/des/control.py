@@ -1,0 +1,118 @@
+"""The agents' control ticks in the co-simulation: each agent's view, the behaviour's step, its effects.
+
+All agents tick at the same instants k h, so their ticks are computed at
+once: ``views`` builds every agent's ``AgentViews`` from its own table
+(positions as the beacons carried them), its own position and previous step
+and the jam points it knows, and nothing else; the behaviour (the paper's
+controller by default, ``models.step.paper_step``) returns the steps. The
+parts with side effects (holds, detections, reconnections, flooded reports,
+candidate rebuilds when an agent speeds past the bound) then run agent by
+agent in index order, so the result is the one a SimPy process per agent,
+ticking in index order, gives.
+
+An agent may be declared isolated once it has had a neighbour
+(``had_neighbors``). An isolated agent records its position as a jam point
+(unless it knows one there), backs off, and stays ``in_isolation`` until a
+tick finds it linked again (``reconnected``).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from models.step import AgentViews, Step
+
+from .knowledge import JamKnowledge
+from .medium import Medium
+from .motion import Motion
+from .sharing import Sharing
+from .tables import NeighbourTables, table_entries
+
+__all__ = ["Control"]
+
+
+class Control:
+    """The batched control tick of every agent (see the module docstring)."""
+
+    def __init__(self, behaviour, tables: NeighbourTables, sharing: Sharing, knowledge: JamKnowledge,
+                 motion: Motion, medium: Medium, event: Callable, *, destination: np.ndarray,
+                 entry_timeout_s: float, extrapolate: bool):
+        self.behaviour = behaviour
+        self.tables, self.sharing, self.knowledge = tables, sharing, knowledge
+        self.motion, self.medium, self.event = motion, medium, event
+        self.destination = destination
+        self.timeout = entry_timeout_s
+        self.extrapolate = extrapolate
+        n = len(motion.q0)
+        self.n = n
+        self.prev_step = np.zeros((n, 2))
+        self.fs = np.zeros((3, n))
+        self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
+        self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
+        self.had_neighbors = np.zeros(n, bool)
+
+    def views(self, t: float) -> AgentViews:
+        """What every agent knows at t (its table is brought up to date first)."""
+        self.sharing.promote(None, t)
+        q = self.motion.positions(t)
+        ri, cj, x, y, vx, vy, jam, age = table_entries(self.tables, t, self.timeout, self.extrapolate)
+        near, d0 = self.knowledge.nearest(q)
+        return AgentViews(
+            t_s=t, position=q, velocity=self.motion.velocities(), prev_step=self.prev_step,
+            link_agent=ri, link_peer=cj, link_position=np.stack([x, y], -1), link_velocity=np.stack([vx, vy], -1),
+            link_age_s=age, link_jammed=jam, nearest_jam=near, nearest_jam_distance_m=d0,
+            known_jams=self.knowledge.known_counts(), destination=self.destination,
+            may_isolate=self.had_neighbors.copy(), jam_reach_m=self.knowledge.reach_m,
+        )
+
+    def tick(self, t: float) -> None:
+        views = self.views(t)
+        step: Step = self.behaviour.step(views)
+        q = views.position
+        n = self.n
+        iso = np.asarray(step.isolated, bool)
+        self.had_neighbors |= np.bincount(views.link_agent, minlength=n) > 0
+        self.fs[:] = step.f
+        taken = step.taken
+        h = self.motion.h
+        speeds = np.hypot(taken[:, 0], taken[:, 1]) / h
+        # agents whose tick has effects beyond a hold, in index order
+        special = np.nonzero(iso | (~iso & self.in_isolation) | (~iso & self.sharing.has_work()))[0]
+        pos = 0
+        for i in special.tolist():
+            self._hold_range(pos, i, t, taken, speeds)
+            if iso[i]:
+                self.detect(i, t, q[i])
+            else:
+                if self.in_isolation[i]:
+                    self.in_isolation[i] = False
+                    self.event(t, i, "reconnected", float(q[i, 0]), float(q[i, 1]))
+                self.sharing.after_tick(i, t)
+            self._hold_range(i, i + 1, t, taken, speeds)
+            pos = i + 1
+        self._hold_range(pos, n, t, taken, speeds)
+        self.isolated[:] = iso
+        self.prev_step = step.computed
+
+    def _hold_range(self, a: int, b: int, t: float, taken: np.ndarray, speeds: np.ndarray) -> None:
+        """Hold agents a..b-1 in order; rebuild the candidates where one speeds past the bound."""
+        while a < b:
+            over = np.nonzero(speeds[a:b] > self.medium.speed_bound)[0]
+            end = a + int(over[0]) + 1 if len(over) else b
+            self.motion.hold_many(np.arange(a, end), t, taken[a:end])
+            if len(over):
+                self.medium.rebuild(t)
+            a = end
+
+    def detect(self, i: int, t: float, q_i: np.ndarray) -> None:
+        """Agent i is isolated at t at q_i: a jam point there, unless it knows one."""
+        x, y = float(q_i[0]), float(q_i[1])
+        self.event(t, i, "isolated", x, y, jam=(x, y))
+        self.in_isolation[i] = True
+        if self.sharing.knows_point_at(i, x, y):
+            return
+        pid = self.knowledge.add_point(x, y, t, i)
+        self.event(t, i, "jam_detected", x, y, jam=(x, y), hops=0)
+        self.sharing.detected(i, pid, t)

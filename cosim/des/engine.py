@@ -1,0 +1,170 @@
+"""The co-simulation engine: builds the parts and runs their SimPy processes.
+
+Parts (each in its own module, given narrow collaborators):
+``Motion`` (where everyone is), ``NeighbourTables`` (what each receiver
+knows of each sender), ``JamKnowledge`` and a ``Sharing`` rule (who knows
+which jam point), ``Medium`` (candidates, loss, delay, counters, packet log),
+``Radio`` (beacon windows, flooded reports), ``Control`` (the agents' ticks,
+calling the configured behaviour).
+
+Processes: the sampler, the topology process (candidate rebuilds), the
+control loop (or one random-waypoint process per agent), the radio. Their
+order of simultaneous events is ``scheduling.Priority``.
+
+Randomness: five children of ``SeedSequence(seed)``, in this order: beacon
+phases, channel draws, delay jitter, packet-log sampling, random-waypoint
+mobility.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import simpy
+
+from models.channel import link_quality
+
+from ..behaviour import make_behaviour
+from ..config import RunConfig
+from ..recorder import Recorder
+from ..scenario import Scenario
+from .beacons import Radio
+from .control import Control
+from .knowledge import JamKnowledge
+from .medium import Medium
+from .motion import Motion
+from .scheduling import Priority, at, check_simpy_layout
+from .sharing import make_sharing
+from .tables import NeighbourTables, table_entries
+
+__all__ = ["DesEngine", "run_des"]
+
+
+class DesEngine:
+    """One co-simulation run. ``run()`` returns the simulated time reached."""
+
+    def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder):
+        check_simpy_layout()
+        self.cfg, self.sc, self.rec = cfg, sc, rec
+        self.n = n = cfg.n_agents
+        self.h = cfg.time.control_period_s
+        self.end = cfg.time.steps * self.h
+        self.env = simpy.Environment()
+        streams = np.random.SeedSequence(cfg.seed).spawn(5)
+        rng_phase, rng_channel, rng_delay, rng_log, self.rng_mobility = (np.random.default_rng(s) for s in streams)
+        self.motion = Motion(sc.start_positions, self.h)
+        self.tables = NeighbourTables(n)
+        mp = sc.movement
+        reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
+        self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position)
+        self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
+                                    positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl)
+        self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rec.packets)
+        rec.packet_counts = self.medium.counts
+        phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
+        if cfg.beacon.phase == "zero":
+            phases = np.zeros(n)
+        self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
+                           cfg.beacon.period_s, phases, self.end)
+        self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
+                               self.medium, rec.event, destination=sc.destination,
+                               entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate)
+        self.stop = self.env.event()
+        self.t_reached = 0.0
+
+    # ------------------------------------------------------------ processes
+    def control_loop(self):
+        for k in range(self.cfg.time.steps):
+            t = k * self.h
+            yield at(self.env, t, Priority.CONTROL)
+            self.control.tick(t)
+
+    def waypoints(self, i: int):
+        """Random waypoint mobility for agent i (communication-only workloads)."""
+        mob = self.cfg.mobility
+        arena = np.asarray(mob.arena_m, float)
+        t = 0.0
+        while t < self.end:
+            q = self.motion.position(i, t)
+            target = self.rng_mobility.uniform(0.0, 1.0, 2) * arena
+            dist = float(np.hypot(*(target - q)))
+            dt = dist / mob.speed_mps
+            v = (target - q) / dt if dt > 0 else np.zeros(2)
+            self.motion.hold(i, t, v * self.h)
+            t = t + dt
+            yield at(self.env, t, Priority.CONTROL)
+
+    def sampler(self):
+        every = self.cfg.output.sample_every_steps
+        steps = self.cfg.time.steps
+        k = 0
+        while True:  # k = 0, every, 2 every, ..., and always the last step
+            t = k * self.h
+            yield at(self.env, t, Priority.SAMPLE)
+            self.sample(t)
+            self.t_reached = t
+            if self.rec.stop_requested or k == steps:
+                self.stop.succeed()
+                return
+            k = min(k + every, steps)
+
+    def sample(self, t: float) -> None:
+        n = self.n
+        self.sharing.promote(None, t)
+        q = self.motion.positions(t)
+        ri, cj, x, y, _vx, _vy, jam, age = table_entries(self.tables, t, self.cfg.receiver.entry_timeout_s,
+                                                         self.cfg.receiver.extrapolate)
+        n_table = np.bincount(ri, minlength=n).astype(np.int32)
+        if len(ri):
+            r = np.hypot(q[ri, 0] - x, q[ri, 1] - y)
+            fa = np.where(jam, self.sc.a_factor, 1.0)
+            fg = np.where(jam, self.sc.g_factor, 1.0)
+            phi = link_quality(r, self.sc.channel) * fa * fg
+            jn, rn, mean_age = float(phi.mean()), float(r.mean()), float(age.mean())
+        else:
+            jn = rn = mean_age = float("nan")
+        perceived = dict(n_table=n_table, J_n_perceived=jn, r_n_perceived=rn,
+                         n_table_entries=int(n_table.sum()), mean_entry_age_s=mean_age)
+        ctl = self.control
+        self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.fs.copy(),
+                        self.knowledge.known_counts(), perceived)
+
+    def topology(self):
+        period = self.cfg.medium.topology_period_s
+        k = 1
+        while k * period < self.end:
+            yield at(self.env, k * period, Priority.TOPOLOGY)
+            self.medium.rebuild(k * period)
+            k += 1
+
+    def beacon_processes(self) -> list:
+        """Processes that send beacons one SimPy event each, started before the control
+        process: none here (the radio sends windows); tests/cosim/des/reference.py overrides it
+        to check the windows against one event per beacon."""
+        return []
+
+    # ------------------------------------------------------------ run
+    def run(self) -> float:
+        env = self.env
+        self.medium.rebuild(0.0)
+        env.process(self.sampler())
+        env.process(self.topology())
+        per_beacon = self.beacon_processes()
+        for p in per_beacon:
+            env.process(p)
+        if self.cfg.mobility.model == "controller":
+            env.process(self.control_loop())
+        else:
+            for i in range(self.n):
+                env.process(self.waypoints(i))
+        if not per_beacon:
+            env.process(self.radio.process())
+        env.run(until=self.stop)
+        return self.t_reached
+
+
+def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder, engine_class: type = DesEngine) -> float:
+    """Run the co-simulation, recording into ``rec``; returns the simulated time reached (s).
+
+    The packet counters are ``rec.packet_counts`` (kept also when the run fails or is
+    interrupted)."""
+    return engine_class(cfg, sc, rec).run()

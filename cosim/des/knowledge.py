@@ -1,0 +1,157 @@
+"""Jam knowledge: the points detected so far, and which agent knows which.
+
+A registry of detected points (id = detection order), and per agent the ids
+it knows in learning order (``known``: a beacon carries a count into this
+append-only list). Per (agent, point) arrays: ``rank`` (position in the
+agent's list, -1 unknown; ties in distance go to the earliest learned) and
+``hops`` (0: its own detection, -1 unknown). Points given in the config are
+known to everyone from the start, ahead of the registry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["JamPoint", "JamKnowledge"]
+
+
+@dataclass
+class JamPoint:
+    x: float
+    y: float
+    t_detected: float
+    detector: int
+
+
+class JamKnowledge:
+    """Who knows which jam point. ``event`` is the recorder's event sink and ``position(i, t)``
+    where agent i is (the ``jam_learned`` events carry it)."""
+
+    def __init__(self, n: int, config_points, reach_m: float, event: Callable, position: Callable):
+        self.n = n
+        self.event = event
+        self.position = position
+        self.reach_m = reach_m
+        self.config_xy = np.asarray(config_points, dtype=float).reshape(-1, 2)
+        self._config_set = {(float(x), float(y)) for x, y in self.config_xy}
+        self.k0 = len(self.config_xy)
+        self.points: list[JamPoint] = []
+        self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
+        self._ids_at: dict[tuple[float, float], list[int]] = {}  # registry ids by exact position
+        self.known: list[list[int]] = [[] for _ in range(n)]
+        self.hops = np.full((n, 16), -1, dtype=np.int32)
+        self.rank = np.full((n, self.k0 + 16), -1, dtype=np.int32)
+        self.rank[:, : self.k0] = np.arange(self.k0)
+        self._tree = None
+        self._grow_hooks: list[Callable[[int], None]] = []
+
+    # ------------------------------------------------------------ registry
+    def add_point(self, x: float, y: float, t: float, detector: int) -> int:
+        """Register a newly detected point; returns its id (nobody knows it yet)."""
+        pid = len(self.points)
+        self.points.append(JamPoint(x, y, t, detector))
+        if pid >= len(self._xy):
+            self._xy = np.vstack([self._xy, np.zeros_like(self._xy)])
+        self._xy[pid] = x, y
+        self._ids_at.setdefault((x, y), []).append(pid)
+        self._column(pid)
+        self._tree = None
+        return pid
+
+    def ids_at(self, x: float, y: float) -> list[int]:
+        return self._ids_at.get((x, y), [])
+
+    def on_grow(self, hook: Callable[[int], None]) -> None:
+        """Call ``hook(columns)`` when the per-point arrays grow (for a sharing rule's own arrays)."""
+        self._grow_hooks.append(hook)
+
+    def _column(self, pid: int) -> int:
+        """The rank column of registry point pid; the per-point arrays grow on demand."""
+        col = self.k0 + pid
+        if col >= self.rank.shape[1]:
+            self.rank = _grown(self.rank, 2 * col + 16, -1)
+        if pid >= self.hops.shape[1]:
+            cols = 2 * pid + 16
+            self.hops = _grown(self.hops, cols, -1)
+            for hook in self._grow_hooks:
+                hook(cols)
+        return col
+
+    # ------------------------------------------------------------ per agent
+    def knows_at(self, i: int, x: float, y: float) -> bool:
+        """Agent i knows a jam point at exactly (x, y)."""
+        if (x, y) in self._config_set:
+            return True
+        return any(self.rank[i, self.k0 + pid] >= 0 for pid in self._ids_at.get((x, y), ()))
+
+    def n_known(self, i: int) -> int:
+        return self.k0 + len(self.known[i])
+
+    def known_counts(self) -> np.ndarray:
+        return np.array([self.k0 + len(k) for k in self.known])
+
+    def add_known(self, agents, pid: int, hops: int) -> None:
+        """``agents`` now know registry point pid, at the end of their lists, over ``hops`` hops."""
+        col = self._column(pid)
+        for i in np.atleast_1d(agents).tolist():
+            self.known[i].append(pid)
+            self.rank[i, col] = self.k0 + len(self.known[i]) - 1
+            self.hops[i, pid] = hops
+
+    def learn(self, i: int, pid: int, t: float, peer: int, hops: int) -> bool:
+        """Agent i learns point pid at time t from ``peer`` after ``hops`` hops (False: known)."""
+        if self.hops[i, pid] >= 0:
+            return False
+        self.add_known(i, pid, hops)
+        p = self.points[pid]
+        q = self.position(i, t)
+        self.event(t, i, "jam_learned", float(q[0]), float(q[1]), jam=(p.x, p.y), peer=peer, hops=hops,
+                   latency_s=t - p.t_detected)
+        return True
+
+    def nearest(self, q: np.ndarray):
+        """Each agent's nearest known jam point (first in its list on ties) and the distance.
+
+        Only points within ``reach_m`` (the reach of the avoidance and edge terms) can
+        change the movement term, so a k-d tree over every point finds those; an agent
+        with none gets its own position and d_0 = inf, for which f2 = f3 = 0 exactly as
+        for a farther point.
+        """
+        n = self.n
+        near = q.copy()
+        d0 = np.full(n, np.inf)
+        if self.k0 + len(self.points) == 0:
+            return near, d0
+        if self._tree is None:
+            self._pts_xy = np.vstack([self.config_xy, self._xy[: len(self.points)]])
+            self._tree = cKDTree(self._pts_xy)
+        pts = self._pts_xy
+        lists = self._tree.query_ball_point(q, self.reach_m)
+        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+        if not lens.sum():
+            return near, d0
+        ag = np.repeat(np.arange(n), lens)
+        pk = np.fromiter((k for x in lists for k in x), dtype=np.int64, count=int(lens.sum()))
+        rk = self.rank[ag, pk]
+        keep = rk >= 0
+        ag, pk, rk = ag[keep], pk[keep], rk[keep]
+        if not len(ag):
+            return near, d0
+        d = np.hypot(q[ag, 0] - pts[pk, 0], q[ag, 1] - pts[pk, 1])
+        order = np.lexsort((rk, d, ag))
+        ag, pk, d = ag[order], pk[order], d[order]
+        first = np.unique(ag, return_index=True)[1]
+        near[ag[first]] = pts[pk[first]]
+        d0[ag[first]] = d[first]
+        return near, d0
+
+
+def _grown(a: np.ndarray, cols: int, fill) -> np.ndarray:
+    """``a`` with its columns extended to ``cols``, the new ones set to ``fill``."""
+    out = np.full((a.shape[0], cols), fill, dtype=a.dtype)
+    out[:, : a.shape[1]] = a
+    return out

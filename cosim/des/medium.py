@@ -1,0 +1,272 @@
+"""The medium: who can hear whom, and what happens to each packet on each link.
+
+For a batch of transmissions (a window of beacons, or one flooded report) it
+computes, for every (transmission, candidate receiver) link at once:
+distance, a(r), the jamming factor (a_factor when the link touches an active
+area, 0 when either end is inside one), the reception probability of the
+configured channel (``paper``: a x factor, one Bernoulli draw each;
+``ideal``: delivered exactly when a x factor >= P_T, zero delay;
+``unit_disk``: the factor within the range), then draws delivery, the delay
+of each delivered packet (latency + airtime + distance / c + jitter), the
+packet-log sample, and admission (``receiver.admission = "threshold"``: only
+packets whose link quality a x factor is >= P_T). It counts every candidate
+and writes the packet log into the sink it was given.
+
+The draws of a batch are taken link by link in the batch's order from the
+run's named streams (channel, delay, log), so splitting a batch changes no
+draw.
+
+Candidates (``rebuild``): every agent that can come within reach before the
+next rebuild (a k-d tree over all positions, margin 2 x speed bound x
+topology period); the reach is where a(r) falls to ``candidate_p_min``
+(paper), the range R (ideal) or the unit-disk range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from models.channel import reception_probability
+
+from ..config import SPEED_OF_LIGHT_MPS, RunConfig
+from ..scenario import Scenario
+from .motion import Motion
+
+__all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
+
+PACKET_COUNTERS = ("transmissions", "candidates", "delivered", "admitted", "candidates_in_range",
+                   "delivered_in_range")
+
+
+@dataclass
+class Links:
+    """Every (transmission, candidate) link of a batch, transmission by transmission, candidates
+    ascending. Per transmission b: ``srcs[b]``, ``ts[b]``, sender position ``q_src[b]`` and
+    velocity ``v_src[b]``, its links ``off[b]:off[b+1]``. Per link: ``tx`` (transmission index),
+    ``src``, ``dst``, ``t``, ``r`` (m), ``jammed``, ``inside``, ``quality`` (a x factor),
+    ``p`` (reception probability), ``in_range`` (r <= R)."""
+
+    srcs: np.ndarray
+    ts: np.ndarray
+    q_src: np.ndarray
+    v_src: np.ndarray
+    off: np.ndarray
+    tx: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    t: np.ndarray
+    r: np.ndarray
+    jammed: np.ndarray
+    inside: np.ndarray
+    quality: np.ndarray
+    p: np.ndarray
+    in_range: np.ndarray
+
+
+@dataclass
+class Draws:
+    """The outcome of links l0..l1-1: ``delivered``, ``delay`` (s, delivered links only, in
+    order), ``logged`` (sampled packet log: which links are kept; None: all), ``admitted``."""
+
+    delivered: np.ndarray
+    delay: np.ndarray
+    logged: np.ndarray | None
+    admitted: np.ndarray
+
+
+class Medium:
+    """Loss, jamming and delay of every packet; candidates; counters and the packet log."""
+
+    def __init__(self, cfg: RunConfig, sc: Scenario, motion: Motion, rng_channel, rng_delay, rng_log,
+                 packets=None):
+        self.md = md = cfg.medium
+        self.sc = sc
+        self.motion = motion
+        self.n = cfg.n_agents
+        self.rng_channel, self.rng_delay, self.rng_log = rng_channel, rng_delay, rng_log
+        self.packets = packets  # the packet log's writer (append(**columns)), or None
+        p = sc.channel
+        self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
+        if md.channel == "paper":  # a(r) >= p_min: farther receivers cannot matter
+            self.reach = p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v)
+        elif md.channel == "ideal":
+            self.reach = self.comm_range
+        else:
+            self.reach = md.unit_disk_range_m
+        self.channel = md.channel
+        self.p_t = p.p_t
+        self.threshold = cfg.receiver.admission == "threshold"
+        self.jitter = md.jitter == "uniform" and md.jitter_max_s > 0
+        self.log_mode = cfg.logging.packets
+        self.fraction = cfg.logging.packet_sample_fraction
+        self.fixed_delay = {"beacon": self._fixed(cfg.beacon.size_bytes), "jam": self._fixed(cfg.sharing.report_bytes)}
+        #: every delay is exactly 0 (ideal channel, or no latency, airtime, propagation, jitter)
+        self.no_delay = self.channel == "ideal" or (
+            self.fixed_delay["beacon"] == 0.0 and not md.propagation_delay and not self.jitter)
+        self.boxes = [area.bbox() for area in sc.areas]
+        self.windows = sc.windows or [(-np.inf, np.inf)] * len(sc.areas)
+        self.counts = dict.fromkeys(PACKET_COUNTERS, 0)
+        self.seq = np.zeros(self.n, dtype=np.int64)  # each sender's next packet sequence number
+        self.speed_bound = np.inf
+        self.cand_len = np.zeros(self.n, dtype=np.int64)
+
+    def _fixed(self, size: int) -> float:
+        if not self.md.airtime:
+            return self.md.latency_s
+        return self.md.latency_s + size * 8.0 / self.md.bit_rate_bps
+
+    # ------------------------------------------------------------ candidates
+    def rebuild(self, t: float) -> None:
+        """Candidate lists at t: every agent that can come within reach before the next rebuild.
+
+        Built with a margin of 2 x speed bound x topology period; a tick that sets a
+        speed above the bound triggers an immediate rebuild.
+        """
+        n = self.n
+        q = self.motion.positions(t)
+        vmax = float(self.motion.speeds().max()) if n else 0.0
+        self.speed_bound = max(2.0 * vmax, 1.0)
+        radius = self.reach + 2.0 * self.speed_bound * self.md.topology_period_s
+        # every pair within radius (the same squared-distance test as a ball query per agent)
+        pairs = cKDTree(q).query_pairs(radius, output_type="ndarray").astype(np.int64).reshape(-1, 2)
+        # as CSR (ptr, idx): agent i's candidates, ascending, are idx[ptr[i]:ptr[i + 1]]
+        key = np.sort(np.concatenate([pairs[:, 0] * n + pairs[:, 1], pairs[:, 1] * n + pairs[:, 0]]))
+        self.cand_idx = key % n
+        self.cand_len = np.bincount(key // n, minlength=n)
+        self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
+
+    def candidates(self, i: int) -> np.ndarray:
+        return self.cand_idx[self.cand_ptr[i]: self.cand_ptr[i + 1]]
+
+    def candidate_graph(self):
+        """The candidate graph as networkx (for inspection and tests)."""
+        import networkx as nx
+
+        g = nx.Graph()
+        g.add_nodes_from(range(self.n))
+        for i in range(self.n):
+            g.add_edges_from((i, int(j)) for j in self.candidates(i) if j > i)
+        return g
+
+    # ------------------------------------------------------------ a batch of transmissions
+    def next_seqs(self, srcs: np.ndarray) -> np.ndarray:
+        """Sequence numbers of one packet from each of ``srcs`` (distinct senders)."""
+        seqs = self.seq[srcs].copy()
+        self.seq[srcs] += 1
+        self.counts["transmissions"] += len(srcs)
+        return seqs
+
+    def links(self, srcs: np.ndarray, ts: np.ndarray) -> Links:
+        """Every (transmission, candidate) link of transmissions from ``srcs`` at times ``ts``
+        (time order, each sender at most once): geometry, jamming and probabilities at each
+        transmission's own time."""
+        sc, mo = self.sc, self.motion
+        nb = len(srcs)
+        lens = self.cand_len[srcs]
+        off = np.zeros(nb + 1, dtype=np.int64)
+        np.cumsum(lens, out=off[1:])
+        k = int(off[-1])
+        tx = np.repeat(np.arange(nb), lens)
+        dst = self.cand_idx[np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)]
+        t = ts[tx]
+        qs = mo.positions_at(srcs, ts)
+        qc = mo.positions_at(dst, t)
+        r = np.hypot(qc[:, 0] - qs[tx, 0], qc[:, 1] - qs[tx, 1])
+        a = reception_probability(r, sc.channel)
+        touch = np.zeros(k, bool)
+        inside = np.zeros(k, bool)
+        if sc.areas and k:
+            full = lens > 0
+            rmax = np.full(nb, -np.inf)
+            rmax[full] = np.maximum.reduceat(r, off[:-1][full])
+            for area, (x0, y0, x1, y1), (w0, w1) in zip(sc.areas, self.boxes, self.windows):
+                # transmissions whose longest link could reach the area's box while it is on
+                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= qs[:, 0]) & (qs[:, 0] <= x1 + rmax)
+                        & (y0 - rmax <= qs[:, 1]) & (qs[:, 1] <= y1 + rmax))
+                if not near.any():
+                    continue
+                m = near[tx]
+                ps, pc = qs[tx[m]], qc[m]
+                touch[m] |= area.segments_touch(ps, pc)
+                inside[m] |= area.contains(pc) | area.contains(ps)
+        factor = np.where(touch, sc.a_factor, 1.0)
+        factor[inside] = 0.0
+        lq = a * factor
+        if self.channel == "paper":
+            p = lq
+        elif self.channel == "ideal":
+            p = (lq >= self.p_t).astype(float)
+        else:
+            p = (r <= self.md.unit_disk_range_m).astype(float) * factor
+        return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
+                     dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
+                     in_range=r <= self.comm_range)
+
+    def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
+        """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""
+        md = self.md
+        p = g.p[l0:l1]
+        if self.channel == "ideal":
+            delivered = p > 0.0
+        else:
+            delivered = self.rng_channel.random(l1 - l0) < p
+        nd = int(np.count_nonzero(delivered))
+        dl = np.zeros(nd)
+        if nd and self.channel != "ideal":
+            dl = np.full(nd, self.fixed_delay[kind])
+            if md.propagation_delay:
+                dl = dl + g.r[l0:l1][delivered] / SPEED_OF_LIGHT_MPS
+            if self.jitter:
+                dl = dl + self.rng_delay.uniform(0.0, md.jitter_max_s, nd)
+        logged = None
+        if self.log_mode == "sampled":
+            logged = self.rng_log.random(l1 - l0) < self.fraction
+        admitted = delivered & (g.quality[l0:l1] >= self.p_t) if self.threshold else delivered
+        return Draws(delivered, dl, logged, admitted)
+
+    def streams_state(self):
+        return [r.bit_generator.state for r in (self.rng_channel, self.rng_delay, self.rng_log)]
+
+    def restore_streams(self, states) -> None:
+        """Take back draws (a window cut short gives its draws past the cut back)."""
+        for r, st in zip((self.rng_channel, self.rng_delay, self.rng_log), states):
+            r.bit_generator.state = st
+
+    def account(self, g: Links, b0: int, l0: int, l1: int, d: Draws, kind: str, seqs: np.ndarray):
+        """Count links l0..l1-1 and write their packet log (transmissions from b0 on, with
+        sequence numbers ``seqs``). Returns the arrival time of each admitted link."""
+        c = self.counts
+        delivered, dl, admitted = d.delivered, d.delay, d.admitted
+        nd = len(dl)
+        na = int(np.count_nonzero(admitted))
+        in_range = g.in_range[l0:l1]
+        c["candidates"] += l1 - l0
+        c["delivered"] += nd
+        c["admitted"] += na
+        c["candidates_in_range"] += int(np.count_nonzero(in_range))
+        c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
+        full = None
+        if self.log_mode != "counters" or na != nd:
+            full = np.full(l1 - l0, np.nan)
+            full[delivered] = dl
+        if self.log_mode != "counters" and self.packets is not None:
+            keep = d.logged
+            sl = slice(l0, l1) if keep is None else np.nonzero(keep)[0] + l0
+            dk = full if keep is None else full[keep]
+            t = g.t[sl]
+            m = len(dk)
+            if m:
+                self.packets.append(
+                    t_tx_s=t, t_rx_s=np.where(np.isnan(dk), np.nan, t + dk), src=g.src[sl].astype(np.int32),
+                    dst=g.dst[sl].astype(np.int32), kind=[kind] * m, seq=seqs[g.tx[sl] - b0],
+                    distance_m=g.r[sl], p_receive=g.p[sl], jammed=g.jammed[sl], inside=g.inside[sl],
+                    delivered=delivered if keep is None else delivered[keep],
+                    admitted=admitted if keep is None else admitted[keep], delay_s=dk,
+                )
+        if not na:
+            return np.zeros(0)
+        sel = np.nonzero(admitted)[0] + l0
+        return g.t[sel] + (dl if na == nd else full[admitted])

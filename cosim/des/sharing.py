@@ -1,0 +1,229 @@
+"""Jam sharing: how a detection becomes knowledge of other agents, behind one interface.
+
+``Sharing`` is the interface the engine talks to; the three rules:
+
+- ``Piggyback``: every beacon carries the sender's known points (a count into
+  its append-only list); a receiver reads the ones it lacks when the beacon
+  arrives, with hops = sender's hops + 1.
+- ``Flood``: a detector, once reconnected, sends one report per own detection;
+  every agent that first learns a point relays it once with the TTL
+  decremented (duplicate suppression per point). Reports are SimPy events.
+- ``Oracle``: the authors' global list: a detection joins it at the end of the
+  instant (``Priority.COMMIT``) and every agent knows it.
+
+Each learning is a ``jam_learned`` event (peer, hops, latency since the
+detection); each report, or first beacon carrying a point, is ``jam_sent``.
+Reading a table (``promote``) is part of sharing, because an arriving beacon
+may carry points.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .knowledge import JamKnowledge
+from .scheduling import Priority, at
+from .tables import NeighbourTables
+
+__all__ = ["Sharing", "Piggyback", "Flood", "Oracle", "make_sharing"]
+
+
+class Sharing:
+    """The interface, and what the rules share: reading arrived beacons into the tables."""
+
+    mode = ""
+    #: beacons carry the sender's known-point count (the medium writes it into pending slots)
+    carries_jams = False
+
+    def __init__(self, knowledge: JamKnowledge, tables: NeighbourTables, event: Callable):
+        self.knowledge = knowledge
+        self.tables = tables
+        self.event = event
+
+    # -- reading the tables
+    def promote(self, rows, t: float, col=None) -> None:
+        """Move arrived beacons into the tables (``rows=None``: every receiver; ``col``: only
+        from that sender) and learn what they carried."""
+        tb = self.tables
+        r, c = tb.arrived(t) if rows is None else tb.arrived_at(rows, t, col)
+        if not len(r):
+            return
+        got = tb.take_arrived(r, c, self.carries_jams)
+        if got is not None:
+            self.read_carried(r, c, *got)
+
+    def read_carried(self, r, c, carried, t_rx) -> None:
+        """Beacons on links (r, c) arrived at t_rx carrying ``carried`` points (piggyback)."""
+
+    # -- the agent's own knowledge
+    def detected(self, i: int, pid: int, t: float) -> None:
+        """Agent i detected the new point pid at t."""
+        self.knowledge.add_known(i, pid, 0)
+
+    def knows_point_at(self, i: int, x: float, y: float) -> bool:
+        return self.knowledge.knows_at(i, x, y)
+
+    # -- hooks of the control tick and the radio
+    def has_work(self) -> np.ndarray:
+        """Agents with something to do after a tick in which they are linked."""
+        return np.zeros(self.knowledge.n, bool)
+
+    def after_tick(self, i: int, t: float) -> None:
+        """Agent i is linked after its tick at t."""
+
+
+class Piggyback(Sharing):
+    mode = "piggyback"
+    carries_jams = True
+
+    def __init__(self, knowledge, tables, event):
+        super().__init__(knowledge, tables, event)
+        n = knowledge.n
+        #: per agent, a lower bound of the arrival of a pending beacon carrying points new to it
+        self.pending_info = np.full(n, np.inf)
+        #: known points already logged as sent (one jam_sent per point and sender)
+        self.announced = np.zeros(n, dtype=np.int64)
+
+    def read_carried(self, r, c, carried, t_rx) -> None:
+        tb, kn = self.tables, self.knowledge
+        # Only links carrying points the receiver has not read yet (the sender's list is
+        # append-only, so a count says which) need the Python loop, earliest arrival first.
+        new = np.nonzero(carried > tb.jams_read[r, c])[0]
+        if len(new) > 1:
+            new = new[np.lexsort((c[new], t_rx[new]))]
+        for k in new:
+            i, j = int(r[k]), int(c[k])
+            for pid in kn.known[j][tb.jams_read[i, j]: carried[k]]:
+                if kn.hops[i, pid] < 0:
+                    kn.learn(i, pid, float(t_rx[k]), j, int(kn.hops[j, pid]) + 1)
+            tb.jams_read[i, j] = carried[k]
+
+    def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
+        known = self.knowledge.known
+        return np.fromiter((len(known[i]) for i in srcs.tolist()), dtype=np.int64, count=len(srcs))
+
+    def must_read_first(self, srcs: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """Which of these senders may have an arrived beacon with new points to read first."""
+        return self.pending_info[srcs] <= ts
+
+    def prepare_sender(self, i: int, t: float) -> None:
+        """Before agent i's beacon at t: read what has arrived, if it can carry new points."""
+        if self.pending_info[i] <= t:
+            self.promote(i, t)
+            tb = self.tables
+            informative = tb.pending_carried[i] > tb.jams_read[i]
+            self.pending_info[i] = tb.pending_t_rx[i][informative].min() if informative.any() else np.inf
+
+    def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray, many: bool) -> None:
+        """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``pending_info`` a bound."""
+        new = carried > self.tables.jams_read[dsts, srcs]
+        if new.any():
+            if many:
+                np.minimum.at(self.pending_info, dsts[new], t_rx[new])
+            else:
+                d = dsts[new]
+                self.pending_info[d] = np.minimum(self.pending_info[d], t_rx[new])
+
+    def announce(self, src: int, t: float, position: Callable) -> None:
+        """Log jam_sent for the points src's beacon at t carries for the first time."""
+        kn = self.knowledge
+        k0 = int(self.announced[src])
+        if k0 < len(kn.known[src]):
+            q = position(src, t)
+            for pid in kn.known[src][k0:]:
+                p_ = kn.points[pid]
+                self.event(t, src, "jam_sent", float(q[0]), float(q[1]), jam=(p_.x, p_.y),
+                           hops=int(kn.hops[src, pid]))
+            self.announced[src] = len(kn.known[src])
+
+
+class Flood(Sharing):
+    mode = "flood"
+
+    def __init__(self, knowledge, tables, event, ttl: int):
+        super().__init__(knowledge, tables, event)
+        self.ttl = ttl
+        n = knowledge.n
+        self.unsent: list[list[int]] = [[] for _ in range(n)]  # own detections not yet reported
+        self.seen = np.zeros((n, knowledge.hops.shape[1]), dtype=bool)  # agent i handled a report of pid
+        knowledge.on_grow(self._grow)
+        self.send: Callable | None = None  # send(src, t, report): set by the engine (the radio)
+
+    def _grow(self, cols: int) -> None:
+        out = np.zeros((self.seen.shape[0], cols), bool)
+        out[:, : self.seen.shape[1]] = self.seen
+        self.seen = out
+
+    def detected(self, i: int, pid: int, t: float) -> None:
+        super().detected(i, pid, t)
+        self.unsent[i].append(pid)
+
+    def has_work(self) -> np.ndarray:
+        return np.array([bool(u) for u in self.unsent])
+
+    def after_tick(self, i: int, t: float) -> None:
+        """Once reconnected, report each own detection not reported yet."""
+        if not self.unsent[i]:
+            return
+        for pid in self.unsent[i]:
+            self.seen[i, pid] = True
+            self.send(i, t, (pid, 0, self.ttl))
+        self.unsent[i] = []
+
+    def on_report(self, i: int, j: int, t: float, report) -> None:
+        """A report from j arrives at i: learn it and relay it once."""
+        pid, hops, ttl = report
+        if self.seen[i, pid]:
+            return
+        self.seen[i, pid] = True
+        self.knowledge.learn(i, pid, t, j, hops + 1)
+        if ttl > 1:
+            self.send(i, t, (pid, hops + 1, ttl - 1))
+
+
+class Oracle(Sharing):
+    """Oracle sharing (the authors' global list); an oracle, labelled as such in run summaries."""
+
+    mode = "oracle"
+
+    def __init__(self, knowledge, tables, event, env, positions: Callable):
+        super().__init__(knowledge, tables, event)
+        self.env = env
+        self.positions = positions
+        self.pending: list[int] = []  # detected this instant, not yet in the list
+        self.committed: list[int] = []
+
+    def detected(self, i: int, pid: int, t: float) -> None:
+        self.pending.append(pid)
+        ev = at(self.env, t, Priority.COMMIT)
+        ev.callbacks.append(lambda _ev, pid=pid: self.commit(pid, t))
+
+    def knows_point_at(self, i: int, x: float, y: float) -> bool:
+        if self.knowledge.knows_at(i, x, y):
+            return True
+        return any(pid in self.pending for pid in self.knowledge.ids_at(x, y))
+
+    def commit(self, pid: int, t: float) -> None:
+        """The point joins the one global list at the end of the instant."""
+        kn = self.knowledge
+        self.pending.remove(pid)
+        self.committed.append(pid)
+        kn.add_known(np.arange(kn.n), pid, -1)
+        p = kn.points[pid]
+        q = self.positions(t)
+        for i in range(kn.n):
+            if i != p.detector:
+                self.event(t, i, "jam_learned", float(q[i, 0]), float(q[i, 1]), jam=(p.x, p.y),
+                           peer=p.detector, latency_s=0.0)
+
+
+def make_sharing(mode: str, knowledge, tables, event, *, env, positions, flood_ttl: int) -> Sharing:
+    if mode == "piggyback":
+        return Piggyback(knowledge, tables, event)
+    if mode == "flood":
+        return Flood(knowledge, tables, event, flood_ttl)
+    if mode == "oracle":
+        return Oracle(knowledge, tables, event, env, positions)
+    raise ValueError(f"sharing.mode must be piggyback, flood or oracle, not {mode!r}")

@@ -1,0 +1,39 @@
+"""The reference the beacon windows are checked against: one SimPy event per beacon.
+
+``PerBeaconEngine`` is the co-simulation engine with the radio process
+replaced by one process per agent that sends each of its beacons as its own
+SimPy event (``Radio.send_one``, a window of one) at ``Priority.RADIO``, in
+the order SimPy's heap gives. This is what the windows must reproduce bit for
+bit (tests/cosim/test_beacon_batching.py).
+"""
+
+from __future__ import annotations
+
+import functools
+
+from cosim.des import engine as des_engine
+from cosim.des.engine import DesEngine
+from cosim.des.scheduling import Priority, at
+
+
+class PerBeaconEngine(DesEngine):
+    def beacon_processes(self) -> list:
+        return [self._beacons(i) for i in range(self.n)]
+
+    def _beacons(self, i: int):
+        period = self.cfg.beacon.period_s
+        phase = float(self.radio.phases[i])
+        m = 0
+        t = phase
+        while t <= self.end:  # a beacon at the end instant still reaches the final sample
+            yield at(self.env, t, Priority.RADIO)
+            self.radio.send_one(i, t)
+            m += 1
+            t = phase + m * period
+
+
+def use_engine(monkeypatch, engine_class) -> None:
+    """Make run_experiment run des runs on ``engine_class``."""
+    import cosim.des
+
+    monkeypatch.setattr(cosim.des, "run_des", functools.partial(des_engine.run_des, engine_class=engine_class))

@@ -1,0 +1,110 @@
+"""Digests of fixed-seed runs, to prove that a refactor changed no result.
+
+    python tools/fixed_seed_digest.py OUT.json            # run every case, write the digests
+    python tools/fixed_seed_digest.py OUT.json --check REF.json   # and compare with an earlier file
+
+Each case is a shipped config (or a benchmark workload) with a fixed seed and
+overrides. A file's digest is the SHA-256 of its Arrow IPC stream with the
+schema's key-value metadata removed (the metadata holds the config and
+provenance, which a refactor may legitimately change); run.json contributes
+its counters, final metrics and row counts. Run it on the commit before and
+after a change: identical digests mean identical files, bit for bit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from cosim.bench import workload_config  # noqa: E402
+from cosim.config import apply_overrides, config_to_dict, load_config, parse_config  # noqa: E402
+from cosim.runner import run_experiment  # noqa: E402
+
+PAPER = ROOT / "experiments" / "paper"
+IDEAL = ['engine="des"', 'medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
+         "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"']
+
+
+def _bench(workload, n, duration_s, *sets):
+    return parse_config(apply_overrides(config_to_dict(workload_config(workload, n, duration_s)), list(sets)))
+
+
+def cases():
+    out = {}
+    for p in sorted(PAPER.glob("*.toml")):
+        out[p.stem] = (lambda p=p: load_config(p, []))
+    for s in (2, 3):
+        out[f"fig6_cosim_seed{s}"] = lambda s=s: load_config(PAPER / "fig6_cosim.toml", [f"seed={s}"])
+    out["fig6_cosim_flood"] = lambda: load_config(PAPER / "fig6_cosim.toml", ["seed=4", 'sharing.mode="flood"'])
+    out["fig6_cosim_flood_zero_phase"] = lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=2", 'sharing.mode="flood"', 'beacon.phase="zero"', 'medium.jitter="none"', "time.duration_s=200.0"])
+    out["fig6_cosim_oracle_off_90"] = lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=5", 'sharing.mode="oracle"', "jamming.areas.0.active_s=[0.0, 90.0]", "time.duration_s=200.0"])
+    out["fig6_cosim_all_admission_phi"] = lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=6", 'receiver.admission="all"', 'detection.isolation_test="phi"', "time.duration_s=200.0",
+        "receiver.extrapolate=true"])
+    out["fig6_cosim_unit_gradient"] = lambda: load_config(PAPER / "fig6_cosim.toml", [
+        "seed=7", 'controller.gradient.direction="unit"', 'controller.movement.repeat="once"',
+        "time.duration_s=200.0", 'logging.packets="sampled"'])
+    out["fig6_ideal_des"] = lambda: load_config(PAPER / "fig6.toml", IDEAL)
+    out["fig2_ideal_des"] = lambda: load_config(PAPER / "fig2.toml", IDEAL)
+    out["fig6_sync_lockstep"] = lambda: load_config(PAPER / "fig6.toml", ['lockstep.update="synchronous"'])
+    out["fig4_phi_lockstep"] = lambda: load_config(PAPER / "fig4.toml", ['detection.isolation_test="phi"'])
+    out["swarm_100_all_packets"] = lambda: _bench("swarm", 100, 20.0, 'logging.packets="all"')
+    out["swarm_300"] = lambda: _bench("swarm", 300, 20.0)
+    out["comm_unit_disk_50_sampled"] = lambda: _bench("comm-unit-disk", 50, 5.0, 'logging.packets="sampled"')
+    out["comm_unit_disk_50_zero_phase"] = lambda: _bench("comm-unit-disk", 50, 5.0, 'beacon.phase="zero"')
+    return out
+
+
+def digest_table(path: Path) -> str:
+    t = pq.read_table(path)
+    t = t.replace_schema_metadata(None)
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_stream(sink, t.schema) as w:
+        w.write_table(t)
+    return hashlib.sha256(sink.getvalue().to_pybytes()).hexdigest()
+
+
+def main(argv):
+    out = Path(argv[0])
+    ref = json.loads(Path(argv[argv.index("--check") + 1]).read_text()) if "--check" in argv else None
+    only = argv[argv.index("--only") + 1].split(",") if "--only" in argv else None
+    result = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, make in cases().items():
+            if only and name not in only:
+                continue
+            t0 = time.perf_counter()
+            folder = Path(tmp) / name
+            info = run_experiment(make(), folder)
+            d = {p.name: digest_table(p) for p in sorted(folder.glob("*.parquet"))}
+            d["run.json"] = {k: info.get(k) for k in ("status", "packet_counts", "event_counts", "final",
+                                                      "sim_time_s", "stop_rule_first_met_s", "rows")}
+            result[name] = d
+            same = "" if ref is None else (" same" if ref.get(name) == d else " DIFFERENT")
+            print(f"{name}: {time.perf_counter() - t0:.1f} s{same}", flush=True)
+    out.write_text(json.dumps(result, indent=1, sort_keys=True, default=str))
+    if ref is not None:
+        bad = [k for k in result if ref.get(k) != result[k]]
+        for k in bad:
+            for f in result[k]:
+                if ref.get(k, {}).get(f) != result[k][f]:
+                    print(f"  {k}/{f} differs")
+        print("all identical" if not bad else f"{len(bad)} case(s) differ")
+        return 1 if bad else 0
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
