@@ -1,5 +1,5 @@
 """Pure mathematics of the paper's model: channel, jamming geometry, links,
-controllers and metrics.
+controllers, the control step over an edge list, and metrics.
 
 numpy only (networkx for graph metrics). No simpy, no cosim, no I/O, no
 clock, no global state: functions take arrays and parameters and return

@@ -131,7 +131,7 @@ class Radio:
         if self.piggyback is not None:
             self.piggyback.prepare_sender(int(g.srcs[b]), float(g.ts[b]))
         l0, l1 = int(g.off[b]), int(g.off[b + 1])
-        self._commit(g, b, b + 1, l0, l1, self.medium.draw(g, l0, l1, "beacon"), alone=True)
+        self._deliver(g, b, b + 1, l0, l1, self.medium.draw(g, l0, l1, "beacon"), alone=True)
 
     def _send_run(self, g: Links, pos: np.ndarray, b0: int) -> int:
         """Send beacons b0, b0+1, ... up to the first that must go on its own; returns its index
@@ -176,10 +176,10 @@ class Radio:
                             md.restore_streams(states)
                             l1 = int(g.off[b1])
                             d = md.draw(g, l0, l1, "beacon")
-        self._commit(g, b0, b1, l0, l1, d)
+        self._deliver(g, b0, b1, l0, l1, d)
         return b1
 
-    def _commit(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
+    def _deliver(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
         """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""
         pig, tb = self.piggyback, self.tables
         srcs = g.srcs[b0:b1]

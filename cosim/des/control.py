@@ -48,7 +48,7 @@ class Control:
         n = len(motion.q0)
         self.n = n
         self.prev_step = np.zeros((n, 2))
-        self.fs = np.zeros((3, n))
+        self.f_terms = np.zeros((3, n))  # f1, f2, f3 of the last tick (for the log)
         self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
         self.had_neighbors = np.zeros(n, bool)
@@ -74,14 +74,14 @@ class Control:
         n = self.n
         iso = np.asarray(step.isolated, bool)
         self.had_neighbors |= np.bincount(views.link_agent, minlength=n) > 0
-        self.fs[:] = step.f
+        self.f_terms[:] = step.f
         taken = step.taken
         h = self.motion.h
         speeds = np.hypot(taken[:, 0], taken[:, 1]) / h
         # agents whose tick has effects beyond a hold, in index order
-        special = np.nonzero(iso | (~iso & self.in_isolation) | (~iso & self.sharing.has_work()))[0]
+        eventful = np.nonzero(iso | (~iso & self.in_isolation) | (~iso & self.sharing.has_work()))[0]
         pos = 0
-        for i in special.tolist():
+        for i in eventful.tolist():
             self._hold_range(pos, i, t, taken, speeds)
             if iso[i]:
                 self.detect(i, t, q[i])

@@ -125,7 +125,7 @@ class DesEngine:
         perceived = dict(n_table=n_table, J_n_perceived=jn, r_n_perceived=rn,
                          n_table_entries=int(n_table.sum()), mean_entry_age_s=mean_age)
         ctl = self.control
-        self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.fs.copy(),
+        self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.f_terms.copy(),
                         self.knowledge.known_counts(), perceived)
 
     def topology(self):

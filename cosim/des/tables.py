@@ -116,14 +116,17 @@ class NeighbourTables:
             rows = rows[fresh]
             cols = cols[fresh] if np.ndim(cols) else cols
             listed[rows, cols] = True
-            keys = rows * self.n + cols
-            # a link written twice in one call is listed once
-            self._unsorted[kind].append(np.unique(keys) if len(keys) > 1 else keys)
+            self._unsorted[kind].append(rows * self.n + cols)
 
     def _links(self, kind: str):
         new = self._unsorted[kind]
         if new:
-            self._keys[kind] = np.sort(np.concatenate([self._keys[kind], *new]))
+            keys = np.sort(np.concatenate([self._keys[kind], *new]))
+            if len(keys) > 1:  # a link written twice in one call was listed twice: once is enough
+                dup = keys[1:] == keys[:-1]
+                if dup.any():
+                    keys = keys[np.concatenate([[True], ~dup])]
+            self._keys[kind] = keys
             self._unsorted[kind] = []
         keys = self._keys[kind]
         return keys, keys // self.n, keys % self.n

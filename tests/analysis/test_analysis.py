@@ -107,6 +107,7 @@ def is_image(path: pathlib.Path, min_bytes=15_000, min_px=(400, 250)):
         return im.format
 
 
+@pytest.mark.slow
 def test_every_figure_is_a_real_image(runs, tmp_path):
     run = load_run(runs["des1"])
     for fn in (plot_trajectories, plot_metrics, plot_delivery, plot_jam_knowledge, plot_connectivity):
@@ -132,6 +133,7 @@ def test_plotted_series_equal_recomputed_metrics(runs, tmp_path):
     assert len(links) == re.set_index("t_s").loc[60.0, "n_links"]
 
 
+@pytest.mark.slow
 def test_plot_run_writes_all(runs):
     made = plot_run(runs["des2"], at=[0, 60], animate_gif=True)
     assert set(made) == {"trajectories", "snapshots", "metrics", "connectivity", "delivery", "jam_knowledge", "animation"}
@@ -142,6 +144,7 @@ def cosim(*args):
     return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=ROOT)
 
 
+@pytest.mark.slow
 def test_cli_plot_and_compare(runs, tmp_path):
     r = cosim("plot", runs["ls"], "--at", "0,50,100")
     assert r.returncode == 0, r.stderr

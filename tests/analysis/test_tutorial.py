@@ -5,9 +5,12 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_tutorial_block_runs(tmp_path):
     text = (ROOT / "docs/tutorial.md").read_text()
     code = re.search(r"```python\n(.*?)```", text, re.S).group(1)

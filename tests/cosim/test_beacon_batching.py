@@ -61,6 +61,7 @@ def _run(cfg, out, batch: bool, monkeypatch, calls: list, engine=None):
     return run_experiment(cfg, out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_windows_give_the_files_of_one_event_per_beacon(case, tmp_path, monkeypatch):
     cfg = CASES[case]()
@@ -85,6 +86,7 @@ def test_windows_give_the_files_of_one_event_per_beacon(case, tmp_path, monkeypa
     assert run["status"] == "complete"
 
 
+@pytest.mark.slow
 def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
     """The jam-point spreading case really takes the on-its-own branch, and still matches."""
     cfg = CASES["swarm_100_piggyback_all_packets"]()
@@ -170,6 +172,7 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
 
 @pytest.mark.parametrize("case, links", [("fig6_cosim_flood_zero_phase_no_jitter", 13),
                                          ("comm_unit_disk_50_zero_phase", 200)])
+@pytest.mark.slow
 def test_windows_cut_by_the_link_cap_give_the_same_files(case, links, tmp_path, monkeypatch):
     """A window is cut after WINDOW_LINKS links (memory); the rest, simultaneous beacons
     included, go in the next one: the files do not change."""

@@ -30,6 +30,7 @@ def _max_speed(folder) -> float:
     return float(np.hypot(a.vx_mps, a.vy_mps).max())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, extra", [("fig6", []), ("fig6_cosim", ["time.duration_s=150.0"])])
 def test_the_documented_speed_limit_runs_on_both_engines(user_module, tmp_path, name, extra):
     base = run_experiment(load_config(PAPER / f"{name}.toml", extra), tmp_path / "paper")

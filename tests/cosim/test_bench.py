@@ -18,6 +18,7 @@ KEYS = {"workload", "agents", "wall_s", "sim_s", "transmissions", "deliveries", 
         "peak_rss_mb"}
 
 
+@pytest.mark.slow
 def test_bench_json_lines_and_parquet(tmp_path):
     out = tmp_path / "b.parquet"
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--agents", "7,12", "--duration-s", "2", "--json",
@@ -34,6 +35,7 @@ def test_bench_json_lines_and_parquet(tmp_path):
     assert len(df) == 4 and KEYS <= set(df.columns)
 
 
+@pytest.mark.slow
 def test_bench_table_and_bad_agents(tmp_path):
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--workload", "swarm", "--agents", "7",
                         "--duration-s", "1", "--repeat", "2", "--out", str(tmp_path / "b.parquet")],

@@ -28,6 +28,7 @@ def test_run_prints_folder_and_summary(tmp_path):
     assert {"run.json", "agents.parquet", "events.parquet", "metrics.parquet"} <= {p.name for p in out.iterdir()}
 
 
+@pytest.mark.slow
 def test_run_writes_figures_and_seed_and_set(tmp_path):
     out = tmp_path / "run"
     r = cosim("run", FIG6, "--out", out, "--seed", 5, "--set", "time.duration_s=40", "--quiet")
@@ -73,6 +74,7 @@ def test_bad_input_one_line_exit_2(args, needle):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_out_folder_holding_a_run_needs_overwrite(tmp_path):
     out = tmp_path / "run"
     assert cosim("run", FIG6, "--out", out, "--set", "time.duration_s=3", "--no-plot").returncode == 0

@@ -70,7 +70,7 @@ def test_delivered_fraction_matches_model_per_pair(packets):
     assert (np.abs(z) < Z).all(), g.assign(p=p, z=z)[np.abs(z) >= Z]
     # and the recorded p_receive is the model's
     np.testing.assert_allclose(live.groupby(["src", "dst"]).p_receive.first().to_numpy(), p, rtol=1e-12)
-    # exact binomial test too, as DESIGN.md suggests
+    # exact binomial test too
     pv = [stats.binomtest(int(k), int(n), float(pp)).pvalue for k, n, pp in zip(g.k, g.n, p) if 0 < pp < 1]
     assert min(pv) > 1e-3
 

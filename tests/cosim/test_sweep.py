@@ -149,6 +149,7 @@ def test_default_executor_and_a_killed_worker(tmp_path):
     assert len(df) == 3 and (df.status == "complete").all()
 
 
+@pytest.mark.slow
 def test_cli_sweep_and_plot(tmp_path):
     out = tmp_path / "s"
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2"],

@@ -1,4 +1,4 @@
-"""Closed-form values of the paper's channel (MODEL.md section 1)."""
+"""Closed-form values of the paper's channel (eqs. 4-10)."""
 
 import numpy as np
 import pytest

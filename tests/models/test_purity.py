@@ -1,4 +1,4 @@
-"""models/ is pure: it imports neither simpy nor cosim (DESIGN.md)."""
+"""models/ is pure: it imports neither simpy nor cosim (the layout rule: arrows point down)."""
 
 import ast
 import pathlib

@@ -1,0 +1,121 @@
+"""Jam sharing rules and the jam knowledge on their own (no medium, no engine)."""
+
+from __future__ import annotations
+
+import numpy as np
+import simpy
+
+from cosim.des.knowledge import JamKnowledge
+from cosim.des.scheduling import Priority, at
+from cosim.des.sharing import Flood, Oracle, Piggyback
+from cosim.des.tables import N_ENTRY, NeighbourTables
+
+
+class Events(list):
+    def __call__(self, t, agent, kind, x, y, **kw):
+        self.append((t, agent, kind, kw))
+
+    def kinds(self, kind):
+        return [e for e in self if e[2] == kind]
+
+
+def _parts(n=3, config_points=()):
+    ev = Events()
+    kn = JamKnowledge(n, config_points, reach_m=25.0, event=ev, position=lambda i, t: np.array([float(i), 0.0]))
+    return kn, NeighbourTables(n), ev
+
+
+def _pending(tb, dst, src, t_rx, carried):
+    block = np.zeros((1, N_ENTRY + 1))
+    block[0, 0] = t_rx
+    block[0, N_ENTRY] = carried
+    tb.write_pending(np.array([dst]), src, block)
+
+
+def test_piggyback_a_receiver_learns_what_an_arrived_beacon_carried_with_one_hop_more():
+    kn, tb, ev = _parts()
+    pig = Piggyback(kn, tb, ev)
+    p0 = kn.add_point(5.0, 5.0, 1.0, 1)
+    pig.detected(1, p0, 1.0)
+    p1 = kn.add_point(9.0, 9.0, 2.0, 2)
+    kn.add_known(1, p1, 3)  # agent 1 learned p1 over 3 hops
+    _pending(tb, 0, 1, 2.5, carried=2)
+    pig.promote(None, 2.0)  # not arrived yet
+    assert kn.known[0] == []
+    pig.promote(None, 2.5)
+    assert kn.known[0] == [p0, p1] and kn.hops[0, p0] == 1 and kn.hops[0, p1] == 4
+    learned = ev.kinds("jam_learned")
+    assert [(e[1], e[3]["peer"], e[3]["hops"], e[3]["latency_s"]) for e in learned] == [(0, 1, 1, 1.5), (0, 1, 4, 0.5)]
+    assert tb.jams_read[0, 1] == 2
+    _pending(tb, 0, 1, 3.0, carried=2)  # the same count again: nothing new, no event
+    pig.promote(None, 3.0)
+    assert len(ev.kinds("jam_learned")) == 2
+
+
+def test_piggyback_announces_each_carried_point_once():
+    kn, tb, ev = _parts()
+    pig = Piggyback(kn, tb, ev)
+    pid = kn.add_point(5.0, 5.0, 1.0, 1)
+    pig.detected(1, pid, 1.0)
+    for t in (1.2, 1.4):
+        pig.announce(1, t, kn.position)
+    assert [(e[0], e[1], e[3]["hops"]) for e in ev.kinds("jam_sent")] == [(1.2, 1, 0)]
+    assert pig.carried_counts(np.array([0, 1])).tolist() == [0, 1]
+
+
+def test_flood_reports_after_reconnection_and_relays_each_point_once():
+    kn, tb, ev = _parts(4)
+    fl = Flood(kn, tb, ev, ttl=2)
+    sent = []
+    fl.send = lambda src, t, report: sent.append((src, t, report))
+    pid = kn.add_point(5.0, 5.0, 1.0, 0)
+    fl.detected(0, pid, 1.0)
+    assert fl.has_work().tolist() == [True, False, False, False]
+    fl.after_tick(0, 2.0)
+    assert sent == [(0, 2.0, (pid, 0, 2))] and not fl.has_work().any()
+    fl.on_report(1, 0, 2.01, (pid, 0, 2))  # learns, relays with ttl 1
+    fl.on_report(1, 2, 2.02, (pid, 1, 1))  # a duplicate: ignored
+    fl.on_report(2, 1, 2.03, (pid, 1, 1))  # learns, ttl exhausted: no relay
+    assert sent[1:] == [(1, 2.01, (pid, 1, 1))]
+    assert kn.hops[1, pid] == 1 and kn.hops[2, pid] == 2 and kn.hops[3, pid] == -1
+    many = [kn.add_point(float(k), 0.0, 3.0, 0) for k in range(40)]  # per-point arrays grow
+    fl.on_report(3, 0, 3.1, (many[-1], 0, 1))
+    assert fl.seen[3, many[-1]] and kn.hops[3, many[-1]] == 1
+
+
+def test_oracle_commits_after_every_tick_of_the_instant_and_everyone_knows():
+    env = simpy.Environment()
+    kn, tb, ev = _parts(3)
+    orc = Oracle(kn, tb, ev, env, positions=lambda t: np.zeros((3, 2)))
+    seen_at_tick = []
+
+    def tick():
+        yield at(env, 4.0, Priority.CONTROL)
+        pid = kn.add_point(1.0, 2.0, 4.0, 2)
+        orc.detected(2, pid, 4.0)
+        assert orc.knows_point_at(0, 1.0, 2.0)  # pending this instant: not detected twice
+        seen_at_tick.append(kn.n_known(0))
+
+    def later_tick():
+        yield at(env, 4.0, Priority.CONTROL)
+        seen_at_tick.append(kn.n_known(1))
+
+    env.process(tick())
+    env.process(later_tick())
+    env.run()
+    assert seen_at_tick == [0, 0]  # nobody knew it during the ticks of its instant
+    assert [kn.n_known(i) for i in range(3)] == [1, 1, 1]
+    assert sorted(e[1] for e in ev.kinds("jam_learned")) == [0, 1]
+
+
+def test_nearest_known_point_only_among_the_agents_own_and_first_learned_on_ties():
+    kn, _, _ = _parts(2, config_points=[(100.0, 100.0)])
+    a = kn.add_point(3.0, 4.0, 0.0, 0)  # 5 m from the origin
+    b = kn.add_point(-3.0, 4.0, 0.0, 1)  # also 5 m
+    kn.add_known(0, b, 0)
+    kn.add_known(0, a, 1)
+    q = np.zeros((2, 2))
+    near, d0 = kn.nearest(q)
+    assert near[0].tolist() == [-3.0, 4.0] and d0[0] == 5.0  # tie: the one learned first
+    assert d0[1] == np.inf and near[1].tolist() == [0.0, 0.0]  # knows only the far config point
+    assert kn.knows_at(1, 100.0, 100.0) and not kn.knows_at(1, 3.0, 4.0) and kn.knows_at(0, 3.0, 4.0)

@@ -1,0 +1,91 @@
+"""models.step: the controller step over an edge list equals the dense formulas of the paper."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.channel import ChannelParams
+from models.controllers import MovementParams, gradient, movement, nearest_points
+from models.geometry import Rect
+from models.links import link_state
+from models.step import AgentViews, StepParams, paper_step
+
+P = ChannelParams()
+MV = MovementParams(a_m=0.1, a_0=0.3, b_0=20.0, a_f=0.2, e_f=5.0)
+
+
+def _views(q, prev, jams, areas, t=30.0, rows=None):
+    rows = np.arange(len(q)) if rows is None else rows
+    ls = link_state(q[rows], q, rows, P, areas, 0.5, 0.5)
+    ri, cj = np.nonzero(ls.neighbor)
+    near, d0 = nearest_points(q[rows], jams)
+    m = len(rows)
+    return ls, AgentViews(
+        t_s=t, position=q[rows], velocity=np.zeros((m, 2)), prev_step=prev[rows], link_agent=ri, link_peer=cj,
+        link_position=q[cj], link_velocity=np.zeros((len(ri), 2)), link_age_s=np.zeros(len(ri)),
+        link_jammed=ls.jammed[ri, cj], nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
+        destination=np.array([300.0, 300.0]), may_isolate=np.ones(m, bool))
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("direction", ["paper", "unit"])
+@pytest.mark.parametrize("test", ["phi", "a"])
+def test_edge_list_step_is_the_dense_step_bit_for_bit(seed, direction, test):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 40))
+    q = rng.uniform(0, 120, (n, 2))
+    prev = rng.normal(size=(n, 2))
+    jams = [tuple(p) for p in rng.uniform(0, 120, (3, 2))]
+    areas = (Rect(40.0, 40.0, 60.0, 70.0),)
+    p = StepParams(channel=P, movement=MV, h_s=1.0, gain=0.5, direction=direction, repeat=n - 1,
+                   isolation_test=test, reverse_factor=1.5)
+    ls, views = _views(q, prev, jams, areas)
+    st = paper_step(views, p)
+    # the dense formulas, written out
+    z = gradient(q, q, ls.rho, 0.5, direction)
+    m, s1, s2, s3 = movement(q, views.destination, jams, MV)
+    z = z + (n - 1) * m
+    vals = ls.phi if test == "phi" else ls.a
+    iso = ((vals < P.p_t) | ~ls.not_self).all(axis=1)
+    step = z * 1.0
+    np.testing.assert_array_equal(st.computed, step)
+    np.testing.assert_array_equal(st.isolated, iso)
+    np.testing.assert_array_equal(st.taken, np.where(iso[:, None], -1.5 * prev, step))
+    np.testing.assert_array_equal(st.f, np.stack([s1, s2, s3]))
+
+
+def test_an_agent_with_no_link_backs_off_unless_it_may_not_be_isolated():
+    q = np.array([[0.0, 0.0], [500.0, 0.0]])  # far apart: no links
+    prev = np.array([[1.0, 2.0], [0.0, -1.0]])
+    p = StepParams(channel=P, movement=MV, h_s=2.0, reverse_factor=1.0, movement_start_s=100.0)
+    _, views = _views(q, prev, [], ())
+    st = paper_step(views, p)
+    assert st.isolated.tolist() == [True, True]
+    np.testing.assert_array_equal(st.taken, -prev)
+    np.testing.assert_array_equal(st.computed, np.zeros((2, 2)))  # no links, movement not started
+    assert (st.f == 0).all()
+    held = paper_step(AgentViews(**{**views.__dict__, "may_isolate": np.array([False, True])}), p)
+    assert held.isolated.tolist() == [False, True]
+    off = paper_step(views, StepParams(channel=P, movement=MV, h_s=2.0, detection=False))
+    assert not off.isolated.any()
+
+
+def test_the_step_of_one_row_is_that_rows_part_of_the_step_of_all():
+    rng = np.random.default_rng(7)
+    q = rng.uniform(0, 80, (9, 2))
+    prev = rng.normal(size=(9, 2))
+    p = StepParams(channel=P, movement=MV, h_s=1.0)
+    _, all_views = _views(q, prev, [(40.0, 40.0)], ())
+    whole = paper_step(all_views, p)
+    for i in range(9):
+        _, v = _views(q, prev, [(40.0, 40.0)], (), rows=np.array([i]))
+        np.testing.assert_array_equal(paper_step(v, p).taken[0], whole.taken[i])
+
+
+def test_unknown_choices_are_refused():
+    _, views = _views(np.zeros((2, 2)) + [[0, 0], [10, 0]], np.zeros((2, 2)), [], ())
+    with pytest.raises(ValueError, match="direction"):
+        paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, direction="sideways"))
+    with pytest.raises(ValueError, match="isolation_test"):
+        paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, isolation_test="b"))
