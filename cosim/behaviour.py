@@ -3,7 +3,7 @@
 A behaviour turns what the agents know into what they do: ``step(views)``
 takes ``models.step.AgentViews`` (for m agents at once: own position,
 velocity and previous step; one row per link with the peer's position as
-the agent knows it, its velocity, age and jammed flag; the nearest known jam
+the agent knows it, its velocity, age and quality; the nearest known jam
 point and how many it knows; the destination; who may be declared isolated)
 and returns a ``models.step.Step`` (the step computed, the displacement taken
 over the next control period, who is isolated, f1..f3 for the log). Both
@@ -79,7 +79,8 @@ def step_params(cfg, sc) -> StepParams:
     return StepParams(
         channel=sc.channel, movement=sc.movement, h_s=cfg.time.control_period_s, gain=grad.gain,
         direction=grad.direction, repeat=cfg.movement_repeat, movement_start_s=cfg.controller.movement.start_s, detection=det.enabled, isolation_test=det.isolation_test,
-        reverse_factor=det.reverse_factor, a_factor=sc.a_factor, g_factor=sc.g_factor,
+        reverse_factor=det.reverse_factor,
+        evidence_window_s=cfg.time.control_period_s if det.evidence == "last_tick" else float("inf"),
     )
 
 

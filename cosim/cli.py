@@ -152,6 +152,10 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     click.echo(f"  engine {info['engine']}, seed {info['seed']}, {info['sim_time_s']:g} s simulated in {info['wall_time_s']:.2f} s wall")
     click.echo(f"  stop rule (centroid in destination square) first held at: {_fmt(t_stop, 'g') + ' s' if t_stop is not None else 'never'}")
     click.echo(f"  jam detections: {counts.get('jam_detected', 0)}")
+    for o in info.get("oracles", []):
+        click.echo(f"  oracle: {o}")
+    if info["engine"] == "des" and not info.get("oracles"):
+        click.echo("  no oracle: every agent knows only what its radio received and measured")
     click.echo(f"  final J_n = {_fmt(fin.get('J_n'), '.4f')}, r_n = {_fmt(fin.get('r_n'), '.3f')} m, links {fin.get('n_links')}, components {fin.get('n_components')}")
     pc = info.get("packet_counts")
     if pc:
@@ -320,7 +324,13 @@ def validate(config, overrides):
             _fail(line)
         sys.exit(EXIT_USAGE)
     _warn(config, cfg)
+    _say_oracles(config, cfg.oracles())
     click.echo(json.dumps(config_to_dict(cfg), indent=2))
+
+
+def _say_oracles(source: str, oracles: list[str]) -> None:
+    for o in oracles:
+        click.echo(f"cosim: oracle: {source}: {o}", err=True)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -10,6 +10,7 @@ allowed. docs/config.md is the reference of every key.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 import tomllib
 from pathlib import Path
@@ -251,6 +252,18 @@ class DetectionConfig(_Section):
     reverse_factor: float = Field(
         1.2, ge=0, description="back off by this times the previous step (paper 1.1, authors' code 1.2)"
     )
+    warmup_s: float | None = Field(
+        None, ge=0,
+        description="des: no isolation test before this time (s); omitted: until every agent has sent its "
+        "first beacon and it could have arrived (a beacon period with random phases, plus the largest delay "
+        "within the range R; 0 with zero phases on the ideal channel). lockstep tests from t = 0",
+    )
+    evidence: Literal["table", "last_tick"] = Field(
+        "table",
+        description="des: the isolation test looks at every valid table entry ('table': isolated once the "
+        "table has emptied, up to receiver.entry_timeout_s after the last link went), or only at beacons "
+        "that arrived since the agent's last tick ('last_tick': no detection lag beyond one control period)",
+    )
 
 
 class LockstepConfig(_Section):
@@ -297,6 +310,17 @@ class ReceiverConfig(_Section):
     )
     entry_timeout_s: float = Field(3.0, gt=0, description="a table entry older than this is dropped (s)")
     extrapolate: bool = Field(False, description="move table positions on with the sent velocity")
+    quality: Literal["exact", "rssi", "prr"] = Field(
+        "rssi",
+        description="what the receiver measures as a packet's link quality (used for admission, the "
+        "neighbour rule and the phi test): 'exact' the true a x jamming factor (an oracle), 'rssi' the "
+        "quality of an SNR measured with log-normal noise of rssi_sigma_db, 'prr' the fraction of the "
+        "sender's last prr_window beacons received",
+    )
+    rssi_sigma_db: float = Field(1.0, ge=0, description="rssi: standard deviation of the SNR measurement error (dB)")
+    prr_window: int = Field(
+        20, ge=1, le=64, description="prr: beacons over which the reception ratio is estimated (sequence numbers)"
+    )
 
 
 class SharingConfig(_Section):
@@ -368,6 +392,30 @@ class RunConfig(_Section):
     @property
     def n_agents(self) -> int:
         return len(self.swarm.positions_m)
+
+    def oracles(self) -> list[str]:
+        """Where this run gives agents knowledge no radio could give them (one line each)."""
+        if self.engine == "lockstep":
+            return ["engine = \"lockstep\": every agent knows every true position and the one global jam list"]
+        out = []
+        if self.receiver.quality == "exact":
+            out.append("receiver.quality = \"exact\": the receiver knows each packet's true link quality "
+                       "(a x jamming factor), not a measurement")
+        if self.sharing.mode == "oracle":
+            out.append("sharing.mode = \"oracle\": every agent knows every detection at the end of its instant "
+                       "(the authors' global list), no packet carries it")
+        return out
+
+    @property
+    def isolation_warmup_s(self) -> float:
+        """The time from which a des agent may be declared isolated (detection.warmup_s)."""
+        if self.detection.warmup_s is not None:
+            return self.detection.warmup_s
+        ch = self.channel
+        r = ch.reference_distance_m * (-math.log(ch.reception_threshold)
+                                       / (ch.alpha * (2.0**ch.delta - 1.0))) ** (1.0 / ch.path_loss_exponent)
+        first = self.beacon.period_s if self.beacon.phase == "random" else 0.0
+        return first + self.max_delay_s(r)
 
     @property
     def movement_repeat(self) -> int:

@@ -94,14 +94,16 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
 def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
                  jams: list, sc: Scenario) -> AgentViews:
     """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
-    after jamming) at its true position, the one global jam list."""
+    after jamming) at its true position with its true a_ij and phi_ij, the one global jam
+    list."""
     ls = link_state(q[rows], q, rows, sc.channel, areas, sc.a_factor, sc.g_factor)
     ri, cj = np.nonzero(ls.neighbor)
     near, d0 = nearest_points(q[rows], jams)
     m = len(rows)
     return AgentViews(
         t_s=t, position=q[rows], velocity=v[rows], prev_step=prev_step, link_agent=ri, link_peer=cj,
-        link_position=q[cj], link_velocity=v[cj], link_age_s=np.zeros(len(ri)), link_jammed=ls.jammed[ri, cj],
+        link_position=q[cj], link_velocity=v[cj], link_age_s=np.zeros(len(ri)), link_quality=ls.a[ri, cj],
+        link_phi=ls.phi[ri, cj],
         nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)), destination=sc.destination,
         may_isolate=np.full(m, len(q) >= 2),
     )

@@ -171,7 +171,8 @@ def update_run_json(path: Path, **fields: Any) -> dict:
 class RunFolder:
     """A run folder: run.json plus one TableWriter per Parquet file."""
 
-    def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int):
+    def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int,
+                 oracles: list[str] | None = None):
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.config = config
@@ -188,6 +189,7 @@ class RunFolder:
             "wall_time_s": None,
             "sim_time_s": 0.0,
             "stop_rule_first_met_s": None,
+            "oracles": list(oracles or []),
             "rows": {},
             "error": None,
             "config": config,

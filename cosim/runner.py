@@ -41,7 +41,8 @@ def run_experiment(cfg: RunConfig, out_dir: Path) -> dict:
     tables = TABLES[cfg.engine]
     if cfg.engine == "des" and cfg.logging.packets == "counters":
         tables = tables[:-1]
-    folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows)
+    folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
+                       oracles=cfg.oracles())
     rec = Recorder(folder, sc, cfg.time.stop_at_rule, cfg.output.algebraic_connectivity)
     try:
         t_reached = (run_des if cfg.engine == "des" else run_lockstep)(cfg, sc, rec)

@@ -64,7 +64,7 @@ METRICS = pa.schema(
         _f("centroid_x_m", pa.float64(), "m", "swarm centroid x"),
         _f("centroid_y_m", pa.float64(), "m", "swarm centroid y"),
         _f("min_pair_distance_m", pa.float64(), "m", "smallest inter-agent distance"),
-        _f("J_n_perceived", pa.float64(), "1", "mean phi over the agents' table entries, from own position and the sent one (lockstep: J_n)"),
+        _f("J_n_perceived", pa.float64(), "1", "mean perceived phi over the agents' table entries: measured quality x g(distance from own position to the sent one) (lockstep: J_n)"),
         _f("r_n_perceived", pa.float64(), "m", "mean distance over the agents' table entries (lockstep: r_n)"),
         _f("n_table_entries", pa.int32(), "1", "table entries over all agents (directed; lockstep: 2 n_links)"),
         _f("mean_entry_age_s", pa.float64(), "s", "mean age of the table entries (lockstep: 0)"),
@@ -87,8 +87,12 @@ PACKETS = pa.schema(
         _f("jammed", pa.bool_(), "1", "the link touched a jamming area, or an end was inside one"),
         _f("inside", pa.bool_(), "1", "the sender or the receiver was inside a jamming area (p = 0)"),
         _f("delivered", pa.bool_(), "1", "the Bernoulli draw succeeded"),
-        _f("admitted", pa.bool_(), "1", "delivered and accepted by the receiver (link quality >= P_T by default)"),
+        _f("admitted", pa.bool_(), "1", "delivered and accepted by the receiver (measured quality >= P_T by default)"),
         _f("delay_s", pa.float64(), "s", "t_rx_s - t_tx_s (delivered packets), else null", nullable=True),
+        _f("quality_measured", pa.float64(), "1",
+           "the link quality the receiver measured (receiver.quality: exact a x jamming factor, rssi with "
+           "log-normal noise, or prr the reception ratio of the sender's recent beacons), delivered packets; "
+           "else null", nullable=True),
     ]
 )
 

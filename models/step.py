@@ -4,22 +4,27 @@ Both engines call ``paper_step``; what differs between them is only what an
 agent knows, and that is the input, ``AgentViews``:
 
 - the discrete-time engine (oracle knowledge) lists, for each agent, every
-  true neighbour (a_ij >= P_T after jamming) at its true position;
+  true neighbour (a_ij >= P_T after jamming) at its true position, with its
+  true a_ij and phi_ij;
 - the co-simulation lists the entries of each agent's own neighbour table
-  (positions as the beacons carried them) and the jam points it has learned.
+  (positions as the beacons carried them, the link quality the receiver
+  measured) and the jam points it has learned.
 
 The step (paper eqs. 13 and 20, section IV.C):
 
-    G_i = gain * sum over i's links of rho(r_ij) e_ij      (eq. 13, eq. 10 as printed)
+    G_i = gain * sum over i's neighbours of rho(r_ij) e_ij  (eq. 13, eq. 10 as printed)
     M_i = f1 V_dest + f2 V_avoid + f3 V_edge                (eq. 20), repeat times
     step_i = (G_i + repeat M_i) h
 
-An agent may be declared isolated when none of its links passes the
-isolation test ("a": it has no link at all; "phi": none has phi_ij =
-a_ij g_ij >= P_T, with the jamming factors on a link flagged jammed). An
-isolated agent backs off: it moves by -reverse_factor times its previous
-step instead of the step it computed, and the computed step becomes its
-previous step.
+A neighbour is a link whose quality (a_ij, as known: true in lockstep,
+measured in des) is >= P_T. An agent may be declared isolated when none of
+the links it has evidence from (all, or those younger than
+``evidence_window_s``) passes the isolation test ("a": no neighbour;
+"phi": no link with phi_ij >= P_T, phi_ij = the oracle's phi where the
+views carry it, else the quality times the near-field factor g(r_ij) of
+the distance as known). An isolated agent backs off: it moves by
+-reverse_factor times its previous step instead of the step it computed,
+and the computed step becomes its previous step.
 
 The sums run over each agent's links in the order given (``np.bincount``),
 which is the order a dense sum over all columns with zeros elsewhere gives,
@@ -32,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .channel import ChannelParams, near_field, reception_probability, rho_printed
+from .channel import ChannelParams, near_field, rho_printed
 from .controllers import MovementParams, movement_to
 
 __all__ = ["StepParams", "AgentViews", "Step", "paper_step", "gradient_over_links", "isolated_over_links"]
@@ -52,8 +57,7 @@ class StepParams:
     detection: bool = True
     isolation_test: str = "phi"  # "phi" or "a"
     reverse_factor: float = 1.0
-    a_factor: float = 0.5  # a_ij multiplier on a jammed link
-    g_factor: float = 0.5  # g_ij multiplier on a jammed link
+    evidence_window_s: float = float("inf")  # the isolation test looks at links younger than this
 
 
 @dataclass(frozen=True)
@@ -66,8 +70,9 @@ class AgentViews:
     agent in ascending order: ``link_agent`` (row index), ``link_peer`` (the
     peer's agent id), ``link_position`` (k, 2) where the agent believes the
     peer is, ``link_velocity`` (k, 2) the velocity the peer reported,
-    ``link_age_s`` how old that knowledge is, ``link_jammed`` whether the
-    link was flagged jammed when the knowledge arrived. Jam knowledge:
+    ``link_age_s`` how old that knowledge is, ``link_quality`` the link's
+    quality a_ij as known (lockstep: true; des: what the receiver measured),
+    ``link_phi`` (optional, lockstep only: the true phi_ij). Jam knowledge:
     ``nearest_jam`` (m, 2) and ``nearest_jam_distance_m`` (m,) (+inf when
     the agent knows no point within reach of the avoidance and edge terms,
     ``jam_reach_m``), and ``known_jams`` (m,) how many points it knows.
@@ -83,13 +88,14 @@ class AgentViews:
     link_position: np.ndarray
     link_velocity: np.ndarray
     link_age_s: np.ndarray
-    link_jammed: np.ndarray
+    link_quality: np.ndarray
     nearest_jam: np.ndarray
     nearest_jam_distance_m: np.ndarray
     known_jams: np.ndarray
     destination: np.ndarray
     may_isolate: np.ndarray
     jam_reach_m: float = np.inf
+    link_phi: np.ndarray | None = None
 
     @property
     def m(self) -> int:
@@ -118,12 +124,16 @@ class Step:
 
 
 def gradient_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
-    """G_i (eq. 13) over each agent's links, shape (m, 2)."""
+    """G_i (eq. 13) over each agent's neighbours (links of quality >= P_T), shape (m, 2)."""
     m = views.m
     ri = views.link_agent
+    pos = views.link_position
+    use = views.link_quality >= p.channel.p_t
+    if not use.all():
+        ri, pos = ri[use], pos[use]
     q = views.position
-    dx = q[ri, 0] - views.link_position[:, 0]
-    dy = q[ri, 1] - views.link_position[:, 1]
+    dx = q[ri, 0] - pos[:, 0]
+    dy = q[ri, 1] - pos[:, 1]
     r = np.hypot(dx, dy)
     rho = rho_printed(r, p.channel)
     if p.direction == "paper":
@@ -142,21 +152,25 @@ def gradient_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
 
 
 def isolated_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
-    """The isolation test of each agent over its links (before ``may_isolate``)."""
+    """The isolation test of each agent over the links it has evidence from (before
+    ``may_isolate``)."""
     m = views.m
     ri = views.link_agent
+    ev = views.link_age_s < p.evidence_window_s
+    p_t = p.channel.p_t
     if p.isolation_test == "a":
-        linked = np.bincount(ri, minlength=m) > 0
+        ok = views.link_quality >= p_t
     elif p.isolation_test == "phi":
-        q = views.position
-        r = np.hypot(q[ri, 0] - views.link_position[:, 0], q[ri, 1] - views.link_position[:, 1])
-        jam = views.link_jammed
-        a = reception_probability(r, p.channel) * np.where(jam, p.a_factor, 1.0)
-        g = near_field(r, p.channel) * np.where(jam, p.g_factor, 1.0)
-        linked = np.bincount(ri, (a * g >= p.channel.p_t).astype(float), m) > 0
+        if views.link_phi is not None:
+            phi = views.link_phi
+        else:
+            q = views.position
+            r = np.hypot(q[ri, 0] - views.link_position[:, 0], q[ri, 1] - views.link_position[:, 1])
+            phi = views.link_quality * near_field(r, p.channel)
+        ok = phi >= p_t
     else:
         raise ValueError(f"isolation_test must be 'phi' or 'a', not {p.isolation_test!r}")
-    return ~linked
+    return ~(np.bincount(ri, (ok & ev).astype(float), m) > 0)
 
 
 def paper_step(views: AgentViews, p: StepParams) -> Step:

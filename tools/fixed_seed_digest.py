@@ -5,8 +5,8 @@
 
 Each case is a shipped config (or a benchmark workload) with a fixed seed and
 overrides. A file's digest is the SHA-256 of its Arrow IPC stream with the
-schema's key-value metadata removed (the metadata holds the config and
-provenance, which a refactor may legitimately change); run.json contributes
+schema's and fields' key-value metadata removed (they hold the config,
+provenance and column descriptions, which a refactor may legitimately change); run.json contributes
 its counters, final metrics and row counts. Run it on the commit before and
 after a change: identical digests mean identical files, bit for bit.
 """
@@ -32,7 +32,7 @@ from cosim.runner import run_experiment  # noqa: E402
 
 PAPER = ROOT / "experiments" / "paper"
 IDEAL = ['engine="des"', 'medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
-         "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"']
+         "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"', 'receiver.quality="exact"']
 
 
 def _bench(workload, n, duration_s, *sets):
@@ -69,7 +69,8 @@ def cases():
 
 def digest_table(path: Path) -> str:
     t = pq.read_table(path)
-    t = t.replace_schema_metadata(None)
+    # data, names and types only: schema and field metadata hold descriptions and provenance
+    t = t.cast(pa.schema([pa.field(f.name, f.type, f.nullable) for f in t.schema]))
     sink = pa.BufferOutputStream()
     with pa.ipc.new_stream(sink, t.schema) as w:
         w.write_table(t)

@@ -183,7 +183,7 @@ class Radio:
         """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""
         pig, tb = self.piggyback, self.tables
         srcs = g.srcs[b0:b1]
-        seqs = self.medium.next_seqs(srcs)
+        seqs = self.medium.next_seqs(srcs, beacon=True)
         carried = None
         if pig is not None:
             carried = pig.carried_counts(srcs)
@@ -191,18 +191,18 @@ class Radio:
                 pig.announce(int(srcs[k]), float(g.ts[b0 + k]), self.motion.position)
         if l1 == l0:
             return
-        t_rx = self.medium.account(g, b0, l0, l1, d, "beacon", seqs)
+        t_rx, measured = self.medium.account(g, b0, l0, l1, d, "beacon", seqs)
         na = len(t_rx)
         if not na:
             return
         sel = np.nonzero(d.admitted)[0] + l0
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
-        block = np.empty((na, N_ENTRY + 1))  # the table fields: t_rx, t_tx, x, y, vx, vy, jammed, carried
+        block = np.empty((na, N_ENTRY + 1))  # the table fields: t_rx, t_tx, x, y, vx, vy, quality, carried
         block[:, 0] = t_rx
         block[:, 1] = g.t[sel]
         block[:, 2:4] = g.q_src[tx]
         block[:, 4:6] = g.v_src[tx]
-        block[:, 6] = g.jammed[sel]
+        block[:, 6] = measured
         block[:, 7] = carried[tx - b0] if pig is not None else 0
         if self.direct:
             tb.write_entries(dsts, src, block[:, :N_ENTRY])
@@ -235,7 +235,7 @@ class Radio:
         if not l1:
             return
         d = md.draw(g, 0, l1, "jam")
-        t_rx = md.account(g, 0, 0, l1, d, "jam", seqs)
+        t_rx, _ = md.account(g, 0, 0, l1, d, "jam", seqs)
         on_report = self.sharing.on_report
         for dst, tr in zip(g.dst[d.admitted].tolist(), t_rx.tolist()):
             ev = at(self.env, tr, Priority.RADIO)

@@ -10,10 +10,16 @@ candidate rebuilds when an agent speeds past the bound) then run agent by
 agent in index order, so the result is the one a SimPy process per agent,
 ticking in index order, gives.
 
-An agent may be declared isolated once it has had a neighbour
-(``had_neighbors``). An isolated agent records its position as a jam point
-(unless it knows one there), backs off, and stays ``in_isolation`` until a
-tick finds it linked again (``reconnected``).
+Any agent may be declared isolated at any tick from the warm-up on
+(``detection.warmup_s``: by default the time by which every agent's first
+beacon could have arrived, 0 with zero phases on the ideal channel): the
+same rule as lockstep, where an agent that starts inside a jamming area has
+no link and is isolated at once; before the warm-up an empty table means
+only that nobody has spoken yet. Which links the isolation test looks at is
+``detection.evidence``: every valid entry of the table, or only the beacons
+that arrived since the agent's last tick. An isolated agent records its
+position as a jam point (unless it knows one there), backs off, and stays
+``in_isolation`` until a tick finds it linked again (``reconnected``).
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ class Control:
 
     def __init__(self, behaviour, tables: NeighbourTables, sharing: Sharing, knowledge: JamKnowledge,
                  motion: Motion, medium: Medium, event: Callable, *, destination: np.ndarray,
-                 entry_timeout_s: float, extrapolate: bool):
+                 entry_timeout_s: float, extrapolate: bool, warmup_s: float = 0.0):
         self.behaviour = behaviour
         self.tables, self.sharing, self.knowledge = tables, sharing, knowledge
         self.motion, self.medium, self.event = motion, medium, event
@@ -51,20 +57,20 @@ class Control:
         self.f_terms = np.zeros((3, n))  # f1, f2, f3 of the last tick (for the log)
         self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
-        self.had_neighbors = np.zeros(n, bool)
+        self.warmup_s = warmup_s
 
     def views(self, t: float) -> AgentViews:
         """What every agent knows at t (its table is brought up to date first)."""
         self.sharing.promote(None, t)
         q = self.motion.positions(t)
-        ri, cj, x, y, vx, vy, jam, age = table_entries(self.tables, t, self.timeout, self.extrapolate)
+        ri, cj, x, y, vx, vy, quality, age = table_entries(self.tables, t, self.timeout, self.extrapolate)
         near, d0 = self.knowledge.nearest(q)
         return AgentViews(
             t_s=t, position=q, velocity=self.motion.velocities(), prev_step=self.prev_step,
             link_agent=ri, link_peer=cj, link_position=np.stack([x, y], -1), link_velocity=np.stack([vx, vy], -1),
-            link_age_s=age, link_jammed=jam, nearest_jam=near, nearest_jam_distance_m=d0,
+            link_age_s=age, link_quality=quality, nearest_jam=near, nearest_jam_distance_m=d0,
             known_jams=self.knowledge.known_counts(), destination=self.destination,
-            may_isolate=self.had_neighbors.copy(), jam_reach_m=self.knowledge.reach_m,
+            may_isolate=np.full(self.n, self.n >= 2 and t >= self.warmup_s), jam_reach_m=self.knowledge.reach_m,
         )
 
     def tick(self, t: float) -> None:
@@ -73,7 +79,6 @@ class Control:
         q = views.position
         n = self.n
         iso = np.asarray(step.isolated, bool)
-        self.had_neighbors |= np.bincount(views.link_agent, minlength=n) > 0
         self.f_terms[:] = step.f
         taken = step.taken
         h = self.motion.h

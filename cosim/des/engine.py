@@ -11,9 +11,9 @@ Processes: the sampler, the topology process (candidate rebuilds), the
 control loop (or one random-waypoint process per agent), the radio. Their
 order of simultaneous events is ``scheduling.Priority``.
 
-Randomness: five children of ``SeedSequence(seed)``, in this order: beacon
+Randomness: six children of ``SeedSequence(seed)``, in this order: beacon
 phases, channel draws, delay jitter, packet-log sampling, random-waypoint
-mobility.
+mobility, the receiver's measurement noise (``receiver.quality = "rssi"``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from models.channel import link_quality
+from models.channel import near_field
 
 from ..behaviour import make_behaviour
 from ..config import RunConfig
@@ -49,8 +49,9 @@ class DesEngine:
         self.h = cfg.time.control_period_s
         self.end = cfg.time.steps * self.h
         self.env = simpy.Environment()
-        streams = np.random.SeedSequence(cfg.seed).spawn(5)
-        rng_phase, rng_channel, rng_delay, rng_log, self.rng_mobility = (np.random.default_rng(s) for s in streams)
+        streams = np.random.SeedSequence(cfg.seed).spawn(6)
+        rng_phase, rng_channel, rng_delay, rng_log, self.rng_mobility, rng_measure = (
+            np.random.default_rng(s) for s in streams)
         self.motion = Motion(sc.start_positions, self.h)
         self.tables = NeighbourTables(n)
         mp = sc.movement
@@ -58,7 +59,7 @@ class DesEngine:
         self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position)
         self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
                                     positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl)
-        self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rec.packets)
+        self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
         rec.packet_counts = self.medium.counts
         phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         if cfg.beacon.phase == "zero":
@@ -67,7 +68,8 @@ class DesEngine:
                            cfg.beacon.period_s, phases, self.end)
         self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
                                self.medium, rec.event, destination=sc.destination,
-                               entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate)
+                               entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
+                               warmup_s=cfg.isolation_warmup_s)
         self.stop = self.env.event()
         self.t_reached = 0.0
 
@@ -111,14 +113,14 @@ class DesEngine:
         n = self.n
         self.sharing.promote(None, t)
         q = self.motion.positions(t)
-        ri, cj, x, y, _vx, _vy, jam, age = table_entries(self.tables, t, self.cfg.receiver.entry_timeout_s,
-                                                         self.cfg.receiver.extrapolate)
+        ri, cj, x, y, _vx, _vy, quality, age = table_entries(
+            self.tables, t, self.cfg.receiver.entry_timeout_s, self.cfg.receiver.extrapolate)
         n_table = np.bincount(ri, minlength=n).astype(np.int32)
         if len(ri):
+            # as the agents perceive it: measured quality x the near-field factor of the distance
+            # between the agent and where its table says the peer is
             r = np.hypot(q[ri, 0] - x, q[ri, 1] - y)
-            fa = np.where(jam, self.sc.a_factor, 1.0)
-            fg = np.where(jam, self.sc.g_factor, 1.0)
-            phi = link_quality(r, self.sc.channel) * fa * fg
+            phi = quality * near_field(r, self.sc.channel)
             jn, rn, mean_age = float(phi.mean()), float(r.mean()), float(age.mean())
         else:
             jn = rn = mean_age = float("nan")
@@ -144,6 +146,13 @@ class DesEngine:
 
     # ------------------------------------------------------------ run
     def run(self) -> float:
+        self.start()
+        self.env.run(until=self.stop)
+        return self.t_reached
+
+    def start(self) -> None:
+        """Build the candidates and start the processes (``run`` then runs the environment; a
+        test may run it to any instant instead)."""
         env = self.env
         self.medium.rebuild(0.0)
         env.process(self.sampler())
@@ -158,8 +167,6 @@ class DesEngine:
                 env.process(self.waypoints(i))
         if not per_beacon:
             env.process(self.radio.process())
-        env.run(until=self.stop)
-        return self.t_reached
 
 
 def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder, engine_class: type = DesEngine) -> float:

@@ -8,9 +8,23 @@ configured channel (``paper``: a x factor, one Bernoulli draw each;
 ``ideal``: delivered exactly when a x factor >= P_T, zero delay;
 ``unit_disk``: the factor within the range), then draws delivery, the delay
 of each delivered packet (latency + airtime + distance / c + jitter), the
-packet-log sample, and admission (``receiver.admission = "threshold"``: only
-packets whose link quality a x factor is >= P_T). It counts every candidate
+packet-log sample, what the receiver measures of each delivered packet
+(``receiver.quality``), and admission (``receiver.admission = "threshold"``:
+only packets whose *measured* quality is >= P_T). It counts every candidate
 and writes the packet log into the sink it was given.
+
+The receiver's measurement (the only link quality an agent ever knows):
+
+- ``exact``: the true a x jamming factor at the transmission instant (an
+  oracle: no radio reports this; kept for the equivalence with lockstep);
+- ``rssi``: the quality the receiver's measured signal-to-noise ratio gives.
+  The paper's a(r) = exp(-beta (r/r0)^v) is exp(-c / SNR) for a mean SNR
+  falling as r^-v, and a jammer's factor lowers it the same way; an SNR (an
+  RSSI/LQI report) measured with a log-normal error X ~ N(0, rssi_sigma_db)
+  dB gives q^(10^(-X/10)) for a true quality q (0 and 1 stay 0 and 1);
+- ``prr``: the fraction of the sender's beacons the receiver heard among the
+  last ``prr_window`` beacon numbers (the sender numbers its beacons; the
+  receiver keeps a bit per number), counted from the first one it heard.
 
 The draws of a batch are taken link by link in the batch's order from the
 run's named streams (channel, delay, log), so splitting a batch changes no
@@ -64,29 +78,45 @@ class Links:
     quality: np.ndarray
     p: np.ndarray
     in_range: np.ndarray
+    beacon_no: np.ndarray | None = None  # per transmission: the sender's beacon number (beacons)
 
 
 @dataclass
 class Draws:
     """The outcome of links l0..l1-1: ``delivered``, ``delay`` (s, delivered links only, in
-    order), ``logged`` (sampled packet log: which links are kept; None: all), ``admitted``."""
+    order), ``measured`` (the receiver's measured quality, delivered links only),
+    ``logged`` (sampled packet log: which links are kept; None: all), ``admitted``, and the
+    reception-ratio state the links leave behind (applied when they are committed)."""
 
     delivered: np.ndarray
     delay: np.ndarray
+    measured: np.ndarray
     logged: np.ndarray | None
     admitted: np.ndarray
+    prr_update: tuple | None = None
 
 
 class Medium:
     """Loss, jamming and delay of every packet; candidates; counters and the packet log."""
 
     def __init__(self, cfg: RunConfig, sc: Scenario, motion: Motion, rng_channel, rng_delay, rng_log,
-                 packets=None):
+                 rng_measure, packets=None):
         self.md = md = cfg.medium
         self.sc = sc
         self.motion = motion
         self.n = cfg.n_agents
         self.rng_channel, self.rng_delay, self.rng_log = rng_channel, rng_delay, rng_log
+        self.rng_measure = rng_measure
+        self._streams = (rng_channel, rng_delay, rng_log, rng_measure)
+        rx = cfg.receiver
+        self.quality_model = rx.quality
+        self.sigma_db = rx.rssi_sigma_db
+        self.prr_window = rx.prr_window
+        if rx.quality == "prr":  # per (receiver, sender): first and last beacon number heard, a bit per number
+            self.prr_first = np.zeros((self.n, self.n), dtype=np.int64)
+            self.prr_last = np.full((self.n, self.n), -1, dtype=np.int64)
+            self.prr_bits = np.zeros((self.n, self.n), dtype=np.uint64)
+        self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
         self.packets = packets  # the packet log's writer (append(**columns)), or None
         p = sc.channel
         self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
@@ -152,10 +182,13 @@ class Medium:
         return g
 
     # ------------------------------------------------------------ a batch of transmissions
-    def next_seqs(self, srcs: np.ndarray) -> np.ndarray:
-        """Sequence numbers of one packet from each of ``srcs`` (distinct senders)."""
+    def next_seqs(self, srcs: np.ndarray, beacon: bool = False) -> np.ndarray:
+        """Sequence numbers of one packet from each of ``srcs`` (distinct senders); a beacon
+        also takes the sender's next beacon number."""
         seqs = self.seq[srcs].copy()
         self.seq[srcs] += 1
+        if beacon:
+            self.beacon_no[srcs] += 1
         self.counts["transmissions"] += len(srcs)
         return seqs
 
@@ -203,7 +236,7 @@ class Medium:
             p = (r <= self.md.unit_disk_range_m).astype(float) * factor
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
-                     in_range=r <= self.comm_range)
+                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy())
 
     def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
         """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""
@@ -224,22 +257,60 @@ class Medium:
         logged = None
         if self.log_mode == "sampled":
             logged = self.rng_log.random(l1 - l0) < self.fraction
-        admitted = delivered & (g.quality[l0:l1] >= self.p_t) if self.threshold else delivered
-        return Draws(delivered, dl, logged, admitted)
+        measured, prr_update = self._measure(g, l0, l1, delivered, kind)
+        if self.threshold:
+            admitted = delivered.copy()
+            admitted[delivered] = measured >= self.p_t
+        else:
+            admitted = delivered
+        return Draws(delivered, dl, measured, logged, admitted, prr_update)
+
+    def _measure(self, g: Links, l0: int, l1: int, delivered: np.ndarray, kind: str):
+        """The receiver's measured quality of each delivered link (and, for prr, the state after)."""
+        true_q = g.quality[l0:l1][delivered]
+        if self.quality_model == "exact":
+            return true_q, None
+        if self.quality_model == "rssi":
+            # q = exp(-c / SNR): an SNR measured with a log-normal error of sigma dB gives q^(10^(-X/10))
+            noise = self.rng_measure.standard_normal(len(true_q))
+            return true_q ** (10.0 ** (-self.sigma_db * noise / 10.0)), None
+        d_, s_ = g.dst[l0:l1][delivered], g.src[l0:l1][delivered]
+        last = self.prr_last[d_, s_]
+        first = self.prr_first[d_, s_]
+        bits = self.prr_bits[d_, s_]
+        w = self.prr_window
+        keep = np.uint64((1 << w) - 1)
+        if kind != "beacon":  # a report is not numbered: the estimate as it stands
+            heard = np.minimum(w, last - first + 1)
+            return np.where(last >= 0, np.bitwise_count(bits & keep) / np.maximum(heard, 1), 0.0), None
+        b = g.beacon_no[g.tx[l0:l1][delivered]]
+        gap = b - last
+        fresh = (last < 0) | (gap >= w)
+        shifted = np.left_shift(bits, np.minimum(gap, 63).astype(np.uint64)) | np.uint64(1)
+        bits = np.where(fresh, np.uint64(1), shifted) & keep
+        first = np.where(last < 0, b, first)
+        heard = np.minimum(w, b - first + 1)
+        return np.bitwise_count(bits) / heard, (d_, s_, b, first, bits)
 
     def streams_state(self):
-        return [r.bit_generator.state for r in (self.rng_channel, self.rng_delay, self.rng_log)]
+        return [r.bit_generator.state for r in self._streams]
 
     def restore_streams(self, states) -> None:
         """Take back draws (a window cut short gives its draws past the cut back)."""
-        for r, st in zip((self.rng_channel, self.rng_delay, self.rng_log), states):
+        for r, st in zip(self._streams, states):
             r.bit_generator.state = st
 
     def account(self, g: Links, b0: int, l0: int, l1: int, d: Draws, kind: str, seqs: np.ndarray):
         """Count links l0..l1-1 and write their packet log (transmissions from b0 on, with
-        sequence numbers ``seqs``). Returns the arrival time of each admitted link."""
+        sequence numbers ``seqs``); commit the reception-ratio state. Returns the arrival time
+        and the measured quality of each admitted link."""
         c = self.counts
         delivered, dl, admitted = d.delivered, d.delay, d.admitted
+        if d.prr_update is not None:
+            d_, s_, b, first, bits = d.prr_update
+            self.prr_last[d_, s_] = b
+            self.prr_first[d_, s_] = first
+            self.prr_bits[d_, s_] = bits
         nd = len(dl)
         na = int(np.count_nonzero(admitted))
         in_range = g.in_range[l0:l1]
@@ -252,6 +323,8 @@ class Medium:
         if self.log_mode != "counters" or na != nd:
             full = np.full(l1 - l0, np.nan)
             full[delivered] = dl
+        measured = np.full(l1 - l0, np.nan)
+        measured[delivered] = d.measured
         if self.log_mode != "counters" and self.packets is not None:
             keep = d.logged
             sl = slice(l0, l1) if keep is None else np.nonzero(keep)[0] + l0
@@ -265,8 +338,9 @@ class Medium:
                     distance_m=g.r[sl], p_receive=g.p[sl], jammed=g.jammed[sl], inside=g.inside[sl],
                     delivered=delivered if keep is None else delivered[keep],
                     admitted=admitted if keep is None else admitted[keep], delay_s=dk,
+                    quality_measured=measured if keep is None else measured[keep],
                 )
         if not na:
-            return np.zeros(0)
+            return np.zeros(0), np.zeros(0)
         sel = np.nonzero(admitted)[0] + l0
-        return g.t[sel] + (dl if na == nd else full[admitted])
+        return g.t[sel] + (dl if na == nd else full[admitted]), measured[admitted]

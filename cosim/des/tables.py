@@ -3,7 +3,9 @@
 Dense (n, n) arrays, row = receiver, column = sender, with two slots per link:
 
 - the **entry** (what the controller uses): arrival time, send time, the
-  position and velocity the beacon carried, and the medium's jammed flag;
+  position and velocity the beacon carried, and the link quality the
+  receiver measured on arrival (``receiver.quality``). Nothing else: no
+  entry holds anything the medium knows and the receiver does not;
 - the **pending** beacon: one beacon that has been delivered but has not
   arrived yet (its arrival time is in the future), with the same fields and
   the number of jam points the sender knew when it sent it (``carried``).
@@ -29,7 +31,7 @@ import numpy as np
 __all__ = ["NeighbourTables", "table_entries"]
 
 #: fields of an entry, in slot order; a pending beacon has one more, ``carried``
-FIELDS = ("t_rx", "t_tx", "x", "y", "vx", "vy", "jammed")
+FIELDS = ("t_rx", "t_tx", "x", "y", "vx", "vy", "quality")
 N_ENTRY = len(FIELDS)
 CARRIED = N_ENTRY  # slot of the carried jam-point count in a pending beacon
 
@@ -139,7 +141,7 @@ class NeighbourTables:
 
 def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):
     """Valid entries of every table at t, row-major:
-    (rows, cols, x, y, vx, vy, jammed, ages); positions moved on with the sent velocity when
+    (rows, cols, x, y, vx, vy, measured quality, ages); positions moved on with the sent velocity when
     ``extrapolate``."""
     ri, cj = tables.valid(t, timeout_s)
     x, y = tables.entry_x[ri, cj], tables.entry_y[ri, cj]
@@ -148,4 +150,4 @@ def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapola
         dt = t - tables.entry_t_tx[ri, cj]
         x = x + vx * dt
         y = y + vy * dt
-    return ri, cj, x, y, vx, vy, tables.entry_jammed[ri, cj] > 0, t - tables.entry_t_rx[ri, cj]
+    return ri, cj, x, y, vx, vy, tables.entry_quality[ri, cj], t - tables.entry_t_rx[ri, cj]

@@ -78,16 +78,51 @@ def test_recomputed_metrics_equal_the_file(runs, name):
 
 
 def test_link_and_distance_delivery(runs):
+    """On a real run: every packet is counted once, per link and per distance bin."""
     run = load_run(runs["des1"])
+    pk = run.packets
     ld = link_delivery(run)
-    assert ld.sent.sum() == len(run.packets)
-    assert ((ld.delivery_ratio >= 0) & (ld.delivery_ratio <= 1)).all()
+    assert ld.sent.sum() == len(pk) and ld.delivered.sum() == pk.delivered.sum()
+    one = ld[(ld.src == 0) & (ld.dst == 1)].iloc[0]
+    mine = pk[(pk.src == 0) & (pk.dst == 1)]
+    assert (one.sent, one.delivered) == (len(mine), mine.delivered.sum())
     d = delivery_by_distance(run)
-    assert d.n.sum() == len(run.packets)
-    assert (d.ci_low <= d.ratio).all() and (d.ratio <= d.ci_high).all()
-    unj = d[d.link == "unjammed"]
-    np.testing.assert_allclose(unj.model_mean, unj.p_receive_mean, rtol=1e-12)
+    assert d.n.sum() == len(pk) and d.delivered.sum() == pk.delivered.sum()
     assert (d[d.link == "inside"].delivered == 0).all()
+
+
+def _synthetic_run(rows, a_factor=0.5):
+    """A Run whose packets the test writes itself (distance, class, delivered)."""
+    from analysis.load import Run
+
+    pk = pd.DataFrame(rows, columns=["src", "dst", "distance_m", "jammed", "inside", "delivered"])
+    pk["p_receive"] = -1.0  # never to be read as the model: the analysis must compute a(r) itself
+    pk["admitted"] = pk.delivered
+    pk["delay_s"] = np.where(pk.delivered, 0.001, np.nan)
+    cfg = {"channel": {}, "jamming": {"a_factor": a_factor, "g_factor": 0.5}}
+    return Run(pathlib.Path("."), {"config": cfg}, {"packets": pk})
+
+
+def test_delivery_by_distance_against_counts_and_formulas_the_test_sets():
+    from scipy.stats import beta
+
+    rows = [(0, 1, 12.0, False, False, k < 37) for k in range(100)]  # bin 10-20 m: 37 of 100
+    rows += [(1, 0, 33.0, True, False, k < 5) for k in range(20)]  # a jammed link at 33 m: 5 of 20
+    rows += [(2, 0, 15.0, False, True, False) for _ in range(10)]  # an end inside an area
+    d = delivery_by_distance(_synthetic_run(rows)).set_index(["link", "distance_lo_m"])
+    unj = d.loc[("unjammed", 10.0)]
+    assert (unj.n, unj.delivered, unj.ratio) == (100, 37, 0.37)
+    # Clopper-Pearson from the beta quantiles, written out
+    assert unj.ci_low == pytest.approx(beta.ppf(0.025, 37, 64), rel=1e-9)
+    assert unj.ci_high == pytest.approx(beta.ppf(0.975, 38, 63), rel=1e-9)
+    a = lambda r: np.exp(-1e-5 * 3.0 * (r / 5.0) ** 3)  # noqa: E731  the paper's a(r), default constants
+    assert unj.model_mean == pytest.approx(a(12.0), rel=1e-12)
+    jam = d.loc[("jammed", 30.0)]
+    assert (jam.n, jam.delivered) == (20, 5) and jam.model_mean == pytest.approx(0.5 * a(33.0), rel=1e-12)
+    assert d.loc[("inside", 10.0)].model_mean == 0.0
+    # the same table with a wrong attenuation in the config gives a different model: the column is not the log's
+    d2 = delivery_by_distance(_synthetic_run(rows, a_factor=0.25)).set_index(["link", "distance_lo_m"])
+    assert d2.loc[("jammed", 30.0)].model_mean == pytest.approx(0.25 * a(33.0), rel=1e-12)
 
 
 def test_jam_learning_table(runs):

@@ -26,7 +26,7 @@ from tests.conftest import PAPER
 from tests.cosim.des.reference import PerBeaconEngine, use_engine
 
 IDEAL = ['medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
-         "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"']
+         "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"', 'receiver.quality="exact"']
 
 
 def _bench(workload, n, duration_s, *sets):

@@ -10,6 +10,7 @@ IDEAL = (
     'beacon.phase="zero"',
     "receiver.entry_timeout_s=1.0",
     'sharing.mode="oracle"',
+    'receiver.quality="exact"',
     'lockstep.update="synchronous"',
 )
 
@@ -40,3 +41,24 @@ def test_fig6_detects_in_both(paper_run):
     # oracle sharing: every other agent learns each point at once
     assert len(learned) == 6 * (des.events.kind == "jam_detected").sum()
     assert (learned.latency_s == 0).all()
+
+
+DISC40 = 'jamming.areas=[{ kind = "disc", center_m = [50.0, 50.0], radius_m = 40.0 }]'
+STARTS_INSIDE = "swarm.positions_m=[[7, 0], [7, -20], [0, -10], [35, -20], [58, 0], [52, 13], [40, 30]]"
+
+
+@pytest.mark.parametrize("case, sets", [
+    ("disc_40m", [DISC40]),  # agent 5 at (52, 13) starts inside the disc
+    ("starts_inside_the_square", [STARTS_INSIDE]),  # agent 6 starts at (40, 30)
+])
+def test_an_agent_that_starts_inside_an_area_is_isolated_on_both_engines(paper_run, case, sets):
+    """No des-only guard: an agent that has never had a link may be isolated from its first
+    tick, as in lockstep, and the trajectories stay equal."""
+    des = paper_run("fig6", *IDEAL, *sets)
+    ls = paper_run("fig6", 'lockstep.update="synchronous"', *sets)
+    diff = np.abs(des.agents[["x_m", "y_m"]].to_numpy() - ls.agents[["x_m", "y_m"]].to_numpy()).max()
+    assert diff <= 1e-9
+    first = ls.events[ls.events.kind == "isolated"].t_s.min()
+    assert first == 0.0  # the agent inside is isolated at once
+    assert des.events[des.events.kind == "isolated"].t_s.min() == 0.0
+    assert ls.info["stop_rule_first_met_s"] == des.info["stop_rule_first_met_s"] is not None

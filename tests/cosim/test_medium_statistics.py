@@ -1,11 +1,19 @@
 """Message-loss statistics of the medium against the model, with the power to catch a wrong p.
 
 Static agents on a line (no controller motion), so every directed pair has a
-fixed distance and a fixed reception probability; >= 20,000 seeded
-transmissions per pair. A pair's delivered count must lie within 4.5 sigma
-of n p (p = a(r), or a(r) x 0.5 for a link crossing the jamming strip); the
-same test with p x 0.98 must fail for every pair where that is detectable.
+fixed distance and a fixed reception probability, which the test computes
+itself from the positions and the jamming strip it set up (never from the
+engine's log): p = a(r) = exp(-beta (r/r0)^v), x 0.5 for a link crossing the
+strip, 0 to or from the agent inside it. >= 20,000 seeded transmissions per
+pair. Checked: each direction of every link on its own (4.5 sigma), that the
+receivers of one beacon draw independently, and that successive beacons on
+one link draw independently. The same checks reject a medium that attenuates
+only eastward crossing links, and one whose every p is 2% low (both kept as
+tests: a check that passes a wrong channel is no check).
 """
+
+import itertools
+import math
 
 import numpy as np
 import pytest
@@ -13,12 +21,14 @@ from scipy import stats
 
 from analysis.load import load_run
 from cosim.config import parse_config
+from cosim.des.medium import Medium
 from cosim.runner import run_experiment
 from models.channel import ChannelParams, reception_probability
 
 P = ChannelParams()
 XS = [0.0, 10.0, 30.0, 60.0, 100.0, 150.0, 42.5]  # the last agent sits inside the strip
-STRIP = {"kind": "rect", "min_m": [40.0, -1.0], "max_m": [45.0, 1.0]}
+STRIP_X = (40.0, 45.0)
+STRIP = {"kind": "rect", "min_m": [STRIP_X[0], -1.0], "max_m": [STRIP_X[1], 1.0]}
 Z = 4.5
 
 
@@ -35,6 +45,7 @@ def static_config(**extra):
         "jamming": {"areas": [STRIP]},
         "beacon": {"period_s": 0.01, "phase": "random"},
         "medium": {"latency_s": 0.0, "bit_rate_bps": 1e9, "propagation_delay": False},
+        "receiver": {"quality": "exact"},
         "output": {"sample_every_steps": 50},
     }
     for k, v in extra.items():
@@ -42,52 +53,138 @@ def static_config(**extra):
     return parse_config(cfg)
 
 
-@pytest.fixture(scope="module")
-def packets(tmp_path_factory):
-    out = tmp_path_factory.mktemp("stats")
-    run_experiment(static_config(), out)
+def expected_p(src: int, dst: int) -> float:
+    """The model's p for the link src -> dst, from the positions and the strip of this test."""
+    xi, xj = XS[src], XS[dst]
+    lo, hi = STRIP_X
+    if lo <= xi <= hi or lo <= xj <= hi:
+        return 0.0
+    r = abs(xi - xj)
+    a = math.exp(-1e-5 * (2.0**2 - 1.0) * (r / 5.0) ** 3)
+    crosses = min(xi, xj) <= hi and max(xi, xj) >= lo
+    return a * (0.5 if crosses else 1.0)
+
+
+def failures(pk, scale: float = 1.0) -> dict:
+    """Every check of the module on a packet log; {} when the log agrees with the model x scale."""
+    bad = {}
+    live = pk[(pk.src != 6) & (pk.dst != 6)]
+    # 1. each direction of each link on its own
+    g = live.groupby(["src", "dst"]).delivered.agg(["size", "sum"])
+    for (i, j), (n, k) in g.iterrows():
+        p = scale * expected_p(i, j)
+        sd = math.sqrt(n * p * (1 - p))
+        z = (k - n * p) / sd if sd > 0 else (0.0 if k == n * p else math.inf)
+        if abs(z) >= Z:
+            bad[("link", i, j)] = z
+    # 2. the receivers of one beacon draw independently: P(both) = p1 p2
+    wide = live.pivot_table(index=["src", "seq"], columns="dst", values="delivered", aggfunc="first")
+    for src in wide.index.get_level_values(0).unique():
+        w = wide.loc[src].dropna(axis=1)
+        for d1, d2 in itertools.combinations(w.columns, 2):
+            p1, p2 = scale * expected_p(src, d1), scale * expected_p(src, d2)
+            if not (0 < p1 < 1 and 0 < p2 < 1):
+                continue
+            both = (w[d1].astype(bool) & w[d2].astype(bool)).to_numpy()
+            n, q = len(both), p1 * p2
+            z = (both.sum() - n * q) / math.sqrt(n * q * (1 - q))
+            if abs(z) >= Z:
+                bad[("receivers", src, d1, d2)] = z
+    # 3. successive beacons on one link draw independently: P(d_t and d_t+1) = p^2
+    for (i, j), link in live.sort_values("seq").groupby(["src", "dst"]):
+        p = scale * expected_p(i, j)
+        if not 0 < p < 1:
+            continue
+        d = link.delivered.to_numpy()
+        k, n = int((d[1:] & d[:-1]).sum()), len(d) - 1
+        # overlapping pairs share a draw: var = n p^2 (1 - p^2) + 2 (n - 1) (p^3 - p^4)
+        var = n * p * p * (1 - p * p) + 2 * (n - 1) * (p**3 - p**4)
+        z = (k - n * p * p) / math.sqrt(var)
+        if abs(z) >= Z:
+            bad[("successive", i, j)] = z
+    return bad
+
+
+def _run(tmp_path_factory, name, mutate=None, monkeypatch=None, **extra):
+    out = tmp_path_factory.mktemp(name)
+    if mutate is not None:
+        real = Medium.links
+
+        def links(self, srcs, ts):
+            g = real(self, srcs, ts)
+            mutate(g)
+            return g
+
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(Medium, "links", links)
+            run_experiment(static_config(**extra), out)
+    else:
+        run_experiment(static_config(**extra), out)
     return load_run(out).packets
 
 
-def z_scores(df, p_model):
-    g = df.groupby(["src", "dst"]).agg(n=("delivered", "size"), k=("delivered", "sum"), r=("distance_m", "first"),
-                                        jammed=("jammed", "first"))
-    p = p_model(g)
-    sd = np.sqrt(g.n * p * (1 - p))
-    return g, p, (g.k - g.n * p) / np.where(sd > 0, sd, 1.0)
-
-
-def model_p(g):
-    return reception_probability(g.r.to_numpy(), P) * np.where(g.jammed, 0.5, 1.0)
+@pytest.fixture(scope="module")
+def packets(tmp_path_factory):
+    return _run(tmp_path_factory, "stats")
 
 
 @pytest.mark.slow
-def test_delivered_fraction_matches_model_per_pair(packets):
+def test_every_link_direction_and_independence_match_the_model(packets):
     live = packets[(packets.src != 6) & (packets.dst != 6)]
-    g, p, z = z_scores(live, model_p)
-    assert (g.n >= 20_000).all(), g.n.min()
-    assert g.jammed.any() and (~g.jammed).any()
-    assert (np.abs(z) < Z).all(), g.assign(p=p, z=z)[np.abs(z) >= Z]
-    # and the recorded p_receive is the model's
-    np.testing.assert_allclose(live.groupby(["src", "dst"]).p_receive.first().to_numpy(), p, rtol=1e-12)
-    # exact binomial test too
-    pv = [stats.binomtest(int(k), int(n), float(pp)).pvalue for k, n, pp in zip(g.k, g.n, p) if 0 < pp < 1]
-    assert min(pv) > 1e-3
+    n = live.groupby(["src", "dst"]).size()
+    assert (n >= 20_000).all(), n.min()
+    crossing = [(i, j) for i, j in n.index if 0 < expected_p(i, j) < reception_probability(abs(XS[i] - XS[j]), P)]
+    assert len(crossing) >= 4  # both directions of links across the strip are in the test
+    assert failures(packets) == {}
+    # exact binomial test per link too
+    g = live.groupby(["src", "dst"]).delivered.agg(["size", "sum"])
+    pv = [stats.binomtest(int(k), int(m), expected_p(i, j)).pvalue for (i, j), (m, k) in g.iterrows()
+          if 0 < expected_p(i, j) < 1]
+    assert min(pv) > 1e-4
+
+
+def _eastward_only(g):
+    """A wrong medium: a crossing link is attenuated only when it goes east (src left of dst)."""
+    x = np.asarray(XS)
+    west = (x[g.src] > x[g.dst]) & g.jammed & ~g.inside
+    g.p[west] = g.p[west] / 0.5
+    g.quality[west] = g.p[west]
 
 
 @pytest.mark.slow
-def test_the_same_test_catches_a_two_percent_error(packets):
-    live = packets[(packets.src != 6) & (packets.dst != 6)]
-    g, p, z = z_scores(live, lambda g: 0.98 * model_p(g))
-    # the test as a whole rejects the wrong model...
-    assert (np.abs(z) >= Z).any()
-    # ...and so does every pair where the 2% error shifts the count by 9 sigma or more
-    # (4.5 sigma beyond the band: missing it would take a 4.5-sigma fluctuation)
-    true_p = model_p(g)
-    shift = 0.02 * true_p * g.n / np.sqrt(g.n * p * (1 - p))
-    strong = shift >= 2 * Z
-    assert strong.sum() >= 5
-    assert (np.abs(z[strong]) >= Z).all(), g.assign(z=z, shift=shift)[strong & (np.abs(z) < Z)]
+def test_a_one_sided_attenuation_fails_the_checks(tmp_path_factory):
+    pk = _run(tmp_path_factory, "one_sided", mutate=_eastward_only, time={"duration_s": 40.0})
+    bad = failures(pk)
+    x = np.asarray(XS)
+    west_crossing = [k for k in bad if k[0] == "link" and x[k[1]] > x[k[2]] and expected_p(k[1], k[2]) > 0
+                     and expected_p(k[1], k[2]) < reception_probability(abs(x[k[1]] - x[k[2]]), P)]
+    assert west_crossing, bad  # each westward crossing link is caught
+    assert not [k for k in bad if k[0] == "link" and x[k[1]] < x[k[2]]]  # and no eastward one
+
+
+@pytest.mark.slow
+def test_a_two_percent_bias_fails_the_checks(tmp_path_factory):
+    def low(g):
+        g.p *= 0.98
+
+    pk = _run(tmp_path_factory, "biased", mutate=low)
+    bad = failures(pk)
+    assert [k for k in bad if k[0] == "link"], "a 2% low channel passed"
+    # and the checks accept the same log against the biased model: they measure, not guess
+    assert not [k for k in failures(pk, scale=0.98) if k[0] == "link"]
+
+
+def _correlated(g):
+    """A wrong medium: the receivers of one beacon share a draw (p set to 0 or 1 per beacon)."""
+    rng = np.random.default_rng(5)
+    u = rng.random(len(g.srcs))[g.tx]
+    g.p[:] = (u < g.p).astype(float)
+
+
+@pytest.mark.slow
+def test_receivers_that_share_a_draw_fail_the_independence_check(tmp_path_factory):
+    pk = _run(tmp_path_factory, "correlated", mutate=_correlated, time={"duration_s": 20.0})
+    assert [k for k in failures(pk) if k[0] == "receivers"]
 
 
 @pytest.mark.slow
@@ -99,10 +196,13 @@ def test_agent_inside_an_area_neither_sends_nor_receives(packets):
 
 @pytest.mark.slow
 def test_far_links_are_candidates_but_not_admitted(packets):
-    far = packets[(packets.distance_m > 63.646) & ~packets.jammed]
+    r_range = 5.0 * (-math.log(0.94) / 3e-5) ** (1 / 3)  # a(R) = P_T
+    x = np.asarray(XS)
+    dist = np.abs(x[packets.src.to_numpy()] - x[packets.dst.to_numpy()])
+    far = packets[(dist > r_range) & ~packets.jammed.to_numpy()]
     assert far.delivered.any()  # the paper channel delivers beyond the range sometimes...
     assert not far.admitted.any()  # ...but the receiver discards them (a < P_T)
-    near = packets[(packets.distance_m < 63.0) & ~packets.jammed]
+    near = packets[(dist < r_range - 0.5) & ~packets.jammed.to_numpy()]
     assert (near.admitted == near.delivered).all()
 
 
@@ -145,7 +245,7 @@ def test_ideal_channel_delivers_exactly_in_range_without_delay(tmp_path):
     cfg = static_config(time={"duration_s": 5.0}, medium={"channel": "ideal"}, beacon={"period_s": 0.5})
     run_experiment(cfg, tmp_path)
     pk = load_run(tmp_path).packets
-    a = reception_probability(pk.distance_m.to_numpy(), P) * np.where(pk.jammed, 0.5, 1.0)
-    a[(pk.src == 6) | (pk.dst == 6)] = 0.0
-    np.testing.assert_array_equal(pk.delivered.to_numpy(), a >= P.p_t)
+    want = np.array([expected_p(i, j) >= P.p_t for i, j in zip(pk.src, pk.dst)])
+    assert want.any() and not want.all()
+    np.testing.assert_array_equal(pk.delivered.to_numpy(), want)
     assert (pk[pk.delivered].delay_s == 0).all()

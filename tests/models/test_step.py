@@ -24,7 +24,7 @@ def _views(q, prev, jams, areas, t=30.0, rows=None):
     return ls, AgentViews(
         t_s=t, position=q[rows], velocity=np.zeros((m, 2)), prev_step=prev[rows], link_agent=ri, link_peer=cj,
         link_position=q[cj], link_velocity=np.zeros((len(ri), 2)), link_age_s=np.zeros(len(ri)),
-        link_jammed=ls.jammed[ri, cj], nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
+        link_quality=ls.a[ri, cj], link_phi=ls.phi[ri, cj], nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
         destination=np.array([300.0, 300.0]), may_isolate=np.ones(m, bool))
 
 
@@ -81,6 +81,27 @@ def test_the_step_of_one_row_is_that_rows_part_of_the_step_of_all():
     for i in range(9):
         _, v = _views(q, prev, [(40.0, 40.0)], (), rows=np.array([i]))
         np.testing.assert_array_equal(paper_step(v, p).taken[0], whole.taken[i])
+
+
+def test_without_an_oracle_phi_the_phi_test_uses_the_measured_quality_and_the_known_distance():
+    # agent 0 with one link, 20 m away as it believes: phi = measured quality x g(20 m)
+    g20 = 20.0 / np.sqrt(20.0**2 + 5.0**2)
+    for quality, isolated in [(0.99, False), (0.94 / g20 * 0.999, True), (0.5, True)]:
+        views = AgentViews(
+            t_s=0.0, position=np.zeros((1, 2)), velocity=np.zeros((1, 2)), prev_step=np.ones((1, 2)),
+            link_agent=np.array([0]), link_peer=np.array([1]), link_position=np.array([[20.0, 0.0]]),
+            link_velocity=np.zeros((1, 2)), link_age_s=np.array([0.5]), link_quality=np.array([quality]),
+            nearest_jam=np.zeros((1, 2)), nearest_jam_distance_m=np.array([np.inf]), known_jams=np.zeros(1),
+            destination=np.array([100.0, 0.0]), may_isolate=np.array([True]))
+        p = StepParams(channel=P, movement=MV, h_s=1.0, isolation_test="phi")
+        assert paper_step(views, p).isolated[0] == isolated
+        # a neighbour only if the measured quality >= P_T: the gradient ignores the others
+        grad = paper_step(views, p).computed
+        assert (np.abs(grad[0]) > 0).any() if quality >= 0.94 else True
+    # evidence: a link older than the window does not count against isolation
+    old = AgentViews(**{**views.__dict__, "link_quality": np.array([0.99]), "link_age_s": np.array([1.5])})
+    assert paper_step(old, StepParams(channel=P, movement=MV, h_s=1.0, evidence_window_s=1.0)).isolated[0]
+    assert not paper_step(old, StepParams(channel=P, movement=MV, h_s=1.0)).isolated[0]
 
 
 def test_unknown_choices_are_refused():

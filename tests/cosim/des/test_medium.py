@@ -36,12 +36,12 @@ def _medium(seed=0, **sections):
             "swarm": {"positions_m": Q.tolist()}, "destination": {"position_m": [0, 0]},
             "jamming": {"areas": [AREA]},
             "medium": {"latency_s": 0.002, "bit_rate_bps": 250_000.0, "jitter": "none"},
-            "logging": {"packets": "all"}}
+            "logging": {"packets": "all"}, "receiver": {"quality": "exact"}}
     for k, v in sections.items():
         data[k] = {**data.get(k, {}), **v}
     cfg = parse_config(data)
     sc = build_scenario(cfg)
-    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)]
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
     sink = Sink()
     md = Medium(cfg, sc, Motion(sc.start_positions, 1.0), *rngs, packets=sink)
     md.rebuild(0.0)
@@ -141,7 +141,7 @@ def test_counters_and_packet_log_agree_with_the_draws():
     g = md.links(srcs, ts)
     seqs = md.next_seqs(srcs)
     d = md.draw(g, 0, len(g.dst), "beacon")
-    t_rx = md.account(g, 0, 0, len(g.dst), d, "beacon", seqs)
+    t_rx, measured = md.account(g, 0, 0, len(g.dst), d, "beacon", seqs)
     c = md.counts
     assert c["transmissions"] == 2 and c["candidates"] == len(g.dst)
     assert c["delivered"] == int(d.delivered.sum()) and c["admitted"] == len(t_rx)
@@ -149,4 +149,5 @@ def test_counters_and_packet_log_agree_with_the_draws():
     assert sink.column("delivered").tolist() == d.delivered.tolist()
     assert sink.column("seq").tolist() == [0] * int(g.off[1]) + [0] * int(g.off[2] - g.off[1])
     np.testing.assert_array_equal(t_rx, g.t[d.admitted] + d.delay[d.admitted[d.delivered]])
+    np.testing.assert_array_equal(measured, g.quality[d.admitted])  # exact: the true quality
     assert md.next_seqs(np.array([0])).tolist() == [1]

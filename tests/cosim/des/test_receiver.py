@@ -1,0 +1,145 @@
+"""The receiver's measurement models, against what the test sets up.
+
+Static agents, so each link has a fixed true quality q, computed here from the
+positions (a(r) x the jamming factor); many beacons through the medium.
+
+- exact: the measured quality is q itself;
+- rssi: q^(10^(-X/10)) with X ~ N(0, sigma): the test recovers X from each measurement,
+  X = 10 log10(ln q / ln q_measured), and checks its mean, standard deviation and normality
+  (4.5 sigma); the same check rejects a sigma 10% off;
+- prr: each measurement equals the fraction of the sender's last W beacon numbers the
+  receiver heard, recounted by the test from the delivered flags in beacon order;
+- admission: a packet is admitted exactly when its *measured* quality is >= P_T.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from cosim.config import parse_config
+from cosim.des.medium import Medium
+from cosim.des.motion import Motion
+from cosim.scenario import build_scenario
+
+Z = 4.5
+Q = np.array([[0.0, 0.0], [20.0, 0.0], [55.0, 0.0], [0.0, -66.0], [30.0, 30.0]])  # a: 0.998, 0.961, 0.933
+AREA = {"kind": "rect", "min_m": [5.0, 20.0], "max_m": [40.0, 40.0]}  # agent 4 inside
+
+
+def _true_q(i, j):
+    r = float(np.hypot(*(Q[i] - Q[j])))
+    a = math.exp(-3e-5 * (r / 5.0) ** 3)
+    if 4 in (i, j):
+        return 0.0
+    return a
+
+
+def _medium(quality, seed=3, **rx):
+    cfg = parse_config({"name": "rx", "engine": "des", "seed": seed, "time": {"duration_s": 10.0},
+                        "swarm": {"positions_m": Q.tolist()}, "destination": {"position_m": [0, 0]},
+                        "jamming": {"areas": [AREA]}, "logging": {"packets": "all"},
+                        "receiver": {"quality": quality, "admission": "threshold", **rx}})
+    sc = build_scenario(cfg)
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
+    md = Medium(cfg, sc, Motion(sc.start_positions, 1.0), *rngs, packets=None)
+    md.rebuild(0.0)
+    return md
+
+
+def _beacons(md, src, n):
+    """n beacons of src, one at a time; per beacon: (dst, delivered, measured, admitted)."""
+    out = []
+    for k in range(n):
+        g = md.links(np.array([src]), np.array([0.01 * k]))
+        seqs = md.next_seqs(np.array([src]), beacon=True)
+        d = md.draw(g, 0, len(g.dst), "beacon")
+        md.account(g, 0, 0, len(g.dst), d, "beacon", seqs)
+        meas = np.full(len(g.dst), np.nan)
+        meas[d.delivered] = d.measured
+        out.append((g.dst.copy(), d.delivered.copy(), meas, d.admitted.copy(), g.quality.copy()))
+    return out
+
+
+def test_exact_measures_the_true_quality():
+    md = _medium("exact")
+    for dst, dlv, meas, adm, q in _beacons(md, 0, 200):
+        for j, ok, m in zip(dst, dlv, meas):
+            if ok:
+                assert m == pytest.approx(_true_q(0, j), rel=1e-12)
+
+
+def _rssi_errors(n=20_000, sigma=2.0):
+    md = _medium("rssi", rssi_sigma_db=sigma)
+    xs = []
+    for dst, dlv, meas, adm, q in _beacons(md, 0, n):
+        for j, ok, m in zip(dst, dlv, meas):
+            tq = _true_q(0, j)
+            if ok and 0 < tq < 1 and 0 < m < 1:
+                xs.append(10 * math.log10(math.log(tq) / math.log(m)))
+    return np.asarray(xs)
+
+
+def _rssi_check(x, sigma):
+    n = len(x)
+    ok_mean = abs(x.mean()) < Z * sigma / math.sqrt(n)
+    ok_sd = abs(x.std(ddof=1) - sigma) < Z * sigma / math.sqrt(2 * (n - 1))
+    ok_shape = stats.kstest(x / sigma, "norm").pvalue > 1e-6
+    return ok_mean and ok_sd and ok_shape
+
+
+@pytest.mark.slow
+def test_rssi_noise_is_log_normal_with_the_configured_sigma_and_a_wrong_sigma_fails():
+    x = _rssi_errors()
+    assert len(x) > 30_000
+    assert _rssi_check(x, 2.0)
+    assert not _rssi_check(x, 2.2) and not _rssi_check(x, 1.8)  # the check has the power to tell
+
+
+def test_rssi_keeps_zero_and_one_and_admits_on_the_measurement():
+    md = _medium("rssi", rssi_sigma_db=3.0)
+    below_pt_admitted = above_pt_refused = 0
+    for dst, dlv, meas, adm, q in _beacons(md, 0, 3000):
+        np.testing.assert_array_equal(adm, dlv & (np.nan_to_num(meas, nan=-1.0) >= 0.94))
+        below_pt_admitted += int((adm & (q < 0.94)).sum())
+        above_pt_refused += int((dlv & ~adm & (q >= 0.94)).sum())
+        assert (meas[dlv & (q == 0.0)] == 0.0).all()
+    # measurement noise: the receiver admits some links it should not and refuses some it should
+    assert below_pt_admitted > 0 and above_pt_refused > 0
+
+
+@pytest.mark.parametrize("window", [1, 5, 20, 64])
+def test_prr_is_the_fraction_of_the_last_w_beacon_numbers_heard(window):
+    md = _medium("prr", prr_window=window)
+    heard = {}  # dst -> delivered flags by beacon number
+    for b, (dst, dlv, meas, adm, q) in enumerate(_beacons(md, 0, 400)):
+        for j, ok, m, a in zip(dst.tolist(), dlv, meas, adm):
+            h = heard.setdefault(j, {})
+            h[b] = bool(ok)
+            if not ok:
+                continue
+            first = min(k for k, v in h.items() if v)
+            nums = range(max(first, b - window + 1), b + 1)
+            want = sum(h.get(k, False) for k in nums) / len(nums)
+            assert m == pytest.approx(want, abs=1e-15), (j, b)
+            assert a == (m >= 0.94)
+
+
+def test_prr_estimates_the_reception_probability():
+    md = _medium("prr", prr_window=64)
+    est = {}
+    for dst, dlv, meas, adm, q in _beacons(md, 0, 6000)[100:]:
+        for j, ok, m in zip(dst.tolist(), dlv, meas):
+            if ok:
+                est.setdefault(j, []).append(m)
+    for j, ms in est.items():
+        p = _true_q(0, j)
+        # a measurement is a reception ratio over 64 beacons given that the last one was heard:
+        # E = (1 + 63 p) / 64
+        mean_given_heard = (1 + 63 * p) / 64
+        # every draw enters 64 windows with weight 1/64: the mean's sd is about that of the draws' mean
+        tol = Z * math.sqrt(p * (1 - p) / len(ms))
+        assert abs(np.mean(ms) - mean_given_heard) < tol, (j, np.mean(ms), mean_given_heard, tol)
