@@ -67,7 +67,7 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
             "medium": {"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0,
                        "airtime": False, "propagation_delay": False, "topology_period_s": 0.25},
             "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
-            "receiver": {"admission": "all", "entry_timeout_s": 0.35},
+            "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},  # unit disk: nothing to measure
             "detection": {"enabled": False},
             "sharing": {"mode": "oracle"},  # no jam payload on beacons: communication only
             "output": {**common["output"], "sample_every_steps": 1},

@@ -252,6 +252,12 @@ class DetectionConfig(_Section):
     reverse_factor: float = Field(
         1.2, ge=0, description="back off by this times the previous step (paper 1.1, authors' code 1.2)"
     )
+    backoff: Literal["computed", "retrace"] = Field(
+        "computed",
+        description="an isolated agent moves by -reverse_factor x its previous computed step (the paper: "
+        "'computed'; once isolated, that step holds no gradient and points wherever the movement term does), "
+        "or x the last step it took while linked, the way it came in, until it is linked again ('retrace')",
+    )
     warmup_s: float | None = Field(
         None, ge=0,
         description="des: no isolation test before this time (s); omitted: until every agent has sent its "

@@ -155,8 +155,34 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path) -> list[RunTas
 SUMMARY_COLUMNS = [
     "run", "rep", "seed", "status", "error", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
     "detections", "min_J_n", "mean_J_n", "final_J_n", "final_r_n_m", "delivery_ratio", "packets_sent",
-    "jam_latency_mean_s",
+    "jam_latency_mean_s", "agents_lost", "detections_outside",
 ]
+
+
+def run_outcomes(folder: Path, cfg) -> dict:
+    """What a run's files say about lost agents and false detections.
+
+    ``agents_lost``: agents with no true neighbour (a_ij >= P_T) at the last sample;
+    ``detections_outside``: jam detections whose point lies in no jamming area that was on
+    at the time of the detection.
+    """
+    out: dict[str, Any] = {}
+    try:
+        a = pd.read_parquet(folder / "agents.parquet", columns=["t_s", "n_neighbors"])
+        if len(a):
+            out["agents_lost"] = int((a[a.t_s == a.t_s.max()].n_neighbors == 0).sum())
+        ev = pd.read_parquet(folder / "events.parquet", columns=["t_s", "kind", "jam_x_m", "jam_y_m"])
+    except Exception:  # a half-written file of a failed run: no outcome
+        return out
+    det = ev[ev.kind == "jam_detected"]
+    pts = det[["jam_x_m", "jam_y_m"]].to_numpy(float)
+    inside = np.zeros(len(det), bool)
+    for area in cfg.jamming.areas:
+        t0, t1 = area.window()
+        on = ((det.t_s >= t0) & (det.t_s < t1)).to_numpy()
+        inside |= on & area.shape().contains(pts)
+    out["detections_outside"] = int((~inside).sum())
+    return out
 
 
 def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metrics: pd.DataFrame | None,
@@ -215,6 +241,11 @@ def execute_run(task: RunTask) -> dict:
     except Exception:  # a half-written file of a failed run: the row still goes in
         pass
     row = _row(task, info, error, time.time() - t0, metrics, events)
+    if info is not None:
+        try:
+            row.update(run_outcomes(out, parse_config(task.config, source=task.key)))
+        except Exception:  # the row still goes in
+            pass
     out.mkdir(parents=True, exist_ok=True)
     (out / "row.json").write_text(json.dumps(row, default=str))
     return row

@@ -58,6 +58,7 @@ class StepParams:
     isolation_test: str = "phi"  # "phi" or "a"
     reverse_factor: float = 1.0
     evidence_window_s: float = float("inf")  # the isolation test looks at links younger than this
+    backoff: str = "computed"  # back off along the previous computed step (the paper) or "retrace" the last linked one
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,8 @@ class AgentViews:
     may_isolate: np.ndarray
     jam_reach_m: float = np.inf
     link_phi: np.ndarray | None = None
+    last_linked_step: np.ndarray | None = None  # (m, 2): the last step taken while linked (NaN: never)
+    last_linked_position: np.ndarray | None = None  # (m, 2): where the agent last was linked (NaN: never)
 
     @property
     def m(self) -> int:
@@ -173,6 +176,14 @@ def isolated_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
     return ~(np.bincount(ri, (ok & ev).astype(float), m) > 0)
 
 
+def _retrace(views: AgentViews, p: StepParams, paper: np.ndarray) -> np.ndarray:
+    """Back the way it came in: -reverse_factor x the last step it took while linked (an agent
+    never linked backs off as the paper says)."""
+    last = views.last_linked_step
+    never = np.isnan(last).any(axis=1)
+    return np.where(never[:, None], paper, -p.reverse_factor * np.where(never[:, None], 0.0, last))
+
+
 def paper_step(views: AgentViews, p: StepParams) -> Step:
     """The paper's controller step for every agent of ``views``."""
     m = views.m
@@ -188,5 +199,11 @@ def paper_step(views: AgentViews, p: StepParams) -> Step:
     else:
         iso = np.zeros(m, bool)
     computed = z * p.h_s
+    if p.backoff == "computed":
+        pass
+    elif p.backoff != "retrace":
+        raise ValueError(f"backoff must be 'computed' or 'retrace', not {p.backoff!r}")
     taken = np.where(iso[:, None], -p.reverse_factor * views.prev_step, computed)
+    if p.backoff == "retrace" and views.last_linked_step is not None and iso.any():
+        taken = np.where(iso[:, None], _retrace(views, p, taken), taken)
     return Step(computed=computed, taken=taken, isolated=iso, f=f)

@@ -110,3 +110,18 @@ def test_unknown_choices_are_refused():
         paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, direction="sideways"))
     with pytest.raises(ValueError, match="isolation_test"):
         paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, isolation_test="b"))
+
+
+def test_retrace_backs_off_the_way_it_came():
+    q = np.array([[0.0, 0.0], [500.0, 0.0]])  # no links: both isolated
+    prev = np.array([[1.0, 2.0], [0.0, -1.0]])
+    last_step = np.array([[1.0, 0.0], [np.nan, np.nan]])  # agent 1 was never linked
+    _, views = _views(q, prev, [], ())
+    views = AgentViews(**{**views.__dict__, "last_linked_step": last_step, "last_linked_position": q + 1.0})
+    paper = paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, reverse_factor=1.2))
+    np.testing.assert_array_equal(paper.taken, -1.2 * prev)
+    back = paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, reverse_factor=1.2, backoff="retrace"))
+    np.testing.assert_array_equal(back.taken[0], [-1.2, 0.0])  # the way it came in
+    np.testing.assert_array_equal(back.taken[1], -1.2 * prev[1])  # never linked: the paper's rule
+    with pytest.raises(ValueError, match="backoff"):
+        paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, backoff="sideways"))
