@@ -74,11 +74,19 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
         })
     if workload == "swarm":
         side = math.ceil(math.sqrt(n))
-        grid = np.array([(i % side, i // side) for i in range(n)], dtype=float) * SPACING_M
-        pos = grid + rng.uniform(-2.0, 2.0, (n, 2))
         extent = (side - 1) * SPACING_M
         c = extent / 2
         half = max(extent / 8, 10.0)
+        # grid cells row by row, none within 2 m of the jamming square: an agent that starts inside
+        # it has no link and is isolated at every tick (as in lockstep), a detection storm that
+        # would measure the learning loop, not the engine
+        cells, k = [], 0
+        while len(cells) < n:
+            x, y = (k % side) * SPACING_M, (k // side) * SPACING_M
+            if not (c - half - 2.0 <= x <= c + half + 2.0 and c - half - 2.0 <= y <= c + half + 2.0):
+                cells.append((x, y))
+            k += 1
+        pos = np.array(cells, dtype=float) + rng.uniform(-2.0, 2.0, (n, 2))
         return parse_config({
             **common,
             "time": {"duration_s": duration_s, "control_period_s": 0.1},
