@@ -95,3 +95,29 @@ def test_validate_prints_resolved_config():
 def test_debug_shows_traceback():
     r = cosim("--debug", "run", "nope.toml")
     assert r.returncode != 0 and "Traceback" in r.stderr
+
+
+FIG6C = ROOT / "experiments" / "paper" / "fig6_cosim.toml"
+
+
+@pytest.mark.parametrize("sets, oracles", [
+    ([], []),  # the shipped co-simulation: no oracle
+    (['receiver.quality="exact"'], ["receiver.quality"]),
+    (['sharing.mode="oracle"', 'receiver.quality="exact"'], ["receiver.quality", "sharing.mode"]),
+    (['engine="lockstep"'], ["engine"]),
+])
+def test_validate_and_the_run_summary_say_when_a_run_uses_an_oracle(tmp_path, sets, oracles):
+    args = [x for s in sets for x in ("--set", s)]
+    v = cosim("validate", FIG6C, *args)
+    assert v.returncode == 0, v.stderr
+    said = [line for line in v.stderr.splitlines() if line.startswith("cosim: oracle:")]
+    assert [o for o in oracles if any(f": {o} = " in line for line in said)] == oracles and len(said) == len(oracles)
+    out = tmp_path / "run"
+    r = cosim("run", FIG6C, "--out", out, "--no-plot", "--no-baseline", "--set", "time.duration_s=5", *args)
+    assert r.returncode == 0, r.stderr
+    info = json.loads((out / "run.json").read_text())
+    assert [o.split(" = ")[0] for o in info["oracles"]] == oracles
+    summary = [line.strip() for line in r.stdout.splitlines()]
+    assert len([line for line in summary if line.startswith("oracle:")]) == len(oracles)
+    if not oracles:
+        assert "no oracle: every agent knows only what its radio received and measured" in summary
