@@ -9,7 +9,6 @@ leave their run folder readable and marked in run.json.
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import sys
 import time
@@ -56,14 +55,20 @@ def _prepare_out(out: str | None, cfg, overwrite: bool) -> Path:
     path = Path(out) if out else default_run_dir(cfg)
     if path.exists() and not path.is_dir():
         raise UsageProblem(f"--out {path}: exists and is not a directory")
+    from .folders import describe, live_writer
+
+    w = live_writer(path) if path.is_dir() else None
+    if w is not None:
+        raise UsageProblem(f"--out {path}: another cosim run is writing there ({describe(w)})")
     if (path / "run.json").exists():
         if not overwrite:
             raise UsageProblem(f"--out {path}: already holds a run (run.json); pass --overwrite to replace it")
-        for child in path.iterdir():
-            if child.is_dir():
-                shutil.rmtree(child)
-            else:
-                child.unlink()
+        from .folders import clear_run_folder
+
+        try:
+            clear_run_folder(path)  # only what cosim wrote; the user's own files stay
+        except OSError as exc:
+            raise UsageProblem(f"--out {path}: cannot remove the old run ({exc.strerror or exc})") from None
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / ".cosim-write-test"
@@ -120,8 +125,13 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     path = _prepare_out(out, cfg, overwrite)
     # Explicit handlers: a run started in the background by a shell inherits SIGINT ignored.
     old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    from .folders import FolderBusy
+
     try:
         info = run_experiment(cfg, path)
+    except FolderBusy as exc:  # another run took the folder between the check and the start
+        _fail(f"--out {exc}")
+        sys.exit(EXIT_USAGE)
     except KeyboardInterrupt:
         click.echo(str(path))
         _fail(f"run interrupted; partial files in {path} (run.json status 'interrupted')")

@@ -21,6 +21,7 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    field_validator,
     model_validator,
 )
 
@@ -29,6 +30,14 @@ __all__ = ["RunConfig", "ConfigError", "load_config", "parse_config", "apply_ove
 Point = tuple[float, float]
 
 SPEED_OF_LIGHT_MPS = 299_792_458.0
+
+
+def folder_name(v: str) -> str:
+    """A name that becomes a folder: letters, digits, _ . -, and not only dots (".." would leave
+    its parent)."""
+    if set(v) <= {"."}:
+        raise ValueError(f"'{v}' is only dots: a run or sweep folder of that name would not stay inside its parent")
+    return v
 
 
 class ConfigError(Exception):
@@ -375,6 +384,8 @@ class RunConfig(_Section):
 
     name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$", description="experiment name")
     description: str = Field("", description="free text, kept in run.json")
+
+    _name_is_a_folder = field_validator("name")(lambda cls, v: folder_name(v))
     seed: int = Field(0, ge=0, description="root of the run's numpy SeedSequence")
     engine: Literal["lockstep", "des"] = Field(
         "des", description="discrete-time oracle loop (lockstep) or event-driven co-simulation (des)"

@@ -173,8 +173,11 @@ class RunFolder:
 
     def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int,
                  oracles: list[str] | None = None):
+        from .folders import acquire
+
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
+        self.writer = acquire(self.path)  # one writer per run folder (FolderBusy otherwise)
         self.config = config
         self.seed = seed
         self.engine = engine
@@ -190,6 +193,7 @@ class RunFolder:
             "sim_time_s": 0.0,
             "stop_rule_first_met_s": None,
             "oracles": list(oracles or []),
+            "writer": self.writer,
             "rows": {},
             "error": None,
             "config": config,
@@ -221,6 +225,9 @@ class RunFolder:
         errs = [e for e in [error, *close_errors] if e]
         self.info["error"] = "; ".join(errs) if errs else None
         _write_json_atomic(self.path / "run.json", self.info)
+        from .folders import release
+
+        release(self.path)
         return self.info
 
 

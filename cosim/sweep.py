@@ -46,9 +46,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, field_validator
 
-from .config import ConfigError, _format_error, _Section, parse_config, read_toml, set_dotted
+from .config import ConfigError, _format_error, _Section, folder_name, parse_config, read_toml, set_dotted
 
 __all__ = ["SweepFile", "RunTask", "load_sweep", "expand", "execute_run", "run_sweep", "SUMMARY_COLUMNS"]
 
@@ -71,6 +71,8 @@ class RangeSpec(_Section):
 class SweepFile(_Section):
     name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = ""
+
+    _name_is_a_folder = field_validator("name")(lambda cls, v: folder_name(v))
     base: str = Field(..., description="experiment config, relative to the sweep file")
     seed: int = Field(0, ge=0, description="the sweep seed")
     seeds: int = Field(1, ge=1, description="runs per grid point")
@@ -293,9 +295,14 @@ def run_sweep(
     if meta_path.exists() and not (resume or overwrite):
         raise ConfigError(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to start over")
     if overwrite and out.exists():
-        import shutil
+        from .folders import clear_sweep_folder
 
-        shutil.rmtree(out)
+        if not out.is_dir():
+            raise ConfigError(f"--out {out}: exists and is not a directory")
+        if not meta_path.exists() and any(out.iterdir()):
+            raise ConfigError(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
+                              "a sweep's own files, so choose another --out")
+        clear_sweep_folder(out)  # a sweep's own files only: the user's stay
     out.mkdir(parents=True, exist_ok=True)
     tasks = expand(sw, base, base_path, out.resolve())
     params = list(sw.grid)

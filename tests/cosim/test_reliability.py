@@ -1,0 +1,127 @@
+"""Nothing is lost that the user did not ask for: --overwrite removes only what cosim wrote, and
+no run or sweep folder can leave its parent. Each case failed before its fix."""
+
+from __future__ import annotations
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
+
+
+def cosim(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd or ROOT)
+
+
+def _user_files(folder: pathlib.Path):
+    (folder / "notes.txt").write_text("mine")
+    (folder / "data").mkdir()
+    (folder / "data" / "keep.csv").write_text("1,2\n")
+
+
+def test_run_overwrite_removes_the_old_run_but_not_the_users_files(tmp_path):
+    out = tmp_path / "run"
+    assert cosim("run", FIG6, "--out", out, "--set", "time.duration_s=5", "--no-baseline").returncode == 0
+    _user_files(out)
+    r = cosim("run", FIG6, "--out", out, "--set", "time.duration_s=3", "--no-plot", "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert (out / "notes.txt").read_text() == "mine" and (out / "data" / "keep.csv").exists()
+    assert not (out / "figures").exists()  # the old run's figures went with it
+    import json
+
+    assert json.loads((out / "run.json").read_text())["sim_time_s"] == 3.0
+
+
+def _sweep(tmp_path, name="rel"):
+    f = tmp_path / f"{name}.toml"
+    f.write_text(f'name = "{name}"\nbase = "{FIG6}"\nseeds = 2\n[set]\n"time.duration_s" = 3.0\n')
+    return f
+
+
+def test_sweep_overwrite_refuses_a_folder_that_holds_no_sweep(tmp_path):
+    out = tmp_path / "precious"
+    out.mkdir()
+    _user_files(out)
+    r = cosim("sweep", _sweep(tmp_path), "--out", out, "--overwrite", "--workers", "1", "--quiet")
+    assert r.returncode == 2 and "no sweep.json" in r.stderr and "Traceback" not in r.stderr
+    assert (out / "notes.txt").read_text() == "mine" and (out / "data" / "keep.csv").exists()
+
+
+@pytest.mark.slow
+def test_sweep_overwrite_removes_the_sweep_but_not_the_users_files(tmp_path):
+    out = tmp_path / "sw"
+    f = _sweep(tmp_path)
+    assert cosim("sweep", f, "--out", out, "--workers", "1", "--quiet").returncode == 0
+    _user_files(out)
+    runs_before = sorted(p.relative_to(out) for p in out.rglob("run.json"))
+    assert len(runs_before) == 2
+    r = cosim("sweep", f, "--out", out, "--overwrite", "--workers", "1", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert (out / "notes.txt").read_text() == "mine" and (out / "data" / "keep.csv").exists()
+    assert sorted(p.relative_to(out) for p in out.rglob("run.json")) == runs_before
+
+
+def test_a_name_of_dots_is_refused_for_runs_and_sweeps(tmp_path):
+    r = cosim("validate", FIG6, "--set", 'name=".."')
+    assert r.returncode == 2 and "name" in r.stderr and "only dots" in r.stderr
+    r = cosim("sweep", _sweep(tmp_path, name=".."), "--workers", "1", "--quiet", cwd=tmp_path)
+    assert r.returncode == 2 and "only dots" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def _start_long_run(out):
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(ROOT / "experiments/paper/fig6_cosim.toml"),
+                          "--out", str(out), "--set", "time.duration_s=3000", "--no-plot", "--no-baseline", "--quiet"],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not (out / "run.lock").exists() and time.time() - t0 < 60:
+        time.sleep(0.05)
+    assert (out / "run.lock").exists()
+    return p
+
+
+@pytest.mark.slow
+def test_a_second_writer_is_refused_while_the_first_runs_and_the_first_is_untouched(tmp_path):
+    import json
+    import signal
+
+    out = tmp_path / "shared"
+    first = _start_long_run(out)
+    try:
+        for extra in ([], ["--overwrite"]):
+            r = cosim("run", FIG6, "--out", out, "--no-plot", "--no-baseline", *extra)
+            assert r.returncode == 2 and "another cosim run is writing there" in r.stderr, r.stderr
+            assert f"pid {first.pid}" in r.stderr and "Traceback" not in r.stderr
+        assert json.loads((out / "run.json").read_text())["writer"]["pid"] == first.pid
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.wait(60)
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted" and info["engine"] == "des"  # the first run's own files, intact
+    assert not (out / "run.lock").exists()  # released on the way out
+    import pandas as pd
+
+    assert len(pd.read_parquet(out / "agents.parquet")) == info["rows"]["agents"]
+
+
+@pytest.mark.slow
+def test_a_killed_writers_lock_is_taken_over(tmp_path):
+    import json
+
+    out = tmp_path / "killed"
+    first = _start_long_run(out)
+    first.kill()  # SIGKILL: no chance to clean up
+    first.wait(30)
+    assert (out / "run.lock").exists()
+    r = cosim("run", FIG6, "--out", out, "--no-plot", "--overwrite", "--set", "time.duration_s=3")
+    assert r.returncode == 0, r.stderr
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "complete" and info["writer"]["pid"] != first.pid
+    assert not (out / "run.lock").exists()
