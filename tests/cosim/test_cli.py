@@ -100,6 +100,7 @@ def test_debug_shows_traceback():
 FIG6C = ROOT / "experiments" / "paper" / "fig6_cosim.toml"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sets, oracles", [
     ([], []),  # the shipped co-simulation: no oracle
     (['receiver.quality="exact"'], ["receiver.quality"]),

@@ -24,6 +24,7 @@ def _user_files(folder: pathlib.Path):
     (folder / "data" / "keep.csv").write_text("1,2\n")
 
 
+@pytest.mark.slow
 def test_run_overwrite_removes_the_old_run_but_not_the_users_files(tmp_path):
     out = tmp_path / "run"
     assert cosim("run", FIG6, "--out", out, "--set", "time.duration_s=5", "--no-baseline").returncode == 0
