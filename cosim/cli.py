@@ -133,8 +133,21 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         _fail(f"--out {exc}")
         sys.exit(EXIT_USAGE)
     except KeyboardInterrupt:
+        # more signals now would only cut the report short: the files are closed already
+        for sig in old:
+            signal.signal(sig, signal.SIG_IGN)
+        old = {}
         click.echo(str(path))
-        _fail(f"run interrupted; partial files in {path} (run.json status 'interrupted')")
+        try:  # say what run.json says, not what it should say
+            status = json.loads((path / "run.json").read_text()).get("status")
+        except (OSError, ValueError):
+            status = None
+        if status == "interrupted":
+            _fail(f"run interrupted; partial files in {path} (run.json status 'interrupted')")
+        elif status == "complete":
+            _fail(f"interrupted after the run completed; its files in {path} are complete")
+        else:
+            _fail(f"run interrupted before its run folder was written ({path})")
         sys.exit(130)
     except Exception as exc:
         click.echo(str(path))

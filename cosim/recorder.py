@@ -210,13 +210,30 @@ class RunFolder:
         }
 
     def finish(self, status: str, sim_time_s: float, error: str | None = None, **extra: Any) -> dict:
-        """Close every writer and write the final run.json; returns it."""
+        """Close every writer and write the final run.json; returns it.
+
+        Runs with interrupting signals held back (``critical``: a second Ctrl-C waits until
+        every file is closed and run.json is written); an interrupt that still lands here (no
+        cosim signal handler installed) is recorded, the other files are closed, run.json says
+        ``interrupted``, and the interrupt is raised again afterwards.
+        """
+        with critical():
+            return self._finish(status, sim_time_s, error, **extra)
+
+    def _finish(self, status: str, sim_time_s: float, error: str | None = None, **extra: Any) -> dict:
         close_errors = []
+        interrupted = None
         for name, w in self.tables.items():
             try:
                 w.close()
+            except KeyboardInterrupt as exc:  # keep closing the others, then say so
+                interrupted = exc
+                close_errors.append(f"{name}: interrupted while closing")
             except Exception as exc:  # keep closing the others
                 close_errors.append(f"{name}: {exc}")
+        if interrupted is not None:
+            status, close_errors = "interrupted", [e for e in close_errors if "interrupted" not in e]
+            error = error or "interrupted by signal"
         self.info.update(extra)
         self.info["status"] = status if not close_errors else "failed"
         self.info["sim_time_s"] = float(sim_time_s)
@@ -228,6 +245,8 @@ class RunFolder:
         from .folders import release
 
         release(self.path)
+        if interrupted is not None:
+            raise interrupted
         return self.info
 
 

@@ -126,3 +126,36 @@ def test_a_killed_writers_lock_is_taken_over(tmp_path):
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "complete" and info["writer"]["pid"] != first.pid
     assert not (out / "run.lock").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gap_s", [0.0, 0.002, 0.02])
+def test_two_interrupts_in_a_row_still_leave_a_true_run_folder(tmp_path, gap_s):
+    """Ctrl-C twice (the second while files close): run.json says interrupted, its row counts
+    are what the files hold, every file reads, no lock is left."""
+    import json
+    import signal
+    import time
+
+    import pandas as pd
+
+    out = tmp_path / "run"
+    p = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(ROOT / "experiments/paper/fig6_cosim.toml"),
+                          "--out", str(out), "--set", "time.duration_s=20000", "--set", "output.row_group_rows=500",
+                          "--no-plot", "--no-baseline"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    t0 = time.time()
+    while time.time() - t0 < 60 and not ((out / "agents.parquet").exists()
+                                         and (out / "agents.parquet").stat().st_size > 4096):
+        time.sleep(0.05)
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    time.sleep(gap_s)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted", info["status"]
+    for name, rows in info["rows"].items():
+        assert len(pd.read_parquet(out / f"{name}.parquet")) == rows, name
+    assert info["rows"]["metrics"] > 0 and not (out / "run.lock").exists()
