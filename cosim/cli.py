@@ -84,8 +84,16 @@ def _warn(source: str, cfg) -> None:
         click.echo(f"cosim: warning: {source}: {w}", err=True)
 
 
+_STOPPING = {"now": False, "once": False}  # once: `cosim run` ignores signals after the first
+
+
 def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files closed, marked interrupted
     from .recorder import CRITICAL
+
+    if _STOPPING["once"]:
+        if _STOPPING["now"]:  # the run is already ending: a second signal must not cut its clean-up short
+            return
+        _STOPPING["now"] = True
 
     if CRITICAL.depth:  # the recorder is writing one sample into two tables: let it finish
         CRITICAL.pending = True
@@ -125,6 +133,7 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     path = _prepare_out(out, cfg, overwrite)
     # Explicit handlers: a run started in the background by a shell inherits SIGINT ignored.
     old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    _STOPPING["once"] = True
     from .folders import FolderBusy
 
     try:
