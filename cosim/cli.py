@@ -17,7 +17,8 @@ from pathlib import Path
 import click
 
 from . import __version__
-from .config import ConfigError, config_to_dict, config_warnings, load_config
+from .config import ConfigError, config_to_dict, load_config
+from .config_report import config_warnings
 
 EXIT_USAGE = 2
 

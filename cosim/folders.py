@@ -9,7 +9,11 @@ folder stay where they are.
 
 from __future__ import annotations
 
+import json
+import os
 import shutil
+import socket
+import time
 from pathlib import Path
 
 __all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer"]
@@ -66,16 +70,10 @@ class FolderBusy(Exception):
 
 
 def _this_writer() -> dict:
-    import os
-    import socket
-    import time
-
     return {"pid": os.getpid(), "host": socket.gethostname(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
 
 
 def _alive(pid: int) -> bool:
-    import os
-
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -88,9 +86,6 @@ def _alive(pid: int) -> bool:
 def live_writer(path: Path) -> dict | None:
     """The process writing into run folder ``path`` if it still runs (or runs on another host,
     where this one cannot tell), else None (no lock, or a stale one)."""
-    import json
-    import socket
-
     try:
         w = json.loads((Path(path) / LOCK).read_text())
     except (OSError, ValueError):
@@ -109,9 +104,6 @@ def describe(w: dict) -> str:
 def acquire(path: Path) -> dict:
     """Take the run folder's lock (run.lock, created exclusively); a stale lock (its process is
     gone) is taken over. FolderBusy if a live process holds it."""
-    import json
-    import os
-
     lock = Path(path) / LOCK
     me = _this_writer()
     for _ in range(2):
@@ -131,9 +123,6 @@ def acquire(path: Path) -> dict:
 
 def release(path: Path) -> None:
     """Drop the lock if this process holds it."""
-    import json
-    import os
-
     lock = Path(path) / LOCK
     try:
         if json.loads(lock.read_text()).get("pid") == os.getpid():

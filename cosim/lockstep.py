@@ -48,12 +48,11 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     q = sc.start_positions.copy()
     prev_step = np.zeros_like(q)
     last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
-    anchor = np.full_like(q, np.nan)  # where the agent was at that step's start
     jams: list[tuple[float, float]] = list(sc.known_jams)
 
     def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
         return behaviour.step(oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], jams, sc,
-                                           last_linked[rows], anchor[rows]))
+                                           last_linked[rows]))
 
     t = 0.0
     rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
@@ -73,9 +72,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
                 if st.isolated[0]:
                     iso_all[i] = True
                     _detect(i, q[i], jams, rec, t_start)
-                if not st.isolated[0]:
+                else:
                     last_linked[i] = st.taken[0]
-                    anchor[i] = q[i]
                 q[i] = q[i] + st.taken[0]
                 prev_step[i] = st.computed[0]
         else:
@@ -84,7 +82,6 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
             for i in np.nonzero(st.isolated)[0]:
                 _detect(int(i), q[i], jams, rec, t_start)
             last_linked = np.where(st.isolated[:, None], last_linked, st.taken)
-            anchor = np.where(st.isolated[:, None], anchor, q)
             q = q + st.taken
             prev_step = st.computed
             iso_all = st.isolated
@@ -100,8 +97,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
 
 
 def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
-                 jams: list, sc: Scenario, last_linked: np.ndarray | None = None,
-                 anchor: np.ndarray | None = None) -> AgentViews:
+                 jams: list, sc: Scenario, last_linked: np.ndarray | None = None) -> AgentViews:
     """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
     after jamming) at its true position with its true a_ij and phi_ij, the one global jam
     list."""
@@ -114,7 +110,7 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
         link_position=q[cj], link_velocity=v[cj], link_age_s=np.zeros(len(ri)), link_quality=ls.a[ri, cj],
         link_phi=ls.phi[ri, cj],
         nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)), destination=sc.destination,
-        may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked, last_linked_position=anchor,
+        may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked,
     )
 
 

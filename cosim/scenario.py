@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models.channel import ChannelParams
 from models.controllers import MovementParams
 
 from .config import RunConfig

@@ -98,7 +98,6 @@ class AgentViews:
     jam_reach_m: float = np.inf
     link_phi: np.ndarray | None = None
     last_linked_step: np.ndarray | None = None  # (m, 2): the last step taken while linked (NaN: never)
-    last_linked_position: np.ndarray | None = None  # (m, 2): where the agent last was linked (NaN: never)
 
     @property
     def m(self) -> int:
@@ -199,9 +198,7 @@ def paper_step(views: AgentViews, p: StepParams) -> Step:
     else:
         iso = np.zeros(m, bool)
     computed = z * p.h_s
-    if p.backoff == "computed":
-        pass
-    elif p.backoff != "retrace":
+    if p.backoff not in ("computed", "retrace"):
         raise ValueError(f"backoff must be 'computed' or 'retrace', not {p.backoff!r}")
     taken = np.where(iso[:, None], -p.reverse_factor * views.prev_step, computed)
     if p.backoff == "retrace" and views.last_linked_step is not None and iso.any():

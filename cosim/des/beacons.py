@@ -218,7 +218,7 @@ class Radio:
             tb.write_entries(dsts[arrived], src[arrived], prev[arrived, :N_ENTRY])
         tb.write_pending(dsts, src, block)
         if pig is not None:
-            pig.noted_pending(dsts, block[:, 7], src, t_rx, many=not alone)
+            pig.noted_pending(dsts, block[:, 7], src, t_rx)
 
     # ------------------------------------------------------------ flooded reports
     def send_report(self, src: int, t: float, report) -> None:

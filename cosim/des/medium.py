@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from models.channel import reception_probability
+from models.channel import communication_range, reception_probability
 
 from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario
@@ -119,7 +119,7 @@ class Medium:
         self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
         self.packets = packets  # the packet log's writer (append(**columns)), or None
         p = sc.channel
-        self.comm_range = p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
+        self.comm_range = communication_range(p)
         if md.channel == "paper":  # a(r) >= p_min: farther receivers cannot matter
             self.reach = p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v)
         elif md.channel == "ideal":
@@ -323,9 +323,9 @@ class Medium:
         if self.log_mode != "counters" or na != nd:
             full = np.full(l1 - l0, np.nan)
             full[delivered] = dl
-        measured = np.full(l1 - l0, np.nan)
-        measured[delivered] = d.measured
         if self.log_mode != "counters" and self.packets is not None:
+            measured = np.full(l1 - l0, np.nan)
+            measured[delivered] = d.measured
             keep = d.logged
             sl = slice(l0, l1) if keep is None else np.nonzero(keep)[0] + l0
             dk = full if keep is None else full[keep]
@@ -343,4 +343,4 @@ class Medium:
         if not na:
             return np.zeros(0), np.zeros(0)
         sel = np.nonzero(admitted)[0] + l0
-        return g.t[sel] + (dl if na == nd else full[admitted]), measured[admitted]
+        return g.t[sel] + (dl if na == nd else full[admitted]), d.measured[admitted[delivered]]

@@ -116,15 +116,11 @@ class Piggyback(Sharing):
             informative = tb.pending_carried[i] > tb.jams_read[i]
             self.pending_info[i] = tb.pending_t_rx[i][informative].min() if informative.any() else np.inf
 
-    def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray, many: bool) -> None:
+    def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray) -> None:
         """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``pending_info`` a bound."""
         new = carried > self.tables.jams_read[dsts, srcs]
         if new.any():
-            if many:
-                np.minimum.at(self.pending_info, dsts[new], t_rx[new])
-            else:
-                d = dsts[new]
-                self.pending_info[d] = np.minimum(self.pending_info[d], t_rx[new])
+            np.minimum.at(self.pending_info, dsts[new], t_rx[new])
 
     def announce(self, src: int, t: float, position: Callable) -> None:
         """Log jam_sent for the points src's beacon at t carries for the first time."""

@@ -109,7 +109,7 @@ def test_missing_file_and_directory(tmp_path):
 
 
 def test_config_doc_is_current():
-    from cosim.config import reference_markdown
+    from cosim.config_report import reference_markdown
 
     doc = pathlib.Path(__file__).resolve().parents[2] / "docs" / "config.md"
     assert doc.read_text() == reference_markdown()

@@ -105,7 +105,7 @@ def failures(pk, scale: float = 1.0) -> dict:
     return bad
 
 
-def _run(tmp_path_factory, name, mutate=None, monkeypatch=None, **extra):
+def _run(tmp_path_factory, name, mutate=None, **extra):
     out = tmp_path_factory.mktemp(name)
     if mutate is not None:
         real = Medium.links

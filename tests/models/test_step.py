@@ -9,7 +9,7 @@ from models.channel import ChannelParams
 from models.controllers import MovementParams, gradient, movement, nearest_points
 from models.geometry import Rect
 from models.links import link_state
-from models.step import AgentViews, StepParams, paper_step
+from models.step import AgentViews, StepParams, gradient_over_links, paper_step
 
 P = ChannelParams()
 MV = MovementParams(a_m=0.1, a_0=0.3, b_0=20.0, a_f=0.2, e_f=5.0)
@@ -96,8 +96,8 @@ def test_without_an_oracle_phi_the_phi_test_uses_the_measured_quality_and_the_kn
         p = StepParams(channel=P, movement=MV, h_s=1.0, isolation_test="phi")
         assert paper_step(views, p).isolated[0] == isolated
         # a neighbour only if the measured quality >= P_T: the gradient ignores the others
-        grad = paper_step(views, p).computed
-        assert (np.abs(grad[0]) > 0).any() if quality >= 0.94 else True
+        grad = gradient_over_links(views, p)[0]
+        assert (grad != 0).any() if quality >= 0.94 else (grad == 0).all()
     # evidence: a link older than the window does not count against isolation
     old = AgentViews(**{**views.__dict__, "link_quality": np.array([0.99]), "link_age_s": np.array([1.5])})
     assert paper_step(old, StepParams(channel=P, movement=MV, h_s=1.0, evidence_window_s=1.0)).isolated[0]
@@ -117,7 +117,7 @@ def test_retrace_backs_off_the_way_it_came():
     prev = np.array([[1.0, 2.0], [0.0, -1.0]])
     last_step = np.array([[1.0, 0.0], [np.nan, np.nan]])  # agent 1 was never linked
     _, views = _views(q, prev, [], ())
-    views = AgentViews(**{**views.__dict__, "last_linked_step": last_step, "last_linked_position": q + 1.0})
+    views = AgentViews(**{**views.__dict__, "last_linked_step": last_step})
     paper = paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, reverse_factor=1.2))
     np.testing.assert_array_equal(paper.taken, -1.2 * prev)
     back = paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, reverse_factor=1.2, backoff="retrace"))
