@@ -40,6 +40,10 @@ def compare_table(run_dirs) -> pd.DataFrame:
     rows = []
     for d in run_dirs:
         run = load_run(d, tables=("events", "metrics"))
+        if "metrics" not in run.tables or not len(run.metrics):
+            from .load import DamagedRun
+
+            raise DamagedRun(f"{d}: holds no samples to compare (run.json status {run.info.get('status')!r})")
         s = summary(run)
         s["label"] = _label(Path(d), run.info)
         rows.append(s)

@@ -319,8 +319,15 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
 
 
 def plot_run(run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False) -> dict[str, Path]:
-    """Write every figure the run's files allow into RUN/figures/; returns name -> path."""
+    """Write every figure the run's files allow into RUN/figures/; returns name -> path.
+
+    DamagedRun (from analysis.load) when the folder cannot be read, or holds no sample to draw."""
+    from .load import DamagedRun
+
     run = load_run(run_dir)
+    if "metrics" not in run.tables or not len(run.metrics) or "agents" not in run.tables or not len(run.agents):
+        raise DamagedRun(f"{run_dir}: holds no samples to plot (run.json status {run.info.get('status')!r}, "
+                         f"rows {run.info.get('rows')})")
     out = Path(run_dir) / "figures"
     out.mkdir(exist_ok=True)
     made = {

@@ -15,7 +15,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.dataset as ds
 
-__all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES"]
+__all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES", "DamagedRun", "NotARunFolder", "read_run_json",
+           "check_run"]
 
 TABLES = ("agents", "events", "metrics", "packets")
 
@@ -39,13 +40,96 @@ class Run:
         raise AttributeError(f"this run has no {name}.parquet" if name in TABLES else name)
 
 
-def load_run(path: str | Path, tables: Iterable[str] = TABLES) -> Run:
-    """Read run.json and each Parquet file present in a run folder (categorical columns as pandas categories)."""
+class DamagedRun(ValueError):
+    """A run folder that cannot be read as it says: the message names the file and what is wrong."""
+
+
+class NotARunFolder(DamagedRun, FileNotFoundError):
+    """The path is no run folder at all (no such folder, or no run.json in it)."""
+
+
+def read_run_json(path: str | Path) -> dict:
+    """A run folder's run.json as a dict; DamagedRun (one line) when it is missing, empty, not
+    JSON or not a run's record."""
     p = Path(path)
-    info_path = p / "run.json"
-    if not info_path.is_file():
-        raise FileNotFoundError(f"{p}: not a run folder (no run.json)")
-    info = json.loads(info_path.read_text())
+    f = p / "run.json"
+    if not p.exists():
+        raise NotARunFolder(f"{p}: no such folder")
+    if not p.is_dir():
+        raise NotARunFolder(f"{p}: not a folder")
+    if not f.is_file():
+        raise NotARunFolder(f"{p}: not a run folder (no run.json)")
+    try:
+        text = f.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DamagedRun(f"{f}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    if not text.strip():
+        raise DamagedRun(f"{f}: empty")
+    try:
+        info = json.loads(text)
+    except ValueError as exc:
+        raise DamagedRun(f"{f}: not JSON ({exc})") from None
+    if not isinstance(info, dict) or not isinstance(info.get("status"), str):
+        raise DamagedRun(f"{f}: not a cosim run record (no 'status')")
+    return info
+
+
+def check_run(path: str | Path, info: dict | None = None, tables: Iterable[str] = TABLES) -> list[str]:
+    """What is wrong with a run folder, one sentence per problem naming the file (empty: nothing).
+
+    Checks run.json (readable, a run record), whether its writer is gone while it says running
+    (stale), and that each Parquet file opens and holds the rows run.json counts. Reads only the
+    files' footers.
+    """
+    import pyarrow.parquet as pq
+
+    from cosim.folders import run_state
+
+    p = Path(path)
+    try:
+        info = read_run_json(p) if info is None else info
+    except DamagedRun as exc:
+        return [str(exc)]
+    problems = []
+    state, sentence = run_state(p, info)
+    if state == "stale":
+        problems.append(f"{p}: {sentence}")
+    if state == "running":
+        return problems  # files still being written: their footers are not there yet
+    rows = info.get("rows") if isinstance(info.get("rows"), dict) else {}
+    for t in tables:
+        f = p / f"{t}.parquet"
+        if not f.is_file():
+            if rows.get(t):
+                problems.append(f"{f}: missing, run.json counts {rows[t]} rows")
+            continue
+        try:
+            n = pq.ParquetFile(f).metadata.num_rows
+        except Exception as exc:  # pyarrow raises several kinds for a damaged file
+            problems.append(f"{f}: unreadable ({_short(exc)})")
+            continue
+        if t in rows and rows[t] != n:
+            problems.append(f"{f}: holds {n} rows, run.json counts {rows[t]}")
+    return problems
+
+
+def _short(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0][:160] if text else type(exc).__name__
+
+
+def load_run(path: str | Path, tables: Iterable[str] = TABLES, check: bool = True) -> Run:
+    """Read run.json and each Parquet file present in a run folder (categorical columns as pandas
+    categories). With ``check`` (the default) a damaged folder (see ``check_run``) raises
+    DamagedRun naming the file and what is wrong."""
+    p = Path(path)
+    info = read_run_json(p)
+    tables = tuple(tables)
+    if check:
+        problems = check_run(p, info, tables)
+        if problems:
+            more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+            raise DamagedRun(problems[0] + more)
     out = {t: pd.read_parquet(p / f"{t}.parquet") for t in tables if (p / f"{t}.parquet").is_file()}
     return Run(p, info, out)
 
@@ -89,7 +173,13 @@ def load_runs(
     those config values as columns; ``t_min``/``t_max``/``agents``/``filter``
     become a pyarrow expression pushed down to the row groups. Columns added:
     ``run`` (the folder) and ``status``.
+
+    A run that cannot be read (``check_run``: killed, truncated, damaged run.json) is skipped,
+    not fatal: a warning names how many and the first, and ``df.attrs["skipped"]`` maps each
+    skipped folder to what is wrong with it.
     """
+    import warnings
+
     expr = filter
     time_col = "t_tx_s" if table == "packets" else "t_s"
 
@@ -105,13 +195,22 @@ def load_runs(
         expr = _and(expr, ds.field(col).isin(list(agents)))
     params = list(params)
     parts = []
+    skipped: dict[str, str] = {}
     for run_dir in find_runs(root):
-        info = json.loads((run_dir / "run.json").read_text())
+        try:
+            info = read_run_json(run_dir)
+        except DamagedRun as exc:
+            skipped[str(run_dir)] = str(exc)
+            continue
         cfg = info.get("config", {})
         if where and any(_get(cfg, k) != v for k, v in where.items()):
             continue
         f = run_dir / f"{table}.parquet"
         if not f.is_file():
+            continue
+        problems = check_run(run_dir, info, (table,))
+        if problems:
+            skipped[str(run_dir)] = problems[0]
             continue
         tbl = ds.dataset(f, format="parquet").to_table(columns=columns, filter=expr)
         n = tbl.num_rows
@@ -121,9 +220,12 @@ def load_runs(
             v = _get(cfg, k)
             tbl = tbl.append_column(k, pa.array([v] * n))
         parts.append(tbl)
-    if not parts:
-        return pd.DataFrame()
-    return pa.concat_tables(parts, promote_options="default").to_pandas()
+    if skipped:
+        first = next(iter(skipped.values()))
+        warnings.warn(f"load_runs: skipped {len(skipped)} unreadable run(s); first: {first}", stacklevel=2)
+    df = pa.concat_tables(parts, promote_options="default").to_pandas() if parts else pd.DataFrame()
+    df.attrs["skipped"] = skipped
+    return df
 
 
 def _get(cfg: dict, key: str):

@@ -21,9 +21,24 @@ def is_sweep(path: str | Path) -> bool:
 
 
 def load_sweep_summary(path: str | Path) -> tuple[dict, pd.DataFrame]:
-    """(sweep.json, summary.parquet) of a sweep folder."""
+    """(sweep.json, summary.parquet) of a sweep folder; DamagedRun (analysis.load) naming the file
+    when either cannot be read."""
+    from .load import DamagedRun
+
     p = Path(path)
-    return json.loads((p / "sweep.json").read_text()), pd.read_parquet(p / "summary.parquet")
+    try:
+        meta = json.loads((p / "sweep.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise DamagedRun(f"{p / 'sweep.json'}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    if not isinstance(meta, dict):
+        raise DamagedRun(f"{p / 'sweep.json'}: not a cosim sweep record")
+    try:
+        df = pd.read_parquet(p / "summary.parquet")
+    except FileNotFoundError:
+        raise DamagedRun(f"{p / 'summary.parquet'}: missing") from None
+    except Exception as exc:  # pyarrow raises several kinds for a damaged file
+        raise DamagedRun(f"{p / 'summary.parquet'}: unreadable ({str(exc).splitlines()[0][:160]})") from None
+    return meta, df
 
 
 def grid_keys(meta: dict) -> list[str]:
@@ -70,7 +85,12 @@ def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.D
 def plot_sweep(path: str | Path) -> tuple[Path, pd.DataFrame]:
     """SWEEP/figures/sweep.png: success rate, time to destination and detections against the first
     grid key, one line per combination of the other keys, with 95% intervals."""
+    from .load import DamagedRun
+
     meta, df = load_sweep_summary(path)
+    if not (df.status == "complete").any():
+        raise DamagedRun(f"{path}: no finished run to plot yet ({len(df)} rows in summary.parquet, "
+                         f"sweep.json status {meta.get('status')!r})")
     keys = grid_keys(meta)
     table = summarise(df, keys)
     out = Path(path) / "figures"

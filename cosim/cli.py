@@ -8,17 +8,25 @@ leave their run folder readable and marked in run.json.
 
 from __future__ import annotations
 
-import json
 import signal
-import sys
-import time
-from pathlib import Path
 
-import click
+if __name__ == "__main__":  # python -m cosim.cli: as cosim.entry does for the installed command
+    from cosim.entry import _interrupted_while_starting
 
-from . import __version__
+    for _sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_sig, _interrupted_while_starting)
+
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import click  # noqa: E402
+
+from . import __version__  # noqa: E402
 from .config import ConfigError, config_to_dict, load_config
 from .config_report import config_warnings
+from .signals import CRITICAL
 
 EXIT_USAGE = 2
 
@@ -50,10 +58,12 @@ def _load(config: str, overrides: tuple[str, ...], seed: int | None, engine: str
     return load_config(config, extra)
 
 
-def _prepare_out(out: str | None, cfg, overwrite: bool) -> Path:
+def _prepare_out(out: str | None, cfg, overwrite: bool) -> tuple[Path, bool]:
+    """The run folder, checked and made writable; and whether this call made it."""
     from .runner import default_run_dir
 
     path = Path(out) if out else default_run_dir(cfg)
+    existed = path.exists()
     if path.exists() and not path.is_dir():
         raise UsageProblem(f"--out {path}: exists and is not a directory")
     from .folders import describe, live_writer
@@ -77,7 +87,18 @@ def _prepare_out(out: str | None, cfg, overwrite: bool) -> Path:
         probe.unlink()
     except OSError as exc:
         raise UsageProblem(f"--out {path}: cannot write there ({exc.strerror or exc})") from None
-    return path
+    return path, not existed
+
+
+def _drop_if_empty(path: Path, created: bool) -> bool:
+    """Remove a run folder this command made if nothing was written into it."""
+    try:
+        if created and path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+            return True
+    except OSError:
+        pass
+    return False
 
 
 def _warn(source: str, cfg) -> None:
@@ -89,8 +110,6 @@ _STOPPING = {"now": False, "once": False}  # once: `cosim run` ignores signals a
 
 
 def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files closed, marked interrupted
-    from .recorder import CRITICAL
-
     if _STOPPING["once"]:
         if _STOPPING["now"]:  # the run is already ending: a second signal must not cut its clean-up short
             return
@@ -129,12 +148,15 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     """Run the experiment CONFIG (a TOML file) and print its run folder."""
     from .runner import run_experiment
 
+    from .capacity import check_fits
+
     cfg = _load(config, overrides, seed, engine)
     _warn(config, cfg)
-    path = _prepare_out(out, cfg, overwrite)
+    check_fits(cfg, config)  # before a folder is made
+    path, created = _prepare_out(out, cfg, overwrite)
     # Explicit handlers: a run started in the background by a shell inherits SIGINT ignored.
     old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    _STOPPING["once"] = True
+    _STOPPING.update(once=True, now=False)
     from .folders import FolderBusy
 
     try:
@@ -157,15 +179,24 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         elif status == "complete":
             _fail(f"interrupted after the run completed; its files in {path} are complete")
         else:
-            _fail(f"run interrupted before its run folder was written ({path})")
+            gone = _drop_if_empty(path, created)
+            _fail(f"run interrupted before it started; nothing was written ({path} {'removed' if gone else 'left as it was'})")
         sys.exit(130)
+    except ConfigError:
+        _drop_if_empty(path, created)
+        raise
     except Exception as exc:
         click.echo(str(path))
-        _fail(f"run failed: {type(exc).__name__}: {exc} (details in {path / 'run.json'})")
+        if (path / "run.json").is_file():
+            _fail(f"run failed: {type(exc).__name__}: {exc} (details in {path / 'run.json'})")
+        else:
+            _drop_if_empty(path, created)
+            _fail(f"run failed before it started: {type(exc).__name__}: {exc}")
         sys.exit(1)
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        _STOPPING.update(once=False, now=False)
     if info["engine"] == "des" and baseline:
         from .recorder import update_run_json
         from .runner import lockstep_baseline
@@ -209,9 +240,16 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
 
 def _run_dir(path: str) -> Path:
     p = Path(path)
+    if not p.exists():
+        raise UsageProblem(f"{p}: no such folder")
     if not (p / "run.json").is_file():
         raise UsageProblem(f"{p}: not a run folder (no run.json) nor a sweep folder (no sweep.json)")
     return p
+
+
+def _writing(what: str, exc: OSError) -> UsageProblem:
+    where = exc.filename or what
+    return UsageProblem(f"{where}: cannot write ({exc.strerror or exc})")
 
 
 def _times(text: str | None) -> list[float] | None:
@@ -233,15 +271,21 @@ def _times(text: str | None) -> list[float] | None:
 def plot(run_dir, at, animate):
     """Write the figures of RUN (a run folder, or a sweep folder) into RUN/figures/."""
     from analysis.figures import plot_run
+    from analysis.load import DamagedRun
     from analysis.sweep import is_sweep, plot_sweep
 
-    if is_sweep(run_dir):
-        png, table = plot_sweep(run_dir)
-        click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
-        click.echo(str(png))
-        return
-    path = _run_dir(run_dir)
-    made = plot_run(path, at=_times(at), animate_gif=animate)
+    try:
+        if is_sweep(run_dir):
+            png, table = plot_sweep(run_dir)
+            click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+            click.echo(str(png))
+            return
+        path = _run_dir(run_dir)
+        made = plot_run(path, at=_times(at), animate_gif=animate)
+    except DamagedRun as exc:
+        raise UsageProblem(str(exc)) from None
+    except OSError as exc:
+        raise _writing(str(Path(run_dir) / "figures"), exc) from None
     for p in made.values():
         click.echo(str(p))
 
@@ -252,9 +296,15 @@ def plot(run_dir, at, animate):
 def compare(runs, out):
     """Tabulate and overlay several runs (e.g. one scenario on lockstep and on des)."""
     from analysis.compare import compare_runs
+    from analysis.load import DamagedRun
 
     dirs = [_run_dir(r) for r in runs]
-    table, fig = compare_runs(dirs, Path(out))
+    try:
+        table, fig = compare_runs(dirs, Path(out))
+    except DamagedRun as exc:
+        raise UsageProblem(str(exc)) from None
+    except OSError as exc:
+        raise _writing(f"--out {out}", exc) from None
     click.echo(table)
     click.echo(f"overlay: {fig}")
 
@@ -282,10 +332,11 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet):
                        overwrite=overwrite, quiet=quiet)
     except KeyboardInterrupt:
         click.echo(str(folder))
-        _fail(f"sweep interrupted; finished runs are in {folder / 'summary.parquet'} (resume with --resume)")
+        if (folder / "summary.parquet").is_file():
+            _fail(f"sweep interrupted; finished runs are in {folder / 'summary.parquet'} (resume with --resume)")
+        else:
+            _fail(f"sweep interrupted before it started; nothing was written to {folder}")
         sys.exit(130)
-    except OSError as exc:
-        raise UsageProblem(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
@@ -294,6 +345,13 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet):
         return
     ok = int((df.status == "complete").sum())
     click.echo(f"  {len(df)} runs: {ok} complete, {len(df) - ok} failed; summary in {folder / 'summary.parquet'}")
+    try:
+        meta = json.loads((folder / "sweep.json").read_text())
+    except (OSError, ValueError):
+        meta = {}
+    if meta.get("rerun_not_whole"):
+        first = next(iter(meta.get("rerun_reasons", {}).values()), "")
+        click.echo(f"  rerun {meta['rerun_not_whole']} finished run(s) that were not whole; first: {first}")
     for _, r in df[df.status != "complete"].iterrows():
         click.echo(f"  failed {r['run']}: {r['error']}")
 
@@ -321,8 +379,17 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
 
     from .bench import WORKLOADS, run_bench
 
+    from .bench import workload_config
+    from .capacity import check_fits
+
     ns = _int_list(agents)
     wls = WORKLOADS if workload == "all" else (workload,)
+    for w in wls:
+        for n in ns:
+            try:
+                check_fits(workload_config(w, n, duration_s), f"--workload {w} --agents {n}")
+            except ConfigError as exc:
+                raise UsageProblem(str(exc).replace("swarm.positions_m: ", "")) from None
     out_path = Path(out) if out else Path("runs") / "bench" / f"bench-{time.strftime('%Y%m%d-%H%M%S')}.parquet"
     rows = []
     for row in run_bench(wls, ns, duration_s, repeat):
@@ -349,7 +416,14 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
 @click.argument("config", type=str)
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (dotted), repeatable.")
 def validate(config, overrides):
-    """Validate CONFIG and print the resolved config as JSON, or every problem found."""
+    """Validate CONFIG and print the resolved config as JSON, or every problem found.
+
+    CONFIG may also be a run folder: its state is checked (run.json, whether its writer is alive,
+    each Parquet file's rows against run.json); exit 0 if it is whole, 2 with the problems if not.
+    """
+    if Path(config).is_dir():
+        _validate_run(Path(config), overrides)
+        return
     try:
         cfg = load_config(config, list(overrides))
     except ConfigError as exc:
@@ -357,8 +431,35 @@ def validate(config, overrides):
             _fail(line)
         sys.exit(EXIT_USAGE)
     _warn(config, cfg)
+    from .capacity import check_fits
+
+    try:
+        check_fits(cfg, config)
+    except ConfigError as exc:  # valid, but `cosim run` will refuse it on this machine
+        click.echo(f"cosim: warning: {exc} (cosim run refuses it here)", err=True)
     _say_oracles(config, cfg.oracles())
     click.echo(json.dumps(config_to_dict(cfg), indent=2))
+
+
+def _validate_run(path: Path, overrides) -> None:
+    from analysis.load import DamagedRun, check_run, read_run_json
+
+    from .folders import run_state
+
+    if overrides:
+        raise UsageProblem(f"{path}: --set applies to a config file, not to a run folder")
+    try:
+        info = read_run_json(path)
+    except DamagedRun as exc:
+        raise UsageProblem(str(exc)) from None
+    problems = check_run(path, info)
+    state, sentence = run_state(path, info)
+    if problems:
+        for line in problems:
+            _fail(line)
+        sys.exit(EXIT_USAGE)
+    rows = ", ".join(f"{k} {v}" for k, v in (info.get("rows") or {}).items()) or "none yet"
+    click.echo(f"{path}: {sentence}; rows: {rows}")
 
 
 def _say_oracles(source: str, oracles: list[str]) -> None:
@@ -366,14 +467,31 @@ def _say_oracles(source: str, oracles: list[str]) -> None:
         click.echo(f"cosim: oracle: {source}: {o}", err=True)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: turn every bad-input error into one line and exit status 2."""
+    """Entry point: turn every bad-input error into one line and exit status 2, and a signal
+    outside a run or sweep (which handle their own) into one line and 130."""
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
+    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        _main(args, debug)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _main(args: list[str], debug: bool) -> None:
     try:
         cli.main(args=args, prog_name="cosim", standalone_mode=False)
     except click.exceptions.Abort:
         _fail("aborted")
+        sys.exit(130)
+    except KeyboardInterrupt:  # a signal before a command installed its own handling
+        _fail("interrupted")
         sys.exit(130)
     except click.exceptions.UsageError as exc:
         if debug:

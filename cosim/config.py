@@ -26,7 +26,14 @@ from pydantic import (
 
 __all__ = ["RunConfig", "ConfigError", "load_config", "parse_config", "apply_overrides"]
 
-Point = tuple[float, float]
+#: Coordinates are bounded (100,000 km either way): far beyond any mission, and small enough that
+#: squared distances stay finite in every computation.
+COORD_LIMIT_M = 1e8
+Coord = Annotated[float, Field(ge=-COORD_LIMIT_M, le=COORD_LIMIT_M)]
+Point = tuple[Coord, Coord]
+
+#: Deepest nesting of arrays or tables a config may have (the schema needs 4).
+MAX_NESTING = 32
 
 SPEED_OF_LIGHT_MPS = 299_792_458.0
 
@@ -67,6 +74,9 @@ class TimeConfig(_Section):
     @model_validator(mode="after")
     def _whole_steps(self):
         k = self.duration_s / self.control_period_s
+        if k < 1 - 1e-9:
+            raise ValueError(f"duration_s: must be at least one control period ({self.control_period_s:g} s), "
+                             f"got {self.duration_s:g} s")
         if abs(k - round(k)) > 1e-9 * max(1.0, k):
             raise ValueError(
                 "duration_s: must be a whole number of control periods "
@@ -522,10 +532,31 @@ def parse_config(data: dict, source: str = "<config>") -> RunConfig:
         raise ConfigError("\n".join(lines)) from None
 
 
-def _parse_value(text: str) -> Any:
+def _depth(text: str) -> int:
+    """How deeply brackets and braces nest in TOML text (strings and comments counted too: an
+    over-estimate, which only matters for texts far deeper than any config)."""
+    depth = deepest = 0
+    for ch in text:
+        if ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _toml_loads(text: str, where: str) -> dict:
+    """tomllib.loads, refusing nesting deeper than MAX_NESTING (tomllib recurses per level)."""
+    if _depth(text) > MAX_NESTING:
+        raise ConfigError(f"{where}: arrays or tables nested deeper than {MAX_NESTING} levels "
+                          "(a config needs at most 4)")
+    return tomllib.loads(text)
+
+
+def _parse_value(text: str, where: str = "--set") -> Any:
     """A --set value as TOML (numbers, booleans, arrays, quoted strings), else a bare string."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        return _toml_loads(f"v = {text}", where)["v"]
     except tomllib.TOMLDecodeError:
         return text
 
@@ -542,7 +573,9 @@ def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> 
         key = key.strip()
         if not key or any(not p for p in key.split(".")):
             raise ConfigError(f"{source}: '{item}' has an empty key; expected dotted.key=value")
-        set_dotted(out, key, _parse_value(text.strip()), source)
+        if key.count(".") >= MAX_NESTING:
+            raise ConfigError(f"{source}: '{key[:60]}...': a key of more than {MAX_NESTING} parts")
+        set_dotted(out, key, _parse_value(text.strip(), f"{source} {key}"), source)
     return out
 
 
@@ -554,7 +587,7 @@ def set_dotted(data: dict, key: str, value: Any, source: str = "--set") -> None:
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
         if isinstance(node, list):
-            if not part.isdigit() or int(part) >= len(node):
+            if not re.fullmatch(r"[0-9]+", part) or int(part) >= len(node):
                 raise ConfigError(f"{source}: '{key}': '{part}' is not an index of a list of {len(node)}")
             if last:
                 node[int(part)] = value
@@ -585,7 +618,7 @@ def read_toml(path: str | Path) -> dict:
     if not raw.strip():
         raise ConfigError(f"{p}: file is empty, expected a TOML experiment config")
     try:
-        return tomllib.loads(raw.decode("utf-8"))
+        return _toml_loads(raw.decode("utf-8"), str(p))
     except UnicodeDecodeError:
         raise ConfigError(f"{p}: not a UTF-8 text file, expected TOML") from None
     except tomllib.TOMLDecodeError as exc:

@@ -75,19 +75,49 @@ def reference_markdown() -> str:
     return "\n".join(head + rows + area)
 
 
+def _listed(idx: np.ndarray, shown: int = 5) -> str:
+    head = ", ".join(str(int(i)) for i in idx[:shown])
+    return head + (f", ... ({len(idx) - shown} more)" if len(idx) > shown else "")
+
+
+def coincident_pairs(q: np.ndarray) -> tuple[int, tuple[int, int] | None]:
+    """How many pairs of rows of ``q`` are the same point, and the first such pair (i < j, in
+    row-major order); O(n log n) by sorting, so 100,000 agents take milliseconds."""
+    if len(q) < 2:
+        return 0, None
+    # + 0.0 makes -0.0 into 0.0: np.unique(axis=0) compares rows by their bytes
+    _, inverse, counts = np.unique(np.asarray(q, float) + 0.0, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    total = int((counts * (counts - 1) // 2).sum())
+    if total == 0:
+        return 0, None
+    rows = np.nonzero(counts[inverse] > 1)[0]  # rows that share their point with another
+    i = int(rows[0])  # the smallest such row; its twins all come after it
+    j = int(rows[(inverse[rows] == inverse[i]) & (rows > i)][0])
+    return total, (i, j)
+
+
 def config_warnings(cfg: RunConfig) -> list[str]:
-    """Suspicious but legal set-ups, as one line each (not errors)."""
+    """Suspicious but legal set-ups, one line each (not errors); many of a kind are summarised in one
+    line. Every check is vectorised: 100,000 agents are checked in well under a second."""
     out: list[str] = []
     q = np.asarray(cfg.swarm.positions_m, dtype=float)
     for k, a in enumerate(cfg.jamming.areas):
         if a.active_s is not None and not (a.active_s[0] <= 0.0 < a.active_s[1]):
             continue
-        for i in np.nonzero(a.shape().contains(q))[0]:
+        inside = np.nonzero(a.shape().contains(q))[0]
+        if len(inside) == 1:
+            i = int(inside[0])
             out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start")
-    i, j = np.triu_indices(len(q), 1)
-    for a, b in zip(i, j):
-        if np.all(q[a] == q[b]):
-            out.append(f"swarm.positions_m[{b}]: agents {a} and {b} start at the same point")
+        elif len(inside) > 1:
+            out.append(f"swarm.positions_m: {len(inside)} agents start inside jamming.areas[{k}] (agents "
+                       f"{_listed(inside)}); they have no link from the start")
+    total, first = coincident_pairs(q)
+    if total == 1:
+        out.append(f"swarm.positions_m[{first[1]}]: agents {first[0]} and {first[1]} start at the same point")
+    elif total > 1:
+        out.append(f"swarm.positions_m: {total:,} pairs of agents start at the same point (first: "
+                   f"{first[0]}-{first[1]})")
     mv = cfg.controller.movement
     speed = mv.destination_speed_mps * cfg.movement_repeat
     moving_s = max(0.0, cfg.time.duration_s - mv.start_s)

@@ -16,10 +16,11 @@ import socket
 import time
 from pathlib import Path
 
-__all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer"]
+__all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer",
+           "run_state", "HEARTBEAT_S", "config_sha256"]
 
 _TABLES = ("agents", "events", "metrics", "packets")
-RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock",
+RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
              *(f"{t}.parquet" for t in _TABLES))
 SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp")
 
@@ -69,8 +70,27 @@ class FolderBusy(Exception):
     """Another live cosim process is writing into this run folder."""
 
 
+#: a running run rewrites run.json (writer.heartbeat_at, sim_time_s) at least this often (wall s)
+HEARTBEAT_S = 10.0
+#: a running run on another host whose heartbeat is older than this is taken for dead
+STALE_AFTER_S = 6 * HEARTBEAT_S
+
+
+def now_iso() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def config_sha256(config: dict) -> str:
+    """The hash of a resolved config (canonical JSON): equal configs, equal hashes."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(config, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
 def _this_writer() -> dict:
-    return {"pid": os.getpid(), "host": socket.gethostname(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    t = now_iso()
+    return {"pid": os.getpid(), "host": socket.gethostname(), "started_at": t, "heartbeat_at": t,
+            "heartbeat_unix": time.time()}
 
 
 def _alive(pid: int) -> bool:
@@ -129,3 +149,27 @@ def release(path: Path) -> None:
             lock.unlink()
     except (OSError, ValueError):
         pass
+
+
+def run_state(path: Path, info: dict) -> tuple[str, str]:
+    """(state, sentence) of a run folder from its run.json ``info``: ``complete``, ``failed`` or
+    ``interrupted`` as recorded; for ``running``, ``running`` if its writer is alive (same host: its
+    pid exists and holds run.lock; another host: a heartbeat within STALE_AFTER_S), else ``stale``:
+    the process that wrote it is gone and its Parquet files were never closed."""
+    status = info.get("status")
+    if status != "running":
+        return str(status), f"run.json says {status}"
+    w = info.get("writer") if isinstance(info.get("writer"), dict) else {}
+    who = f"pid {w.get('pid')} on {w.get('host')}"
+    beat = w.get("heartbeat_at") or w.get("started_at")
+    if w.get("host") == socket.gethostname():
+        holder = live_writer(path)
+        if holder is not None and holder.get("pid") == w.get("pid"):
+            return "running", f"running ({who}, last heartbeat {beat})"
+        return "stale", (f"stale: the process that wrote it is gone ({who}, last heartbeat {beat}); "
+                         "run.json says running and its Parquet files were never closed")
+    age = time.time() - float(w.get("heartbeat_unix") or 0.0)
+    if age > STALE_AFTER_S:
+        return "stale", (f"stale: no heartbeat from its writer for {age:.0f} s ({who}, last heartbeat {beat}); "
+                         "its process is taken to be gone")
+    return "running", f"running ({who}, last heartbeat {beat})"

@@ -13,7 +13,6 @@ import json
 import os
 import platform
 import time
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -27,35 +26,9 @@ from models.metrics import centroid, graph_measures_edges
 
 from . import __version__
 from .schema import SCHEMAS
+from .signals import CRITICAL, _leave, critical, held
 
 __all__ = ["TableWriter", "RunFolder", "Recorder"]
-
-
-class _Critical:
-    """A section during which the CLI's SIGINT/SIGTERM handler defers its KeyboardInterrupt."""
-
-    depth = 0
-    pending = False
-
-
-CRITICAL = _Critical()
-
-
-def _leave() -> None:
-    CRITICAL.depth -= 1
-    if CRITICAL.depth == 0 and CRITICAL.pending:
-        CRITICAL.pending = False
-        raise KeyboardInterrupt("signal")
-
-
-@contextmanager
-def critical():
-    """Hold back an interrupting signal until the block is done (see cosim.cli)."""
-    CRITICAL.depth += 1
-    try:
-        yield
-    finally:
-        _leave()
 
 
 class TableWriter:
@@ -154,9 +127,22 @@ class TableWriter:
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:
+    """Write ``path`` through a .tmp file and a rename: readers see the old or the new file,
+    never half of one; a failed write (disk full) leaves the old file and no .tmp behind."""
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            f.write(json.dumps(data, indent=2, sort_keys=False) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+RESERVE = ".cosim-reserve"
+#: bytes set aside while a run writes, freed before its files are closed: a full disk still
+#: leaves room for the Parquet footers and the final run.json
+RESERVE_BYTES = 1 << 20
 
 
 def update_run_json(path: Path, **fields: Any) -> dict:
@@ -173,11 +159,16 @@ class RunFolder:
 
     def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int,
                  oracles: list[str] | None = None):
-        from .folders import acquire
+        with held():  # an interrupt now waits until the folder is whole, so finish() can close it
+            self._open(path, config, seed, engine, tables, row_group_rows, oracles)
+
+    def _open(self, path, config, seed, engine, tables, row_group_rows, oracles) -> None:
+        from .folders import acquire, config_sha256
 
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.writer = acquire(self.path)  # one writer per run folder (FolderBusy otherwise)
+        self._last_beat = time.time()
         self.config = config
         self.seed = seed
         self.engine = engine
@@ -194,20 +185,49 @@ class RunFolder:
             "stop_rule_first_met_s": None,
             "oracles": list(oracles or []),
             "writer": self.writer,
+            "config_sha256": config_sha256(config),
             "rows": {},
             "error": None,
             "config": config,
         }
-        _write_json_atomic(self.path / "run.json", self.info)
+        try:
+            with open(self.path / RESERVE, "wb") as f:
+                f.truncate(0)
+                f.write(b"\0" * RESERVE_BYTES)
+            _write_json_atomic(self.path / "run.json", self.info)
+        except BaseException:
+            (self.path / RESERVE).unlink(missing_ok=True)
+            from .folders import release
+
+            release(self.path)
+            raise
         meta = {
             "cosim.config": json.dumps(config, sort_keys=True),
             "cosim.seed": str(seed),
             "cosim.engine": engine,
             "cosim.version": __version__,
         }
-        self.tables = {
-            name: TableWriter(self.path / f"{name}.parquet", SCHEMAS[name], meta, row_group_rows) for name in tables
-        }
+        self.tables: dict[str, TableWriter] = {}
+        try:
+            for name in tables:
+                self.tables[name] = TableWriter(self.path / f"{name}.parquet", SCHEMAS[name], meta, row_group_rows)
+        except Exception as exc:  # cannot even open the files: the folder says so
+            self._finish("failed", 0.0, error=f"{type(exc).__name__}: {exc}")
+            raise
+
+    def heartbeat(self, sim_time_s: float) -> None:
+        """Rewrite run.json with the writer's heartbeat and the progress, at most every
+        ``folders.HEARTBEAT_S`` of wall time (a dead run is told from a live one by it)."""
+        from .folders import HEARTBEAT_S, now_iso
+
+        now = time.time()
+        if now - self._last_beat < HEARTBEAT_S:
+            return
+        self._last_beat = now
+        self.writer.update(heartbeat_at=now_iso(), heartbeat_unix=now)
+        self.info["sim_time_s"] = float(sim_time_s)
+        with critical():
+            _write_json_atomic(self.path / "run.json", self.info)
 
     def finish(self, status: str, sim_time_s: float, error: str | None = None, **extra: Any) -> dict:
         """Close every writer and write the final run.json; returns it.
@@ -223,14 +243,20 @@ class RunFolder:
     def _finish(self, status: str, sim_time_s: float, error: str | None = None, **extra: Any) -> dict:
         close_errors = []
         interrupted = None
+        (self.path / RESERVE).unlink(missing_ok=True)  # room for the footers and run.json
         for name, w in self.tables.items():
             try:
                 w.close()
             except KeyboardInterrupt as exc:  # keep closing the others, then say so
                 interrupted = exc
                 close_errors.append(f"{name}: interrupted while closing")
-            except Exception as exc:  # keep closing the others
-                close_errors.append(f"{name}: {exc}")
+            except Exception as exc:  # keep closing the others; a file that cannot be completed goes
+                w.rows = 0
+                close_errors.append(f"{name}.parquet: could not be completed ({_reason(exc)}); removed")
+                try:
+                    w.path.unlink(missing_ok=True)
+                except OSError:
+                    pass
         if interrupted is not None:
             status, close_errors = "interrupted", [e for e in close_errors if "interrupted" not in e]
             error = error or "interrupted by signal"
@@ -241,13 +267,21 @@ class RunFolder:
         self.info["rows"] = {name: w.rows for name, w in self.tables.items()}
         errs = [e for e in [error, *close_errors] if e]
         self.info["error"] = "; ".join(errs) if errs else None
-        _write_json_atomic(self.path / "run.json", self.info)
         from .folders import release
 
-        release(self.path)
+        try:
+            _write_json_atomic(self.path / "run.json", self.info)
+        finally:
+            release(self.path)
         if interrupted is not None:
             raise interrupted
         return self.info
+
+
+def _reason(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return f"{type(exc).__name__}: {exc}"
 
 
 class Recorder:
@@ -347,6 +381,7 @@ class Recorder:
             self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})
             self.last_metrics = row
         self.check_stop_rule(t, q)
+        self.folder.heartbeat(t)
 
 
 def _literal(n: int, i, j, phi, r) -> tuple[float, float]:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from .config import RunConfig, config_to_dict
 from .recorder import Recorder, RunFolder
+from .signals import held, raise_pending
 from .scenario import build_scenario
 
 __all__ = ["run_experiment", "default_run_dir", "lockstep_baseline"]
@@ -37,14 +38,19 @@ def run_experiment(cfg: RunConfig, out_dir: Path) -> dict:
     from .des import run_des
     from .lockstep import run_lockstep
 
+    from .capacity import check_fits
+
+    check_fits(cfg)  # refused with the estimate (ConfigError) before any file is written
     sc = build_scenario(cfg)
     tables = TABLES[cfg.engine]
     if cfg.engine == "des" and cfg.logging.packets == "counters":
         tables = tables[:-1]
-    folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
-                       oracles=cfg.oracles())
-    rec = Recorder(folder, sc, cfg.time.stop_at_rule, cfg.output.algebraic_connectivity)
+    with held():  # a signal here waits for the try below, which closes the folder
+        folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
+                           oracles=cfg.oracles())
+        rec = Recorder(folder, sc, cfg.time.stop_at_rule, cfg.output.algebraic_connectivity)
     try:
+        raise_pending()  # a signal that came while the folder opened
         t_reached = (run_des if cfg.engine == "des" else run_lockstep)(cfg, sc, rec)
     except KeyboardInterrupt:
         folder.finish("interrupted", rec.last_metrics.get("t_s", 0.0), error="interrupted by signal",

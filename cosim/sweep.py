@@ -48,9 +48,19 @@ import numpy as np
 import pandas as pd
 from pydantic import Field, ValidationError, field_validator
 
-from .config import ConfigError, _format_error, _Section, folder_name, parse_config, read_toml, set_dotted
+from .config import (ConfigError, _format_error, _Section, config_to_dict, folder_name, parse_config, read_toml,
+                     set_dotted)
+from .folders import clear_run_folder, config_sha256
 
 __all__ = ["SweepFile", "RunTask", "load_sweep", "expand", "execute_run", "run_sweep", "SUMMARY_COLUMNS"]
+
+
+#: the most runs one sweep may have (each is a task in the client's memory and a folder on disk)
+MAX_RUNS = 1_000_000
+
+
+class SweepProblem(ConfigError):
+    """A sweep that cannot go on: its folder, its scheduler, or a changed sweep file on resume."""
 
 
 class RangeSpec(_Section):
@@ -59,13 +69,21 @@ class RangeSpec(_Section):
     step: float | None = Field(None, gt=0)
     num: int | None = Field(None, ge=1)
 
-    def values(self) -> list[float]:
+    def count(self) -> int:
+        """How many values, computed without making them."""
         if (self.step is None) == (self.num is None):
             raise ValueError("give exactly one of step or num")
         if self.num is not None:
+            return self.num
+        return max(int(math.floor((self.stop - self.start) / self.step + 1e-9)) + 1, 0)
+
+    def values(self) -> list[float]:
+        n = self.count()
+        if n > MAX_RUNS:
+            raise ValueError(f"{n:,} values; a sweep has at most {MAX_RUNS:,} runs")
+        if self.num is not None:
             return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
-        n = int(math.floor((self.stop - self.start) / self.step + 1e-9)) + 1
-        return [float(self.start + k * self.step) for k in range(max(n, 0))]
+        return [float(self.start + k * self.step) for k in range(n)]
 
 
 class SweepFile(_Section):
@@ -91,6 +109,7 @@ class RunTask:
     seed: int
     config: dict  # raw config dict (validated once on the driver)
     out: str  # absolute run folder
+    config_sha256: str = ""  # hash of the resolved config (run.json's config_sha256 when it ran)
 
 
 def _render(v: Any) -> str:
@@ -114,16 +133,21 @@ def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
         sw = SweepFile.model_validate(data)
     except ValidationError as exc:
         raise ConfigError("\n".join(_format_error(str(p), e) for e in exc.errors())) from None
+    total = sw.seeds
     for k, spec in sw.grid.items():
-        if isinstance(spec, RangeSpec):
-            try:
-                vals = spec.values()
-            except ValueError as exc:
-                raise ConfigError(f"{p}: grid.{k}: {exc}") from None
-        else:
-            vals = spec
-        if not vals:
+        try:
+            count = spec.count() if isinstance(spec, RangeSpec) else len(spec)
+        except ValueError as exc:
+            raise ConfigError(f"{p}: grid.{k}: {exc}") from None
+        if not count:
             raise ConfigError(f"{p}: grid.{k}: no values")
+        total *= count
+        if total > MAX_RUNS:
+            break
+    if total > MAX_RUNS:
+        sizes = " x ".join([f"{s.count() if isinstance(s, RangeSpec) else len(s):,}" for s in sw.grid.values()]
+                           + [f"{sw.seeds:,} seeds"])
+        raise ConfigError(f"{p}: grid: {sizes} is more than {MAX_RUNS:,} runs, the most one sweep may have")
     base = (p.parent / sw.base).resolve()
     if not base.is_file():
         raise ConfigError(f"{p}: base: no such file {base}")
@@ -148,9 +172,9 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path) -> list[RunTas
                 cfg["engine"] = sw.engine
             seed = run_seed(sw.seed, rep, params)
             cfg["seed"] = seed
-            parse_config(cfg, source=f"{base_path} with grid point {params}")
+            resolved = config_to_dict(parse_config(cfg, source=f"{base_path} with grid point {params}"))
             rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
-            tasks.append(RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel)))
+            tasks.append(RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved)))
     return tasks
 
 
@@ -224,9 +248,7 @@ def execute_run(task: RunTask) -> dict:
     try:
         cfg = parse_config(task.config, source=task.key)
         if out.exists():
-            for f in out.iterdir():
-                if f.is_file():
-                    f.unlink()
+            clear_run_folder(out)  # a rerun: cosim's files of the old attempt only
         info = run_experiment(cfg, out)
     except Exception as exc:  # recorded, the sweep goes on
         error = f"{type(exc).__name__}: {exc}"
@@ -253,6 +275,38 @@ def execute_run(task: RunTask) -> dict:
     return row
 
 
+def _short(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return (text[0][:200] if text else "") or type(exc).__name__
+
+
+def _finished_row(task: RunTask) -> tuple[dict | None, str]:
+    """On resume: the run's row if the run is whole (row.json and run.json say complete, the config
+    hash is the sweep's for this point, every Parquet file opens with the rows run.json counts),
+    else (None, why it is run again; "" when it never finished)."""
+    from analysis.load import DamagedRun, check_run, read_run_json
+
+    out = Path(task.out)
+    try:
+        row = json.loads((out / "row.json").read_text())
+    except (OSError, ValueError):
+        return None, ""
+    if not isinstance(row, dict) or row.get("status") != "complete":
+        return None, ""
+    try:
+        info = read_run_json(out)
+    except DamagedRun as exc:
+        return None, str(exc)
+    if info.get("status") != "complete":
+        return None, f"{out / 'run.json'}: status {info.get('status')!r}"
+    if info.get("config_sha256") != task.config_sha256:
+        return None, f"{out / 'run.json'}: its config is not this point's"
+    problems = check_run(out, info)
+    if problems:
+        return None, problems[0]
+    return row, ""
+
+
 def _write_summary(out: Path, rows: list[dict], params: list[str]) -> Path:
     df = pd.DataFrame(rows, columns=params + SUMMARY_COLUMNS) if rows else pd.DataFrame(columns=params + SUMMARY_COLUMNS)
     for c in params:
@@ -260,15 +314,23 @@ def _write_summary(out: Path, rows: list[dict], params: list[str]) -> Path:
             df[c] = df[c].map(lambda v: json.dumps(v))
     df = df.sort_values("run").reset_index(drop=True)
     tmp = out / "summary.parquet.tmp"
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, out / "summary.parquet")
+    try:
+        df.to_parquet(tmp, index=False)
+        os.replace(tmp, out / "summary.parquet")
+    except BaseException:  # the old summary stays; no half file behind
+        tmp.unlink(missing_ok=True)
+        raise
     return out / "summary.parquet"
 
 
 def _write_json(path: Path, data: dict) -> None:
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def run_sweep(
@@ -280,6 +342,7 @@ def run_sweep(
     overwrite: bool = False,
     quiet: bool = False,
     allowed_failures: int = 2,
+    connect_timeout_s: float = 10.0,
 ) -> pd.DataFrame:
     """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet)."""
     from concurrent.futures import as_completed
@@ -292,49 +355,86 @@ def run_sweep(
     sw, base, base_path = load_sweep(path)
     out = Path(out) if out else Path("runs") / "sweeps" / sw.name
     meta_path = out / "sweep.json"
+    if out.exists() and not out.is_dir():
+        raise SweepProblem(f"--out {out}: exists and is not a directory")
     if meta_path.exists() and not (resume or overwrite):
-        raise ConfigError(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to start over")
+        raise SweepProblem(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to start over")
+    tasks = expand(sw, base, base_path, out.resolve())
+    spec = config_sha256({"runs": [[t.key, t.config_sha256] for t in tasks]})
+    if resume and meta_path.exists() and not overwrite:
+        try:
+            old_spec = json.loads(meta_path.read_text()).get("spec_sha256")
+        except (OSError, ValueError, AttributeError):
+            old_spec = None
+        if old_spec != spec:
+            raise SweepProblem(
+                f"--resume: {path} is not the sweep {out} holds (its grid, [set], seeds, engine or base config "
+                "changed since it started, so its runs would mix configurations); pass --overwrite to start "
+                "over, or choose another --out")
     if overwrite and out.exists():
         from .folders import clear_sweep_folder
 
-        if not out.is_dir():
-            raise ConfigError(f"--out {out}: exists and is not a directory")
         if not meta_path.exists() and any(out.iterdir()):
-            raise ConfigError(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
-                              "a sweep's own files, so choose another --out")
-        clear_sweep_folder(out)  # a sweep's own files only: the user's stay
-    out.mkdir(parents=True, exist_ok=True)
-    tasks = expand(sw, base, base_path, out.resolve())
+            raise SweepProblem(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
+                               "a sweep's own files, so choose another --out")
+        try:
+            clear_sweep_folder(out)  # a sweep's own files only: the user's stay
+        except OSError as exc:
+            raise SweepProblem(f"--out {out}: cannot remove the old sweep ({exc.strerror or exc})") from None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / ".cosim-write-test").write_text("")
+        (out / ".cosim-write-test").unlink()
+    except OSError as exc:
+        raise SweepProblem(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
     params = list(sw.grid)
     rows: dict[str, dict] = {}
+    rerun: dict[str, str] = {}
     todo = []
     for t in tasks:
-        rj = Path(t.out) / "row.json"
-        if resume and rj.exists():
-            row = json.loads(rj.read_text())
-            if row.get("status") == "complete":
+        if resume:
+            row, why = _finished_row(t)
+            if row is not None:
                 rows[t.key] = row
                 continue
+            if why:
+                rerun[t.key] = why
         todo.append(t)
     scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     n_workers = workers or os.cpu_count() or 1
     meta = {"name": sw.name, "sweep_file": str(Path(path).resolve()), "base": str(base_path), "status": "running",
             "grid": {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()},
-            "seeds": sw.seeds, "seed": sw.seed, "runs": len(tasks), "skipped_complete": len(rows),
+            "seeds": sw.seeds, "seed": sw.seed, "runs": len(tasks), "spec_sha256": spec,
+            "skipped_complete": len(rows), "rerun_not_whole": len(rerun),
+            "rerun_reasons": dict(list(rerun.items())[:100]),
             "executor": scheduler or f"local:{n_workers}", "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-    _write_json(meta_path, meta)
-    _write_summary(out, list(rows.values()), params)
+    from .signals import held, raise_pending
+
+    with held():  # sweep.json says running only inside the try below, which always updates it
+        _write_json(meta_path, meta)
+        _write_summary(out, list(rows.values()), params)
     t0 = time.time()
     cluster = None
     status = "complete"
+    error = None
     with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
         try:
+            raise_pending()
             if scheduler:
-                client = Client(scheduler, timeout="10s")
+                try:
+                    client = Client(scheduler, timeout=f"{connect_timeout_s}s")
+                except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
+                    status, error = "failed", f"--scheduler {scheduler}: cannot connect ({_short(exc)})"
+                    raise SweepProblem(error) from None
             else:
-                cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50)
-                client = Client(cluster)
+                from .signals import critical
+
+                # a Ctrl-C waits until the cluster is up (a second or two): a cluster stopped half
+                # built cannot be closed, and distributed's exit hook then prints a traceback
+                with critical():
+                    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50)
+                    client = Client(cluster)
             with client:
                 ex = client.get_executor(pure=False)
                 futs = {ex.submit(execute_run, t): t for t in todo}
@@ -363,12 +463,17 @@ def run_sweep(
         except KeyboardInterrupt:
             status = "interrupted"
             raise
+        except SweepProblem:
+            raise
+        except Exception as exc:  # the sweep.json must not say complete
+            status, error = "failed", f"{type(exc).__name__}: {_short(exc)}"
+            raise
         finally:
             if cluster is not None:
                 cluster.close()
             summary_path = _write_summary(out, list(rows.values()), params)
             failed = sum(1 for r in rows.values() if r.get("status") != "complete")
             meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=len(rows),
-                        failed=failed, summary=str(summary_path))
+                        failed=failed, summary=str(summary_path), error=error)
             _write_json(meta_path, meta)
     return pd.read_parquet(out / "summary.parquet")

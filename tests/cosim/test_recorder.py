@@ -112,7 +112,7 @@ def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
 
 def test_signal_inside_a_sample_waits_for_both_tables():
     from cosim.cli import _raise_interrupt
-    from cosim.recorder import CRITICAL, critical
+    from cosim.signals import CRITICAL, critical
 
     done = []
     with pytest.raises(KeyboardInterrupt):

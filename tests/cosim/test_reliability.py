@@ -96,6 +96,8 @@ def test_a_second_writer_is_refused_while_the_first_runs_and_the_first_is_untouc
     out = tmp_path / "shared"
     first = _start_long_run(out)
     try:
+        r = cosim("validate", out)  # a live run is told as such
+        assert r.returncode == 0 and f"running (pid {first.pid}" in r.stdout, (r.stdout, r.stderr)
         for extra in ([], ["--overwrite"]):
             r = cosim("run", FIG6, "--out", out, "--no-plot", "--no-baseline", *extra)
             assert r.returncode == 2 and "another cosim run is writing there" in r.stderr, r.stderr
@@ -121,6 +123,11 @@ def test_a_killed_writers_lock_is_taken_over(tmp_path):
     first.kill()  # SIGKILL: no chance to clean up
     first.wait(30)
     assert (out / "run.lock").exists()
+    assert json.loads((out / "run.json").read_text())["status"] == "running"
+    for cmd in ("validate", "plot"):  # told apart from a live run
+        r = cosim(cmd, out)
+        assert r.returncode == 2 and "stale: the process that wrote it is gone" in r.stderr, r.stderr
+        assert f"pid {first.pid}" in r.stderr and "Traceback" not in r.stderr
     r = cosim("run", FIG6, "--out", out, "--no-plot", "--overwrite", "--set", "time.duration_s=3")
     assert r.returncode == 0, r.stderr
     info = json.loads((out / "run.json").read_text())
@@ -159,3 +166,48 @@ def test_two_interrupts_in_a_row_still_leave_a_true_run_folder(tmp_path, gap_s):
     for name, rows in info["rows"].items():
         assert len(pd.read_parquet(out / f"{name}.parquet")) == rows, name
     assert info["rows"]["metrics"] > 0 and not (out / "run.lock").exists()
+
+
+@pytest.mark.slow
+def test_ctrl_c_at_random_moments_of_a_sweep_start_never_shows_a_traceback(tmp_path):
+    """SIGINT from 0.2 s to 2 s after `cosim sweep` starts (imports, expansion, the local cluster's
+    start-up, the first runs): exit 130, one line, and sweep.json (if written) not 'running'."""
+    import json
+    import random
+    import signal
+    import time
+
+    f = _sweep(tmp_path)
+    rnd = random.Random(5)
+    for k in range(8):
+        out = tmp_path / f"sw{k}"
+        p = subprocess.Popen([sys.executable, "-m", "cosim.cli", "sweep", str(f), "--out", str(out), "--workers", "2",
+                              "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(rnd.uniform(0.2, 2.0))
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+        assert "Traceback" not in err, err
+        if p.returncode == 0:  # it finished first
+            continue
+        assert p.returncode == 130, (p.returncode, err)
+        assert len(err.strip().splitlines()) == 1, err
+        if (out / "sweep.json").exists():
+            assert json.loads((out / "sweep.json").read_text())["status"] == "interrupted"
+
+
+@pytest.mark.slow
+def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
+    """`python -m cosim` (the installed command's entry): SIGINT during the imports."""
+    import signal
+    import time
+
+    for delay in (0.05, 0.15, 0.3, 0.5):
+        p = subprocess.Popen([sys.executable, "-m", "cosim", "validate", str(FIG6)], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        assert "Traceback" not in err, err
+        assert p.returncode in (0, 130), (p.returncode, err)
+        if p.returncode == 130:
+            assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err

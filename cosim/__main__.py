@@ -1,0 +1,5 @@
+"""``python -m cosim``: the ``cosim`` command."""
+
+from .entry import main
+
+main()
