@@ -479,6 +479,14 @@ def main(argv: list[str] | None = None) -> None:
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         _main(args, debug)
+    except SystemExit as exc:
+        if exc.code == 130 and argv is None:
+            # the command line is ending on a signal: further ones are ignored until the process
+            # is gone (restored handlers would let one kill it during shutdown, exit -2)
+            for s in old:
+                signal.signal(s, signal.SIG_IGN)
+            old = {}
+        raise
     finally:
         for s, h in old.items():
             signal.signal(s, h)
