@@ -36,7 +36,7 @@ def _label(path: Path, info: dict) -> str:
 
 
 def compare_table(run_dirs) -> pd.DataFrame:
-    """One row per run: the summary numbers of analysis.metrics.summary."""
+    """One row per run: the summary numbers of cosim.analysis.metrics.summary."""
     rows = []
     for d in run_dirs:
         run = load_run(d, tables=("events", "metrics"))

@@ -26,8 +26,8 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from models.channel import communication_range, reception_probability  # noqa: E402
-from models.links import link_state  # noqa: E402
+from cosim.models.channel import communication_range, reception_probability  # noqa: E402
+from cosim.models.links import link_state  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
 from .metrics import areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
@@ -321,7 +321,7 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
 def plot_run(run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False) -> dict[str, Path]:
     """Write every figure the run's files allow into RUN/figures/; returns name -> path.
 
-    DamagedRun (from analysis.load) when the folder cannot be read, or holds no sample to draw."""
+    DamagedRun (from cosim.analysis.load) when the folder cannot be read, or holds no sample to draw."""
     from .load import DamagedRun
 
     run = load_run(run_dir)

@@ -8,10 +8,10 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from models.channel import ChannelParams, communication_range, reception_probability
+from cosim.models.channel import ChannelParams, communication_range, reception_probability
 from cosim.config import ChannelConfig, JammingConfig
-from models.links import link_state
-from models.metrics import centroid, graph_measures, jn_rn, min_pair_distance
+from cosim.models.links import link_state
+from cosim.models.metrics import centroid, graph_measures, jn_rn, min_pair_distance
 
 from .load import Run
 

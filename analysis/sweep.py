@@ -21,7 +21,7 @@ def is_sweep(path: str | Path) -> bool:
 
 
 def load_sweep_summary(path: str | Path) -> tuple[dict, pd.DataFrame]:
-    """(sweep.json, summary.parquet) of a sweep folder; DamagedRun (analysis.load) naming the file
+    """(sweep.json, summary.parquet) of a sweep folder; DamagedRun (cosim.analysis.load) naming the file
     when either cannot be read."""
     from .load import DamagedRun
 

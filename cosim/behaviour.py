@@ -1,16 +1,16 @@
 """Behaviours: the controller an agent runs, and the extension point for your own.
 
 A behaviour turns what the agents know into what they do: ``step(views)``
-takes ``models.step.AgentViews`` (for m agents at once: own position,
+takes ``cosim.models.step.AgentViews`` (for m agents at once: own position,
 velocity and previous step; one row per link with the peer's position as
 the agent knows it, its velocity, age and quality; the nearest known jam
 point and how many it knows; the destination; who may be declared isolated)
-and returns a ``models.step.Step`` (the step computed, the displacement taken
+and returns a ``cosim.models.step.Step`` (the step computed, the displacement taken
 over the next control period, who is isolated, f1..f3 for the log). Both
 engines call it: lockstep with oracle views (true neighbours), des with each
 agent's own table.
 
-The default, ``"paper"``, is the paper's controller (``models.step.paper_step``).
+The default, ``"paper"``, is the paper's controller (``cosim.models.step.paper_step``).
 A config names another with ``controller.behaviour = "package.module:Name"``:
 ``Name`` is a subclass of ``Behaviour`` (or any class with the same
 constructor and ``step``), imported when the config is validated. The engine
@@ -23,14 +23,14 @@ from __future__ import annotations
 
 import importlib
 
-from models.step import AgentViews, Step, StepParams, paper_step
+from cosim.models.step import AgentViews, Step, StepParams, paper_step
 
 __all__ = ["Behaviour", "PaperBehaviour", "load_behaviour", "make_behaviour", "step_params", "BUILTIN"]
 
 
 class Behaviour:
     """Base class of behaviours. ``params`` are the paper's constants from the config
-    (``models.step.StepParams``); ``config`` is the whole frozen run config."""
+    (``cosim.models.step.StepParams``); ``config`` is the whole frozen run config."""
 
     def __init__(self, params: StepParams, config):
         self.params = params

@@ -122,7 +122,7 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
 
 
 def _comm_range(info: dict) -> float:
-    from models.channel import communication_range
+    from cosim.models.channel import communication_range
 
     from .config import ChannelConfig
 
@@ -204,7 +204,7 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         info["lockstep_baseline"] = lockstep_baseline(cfg)
         update_run_json(path, lockstep_baseline=info["lockstep_baseline"])
     if plot:
-        from analysis.figures import plot_run
+        from cosim.analysis.figures import plot_run
 
         plot_run(path)
     click.echo(str(path))
@@ -270,9 +270,9 @@ def _times(text: str | None) -> list[float] | None:
 @click.option("--animate", is_flag=True, help="Also write RUN/figures/run.gif.")
 def plot(run_dir, at, animate):
     """Write the figures of RUN (a run folder, or a sweep folder) into RUN/figures/."""
-    from analysis.figures import plot_run
-    from analysis.load import DamagedRun
-    from analysis.sweep import is_sweep, plot_sweep
+    from cosim.analysis.figures import plot_run
+    from cosim.analysis.load import DamagedRun
+    from cosim.analysis.sweep import is_sweep, plot_sweep
 
     try:
         if is_sweep(run_dir):
@@ -295,8 +295,8 @@ def plot(run_dir, at, animate):
 @click.option("--out", "out", default="compare.png", show_default=True, help="Overlay figure of J_n and r_n.")
 def compare(runs, out):
     """Tabulate and overlay several runs (e.g. one scenario on lockstep and on des)."""
-    from analysis.compare import compare_runs
-    from analysis.load import DamagedRun
+    from cosim.analysis.compare import compare_runs
+    from cosim.analysis.load import DamagedRun
 
     dirs = [_run_dir(r) for r in runs]
     try:
@@ -442,7 +442,7 @@ def validate(config, overrides):
 
 
 def _validate_run(path: Path, overrides) -> None:
-    from analysis.load import DamagedRun, check_run, read_run_json
+    from cosim.analysis.load import DamagedRun, check_run, read_run_json
 
     from .folders import run_state
 

@@ -104,8 +104,8 @@ class ChannelConfig(_Section):
     reception_threshold: float = Field(0.94, gt=0, le=1, description="neighbour threshold P_T on a_ij")
 
     def params(self):
-        """The channel as ``models.channel.ChannelParams``."""
-        from models.channel import ChannelParams
+        """The channel as ``cosim.models.channel.ChannelParams``."""
+        from cosim.models.channel import ChannelParams
 
         return ChannelParams(self.alpha, self.delta, self.path_loss_exponent, self.reference_distance_m,
                              self.reception_threshold)
@@ -189,7 +189,7 @@ class _AreaBase(_Section):
         return (self.active_s[0], self.active_s[1]) if self.active_s else (float("-inf"), float("inf"))
 
     def shape(self):
-        """The area as a ``models.geometry`` shape (``Rect``, ``Disc`` or ``Polygon``)."""
+        """The area as a ``cosim.models.geometry`` shape (``Rect``, ``Disc`` or ``Polygon``)."""
         raise NotImplementedError
 
 
@@ -222,7 +222,7 @@ class RectArea(_AreaBase):
         return self
 
     def shape(self):
-        from models.geometry import Rect
+        from cosim.models.geometry import Rect
 
         return Rect(self.min_m[0], self.min_m[1], self.max_m[0], self.max_m[1])
 
@@ -233,7 +233,7 @@ class DiscArea(_AreaBase):
     radius_m: float = Field(..., gt=0)
 
     def shape(self):
-        from models.geometry import Disc
+        from cosim.models.geometry import Disc
 
         return Disc(self.center_m[0], self.center_m[1], self.radius_m)
 
@@ -243,7 +243,7 @@ class PolygonArea(_AreaBase):
     vertices_m: list[Point] = Field(..., min_length=3)
 
     def shape(self):
-        from models.geometry import Polygon
+        from cosim.models.geometry import Polygon
 
         return Polygon(tuple(tuple(v) for v in self.vertices_m))
 
@@ -437,7 +437,7 @@ class RunConfig(_Section):
         """The time from which a des agent may be declared isolated (detection.warmup_s)."""
         if self.detection.warmup_s is not None:
             return self.detection.warmup_s
-        from models.channel import communication_range
+        from cosim.models.channel import communication_range
 
         first = self.beacon.period_s if self.beacon.phase == "random" else 0.0
         return first + self.max_delay_s(communication_range(self.channel.params()))

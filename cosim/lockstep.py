@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.controllers import nearest_points
-from models.links import link_state
-from models.step import AgentViews
+from cosim.models.controllers import nearest_points
+from cosim.models.links import link_state
+from cosim.models.step import AgentViews
 
 from .behaviour import make_behaviour
 from .config import RunConfig

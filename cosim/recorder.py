@@ -20,9 +20,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from models.channel import communication_range
-from models.links import pair_links
-from models.metrics import centroid, graph_measures_edges
+from cosim.models.channel import communication_range
+from cosim.models.links import pair_links
+from cosim.models.metrics import centroid, graph_measures_edges
 
 from . import __version__
 from .schema import SCHEMAS
@@ -287,7 +287,7 @@ def _reason(exc: BaseException) -> str:
 class Recorder:
     """What an engine sees of the run folder: samples, events, the stop rule.
 
-    ``sample`` computes the true measures (models.links / models.metrics) from
+    ``sample`` computes the true measures (cosim.models.links / cosim.models.metrics) from
     the positions and appends one agents row per agent and one metrics row.
     The first time the stop rule holds it logs ``stop_rule_met``; with
     ``stop_at_rule`` it then sets ``stop_requested``. The des engine's medium
@@ -326,7 +326,7 @@ class Recorder:
 
         Only pairs with a(r) >= P_T can be neighbours, so a k-d tree finds them instead
         of testing all n^2; the per-pair arithmetic and the order of the pairs are those
-        of the dense ``models.links.link_state`` (so the means come out bit for bit).
+        of the dense ``cosim.models.links.link_state`` (so the means come out bit for bit).
         """
         from scipy.spatial import cKDTree
 
@@ -387,10 +387,10 @@ class Recorder:
 def _literal(n: int, i, j, phi, r) -> tuple[float, float]:
     """Eq. (22)/(23) with the printed 2 n |N_i| denominator, from the neighbour pairs.
 
-    Up to 300 agents through the dense ``models.metrics.jn_rn_literal`` (bit for bit what it
+    Up to 300 agents through the dense ``cosim.models.metrics.jn_rn_literal`` (bit for bit what it
     gives); beyond, the same sum taken pair by pair (equal up to rounding), to stay O(pairs).
     """
-    from models.metrics import jn_rn_literal
+    from cosim.models.metrics import jn_rn_literal
 
     if n > 300:
         deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)

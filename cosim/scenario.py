@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.channel import ChannelParams
-from models.controllers import MovementParams
+from cosim.models.channel import ChannelParams
+from cosim.models.controllers import MovementParams
 
 from .config import RunConfig
 

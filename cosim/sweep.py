@@ -284,7 +284,7 @@ def _finished_row(task: RunTask) -> tuple[dict | None, str]:
     """On resume: the run's row if the run is whole (row.json and run.json say complete, the config
     hash is the sweep's for this point, every Parquet file opens with the rows run.json counts),
     else (None, why it is run again; "" when it never finished)."""
-    from analysis.load import DamagedRun, check_run, read_run_json
+    from cosim.analysis.load import DamagedRun, check_run, read_run_json
 
     out = Path(task.out)
     try:

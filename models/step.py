@@ -28,7 +28,7 @@ and the computed step becomes its previous step.
 
 The sums run over each agent's links in the order given (``np.bincount``),
 which is the order a dense sum over all columns with zeros elsewhere gives,
-so the result is bit for bit that of ``models.controllers.gradient``.
+so the result is bit for bit that of ``cosim.models.controllers.gradient``.
 """
 
 from __future__ import annotations

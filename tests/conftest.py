@@ -13,7 +13,7 @@ PAPER = ROOT / "experiments" / "paper"
 @pytest.fixture(scope="session")
 def paper_run(tmp_path_factory):
     """paper_run(name, *overrides) -> loaded Run of experiments/paper/<name>.toml (cached)."""
-    from analysis.load import load_run
+    from cosim.analysis.load import load_run
     from cosim.config import load_config
     from cosim.runner import run_experiment
 

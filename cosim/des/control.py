@@ -4,7 +4,7 @@ All agents tick at the same instants k h, so their ticks are computed at
 once: ``views`` builds every agent's ``AgentViews`` from its own table
 (positions as the beacons carried them), its own position and previous step
 and the jam points it knows, and nothing else; the behaviour (the paper's
-controller by default, ``models.step.paper_step``) returns the steps. The
+controller by default, ``cosim.models.step.paper_step``) returns the steps. The
 parts with side effects (holds, detections, reconnections, flooded reports,
 candidate rebuilds when an agent speeds past the bound) then run agent by
 agent in index order, so the result is the one a SimPy process per agent,
@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-from models.step import AgentViews, Step
+from cosim.models.step import AgentViews, Step
 
 from .knowledge import JamKnowledge
 from .medium import Medium

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from models.channel import near_field
+from cosim.models.channel import near_field
 
 from ..behaviour import make_behaviour
 from ..config import RunConfig

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from models.channel import communication_range, reception_probability
+from cosim.models.channel import communication_range, reception_probability
 
 from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario

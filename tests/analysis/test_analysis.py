@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from analysis.figures import (
+from cosim.analysis.figures import (
     animate,
     plot_connectivity,
     plot_delivery,
@@ -19,8 +19,8 @@ from analysis.figures import (
     plot_snapshots,
     plot_trajectories,
 )
-from analysis.load import find_runs, load_run, load_runs
-from analysis.metrics import delivery_by_distance, jam_learning, link_delivery, recompute_metrics
+from cosim.analysis.load import find_runs, load_run, load_runs
+from cosim.analysis.metrics import delivery_by_distance, jam_learning, link_delivery, recompute_metrics
 from cosim.config import load_config
 from cosim.runner import run_experiment
 
@@ -93,7 +93,7 @@ def test_link_and_distance_delivery(runs):
 
 def _synthetic_run(rows, a_factor=0.5):
     """A Run whose packets the test writes itself (distance, class, delivered)."""
-    from analysis.load import Run
+    from cosim.analysis.load import Run
 
     pk = pd.DataFrame(rows, columns=["src", "dst", "distance_m", "jammed", "inside", "delivered"])
     pk["p_receive"] = -1.0  # never to be read as the model: the analysis must compute a(r) itself

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.load import load_run
+from cosim.analysis.load import load_run
 from cosim.bench import SPACING_M, workload_config
 from cosim.runner import run_experiment
 

@@ -138,7 +138,7 @@ def test_plot_of_a_run_that_never_sampled_and_of_paths_that_are_not_runs(good_ru
 
 
 def test_load_runs_skips_unreadable_runs_and_says_which(good_run, tmp_path):
-    from analysis.load import load_runs
+    from cosim.analysis.load import load_runs
 
     tree = tmp_path / "tree"
     tree.mkdir()

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.load import load_run
+from cosim.analysis.load import load_run
 from cosim.config import parse_config
 from cosim.recorder import Recorder, RunFolder
 from cosim.runner import TABLES, run_experiment

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from analysis.load import load_run
+from cosim.analysis.load import load_run
 from cosim.config import parse_config
 from cosim.runner import run_experiment
-from models.channel import ChannelParams, rho_printed
+from cosim.models.channel import ChannelParams, rho_printed
 from tests.conftest import tiny_config
 
 P = ChannelParams()
@@ -119,8 +119,8 @@ def test_detection_disabled(tmp_path):
 
 
 def test_metrics_rows_match_models(tmp_path):
-    from models.links import link_state
-    from models.metrics import graph_measures, jn_rn
+    from cosim.models.links import link_state
+    from cosim.models.metrics import graph_measures, jn_rn
 
     r = run(tmp_path)
     for t in (0.0, 5.0, 10.0):

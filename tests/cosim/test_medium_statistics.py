@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from analysis.load import load_run
+from cosim.analysis.load import load_run
 from cosim.config import parse_config
 from cosim.des.medium import Medium
 from cosim.runner import run_experiment
-from models.channel import ChannelParams, reception_probability
+from cosim.models.channel import ChannelParams, reception_probability
 
 P = ChannelParams()
 XS = [0.0, 10.0, 30.0, 60.0, 100.0, 150.0, 42.5]  # the last agent sits inside the strip

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis.load import load_run
+from cosim.analysis.load import load_run
 from cosim.config import parse_config
 from cosim.runner import run_experiment
 

@@ -72,7 +72,7 @@ def test_bad_sweep_files(tmp_path, body, needle):
 
 
 def check_summary_against_runs(out: pathlib.Path, df: pd.DataFrame, params=("beacon.period_s",)):
-    from analysis.load import config_value
+    from cosim.analysis.load import config_value
 
     for _, row in df.iterrows():
         run = out / row["run"]
@@ -168,7 +168,7 @@ def test_cli_sweep_and_plot(tmp_path):
 
 
 def test_summary_statistics(tmp_path):
-    from analysis.sweep import summarise
+    from cosim.analysis.sweep import summarise
 
     df = pd.DataFrame({
         "k": [1, 1, 1, 1, 2, 2], "status": ["complete"] * 5 + ["failed"],

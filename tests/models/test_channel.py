@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.channel import (
+from cosim.models.channel import (
     ChannelParams,
     communication_range,
     dphi_dr,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from models.channel import ChannelParams, optimal_distance, rho_printed
-from models.controllers import (
+from cosim.models.channel import ChannelParams, optimal_distance, rho_printed
+from cosim.models.controllers import (
     MovementParams,
     f1,
     f2,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.geometry import Disc, Polygon, Rect, inside_any, jam_factors, pair_touch_matrix, touch_any
+from cosim.models.geometry import Disc, Polygon, Rect, inside_any, jam_factors, pair_touch_matrix, touch_any
 
 SQ = Rect(25, 25, 75, 75)
 DISC = Disc(50, 50, 10)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from models.channel import ChannelParams
-from models.links import link_state
-from models.metrics import graph_measures, jn_rn, jn_rn_literal, min_pair_distance
+from cosim.models.channel import ChannelParams
+from cosim.models.links import link_state
+from cosim.models.metrics import graph_measures, jn_rn, jn_rn_literal, min_pair_distance
 
 P = ChannelParams()
 
@@ -50,7 +50,7 @@ def test_min_pair_distance():
 
 
 def test_jammed_links_are_never_neighbours():
-    from models.geometry import Rect
+    from cosim.models.geometry import Rect
 
     q = np.array([[0.0, 0], [30, 0]])
     ls = link_state(q, q, np.arange(2), P, [Rect(10, -1, 12, 1)])
@@ -66,7 +66,7 @@ def test_graph_measures_leave_no_graph_full_of_edges_for_the_cyclic_collector():
 
     import networkx as nx
 
-    from models.metrics import graph_measures_edges
+    from cosim.models.metrics import graph_measures_edges
 
     i, j = np.triu_indices(60, 1)
     gc.collect()

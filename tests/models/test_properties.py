@@ -4,9 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from models.channel import ChannelParams, optimal_distance, rho_printed
-from models.controllers import MovementParams, f2, gradient, movement
-from models.geometry import Disc, Polygon, Rect
+from cosim.models.channel import ChannelParams, optimal_distance, rho_printed
+from cosim.models.controllers import MovementParams, f2, gradient, movement
+from cosim.models.geometry import Disc, Polygon, Rect
 
 P = ChannelParams()
 coord = st.floats(-100, 100, allow_nan=False, allow_infinity=False)

@@ -1,15 +1,15 @@
-"""models.step: the controller step over an edge list equals the dense formulas of the paper."""
+"""cosim.models.step: the controller step over an edge list equals the dense formulas of the paper."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from models.channel import ChannelParams
-from models.controllers import MovementParams, gradient, movement, nearest_points
-from models.geometry import Rect
-from models.links import link_state
-from models.step import AgentViews, StepParams, gradient_over_links, paper_step
+from cosim.models.channel import ChannelParams
+from cosim.models.controllers import MovementParams, gradient, movement, nearest_points
+from cosim.models.geometry import Rect
+from cosim.models.links import link_state
+from cosim.models.step import AgentViews, StepParams, gradient_over_links, paper_step
 
 P = ChannelParams()
 MV = MovementParams(a_m=0.1, a_0=0.3, b_0=20.0, a_f=0.2, e_f=5.0)

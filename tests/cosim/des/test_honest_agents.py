@@ -15,7 +15,7 @@ from cosim.config import config_to_dict, load_config
 from cosim.des.engine import DesEngine
 from cosim.recorder import Recorder, RunFolder
 from cosim.scenario import build_scenario
-from models.geometry import Rect
+from cosim.models.geometry import Rect
 from tests.conftest import PAPER
 
 
