@@ -32,11 +32,21 @@ COLUMNS = {
 
 def _label(path: Path, info: dict) -> str:
     name = info.get("config", {}).get("name", path.name)
-    return f"{name} [{info.get('engine')}]"
+    return f"{name} [{info.get('engine')}, seed {info.get('seed')}]"
 
 
-def compare_table(run_dirs) -> pd.DataFrame:
-    """One row per run: the summary numbers of cosim.analysis.metrics.summary."""
+def _unique(labels: list[str], dirs: list[Path]) -> list[str]:
+    """Labels made unique by the run folder's name where two runs would read the same."""
+    return [f"{lab} {Path(d).name}" if labels.count(lab) > 1 else lab for lab, d in zip(labels, dirs)]
+
+
+def compare_table(run_dirs, labels: list[str] | None = None) -> pd.DataFrame:
+    """One row per run: the summary numbers of cosim.analysis.metrics.summary; ``label`` is the
+    config's name, engine and seed (and the folder's name where those repeat) unless ``labels``
+    are given."""
+    run_dirs = list(run_dirs)
+    if labels is not None and len(labels) != len(run_dirs):
+        raise ValueError(f"{len(labels)} labels for {len(run_dirs)} runs")
     rows = []
     for d in run_dirs:
         run = load_run(d, tables=("events", "metrics"))
@@ -47,12 +57,18 @@ def compare_table(run_dirs) -> pd.DataFrame:
         s = summary(run)
         s["label"] = _label(Path(d), run.info)
         rows.append(s)
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows)
+    df["label"] = list(labels) if labels is not None else _unique(list(df.label), run_dirs)
+    return df
 
 
-def compare_runs(run_dirs, out: Path) -> tuple[str, Path]:
-    """The comparison table as text, and the overlay figure written to ``out``."""
-    df = compare_table(run_dirs)
+def compare_runs(run_dirs, out: Path | None = None, labels: list[str] | None = None) -> tuple[str, Path]:
+    """The comparison table as text, and the overlay figure written to ``out`` (default:
+    compare.png next to the first run folder)."""
+    run_dirs = list(run_dirs)
+    df = compare_table(run_dirs, labels)
+    if out is None:
+        out = Path(run_dirs[0]).resolve().parent / "compare.png"
     shown = df[list(COLUMNS)].rename(columns=COLUMNS)
     text = shown.to_string(index=False, float_format=lambda x: f"{x:.4g}", na_rep="-")
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))

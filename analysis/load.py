@@ -23,7 +23,9 @@ TABLES = ("agents", "events", "metrics", "packets")
 
 @dataclass
 class Run:
-    """A run folder's contents: run.json as ``info``, each Parquet file as a DataFrame."""
+    """A run folder's contents: run.json as ``info``; ``run.agents``, ``.events``, ``.metrics``,
+    ``.packets`` are its Parquet files as DataFrames, read on first use (``tables`` holds those
+    read so far); ``plot()`` writes its figures."""
 
     path: Path
     info: dict
@@ -33,11 +35,31 @@ class Run:
     def config(self) -> dict:
         return self.info.get("config", {})
 
+    @property
+    def status(self) -> str:
+        return self.info.get("status")
+
     def __getattr__(self, name: str) -> pd.DataFrame:
         tables = self.__dict__.get("tables", {})
         if name in tables:
             return tables[name]
-        raise AttributeError(f"this run has no {name}.parquet" if name in TABLES else name)
+        if name in TABLES:
+            f = Path(self.__dict__["path"]) / f"{name}.parquet"
+            if f.is_file():
+                tables[name] = pd.read_parquet(f)
+                return tables[name]
+            raise AttributeError(f"this run has no {name}.parquet")
+        raise AttributeError(name)
+
+    def plot(self, at: list[float] | None = None, animate: bool = False) -> dict[str, Path]:
+        """Write the run's figures into RUN/figures/; returns name -> path."""
+        from .figures import plot_run
+
+        return plot_run(self.path, at=at, animate_gif=animate)
+
+    def __repr__(self) -> str:
+        return (f"Run({str(self.path)!r}, {self.info.get('engine')}, seed {self.info.get('seed')}, "
+                f"{self.status}, {self.info.get('sim_time_s')} s)")
 
 
 class DamagedRun(ValueError):
@@ -148,11 +170,50 @@ def find_runs(root: str | Path | Iterable[str | Path]) -> list[Path]:
 
 
 def config_value(cfg: dict, dotted: str) -> Any:
-    """The value at a dotted key of a config dict (KeyError if absent)."""
+    """The value at a dotted key of a config dict, a number indexing a list
+    ("jamming.areas.0.radius_m"); KeyError if absent."""
     node: Any = cfg
     for part in dotted.split("."):
-        node = node[part]
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise KeyError(dotted)
+            node = node[int(part)]
+        elif isinstance(node, dict) and part in node:
+            node = node[part]
+        else:
+            raise KeyError(dotted)
     return node
+
+
+def _dotted_keys(node: Any, prefix: str = "") -> list[str]:
+    if isinstance(node, dict):
+        return [k for key, v in node.items() for k in _dotted_keys(v, f"{prefix}{key}.")] or [prefix[:-1]]
+    if isinstance(node, list) and node and isinstance(node[0], dict):
+        return [k for i, v in enumerate(node) for k in _dotted_keys(v, f"{prefix}{i}.")]
+    return [prefix[:-1]]
+
+
+def _check_keys(keys: Iterable[str], configs: list[dict], what: str) -> None:
+    """KeyError with a suggestion for a key that no run's config has (a misspelling would
+    otherwise select nothing, or give a column of None)."""
+    import difflib
+
+    for k in keys:
+        if any(_has(c, k) for c in configs):
+            continue
+        known = sorted({d for c in configs[:20] for d in _dotted_keys(c)})
+        near = difflib.get_close_matches(k, known, n=1, cutoff=0.6)
+        hint = f"; did you mean '{near[0]}'?" if near else ""
+        raise KeyError(f"{what} key '{k}': no run's config has it{hint} (list entries are numbered: "
+                       "'jamming.areas.0.radius_m')")
+
+
+def _has(cfg: dict, key: str) -> bool:
+    try:
+        config_value(cfg, key)
+        return True
+    except KeyError:
+        return False
 
 
 def load_runs(
@@ -196,12 +257,17 @@ def load_runs(
     params = list(params)
     parts = []
     skipped: dict[str, str] = {}
+    infos = []
     for run_dir in find_runs(root):
         try:
-            info = read_run_json(run_dir)
+            infos.append((run_dir, read_run_json(run_dir)))
         except DamagedRun as exc:
             skipped[str(run_dir)] = str(exc)
-            continue
+    configs = [i.get("config", {}) for _, i in infos]
+    if configs:
+        _check_keys(where or {}, configs, "where")
+        _check_keys(params, configs, "params")
+    for run_dir, info in infos:
         cfg = info.get("config", {})
         if where and any(_get(cfg, k) != v for k, v in where.items()):
             continue
@@ -231,5 +297,5 @@ def load_runs(
 def _get(cfg: dict, key: str):
     try:
         return config_value(cfg, key)
-    except (KeyError, TypeError):
+    except KeyError:
         return None

@@ -50,44 +50,21 @@ def cli(ctx: click.Context, debug: bool) -> None:
 
 
 def _load(config: str, overrides: tuple[str, ...], seed: int | None, engine: str | None):
+    from .api import load_config as api_load_config
+
     extra = list(overrides)
     if seed is not None:
         extra.append(f"seed={seed}")
     if engine is not None:
         extra.append(f'engine="{engine}"')
-    return load_config(config, extra)
+    return api_load_config(config, extra)
 
 
 def _prepare_out(out: str | None, cfg, overwrite: bool) -> tuple[Path, bool]:
-    """The run folder, checked and made writable; and whether this call made it."""
-    from .runner import default_run_dir
+    """The run folder, checked and made writable; and whether this call made it (cosim.api)."""
+    from .api import prepare_run_folder
 
-    path = Path(out) if out else default_run_dir(cfg)
-    existed = path.exists()
-    if path.exists() and not path.is_dir():
-        raise UsageProblem(f"--out {path}: exists and is not a directory")
-    from .folders import describe, live_writer
-
-    w = live_writer(path) if path.is_dir() else None
-    if w is not None:
-        raise UsageProblem(f"--out {path}: another cosim run is writing there ({describe(w)})")
-    if (path / "run.json").exists():
-        if not overwrite:
-            raise UsageProblem(f"--out {path}: already holds a run (run.json); pass --overwrite to replace it")
-        from .folders import clear_run_folder
-
-        try:
-            clear_run_folder(path)  # only what cosim wrote; the user's own files stay
-        except OSError as exc:
-            raise UsageProblem(f"--out {path}: cannot remove the old run ({exc.strerror or exc})") from None
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".cosim-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageProblem(f"--out {path}: cannot write there ({exc.strerror or exc})") from None
-    return path, not existed
+    return prepare_run_folder(out, cfg, overwrite)
 
 
 def _drop_if_empty(path: Path, created: bool) -> bool:
@@ -292,15 +269,19 @@ def plot(run_dir, at, animate):
 
 @cli.command()
 @click.argument("runs", metavar="RUN_A RUN_B ...", nargs=-1, required=True)
-@click.option("--out", "out", default="compare.png", show_default=True, help="Overlay figure of J_n and r_n.")
-def compare(runs, out):
+@click.option("--out", "out", default=None, help="Overlay figure of J_n and r_n (default: compare.png next to the first run).")
+@click.option("--label", "labels", multiple=True, metavar="TEXT",
+              help="Label of each run in the table and legend, in order (default: name [engine, seed]).")
+def compare(runs, out, labels):
     """Tabulate and overlay several runs (e.g. one scenario on lockstep and on des)."""
     from cosim.analysis.compare import compare_runs
     from cosim.analysis.load import DamagedRun
 
     dirs = [_run_dir(r) for r in runs]
+    if labels and len(labels) != len(dirs):
+        raise UsageProblem(f"--label: given {len(labels)} times for {len(dirs)} runs; give one per run or none")
     try:
-        table, fig = compare_runs(dirs, Path(out))
+        table, fig = compare_runs(dirs, Path(out) if out else None, list(labels) if labels else None)
     except DamagedRun as exc:
         raise UsageProblem(str(exc)) from None
     except OSError as exc:
@@ -318,9 +299,11 @@ def compare(runs, out):
 @click.option("--overwrite", is_flag=True, help="Delete a sweep already in --out and start over.")
 @click.option("--out", "out", default=None, help="Sweep folder (default runs/sweeps/<name>).")
 @click.option("--quiet", is_flag=True, help="No progress bar; print only the sweep folder.")
-def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet):
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a config key of every run (after the sweep's [set], before the grid), repeatable.")
+def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrides):
     """Run every grid point x seed of SWEEP (a TOML sweep file)."""
-    from .sweep import load_sweep, run_sweep
+    from .sweeps import load_sweep, run_sweep
 
     if workers and scheduler:
         raise UsageProblem("--workers and --scheduler exclude each other (a cluster has its own workers)")
@@ -329,7 +312,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet):
     old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         df = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler, resume=resume,
-                       overwrite=overwrite, quiet=quiet)
+                       overwrite=overwrite, quiet=quiet, overrides=list(overrides))
     except KeyboardInterrupt:
         click.echo(str(folder))
         if (folder / "summary.parquet").is_file():
@@ -424,6 +407,9 @@ def validate(config, overrides):
     if Path(config).is_dir():
         _validate_run(Path(config), overrides)
         return
+    if _is_sweep_file(config):
+        _validate_sweep(config, overrides)
+        return
     try:
         cfg = load_config(config, list(overrides))
     except ConfigError as exc:
@@ -439,6 +425,33 @@ def validate(config, overrides):
         click.echo(f"cosim: warning: {exc} (cosim run refuses it here)", err=True)
     _say_oracles(config, cfg.oracles())
     click.echo(json.dumps(config_to_dict(cfg), indent=2))
+
+
+def _is_sweep_file(path: str) -> bool:
+    from .config import read_toml
+
+    try:
+        data = read_toml(path)
+    except ConfigError:
+        return False  # load_config will say what is wrong with it
+    return "base" in data and "swarm" not in data
+
+
+def _validate_sweep(path: str, overrides) -> None:
+    """Every run of a sweep file validated, as `cosim sweep` would expand it."""
+    from .sweeps import RangeSpec, expand, load_sweep
+
+    sw, base, base_path = load_sweep(path)
+    tasks = expand(sw, base, base_path, Path("runs") / "sweeps" / sw.name, list(overrides))
+    grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
+    from .config import parse_config
+
+    _warn(f"{path} (first run)", parse_config(tasks[0].config, source=tasks[0].key))
+    click.echo(f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(str(len(v)) for v in grid.values()) or '1'} "
+               f"grid points x {sw.seeds} seeds), every config valid", err=True)
+    click.echo(json.dumps({"name": sw.name, "base": str(base_path), "runs": len(tasks), "seeds": sw.seeds,
+                           "set": sw.set, "overrides": list(overrides), "grid": grid,
+                           "first_run": tasks[0].key}, indent=2, default=str))
 
 
 def _validate_run(path: Path, overrides) -> None:

@@ -460,6 +460,16 @@ class RunConfig(_Section):
             d += md.jitter_max_s
         return d
 
+    def with_values(self, values: dict[str, Any]) -> "RunConfig":
+        """A new validated config with ``values`` ({"dotted.key": value}, list indexes as
+        numbers: "jamming.areas.0.radius_m") set; ConfigError names a bad key or value."""
+        import copy
+
+        data = config_to_dict(self)
+        for k, v in values.items():
+            set_dotted(data, k, copy.deepcopy(v), source="with_values")
+        return parse_config(data, source="with_values")
+
     @model_validator(mode="after")
     def _delays_shorter_than_beacon_period(self):
         # The des engine keeps one in-flight beacon per link (cosim/des/tables.py): a beacon

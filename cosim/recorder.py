@@ -25,6 +25,7 @@ from cosim.models.links import pair_links
 from cosim.models.metrics import centroid, graph_measures_edges
 
 from . import __version__
+from .provenance import provenance
 from .schema import SCHEMAS
 from .signals import CRITICAL, _leave, critical, held
 
@@ -179,6 +180,7 @@ class RunFolder:
             "seed": seed,
             "cosim_version": __version__,
             "python": platform.python_version(),
+            "provenance": provenance(),
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "wall_time_s": None,
             "sim_time_s": 0.0,
@@ -206,6 +208,7 @@ class RunFolder:
             "cosim.seed": str(seed),
             "cosim.engine": engine,
             "cosim.version": __version__,
+            "cosim.provenance": json.dumps(provenance(), sort_keys=True),
         }
         self.tables: dict[str, TableWriter] = {}
         try:

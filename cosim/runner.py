@@ -33,8 +33,19 @@ def default_run_dir(cfg: RunConfig, root: Path = Path("runs")) -> Path:
     return path
 
 
-def run_experiment(cfg: RunConfig, out_dir: Path) -> dict:
-    """Run ``cfg`` into ``out_dir`` with its engine; returns the final run info."""
+def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False) -> dict:
+    """Run ``cfg`` into ``out_dir`` with its engine; returns the final run info.
+
+    A folder that already holds a run (run.json) is refused unless ``overwrite``, which removes
+    cosim's files of that run first (``cosim.api.run`` also checks the folder's other rules)."""
+    from .folders import clear_run_folder
+
+    if (Path(out_dir) / "run.json").exists():
+        if not overwrite:
+            from .api import RunFolderProblem
+
+            raise RunFolderProblem(f"{out_dir}: already holds a run (run.json); pass overwrite=True to replace it")
+        clear_run_folder(Path(out_dir))
     from .des import run_des
     from .lockstep import run_lockstep
 

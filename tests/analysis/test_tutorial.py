@@ -1,4 +1,5 @@
-"""The tutorial's pandas block runs on a real run folder."""
+"""The tutorial's Python blocks run, in order, in one fresh process, from a folder laid out as the
+repository is (its experiments/ folder), as a reader would run them."""
 
 import pathlib
 import re
@@ -11,14 +12,17 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
-def test_tutorial_block_runs(tmp_path):
+def test_tutorial_blocks_run(tmp_path):
     text = (ROOT / "docs/tutorial.md").read_text()
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
-    assert len(code.strip().splitlines()) <= 20
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(ROOT / "experiments/paper/fig6_cosim.toml"),
-                        "--out", "runs/fig6_cosim", "--set", "time.duration_s=120", "--no-plot", "--no-baseline"],
-                       cwd=tmp_path, capture_output=True, text=True)
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) == 2
+    assert len(blocks[1].strip().splitlines()) <= 20
+    (tmp_path / "experiments").symlink_to(ROOT / "experiments")
+    r = subprocess.run([sys.executable, "-c", "\n".join(blocks)], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    assert "stop rule first held at" in r.stdout and "latency_s" in r.stdout and "ratio" in r.stdout
+    out = r.stdout
+    assert "beacons every 0.2 s: mean J_n" in out and "beacons every 0.8 s: mean J_n" in out
+    assert "delivery_ratio" in out and "metrics.png" in out
+    assert "stop rule first held at" in out and "latency_s" in out and "ratio" in out
+    assert (tmp_path / "runs/tutorial/base/figures/metrics.png").is_file()
+    assert (tmp_path / "runs/tutorial/beacon_0.8/run.json").is_file()

@@ -305,7 +305,7 @@ def _sweep_file(tmp_path, extra=""):
 
 
 def test_sweep_out_onto_a_file_and_an_unreachable_scheduler(tmp_path, capsys):
-    from cosim.sweep import SweepProblem, run_sweep
+    from cosim.sweeps import SweepProblem, run_sweep
 
     f = _sweep_file(tmp_path)
     code, _, err = cosim(capsys, "sweep", f, "--out", f, "--quiet")
@@ -332,7 +332,7 @@ def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
 
 
 def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
-    from cosim.sweep import SUMMARY_COLUMNS, _write_summary
+    from cosim.sweeps import SUMMARY_COLUMNS, _write_summary
 
     (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "status": "interrupted", "grid": {}}))
     _write_summary(tmp_path, [], [])
@@ -348,7 +348,7 @@ def test_resume_checks_each_finished_run_before_keeping_it(tmp_path, good_run):
     """A finished run is kept only when its files are whole and its config is the point's."""
     from cosim.config import config_to_dict, load_config
     from cosim.folders import config_sha256
-    from cosim.sweep import RunTask, _finished_row
+    from cosim.sweeps import RunTask, _finished_row
 
     cfg = load_config(FIG6, ["time.duration_s=3"])
     h = config_sha256(config_to_dict(cfg))
@@ -406,7 +406,7 @@ def test_ctrl_c_while_the_local_cluster_starts_waits_for_it_and_closes_it(tmp_pa
     import distributed
 
     from cosim.signals import CRITICAL
-    from cosim.sweep import run_sweep
+    from cosim.sweeps import run_sweep
 
     made = []
 

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from cosim.config import ConfigError
-from cosim.sweep import expand, load_sweep, run_seed, run_sweep
+from cosim.sweeps import expand, load_sweep, run_seed, run_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "experiments/sweeps/smoke.toml"

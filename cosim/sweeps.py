@@ -129,6 +129,9 @@ def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
     """Read and validate a sweep file; returns (sweep, base config dict, base path)."""
     p = Path(path)
     data = read_toml(p)
+    if "base" not in data and "swarm" in data:
+        raise ConfigError(f"{p}: is an experiment config, not a sweep file (a sweep file names its base = "
+                          f"\"config.toml\" and a [grid]); run it with 'cosim run {p}'")
     try:
         sw = SweepFile.model_validate(data)
     except ValidationError as exc:
@@ -154,8 +157,17 @@ def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
     return sw, read_toml(base), base
 
 
-def expand(sw: SweepFile, base: dict, base_path: Path, out: Path) -> list[RunTask]:
-    """Every run of the sweep, each config validated here (errors name the sweep key)."""
+def expand(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None) -> list[RunTask]:
+    """Every run of the sweep, each config validated here (errors name the sweep key).
+
+    Order: the base config, the sweep's ``[set]``, ``overrides`` (``--set`` on the command line:
+    a list of "dotted.key=value" or a dict), then the grid point, then engine and seed."""
+    if overrides:
+        from .api import _apply
+
+        for k in (overrides if not isinstance(overrides, (list, tuple)) else [o.partition("=")[0].strip() for o in overrides]):
+            if k in sw.grid:
+                raise ConfigError(f"--set {k}: is a grid key of this sweep; change the grid instead")
     keys = list(sw.grid)
     values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
     tasks = []
@@ -166,6 +178,8 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path) -> list[RunTas
             # deep copies: a [set] value is one object, and a grid key may write into it
             for k, v in sw.set.items():
                 set_dotted(cfg, k, copy.deepcopy(v), source=f"{base_path}: set")
+            if overrides:
+                cfg = _apply(cfg, overrides)
             for k, v in params.items():
                 set_dotted(cfg, k, copy.deepcopy(v), source=f"grid.{k}")
             if sw.engine:
@@ -343,6 +357,7 @@ def run_sweep(
     quiet: bool = False,
     allowed_failures: int = 2,
     connect_timeout_s: float = 10.0,
+    overrides=None,
 ) -> pd.DataFrame:
     """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet)."""
     from concurrent.futures import as_completed
@@ -359,7 +374,7 @@ def run_sweep(
         raise SweepProblem(f"--out {out}: exists and is not a directory")
     if meta_path.exists() and not (resume or overwrite):
         raise SweepProblem(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to start over")
-    tasks = expand(sw, base, base_path, out.resolve())
+    tasks = expand(sw, base, base_path, out.resolve(), overrides)
     spec = config_sha256({"runs": [[t.key, t.config_sha256] for t in tasks]})
     if resume and meta_path.exists() and not overwrite:
         try:

@@ -1,0 +1,200 @@
+"""The Python API (cosim.load_config / run / load / sweep), the run-folder rules it shares with
+the CLI, provenance, and the analysis helpers a notebook user reaches for first."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
+
+
+def cosim_cli(capsys, *args):
+    from cosim.cli import main
+
+    try:
+        main([str(a) for a in args])
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_load_config_from_a_path_a_dict_or_a_config_with_dict_or_list_overrides():
+    import cosim
+
+    a = cosim.load_config(FIG6, {"time.duration_s": 3, "jamming.areas.0.active_s": [0, 2]})
+    assert a.time.duration_s == 3.0 and a.jamming.areas[0].active_s == (0.0, 2.0)
+    b = cosim.load_config(FIG6, ["time.duration_s=3", "jamming.areas.0.active_s=[0, 2]"])
+    assert a == b
+    c = cosim.load_config(a, {"seed": 5})
+    assert c.seed == 5 and a.seed == 0  # frozen: a new config
+    from cosim.config import config_to_dict
+
+    assert cosim.load_config(config_to_dict(c)) == c
+    assert a.with_values({"seed": 5}) == c
+    with pytest.raises(cosim.ConfigError, match="time.duration_s"):
+        a.with_values({"time.duration_s": -1})
+    with pytest.raises(cosim.ConfigError, match="not an index of a list of 1"):
+        a.with_values({"jamming.areas.3.radius_m": 1})
+
+
+def test_run_and_load_return_a_run_with_lazy_tables(tmp_path):
+    import cosim
+
+    run = cosim.run(FIG6, out=tmp_path / "a", overrides={"time.duration_s": 3}, seed=2)
+    assert isinstance(run, cosim.Run) and run.status == "complete" and run.info["seed"] == 2
+    assert run.tables == {}  # nothing read yet
+    assert len(run.metrics) == 4 and set(run.tables) == {"metrics"}
+    assert len(run.agents) == 7 * 4 and (run.events.kind == "stop_rule_met").sum() == 0
+    with pytest.raises(AttributeError, match="no packets.parquet"):
+        run.packets
+    again = cosim.load(tmp_path / "a")
+    assert again.info == run.info and again.metrics.equals(run.metrics)
+    made = again.plot()
+    assert made["metrics"].is_file()
+    # a folder holding a run is refused without overwrite (it once was written over silently)
+    with pytest.raises(cosim.ConfigError, match="already holds a run"):
+        cosim.run(FIG6, out=tmp_path / "a", overrides={"time.duration_s": 3})
+    from cosim.runner import run_experiment
+
+    with pytest.raises(cosim.ConfigError, match="already holds a run"):
+        run_experiment(cosim.load_config(FIG6, {"time.duration_s": 3}), tmp_path / "a")
+    third = cosim.run(FIG6, out=tmp_path / "a", overrides={"time.duration_s": 2}, overwrite=True, engine="des")
+    assert third.info["engine"] == "des" and third.info["sim_time_s"] == 2.0
+
+
+@pytest.mark.parametrize("case,needle", [
+    ("a folder of other files", "it holds other files"),
+    ("inside a run", "is inside the run folder"),
+    ("inside a sweep", "is inside the sweep folder"),
+    ("a sweep folder", "holds a sweep"),
+    ("a parent of runs", "runs are inside it"),
+])
+def test_out_takes_only_a_new_empty_or_run_folder(tmp_path, capsys, good_run_dir, case, needle):
+    import shutil
+
+    if case == "a folder of other files":
+        out = ROOT / "docs"  # what `--out docs` once filled with Parquet files
+    elif case == "inside a run":
+        out = good_run_dir / "nested"
+    elif case == "inside a sweep":
+        (tmp_path / "sw").mkdir()
+        (tmp_path / "sw" / "sweep.json").write_text("{}")
+        out = tmp_path / "sw" / "x=1"
+    elif case == "a sweep folder":
+        (tmp_path / "sw2").mkdir()
+        (tmp_path / "sw2" / "sweep.json").write_text("{}")
+        out = tmp_path / "sw2"
+    else:  # the tutorial's old --out runs/fig6_cosim, the parent of default run folders
+        shutil.copytree(good_run_dir, tmp_path / "runs" / "fig6_cosim" / "20260101-000000-seed0")
+        out = tmp_path / "runs" / "fig6_cosim"
+    before = sorted(p.name for p in out.iterdir()) if out.is_dir() else None
+    code, _, err = cosim_cli(capsys, "run", FIG6, "--out", out, "--no-plot", "--set", "time.duration_s=2")
+    assert code == 2 and needle in err and "Traceback" not in err, err
+    assert len([x for x in err.strip().splitlines() if "warning" not in x]) == 1
+    assert (sorted(p.name for p in out.iterdir()) if out.is_dir() else None) == before
+    assert not (ROOT / "docs" / "run.json").exists()
+
+
+@pytest.fixture(scope="module")
+def good_run_dir(tmp_path_factory):
+    import cosim
+
+    return cosim.run(FIG6, out=tmp_path_factory.mktemp("g") / "run", overrides={"time.duration_s": 2}).path
+
+
+def test_run_json_and_parquet_metadata_record_provenance(good_run_dir):
+    import pyarrow.parquet as pq
+
+    info = json.loads((good_run_dir / "run.json").read_text())
+    prov = info["provenance"]
+    assert set(prov["libraries"]) >= {"simpy", "numpy", "pandas", "pyarrow", "networkx"}
+    import numpy
+    import simpy
+
+    assert prov["libraries"]["numpy"] == numpy.__version__ and prov["libraries"]["simpy"] == simpy.__version__
+    assert prov["platform"] and prov["python"]
+    if (ROOT / ".git").exists():  # run from a checkout: the commit it was
+        import subprocess
+
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+        assert prov["git_commit"] == head.strip() and isinstance(prov["git_dirty"], bool)
+    meta = pq.read_schema(good_run_dir / "metrics.parquet").metadata
+    assert json.loads(meta[b"cosim.provenance"]) == prov
+
+
+def test_load_runs_reads_list_index_keys_and_refuses_unknown_ones_with_a_hint(tmp_path, good_run_dir):
+    import shutil
+
+    from cosim.analysis.load import load_runs
+
+    shutil.copytree(good_run_dir, tmp_path / "r1")
+    df = load_runs(tmp_path, "metrics", params=["jamming.areas.0.max_m", "seed"],
+                   where={"jamming.areas.0.kind": "rect"})
+    assert len(df) == 3 and (df["jamming.areas.0.max_m"].map(tuple) == (75, 75)).all()
+    assert df.attrs["skipped"] == {}
+    with pytest.raises(KeyError, match="did you mean 'time.duration_s'"):
+        load_runs(tmp_path, "metrics", where={"time.duraton_s": 2.0})
+    with pytest.raises(KeyError, match="'jamming.areas.1.radius_m': no run's config has it"):
+        load_runs(tmp_path, "metrics", params=["jamming.areas.1.radius_m"])
+
+
+def test_compare_labels_runs_apart_and_writes_next_to_the_first(tmp_path, capsys):
+    import cosim
+
+    a = cosim.run(FIG6, out=tmp_path / "s1", overrides={"time.duration_s": 2}, seed=1)
+    b = cosim.run(FIG6, out=tmp_path / "s2", overrides={"time.duration_s": 2}, seed=2)
+    c = cosim.run(FIG6, out=tmp_path / "s2b", overrides={"time.duration_s": 2}, seed=2)
+    code, out, err = cosim_cli(capsys, "compare", a.path, b.path, c.path)
+    assert code == 0, err
+    assert "fig6 [lockstep, seed 1]" in out and "fig6 [lockstep, seed 2] s2 " in out and "seed 2] s2b" in out
+    assert (tmp_path / "compare.png").is_file()
+    code, out, err = cosim_cli(capsys, "compare", a.path, b.path, "--label", "first", "--label", "second",
+                               "--out", tmp_path / "x.png")
+    assert code == 0 and "first" in out and "second" in out and (tmp_path / "x.png").is_file()
+    code, _, err = cosim_cli(capsys, "compare", a.path, b.path, "--label", "only one")
+    assert code == 2 and "--label" in err
+
+
+def test_validate_checks_a_sweep_file_and_sweep_refuses_a_run_config(tmp_path, capsys):
+    code, out, err = cosim_cli(capsys, "validate", ROOT / "experiments/sweeps/smoke.toml")
+    assert code == 0, err
+    assert json.loads(out)["runs"] == 4 and "every config valid" in err
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'name = "bad"\nbase = "{FIG6}"\n[grid]\n"time.duration_s" = [3.0, -1.0]\n')
+    code, _, err = cosim_cli(capsys, "validate", bad)
+    assert code == 2 and "time.duration_s" in err and "-1" in err
+    code, _, err = cosim_cli(capsys, "sweep", FIG6, "--quiet")
+    assert code == 2 and "is an experiment config, not a sweep file" in err and "cosim run" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_sweep_set_applies_to_every_run_and_refuses_a_grid_key(tmp_path):
+    from cosim.sweeps import expand, load_sweep
+
+    f = tmp_path / "s.toml"
+    f.write_text(f'name = "s"\nbase = "{FIG6}"\nseeds = 2\n[set]\n"time.duration_s" = 3.0\n'
+                 '[grid]\n"gradient_gain" = [0.5]\n'.replace('"gradient_gain"', '"controller.gradient.gain"'))
+    sw, base, bp = load_sweep(f)
+    tasks = expand(sw, base, bp, tmp_path / "o", ["time.duration_s=5", "seed=1"])
+    assert all(t.config["time"]["duration_s"] == 5 for t in tasks)
+    assert {t.config["seed"] for t in tasks} == {t.seed for t in tasks}  # the run seeds still win
+    plain = expand(sw, base, bp, tmp_path / "o")
+    assert {t.key for t in plain} == {t.key for t in tasks} and plain[0].config_sha256 != tasks[0].config_sha256
+    from cosim.config import ConfigError
+
+    with pytest.raises(ConfigError, match="is a grid key of this sweep"):
+        expand(sw, base, bp, tmp_path / "o", ["controller.gradient.gain=1"])
+
+
+def test_python_m_cosim_is_the_command():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "cosim", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and "cosim, version" in r.stdout
