@@ -21,6 +21,24 @@ __all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES"
 TABLES = ("agents", "events", "metrics", "packets")
 
 
+def _nullable_ints(df: pd.DataFrame, schema: pa.Schema) -> pd.DataFrame:
+    """Integer columns that may hold nulls (events.peer, events.hops) as pandas nullable integers
+    (Int32), not float64; always, so a column's type does not depend on whether a null occurred."""
+    for f in schema:
+        if f.nullable and pa.types.is_integer(f.type) and f.name in df.columns:
+            df[f.name] = df[f.name].astype(f"Int{f.type.bit_width}")
+    return df
+
+
+def read_table(path: str | Path, columns: list[str] | None = None) -> pd.DataFrame:
+    """One Parquet file of a run folder as a DataFrame (categories for dictionary columns,
+    nullable integers where the schema allows nulls)."""
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(path, columns=columns)
+    return _nullable_ints(t.to_pandas(), t.schema)
+
+
 @dataclass
 class Run:
     """A run folder's contents: run.json as ``info``; ``run.agents``, ``.events``, ``.metrics``,
@@ -46,7 +64,7 @@ class Run:
         if name in TABLES:
             f = Path(self.__dict__["path"]) / f"{name}.parquet"
             if f.is_file():
-                tables[name] = pd.read_parquet(f)
+                tables[name] = read_table(f)
                 return tables[name]
             raise AttributeError(f"this run has no {name}.parquet")
         raise AttributeError(name)
@@ -152,7 +170,7 @@ def load_run(path: str | Path, tables: Iterable[str] = TABLES, check: bool = Tru
         if problems:
             more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
             raise DamagedRun(problems[0] + more)
-    out = {t: pd.read_parquet(p / f"{t}.parquet") for t in tables if (p / f"{t}.parquet").is_file()}
+    out = {t: read_table(p / f"{t}.parquet") for t in tables if (p / f"{t}.parquet").is_file()}
     return Run(p, info, out)
 
 
@@ -289,7 +307,11 @@ def load_runs(
     if skipped:
         first = next(iter(skipped.values()))
         warnings.warn(f"load_runs: skipped {len(skipped)} unreadable run(s); first: {first}", stacklevel=2)
-    df = pa.concat_tables(parts, promote_options="default").to_pandas() if parts else pd.DataFrame()
+    if parts:
+        t = pa.concat_tables(parts, promote_options="default")
+        df = _nullable_ints(t.to_pandas(), t.schema)
+    else:
+        df = pd.DataFrame()
     df.attrs["skipped"] = skipped
     return df
 

@@ -13,7 +13,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-__all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep"]
+__all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep", "sweep_dataset", "FIGURES"]
+
+#: a sweep folder's figures, under a name pyarrow.dataset skips ("_" prefix)
+FIGURES = "_figures"
 
 
 def is_sweep(path: str | Path) -> bool:
@@ -43,6 +46,35 @@ def load_sweep_summary(path: str | Path) -> tuple[dict, pd.DataFrame]:
 
 def grid_keys(meta: dict) -> list[str]:
     return list(meta.get("grid", {}))
+
+
+_ARROW = {"Int64": "int64", "float64": "float64", "boolean": "bool", "string": "string"}
+
+
+def sweep_dataset(path: str | Path, table: str = "metrics"):
+    """One table of every run of a sweep as a ``pyarrow.dataset`` with typed hive partitions: the
+    grid keys (typed from sweep.json's grid values) and ``seed`` (int64) become columns, and a
+    filter on them opens only the matching runs' files. Runs whose file is missing or unreadable
+    are left out (``cosim.analysis.load.load_runs`` says which)."""
+    import pyarrow as pa
+    import pyarrow.dataset as ds
+    import pyarrow.parquet as pq
+
+    from cosim.sweeps import grid_dtype
+
+    p = Path(path)
+    meta, _ = load_sweep_summary(p)
+    fields = [pa.field(k, pa.type_for_alias(_ARROW[grid_dtype(list(v))])) for k, v in meta.get("grid", {}).items()]
+    fields.append(pa.field("seed", pa.int64()))
+    files = []
+    for f in sorted(p.rglob(f"{table}.parquet")):
+        try:
+            pq.ParquetFile(f)
+        except Exception:  # unreadable: left out
+            continue
+        files.append(str(f))
+    return ds.dataset(files, format="parquet", partitioning=ds.partitioning(pa.schema(fields), flavor="hive"),
+                      partition_base_dir=str(p))
 
 
 def _mean_ci(x: pd.Series, confidence: float) -> tuple[float, float, float]:
@@ -83,7 +115,8 @@ def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.D
 
 
 def plot_sweep(path: str | Path) -> tuple[Path, pd.DataFrame]:
-    """SWEEP/figures/sweep.png: success rate, time to destination and detections against the first
+    """SWEEP/_figures/sweep.png (a folder pyarrow's dataset discovery skips, as it skips every
+    name starting with "_" or "."): success rate, time to destination and detections against the first
     grid key, one line per combination of the other keys, with 95% intervals."""
     from .load import DamagedRun
 
@@ -93,7 +126,7 @@ def plot_sweep(path: str | Path) -> tuple[Path, pd.DataFrame]:
                          f"sweep.json status {meta.get('status')!r})")
     keys = grid_keys(meta)
     table = summarise(df, keys)
-    out = Path(path) / "figures"
+    out = Path(path) / FIGURES
     out.mkdir(exist_ok=True)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
     x = keys[0] if keys else None

@@ -43,7 +43,7 @@ def clear_run_folder(path: Path) -> list[Path]:
 def clear_sweep_folder(path: Path) -> list[Path]:
     """Remove a sweep's own files and its run folders; returns what is left (the user's)."""
     path = Path(path)
-    for name in (*SWEEP_FILES, "figures"):
+    for name in (*SWEEP_FILES, "figures", "_figures"):
         _remove(path / name)
     for child in list(path.iterdir()):
         if child.is_dir() and not child.is_symlink() and "=" in child.name:

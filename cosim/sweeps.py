@@ -321,11 +321,36 @@ def _finished_row(task: RunTask) -> tuple[dict | None, str]:
     return row, ""
 
 
-def _write_summary(out: Path, rows: list[dict], params: list[str]) -> Path:
+#: summary.parquet's column types, the same whether or not any run finished (pandas nullable
+#: integers and booleans, so a missing value does not turn a column into floats or objects)
+SUMMARY_TYPES = {
+    "run": "string", "rep": "Int64", "seed": "Int64", "status": "string", "error": "string",
+    "wall_time_s": "float64", "sim_time_s": "float64", "stop_rule_s": "float64", "reached": "boolean",
+    "detections": "Int64", "min_J_n": "float64", "mean_J_n": "float64", "final_J_n": "float64",
+    "final_r_n_m": "float64", "delivery_ratio": "float64", "packets_sent": "Int64",
+    "jam_latency_mean_s": "float64", "agents_lost": "Int64", "detections_outside": "Int64",
+}
+
+
+def grid_dtype(values: list) -> str:
+    """The pandas type of a grid key's column (and hive partition) from its values."""
+    if values and all(isinstance(v, bool) for v in values):
+        return "boolean"
+    if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return "Int64"
+    if values and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return "float64"
+    return "string"  # strings, and lists or tables as JSON
+
+
+def _write_summary(out: Path, rows: list[dict], params: list[str], grid: dict | None = None) -> Path:
     df = pd.DataFrame(rows, columns=params + SUMMARY_COLUMNS) if rows else pd.DataFrame(columns=params + SUMMARY_COLUMNS)
     for c in params:
         if df[c].map(lambda v: isinstance(v, (list, dict))).any():
             df[c] = df[c].map(lambda v: json.dumps(v))
+        df[c] = df[c].astype(grid_dtype(list((grid or {}).get(c, df[c].tolist()))))
+    for c, t in SUMMARY_TYPES.items():
+        df[c] = df[c].astype(t)
     df = df.sort_values("run").reset_index(drop=True)
     tmp = out / "summary.parquet.tmp"
     try:
@@ -403,6 +428,7 @@ def run_sweep(
     except OSError as exc:
         raise SweepProblem(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
     params = list(sw.grid)
+    grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
     rows: dict[str, dict] = {}
     rerun: dict[str, str] = {}
     todo = []
@@ -427,7 +453,7 @@ def run_sweep(
 
     with held():  # sweep.json says running only inside the try below, which always updates it
         _write_json(meta_path, meta)
-        _write_summary(out, list(rows.values()), params)
+        _write_summary(out, list(rows.values()), params, grid)
     t0 = time.time()
     cluster = None
     status = "complete"
@@ -471,7 +497,7 @@ def run_sweep(
                         rows[t.key] = row
                         bar.update(1)
                         if time.time() - last_write > 1.0:
-                            _write_summary(out, list(rows.values()), params)
+                            _write_summary(out, list(rows.values()), params, grid)
                             last_write = time.time()
                 finally:
                     bar.close()
@@ -486,7 +512,7 @@ def run_sweep(
         finally:
             if cluster is not None:
                 cluster.close()
-            summary_path = _write_summary(out, list(rows.values()), params)
+            summary_path = _write_summary(out, list(rows.values()), params, grid)
             failed = sum(1 for r in rows.values() if r.get("status") != "complete")
             meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=len(rows),
                         failed=failed, summary=str(summary_path), error=error)

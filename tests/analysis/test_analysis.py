@@ -189,7 +189,7 @@ def test_cli_plot_and_compare(runs, tmp_path):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert "stop rule (s)" in lines[0] and "delivery ratio" in lines[0] and "jam learning latency (s)" in lines[0]
-    assert lines[1].lstrip().startswith("fig6 [lockstep]") and lines[2].lstrip().startswith("fig6_cosim [des]")
+    assert lines[1].lstrip().startswith("fig6 [lockstep, seed 0]") and lines[2].lstrip().startswith("fig6_cosim [des, seed 1]")
     assert is_image(out) == "PNG"
     r = cosim("plot", tmp_path)
     assert r.returncode == 2 and "not a run folder" in r.stderr

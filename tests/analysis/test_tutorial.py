@@ -15,7 +15,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 def test_tutorial_blocks_run(tmp_path):
     text = (ROOT / "docs/tutorial.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
-    assert len(blocks) == 2
+    assert len(blocks) == 3
     assert len(blocks[1].strip().splitlines()) <= 20
     (tmp_path / "experiments").symlink_to(ROOT / "experiments")
     r = subprocess.run([sys.executable, "-c", "\n".join(blocks)], cwd=tmp_path, capture_output=True, text=True)
@@ -26,3 +26,5 @@ def test_tutorial_blocks_run(tmp_path):
     assert "stop rule first held at" in out and "latency_s" in out and "ratio" in out
     assert (tmp_path / "runs/tutorial/base/figures/metrics.png").is_file()
     assert (tmp_path / "runs/tutorial/beacon_0.8/run.json").is_file()
+    assert "delivery_ratio" in out and (tmp_path / "runs/tutorial/smoke/summary.parquet").is_file()
+    assert "duckdb" in out or "avg(J_n)" in out

@@ -119,6 +119,19 @@ def test_smoke_sweep_on_a_local_cluster_with_a_failing_run(tmp_path):
     check_summary_against_runs(out, df2)
     with pytest.raises(ConfigError, match="--resume"):
         run_sweep(SMOKE, out, quiet=True)
+    # the sweep as a typed hive dataset: partitions are numbers, filters open only matching runs
+    import pyarrow.dataset as pds
+
+    from cosim.analysis.sweep import plot_sweep, sweep_dataset
+
+    plot_sweep(out)  # its figures must not get in the way of dataset discovery
+    d = sweep_dataset(out, "metrics")
+    t = d.to_table(filter=pds.field("beacon.period_s") == 0.5)
+    assert str(t.schema.field("beacon.period_s").type) == "double" and str(t.schema.field("seed").type) == "int64"
+    assert set(t.column("beacon.period_s").to_pylist()) == {0.5} and t.num_rows == 2 * 31
+    assert set(t.column("seed").to_pylist()) == {tk.seed for tk in tasks if dict(tk.params)["beacon.period_s"] == 0.5}
+    whole = pds.dataset(out, format="parquet", partitioning="hive", exclude_invalid_files=True)
+    assert not any("_figures" in f for f in whole.files)  # pyarrow skips the sweep's figures folder
 
 
 @pytest.mark.slow
@@ -158,13 +171,44 @@ def test_cli_sweep_and_plot(tmp_path):
     assert "4 runs: 4 complete, 0 failed" in r.stdout
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "plot", str(out)], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    assert (out / "figures" / "sweep.png").stat().st_size > 15_000
+    assert (out / "_figures" / "sweep.png").stat().st_size > 15_000
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out)],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2",
                         "--scheduler", "tcp://127.0.0.1:1"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "exclude each other" in r.stderr
+
+
+def test_summary_columns_are_typed_with_or_without_finished_runs(tmp_path):
+    from cosim.sweeps import SUMMARY_TYPES, _write_summary
+
+    grid = {"beacon.period_s": [0.2, 0.5], "sharing.flood_ttl": [1, 2]}
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    empty = pd.read_parquet(_write_summary(tmp_path / "a", [], list(grid), grid))
+    row = {"beacon.period_s": 0.2, "sharing.flood_ttl": 2, "run": "x", "rep": 0, "seed": 7, "status": "complete",
+           "error": None, "wall_time_s": 1.0, "sim_time_s": 3.0, "stop_rule_s": None, "reached": False,
+           "detections": 0, "packets_sent": 10, "agents_lost": None, "detections_outside": 0}
+    full = pd.read_parquet(_write_summary(tmp_path / "b", [row], list(grid), grid))
+    assert dict(empty.dtypes.astype(str)) == dict(full.dtypes.astype(str))
+    assert str(full["sharing.flood_ttl"].dtype) == "Int64" and str(full["beacon.period_s"].dtype) == "float64"
+    assert str(full.agents_lost.dtype) == "Int64" and full.agents_lost.isna().all()
+    for c, t in SUMMARY_TYPES.items():
+        if t == "string":
+            assert pd.api.types.is_string_dtype(full[c]) and pd.api.types.is_string_dtype(empty[c]), c
+        else:
+            assert str(full[c].dtype) == t, (c, full[c].dtype)
+    both = pd.concat([empty, full])
+    assert str(both.detections.dtype) == "Int64" and str(both.reached.dtype) == "boolean"
+
+
+def test_nullable_integer_columns_stay_integers(paper_run):
+    run = paper_run("fig6_cosim", "time.duration_s=80")
+    ev = run.events
+    assert str(ev.peer.dtype) == "Int32" and str(ev.hops.dtype) == "Int32"
+    learned = ev[ev.kind == "jam_learned"]
+    assert len(learned) and learned.hops.notna().all() and ev[ev.kind == "isolated"].peer.isna().all()
 
 
 def test_summary_statistics(tmp_path):
