@@ -198,3 +198,18 @@ def test_python_m_cosim_is_the_command():
 
     r = subprocess.run([sys.executable, "-m", "cosim", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and "cosim, version" in r.stdout
+
+
+@pytest.mark.slow
+def test_the_readmes_python_block_runs(tmp_path):
+    import re
+    import subprocess
+    import sys
+
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"## Usage.*?```python\n(.*?)```", text, re.S).group(1)
+    (tmp_path / "experiments").symlink_to(ROOT / "experiments")
+    r = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "runs/try/base/figures/metrics.png").is_file()
+    assert (tmp_path / "runs/sweeps/smoke/summary.parquet").is_file()

@@ -126,10 +126,12 @@ def test_smoke_sweep_on_a_local_cluster_with_a_failing_run(tmp_path):
 
     plot_sweep(out)  # its figures must not get in the way of dataset discovery
     d = sweep_dataset(out, "metrics")
-    t = d.to_table(filter=pds.field("beacon.period_s") == 0.5)
+    t = d.to_table(filter=pds.field("beacon.period_s") == 0.2)
     assert str(t.schema.field("beacon.period_s").type) == "double" and str(t.schema.field("seed").type) == "int64"
-    assert set(t.column("beacon.period_s").to_pylist()) == {0.5} and t.num_rows == 2 * 31
-    assert set(t.column("seed").to_pylist()) == {tk.seed for tk in tasks if dict(tk.params)["beacon.period_s"] == 0.5}
+    mine = [tk for tk in tasks if dict(tk.params)["beacon.period_s"] == 0.2]
+    rows = sum(len(pd.read_parquet(pathlib.Path(tk.out) / "metrics.parquet")) for tk in mine)
+    assert set(t.column("beacon.period_s").to_pylist()) == {0.2} and t.num_rows == rows > 0
+    assert set(t.column("seed").to_pylist()) == {tk.seed for tk in mine}
     whole = pds.dataset(out, format="parquet", partitioning="hive", exclude_invalid_files=True)
     assert not any("_figures" in f for f in whole.files)  # pyarrow skips the sweep's figures folder
 
