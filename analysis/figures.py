@@ -79,9 +79,19 @@ def _draw_destination(ax, cfg: dict) -> None:
                                     edgecolor="black", label="destination square"))
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+#: the format and resolution of the figures being written (``plot_run(fmt=..., dpi=...)`` sets them)
+FORMATS = ("png", "pdf", "svg")
+_OPTS = {"fmt": "png", "dpi": 150}
+
+
+def _file(out: Path, name: str) -> Path:
+    return Path(out) / f"{name}.{_OPTS['fmt']}"
+
+
+def _save(fig, path: Path, tight: bool = True) -> Path:
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=_OPTS["dpi"])
     plt.close(fig)
     return path
 
@@ -109,7 +119,7 @@ def plot_trajectories(run: Run, out: Path):
     ax.set_title(f"{cfg.get('name', '')} ({run.info.get('engine')}): trajectories, o start, square end")
     ax.legend(fontsize=7, loc="upper left", ncol=2)
     ax.grid(alpha=0.3)
-    return _save(fig, out / "trajectories.png"), ag[["t_s", "agent", "x_m", "y_m"]]
+    return _save(fig, _file(out, "trajectories")), ag[["t_s", "agent", "x_m", "y_m"]]
 
 
 def _links_at(run: Run, t: float):
@@ -123,21 +133,54 @@ def _links_at(run: Run, t: float):
     return q, pd.DataFrame({"t_s": t, "i": i, "j": j, "phi": ls.phi[i, j], "r_m": ls.r_m[i, j]})
 
 
-def default_times(run: Run, k: int = 4) -> list[float]:
+def default_times(run: Run) -> list[tuple[float, str]]:
+    """The moments worth a snapshot, from the run's own events: the first jam detection, the moment
+    the most agents were isolated, the last detection, the arrival (stop rule) and the end; each
+    snapped to the nearest sample, repeats dropped, in time order. With fewer than three of them
+    (no jamming met), the start and the middle are added."""
     ts = np.sort(run.agents.t_s.unique())
-    idx = np.linspace(0, len(ts) - 1, k).round().astype(int)
-    return [float(ts[i]) for i in idx]
+
+    def snap(t: float) -> float:
+        return float(ts[np.argmin(np.abs(ts - t))])
+
+    picks: list[tuple[float, str]] = []
+    ev = run.tables.get("events")
+    if ev is None:
+        ev = run.events if (Path(run.path) / "events.parquet").is_file() else pd.DataFrame(columns=["kind", "t_s"])
+    det = ev[ev.kind == "jam_detected"]
+    if len(det):
+        picks.append((snap(det.t_s.min()), "first jam detection"))
+    iso = run.agents.groupby("t_s").isolated.sum()
+    if len(iso) and iso.max() > 0:
+        picks.append((snap(float(iso.idxmax())), f"most isolated ({int(iso.max())} agent{'s' if iso.max() > 1 else ''})"))
+    if len(det) > 1:
+        picks.append((snap(det.t_s.max()), "last jam detection"))
+    t_stop = run.info.get("stop_rule_first_met_s")
+    if t_stop is not None:
+        picks.append((snap(t_stop), "arrival (stop rule)"))
+    picks.append((float(ts[-1]), "end"))
+    if len({t for t, _ in picks}) < 3:
+        picks += [(float(ts[0]), "start"), (snap(ts[-1] / 2), "middle")]
+    seen: dict[float, str] = {}
+    for t, label in picks:
+        seen.setdefault(t, label)
+    return sorted(seen.items())
 
 
 def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
     """The formation at chosen sample times, each link drawn and coloured by its quality phi."""
     cfg = run.config
     ts_all = np.sort(run.agents.t_s.unique())
-    times = [float(ts_all[np.argmin(np.abs(ts_all - t))]) for t in (at or default_times(run))]
+    if at:
+        chosen = [(float(ts_all[np.argmin(np.abs(ts_all - t))]), "") for t in at]
+    else:
+        chosen = default_times(run)
+    times = [t for t, _ in chosen]
+    labels = dict(chosen)
     n = len(times)
-    cols = min(n, 3)
-    rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.3 * rows), squeeze=False)
+    rows = int(np.ceil(n / 3))
+    cols = int(np.ceil(n / rows))  # 4 panels: 2 x 2; 5: 3 + 2; 6: 3 x 2
+    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols + 1.0, 4.1 * rows), squeeze=False, layout="constrained")
     p_t = cfg["channel"]["reception_threshold"]
     norm = plt.Normalize(p_t, 1.0)
     cmap = plt.get_cmap("viridis")
@@ -156,33 +199,32 @@ def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
         ax.set_xlim(xs.min() - pad, xs.max() + pad)
         ax.set_ylim(ys.min() - pad, ys.max() + pad)
         ax.set_aspect("equal")
-        ax.set_title(f"t = {t:g} s, {len(links)} links")
+        what = f"{labels[t]}\n" if labels.get(t) else ""
+        ax.set_title(f"{what}t = {t:g} s, {len(links)} links", fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=axes.ravel().tolist(), shrink=0.8, label="link quality phi (links have a >= P_T)")
+    fig.colorbar(sm, ax=axes.ravel().tolist(), shrink=0.8, label=r"link quality $\phi_{ij}$ (links have $a_{ij} \geq P_T$)")
     axes.flat[0].legend(fontsize=7, loc="upper left")
-    fig.savefig(out / "snapshots.png", dpi=110)
-    plt.close(fig)
-    return out / "snapshots.png", pd.concat(all_links, ignore_index=True)
+    return _save(fig, _file(out, "snapshots"), tight=False), pd.concat(all_links, ignore_index=True)
 
 
 def plot_metrics(run: Run, out: Path):
     """J_n and r_n over time (paper Fig 7): true, and as the agents perceive them from their tables."""
     m = run.metrics
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    a1.plot(m.t_s, m.J_n, color="tab:blue", lw=1.4, label="J_n, true positions")
-    a2.plot(m.t_s, m.r_n, color="tab:green", lw=1.4, label="r_n, true positions")
+    a1.plot(m.t_s, m.J_n, color="tab:blue", lw=1.4, label=r"$J_n$, true positions")
+    a2.plot(m.t_s, m.r_n, color="tab:green", lw=1.4, label=r"$r_n$, true positions")
     if run.info.get("engine") == "des":
-        a1.plot(m.t_s, m.J_n_perceived, color="tab:orange", lw=1.0, ls="--", label="J_n as perceived (tables)")
-        a2.plot(m.t_s, m.r_n_perceived, color="tab:red", lw=1.0, ls="--", label="r_n as perceived (tables)")
-    a1.set_ylabel("J_n (mean phi over neighbour pairs)")
-    a2.set_ylabel("r_n (m, mean distance over neighbour pairs)")
-    a1.set_title("Average communication quality J_n")
-    a2.set_title("Average neighbour distance r_n")
+        a1.plot(m.t_s, m.J_n_perceived, color="tab:orange", lw=1.0, ls="--", label=r"$J_n$ as perceived (tables)")
+        a2.plot(m.t_s, m.r_n_perceived, color="tab:red", lw=1.0, ls="--", label=r"$r_n$ as perceived (tables)")
+    a1.set_ylabel(r"$J_n$ (mean $\phi_{ij}$ over neighbour pairs)")
+    a2.set_ylabel(r"$r_n$ (m, mean distance over neighbour pairs)")
+    a1.set_title(r"Average communication quality $J_n$")
+    a2.set_title(r"Average neighbour distance $r_n$")
     t_stop = run.info.get("stop_rule_first_met_s")
     for ax in (a1, a2):
         ax.set_xlabel("t (s)")
@@ -191,7 +233,7 @@ def plot_metrics(run: Run, out: Path):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     cols = ["t_s", "J_n", "r_n", "J_n_perceived", "r_n_perceived"]
-    return _save(fig, out / "metrics.png"), m[cols]
+    return _save(fig, _file(out, "metrics")), m[cols]
 
 
 def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
@@ -204,8 +246,8 @@ def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
     a = reception_probability(r, p)
     af = cfg["jamming"]["a_factor"]
     channel = cfg.get("medium", {}).get("channel", "paper")
-    ax.plot(r, a, color="black", lw=1.2, label="model a(r)" + ("" if channel == "paper" else f" (channel is {channel})"))
-    ax.plot(r, af * a, color="gray", lw=1.2, ls="--", label=f"model {af:g} a(r), jammed")
+    ax.plot(r, a, color="black", lw=1.2, label=r"model $a(r)$" + ("" if channel == "paper" else f" (channel is {channel})"))
+    ax.plot(r, af * a, color="gray", lw=1.2, ls="--", label=f"model {af:g} $a(r)$, jammed")
     classes = (("unjammed", "tab:blue", "unjammed links"), ("jammed", "tab:red", "jammed links (ends outside)"),
                ("inside", "tab:purple", "an end inside an area (model 0)"))
     for cls, color, label in classes:
@@ -213,14 +255,14 @@ def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
         if len(g):
             ax.errorbar(g.distance_mid_m, g.ratio, yerr=[g.ratio - g.ci_low, g.ci_high - g.ratio], fmt="o", ms=4,
                         color=color, capsize=3, label=f"{label}: delivered fraction, 95% binomial interval")
-    ax.axvline(communication_range(p), color="green", ls=":", label=f"range R = {communication_range(p):.1f} m (a = P_T)")
+    ax.axvline(communication_range(p), color="green", ls=":", label=f"range $R$ = {communication_range(p):.1f} m ($a = P_T$)")
     ax.set_xlabel("distance at transmission (m)")
     ax.set_ylabel("delivered fraction")
     ax.set_ylim(-0.02, 1.05)
     ax.set_title(f"Packet delivery against distance ({int(d.n.sum())} transmission x receiver pairs, {bin_m:g} m bins)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    return _save(fig, out / "delivery.png"), d
+    return _save(fig, _file(out, "delivery")), d
 
 
 def plot_jam_knowledge(run: Run, out: Path):
@@ -253,14 +295,14 @@ def plot_jam_knowledge(run: Run, out: Path):
         ax.legend(fontsize=8, loc="upper left")
     else:
         ax.text(0.5, 0.5, "no jam point detected in this run", transform=ax.transAxes, ha="center")
-    return _save(fig, out / "jam_knowledge.png"), learned
+    return _save(fig, _file(out, "jam_knowledge")), learned
 
 
 def plot_connectivity(run: Run, out: Path):
     """Links, connected components and algebraic connectivity of the true link graph over time."""
     m = run.metrics
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    a1.plot(m.t_s, m.n_links, color="tab:blue", label="links (a >= P_T)")
+    a1.plot(m.t_s, m.n_links, color="tab:blue", label=r"links ($a_{ij} \geq P_T$)")
     if run.info.get("engine") == "des":
         a1.plot(m.t_s, m.n_table_entries / 2, color="tab:orange", ls="--", lw=1, label="table entries / 2 (perceived)")
     a1.set_ylabel("links")
@@ -272,13 +314,13 @@ def plot_connectivity(run: Run, out: Path):
     h2, l2 = a1b.get_legend_handles_labels()
     a1.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower right")
     a2.plot(m.t_s, m.algebraic_connectivity, color="tab:purple", label="algebraic connectivity")
-    a2.set_ylabel("lambda_2 of the Laplacian")
+    a2.set_ylabel(r"$\lambda_2$ of the Laplacian")
     a2.set_xlabel("t (s)")
     a2.legend(fontsize=8)
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
     a1.set_title("Connectivity of the true link graph")
-    return _save(fig, out / "connectivity.png"), m[["t_s", "n_links", "n_components", "algebraic_connectivity"]]
+    return _save(fig, _file(out, "connectivity")), m[["t_s", "n_links", "n_components", "algebraic_connectivity"]]
 
 
 def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
@@ -318,10 +360,23 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
     return path, pd.DataFrame({"t_s": frames})
 
 
-def plot_run(run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False) -> dict[str, Path]:
-    """Write every figure the run's files allow into RUN/figures/; returns name -> path.
+def plot_run(run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False, fmt: str = "png",
+             dpi: int = 150) -> dict[str, Path]:
+    """Write every figure the run's files allow into RUN/figures/ as ``fmt`` (png, pdf or svg) at
+    ``dpi``; returns name -> path. Snapshots default to the moments ``default_times`` picks.
 
     DamagedRun (from cosim.analysis.load) when the folder cannot be read, or holds no sample to draw."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format {fmt!r}: expected one of {', '.join(FORMATS)}")
+    old = dict(_OPTS)
+    _OPTS.update(fmt=fmt, dpi=int(dpi))
+    try:
+        return _plot_run(run_dir, at, animate_gif)
+    finally:
+        _OPTS.update(old)
+
+
+def _plot_run(run_dir, at, animate_gif) -> dict[str, Path]:
     from .load import DamagedRun
 
     run = load_run(run_dir)

@@ -114,7 +114,7 @@ def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.D
     return pd.DataFrame(rows)
 
 
-def plot_sweep(path: str | Path) -> tuple[Path, pd.DataFrame]:
+def plot_sweep(path: str | Path, fmt: str = "png", dpi: int = 150) -> tuple[Path, pd.DataFrame]:
     """SWEEP/_figures/sweep.png (a folder pyarrow's dataset discovery skips, as it skips every
     name starting with "_" or "."): success rate, time to destination and detections against the first
     grid key, one line per combination of the other keys, with 95% intervals."""
@@ -153,7 +153,7 @@ def plot_sweep(path: str | Path) -> tuple[Path, pd.DataFrame]:
     fig.suptitle(f"sweep {meta.get('name')}: {len(df)} runs, mean and 95% interval per grid point "
                  "(success: Clopper-Pearson; time, detections: t)")
     fig.tight_layout()
-    path_png = out / "sweep.png"
-    fig.savefig(path_png, dpi=110)
+    path_png = out / f"sweep.{fmt}"
+    fig.savefig(path_png, dpi=dpi)
     plt.close(fig)
     return path_png, table

@@ -208,7 +208,9 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     if b:
         tb = b["stop_rule_first_met_s"]
         if t_stop is not None and tb is not None:
-            later = f"{t_stop - tb:+g} s than lockstep ({tb:g} s)"
+            d = t_stop - tb
+            when = "at the same time as" if d == 0 else f"{abs(d):g} s {'later' if d > 0 else 'earlier'} than"
+            later = f"met {when} lockstep ({tb:g} s)"
         else:
             later = f"lockstep: {_fmt(tb, 'g') if tb is not None else 'never'}"
         click.echo(f"  vs lockstep ({b['update']} update, same config): stop rule {later}; "
@@ -245,7 +247,11 @@ def _times(text: str | None) -> list[float] | None:
 @click.argument("run_dir", metavar="RUN", type=str)
 @click.option("--at", "at", default=None, metavar="T1,T2,...", help="Times (s) of the snapshot panels.")
 @click.option("--animate", is_flag=True, help="Also write RUN/figures/run.gif.")
-def plot(run_dir, at, animate):
+@click.option("--format", "fmt", type=click.Choice(["png", "pdf", "svg"]), default="png", show_default=True,
+              help="File format of the figures.")
+@click.option("--dpi", type=click.IntRange(min=30, max=1200), default=150, show_default=True,
+              help="Resolution of raster figures (png; the gif has its own).")
+def plot(run_dir, at, animate, fmt, dpi):
     """Write the figures of RUN (a run folder, or a sweep folder) into RUN/figures/."""
     from cosim.analysis.figures import plot_run
     from cosim.analysis.load import DamagedRun
@@ -253,12 +259,12 @@ def plot(run_dir, at, animate):
 
     try:
         if is_sweep(run_dir):
-            png, table = plot_sweep(run_dir)
+            png, table = plot_sweep(run_dir, fmt=fmt, dpi=dpi)
             click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
             click.echo(str(png))
             return
         path = _run_dir(run_dir)
-        made = plot_run(path, at=_times(at), animate_gif=animate)
+        made = plot_run(path, at=_times(at), animate_gif=animate, fmt=fmt, dpi=dpi)
     except DamagedRun as exc:
         raise UsageProblem(str(exc)) from None
     except OSError as exc:

@@ -195,3 +195,56 @@ def test_cli_plot_and_compare(runs, tmp_path):
     assert r.returncode == 2 and "not a run folder" in r.stderr
     r = cosim("plot", runs["ls"], "--at", "soon")
     assert r.returncode == 2 and "--at" in r.stderr
+
+
+def test_snapshot_times_come_from_the_runs_events(runs):
+    from cosim.analysis.figures import default_times
+    from cosim.analysis.load import load_run
+
+    run = load_run(runs["des1"])
+    picks = dict((label, t) for t, label in default_times(run))
+    ts = np.sort(run.agents.t_s.unique())
+    det = run.events[run.events.kind == "jam_detected"]
+
+    def snap(t):
+        return float(ts[np.argmin(np.abs(ts - t))])
+
+    assert len(det) > 1  # the fixture's run meets the jammer
+    assert picks["first jam detection"] == snap(det.t_s.min())
+    assert picks["last jam detection"] == snap(det.t_s.max())
+    assert picks["end"] == ts[-1]
+    iso = run.agents.groupby("t_s").isolated.sum()
+    most = [label for label in picks if label.startswith("most isolated")]
+    assert most and picks[most[0]] == snap(iso.idxmax())
+    times = [t for t, _ in default_times(run)]
+    assert times == sorted(set(times))
+    if run.info["stop_rule_first_met_s"] is not None:
+        assert picks["arrival (stop rule)"] == snap(run.info["stop_rule_first_met_s"])
+
+
+def test_plot_formats_dpi_and_mathtext(runs, tmp_path):
+    import shutil
+
+    import matplotlib
+
+    from cosim.analysis.figures import plot_run
+
+    d = tmp_path / "r"
+    shutil.copytree(runs["ls"], d)
+    small = plot_run(d, fmt="png", dpi=60)["metrics"]
+    w_small = int.from_bytes(small.read_bytes()[16:20], "big")
+    big = plot_run(d, fmt="png", dpi=150)["metrics"]
+    w_big = int.from_bytes(big.read_bytes()[16:20], "big")
+    assert abs(w_big / w_small - 2.5) < 0.05, (w_small, w_big)
+    assert plot_run(d, fmt="pdf")["metrics"].read_bytes()[:5] == b"%PDF-"
+    with matplotlib.rc_context({"svg.fonttype": "none"}):  # keep the text as text to read it
+        svg = plot_run(d, fmt="svg")["metrics"].read_text()
+    assert "Average communication quality" in svg
+    import re
+
+    # every J_n is mathtext (the SVG keeps the source in comments): "$J_n$", never the plain "J_n"
+    assert "$J_n$" in svg and not re.search(r"(?<!\$)J_n", svg)
+    r = cosim("plot", d, "--format", "svg", "--dpi", "80")
+    assert r.returncode == 0 and (d / "figures" / "snapshots.svg").is_file()
+    r = cosim("plot", d, "--format", "bmp")
+    assert r.returncode == 2 and "--format" in r.stderr

@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -24,7 +25,8 @@ def test_fig6_cosim_detects_avoids_and_arrives(tmp_path):
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(ROOT / "experiments/paper/fig6_cosim.toml"),
                         "--out", str(out), "--no-plot"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    assert "than lockstep" in r.stdout and "delivery ratio" in r.stdout and "jam detections" in r.stdout
+    assert re.search(r"stop rule met (\d+ s (later|earlier) than|at the same time as) lockstep", r.stdout)
+    assert "delivery ratio" in r.stdout and "jam detections" in r.stdout
     run = load_run(out)
     ev = run.events
     assert (ev.kind == "jam_detected").sum() >= 1
