@@ -98,6 +98,47 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+class _Progress:
+    """A progress bar of simulated time on stderr: only on a terminal, and only once a run has
+    taken PROGRESS_DELAY_S of wall time (short runs print nothing extra)."""
+
+    def __init__(self, total_s: float, stream, delay_s: float):
+        from tqdm import tqdm
+
+        import os
+
+        try:
+            sized = os.get_terminal_size(stream.fileno()).columns > 0
+        except (OSError, ValueError, AttributeError):
+            sized = False
+        self.bar = tqdm(total=total_s, unit="sim s", file=stream, delay=delay_s, leave=False,
+                        dynamic_ncols=sized, ncols=None if sized else 80,
+                        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}, {rate_fmt}]")
+
+    def to(self, t_s: float) -> None:
+        self.bar.update(t_s - self.bar.n)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+PROGRESS_DELAY_S = 3.0
+
+
+def _progress_bar(cfg, stream=None):
+    import os
+
+    stream = stream or sys.stderr
+    try:
+        tty = stream.isatty()
+    except (AttributeError, ValueError):
+        tty = False
+    if not tty:
+        return None
+    delay = float(os.environ.get("COSIM_PROGRESS_DELAY_S", PROGRESS_DELAY_S))
+    return _Progress(cfg.time.duration_s, stream, delay)
+
+
 def _comm_range(info: dict) -> float:
     from cosim.models.channel import communication_range
 
@@ -136,8 +177,9 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     _STOPPING.update(once=True, now=False)
     from .folders import FolderBusy
 
+    bar = None if quiet else _progress_bar(cfg)
     try:
-        info = run_experiment(cfg, path)
+        info = run_experiment(cfg, path, progress=None if bar is None else bar.to)
     except FolderBusy as exc:  # another run took the folder between the check and the start
         _fail(f"--out {exc}")
         sys.exit(EXIT_USAGE)
@@ -174,6 +216,8 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         for sig, handler in old.items():
             signal.signal(sig, handler)
         _STOPPING.update(once=False, now=False)
+        if bar is not None:
+            bar.close()
     if info["engine"] == "des" and baseline:
         from .recorder import update_run_json
         from .runner import lockstep_baseline

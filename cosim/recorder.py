@@ -310,6 +310,8 @@ class Recorder:
         self.packets = folder.tables.get("packets")
         #: the medium's packet counters (des), kept also when a run fails or is interrupted
         self.packet_counts: dict[str, int] | None = None
+        #: called with the simulated time of every sample (the CLI's progress bar), or None
+        self.progress = None
 
     def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None):
         self.counts[kind] = self.counts.get(kind, 0) + 1
@@ -385,6 +387,8 @@ class Recorder:
             self.last_metrics = row
         self.check_stop_rule(t, q)
         self.folder.heartbeat(t)
+        if self.progress is not None:
+            self.progress(t)
 
 
 def _literal(n: int, i, j, phi, r) -> tuple[float, float]:

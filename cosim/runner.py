@@ -33,11 +33,12 @@ def default_run_dir(cfg: RunConfig, root: Path = Path("runs")) -> Path:
     return path
 
 
-def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False) -> dict:
+def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progress=None) -> dict:
     """Run ``cfg`` into ``out_dir`` with its engine; returns the final run info.
 
     A folder that already holds a run (run.json) is refused unless ``overwrite``, which removes
-    cosim's files of that run first (``cosim.api.run`` also checks the folder's other rules)."""
+    cosim's files of that run first (``cosim.api.run`` also checks the folder's other rules).
+    ``progress``, if given, is called with the simulated time of every sample."""
     from .folders import clear_run_folder
 
     if (Path(out_dir) / "run.json").exists():
@@ -60,6 +61,7 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False) -> di
         folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
                            oracles=cfg.oracles())
         rec = Recorder(folder, sc, cfg.time.stop_at_rule, cfg.output.algebraic_connectivity)
+        rec.progress = progress
     try:
         raise_pending()  # a signal that came while the folder opened
         t_reached = (run_des if cfg.engine == "des" else run_lockstep)(cfg, sc, rec)

@@ -213,3 +213,46 @@ def test_the_readmes_python_block_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "runs/try/base/figures/metrics.png").is_file()
     assert (tmp_path / "runs/sweeps/smoke/summary.parquet").is_file()
+
+
+def _run_in_a_terminal(args, env):
+    """Run a command with stdout and stderr on a pseudo-terminal; (exit status, what it printed)."""
+    import os
+    import pty
+    import subprocess
+
+    import fcntl
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # as a terminal window has
+    p = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=slave, stderr=slave, env=env, cwd=ROOT)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # the terminal closed: the process is gone
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return p.wait(), b"".join(chunks).decode(errors="replace")
+
+
+def test_a_progress_bar_on_a_terminal_only(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "COSIM_PROGRESS_DELAY_S": "0"}
+    args = [sys.executable, "-m", "cosim", "run", str(FIG6), "--no-plot", "--set", "time.duration_s=60"]
+    code, shown = _run_in_a_terminal(args + ["--out", str(tmp_path / "tty")], env)
+    assert code == 0, shown
+    assert "/60 sim s" in shown  # the bar, drawn on the terminal (and cleared when the run ends)
+    r = subprocess.run(args + ["--out", str(tmp_path / "pipe")], env=env, capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and "sim s" not in r.stderr + r.stdout
+    code, shown = _run_in_a_terminal(args + ["--out", str(tmp_path / "q"), "--quiet"], env)
+    assert code == 0 and "sim s" not in shown
