@@ -256,3 +256,12 @@ def test_a_progress_bar_on_a_terminal_only(tmp_path):
     assert r.returncode == 0 and "sim s" not in r.stderr + r.stdout
     code, shown = _run_in_a_terminal(args + ["--out", str(tmp_path / "q"), "--quiet"], env)
     assert code == 0 and "sim s" not in shown
+
+
+def test_a_sweep_that_cannot_start_leaves_no_empty_folder(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'name = "bad"\nbase = "{FIG6}"\n[grid]\n"time.duration_s" = [3.0, -1.0]\n')
+    out = tmp_path / "out" / "sw"
+    code, _, err = cosim_cli(capsys, "sweep", bad, "--out", out, "--quiet")
+    assert code == 2 and "time.duration_s" in err
+    assert not (tmp_path / "out").exists()
