@@ -584,4 +584,8 @@ def _main(args: list[str], debug: bool) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    finally:  # as cosim.entry: no late signal kills the interpreter during shutdown
+        for _sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(_sig, signal.SIG_IGN)

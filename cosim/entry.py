@@ -17,7 +17,13 @@ def main() -> None:
 
     for s, h in old.items():
         signal.signal(s, h)
-    cli_main()
+    try:
+        cli_main()
+    finally:
+        # the command is done: a signal now must not kill the interpreter while it shuts down
+        # (CPython resets a handled SIGINT to the default action at exit: exit status -2)
+        for s in old:
+            signal.signal(s, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

@@ -169,6 +169,7 @@ def test_plotted_series_equal_recomputed_metrics(runs, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.slow
 def test_plot_run_writes_all(runs):
     made = plot_run(runs["des2"], at=[0, 60], animate_gif=True)
     assert set(made) == {"trajectories", "snapshots", "metrics", "connectivity", "delivery", "jam_knowledge", "animation"}
@@ -222,6 +223,7 @@ def test_snapshot_times_come_from_the_runs_events(runs):
         assert picks["arrival (stop rule)"] == snap(run.info["stop_rule_first_met_s"])
 
 
+@pytest.mark.slow
 def test_plot_formats_dpi_and_mathtext(runs, tmp_path):
     import shutil
 
@@ -231,9 +233,9 @@ def test_plot_formats_dpi_and_mathtext(runs, tmp_path):
 
     d = tmp_path / "r"
     shutil.copytree(runs["ls"], d)
-    small = plot_run(d, fmt="png", dpi=60)["metrics"]
+    small = plot_run(d, fmt="png", dpi=40)["metrics"]
     w_small = int.from_bytes(small.read_bytes()[16:20], "big")
-    big = plot_run(d, fmt="png", dpi=150)["metrics"]
+    big = plot_run(d, fmt="png", dpi=100)["metrics"]
     w_big = int.from_bytes(big.read_bytes()[16:20], "big")
     assert abs(w_big / w_small - 2.5) < 0.05, (w_small, w_big)
     assert plot_run(d, fmt="pdf")["metrics"].read_bytes()[:5] == b"%PDF-"

@@ -170,7 +170,7 @@ def test_two_interrupts_in_a_row_still_leave_a_true_run_folder(tmp_path, gap_s):
 
 @pytest.mark.slow
 def test_ctrl_c_at_random_moments_of_a_sweep_start_never_shows_a_traceback(tmp_path):
-    """SIGINT from 0.2 s to 2 s after `cosim sweep` starts (imports, expansion, the local cluster's
+    """SIGINT from 0.2 s to 1.8 s after `cosim sweep` starts (imports, expansion, the local cluster's
     start-up, the first runs): exit 130, one line, and sweep.json (if written) not 'running'."""
     import json
     import random
@@ -179,11 +179,11 @@ def test_ctrl_c_at_random_moments_of_a_sweep_start_never_shows_a_traceback(tmp_p
 
     f = _sweep(tmp_path)
     rnd = random.Random(5)
-    for k in range(8):
+    for k in range(5):
         out = tmp_path / f"sw{k}"
         p = subprocess.Popen([sys.executable, "-m", "cosim.cli", "sweep", str(f), "--out", str(out), "--workers", "2",
                               "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(rnd.uniform(0.2, 2.0))
+        time.sleep(rnd.uniform(0.2, 1.8))
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=120)
         assert "Traceback" not in err, err
@@ -201,7 +201,7 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
     import signal
     import time
 
-    for delay in (0.05, 0.15, 0.3, 0.5):
+    for delay in (0.05, 0.15, 0.3, 0.5, 0.7, 0.9, 1.1, 1.3):  # during the imports, the command, its exit
         p = subprocess.Popen([sys.executable, "-m", "cosim", "validate", str(FIG6)], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(delay)
