@@ -81,10 +81,10 @@ def _start_long_run(out):
     p = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(ROOT / "experiments/paper/fig6_cosim.toml"),
                           "--out", str(out), "--set", "time.duration_s=3000", "--no-plot", "--no-baseline", "--quiet"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.time()
-    while not (out / "run.lock").exists() and time.time() - t0 < 60:
+    t0 = time.time()  # under way: the lock taken and run.json written (the lock comes first)
+    while not ((out / "run.lock").exists() and (out / "run.json").exists()) and time.time() - t0 < 60:
         time.sleep(0.05)
-    assert (out / "run.lock").exists()
+    assert (out / "run.lock").exists() and (out / "run.json").exists()
     return p
 
 
