@@ -75,6 +75,12 @@ class Run:
 
         return plot_run(self.path, at=at, animate_gif=animate)
 
+    def view(self, out: str | Path | None = None) -> Path:
+        """Write the run's viewer, one self-contained HTML file (default RUN/figures/view.html)."""
+        from .view import render
+
+        return render(self.path, out)[0]
+
     def __repr__(self) -> str:
         return (f"Run({str(self.path)!r}, {self.info.get('engine')}, seed {self.info.get('seed')}, "
                 f"{self.status}, {self.info.get('sim_time_s')} s)")

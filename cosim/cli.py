@@ -318,6 +318,33 @@ def plot(run_dir, at, animate, fmt, dpi):
 
 
 @cli.command()
+@click.argument("run_dir", metavar="RUN", type=str)
+@click.option("--out", "out", default=None, metavar="FILE.html", help="Where to write the page (default RUN/figures/view.html).")
+@click.option("--max-frames", type=click.IntRange(min=2), default=1000, show_default=True,
+              help="Samples kept (evenly spaced); links are also capped at 2,000,000 rows.")
+def view(run_dir, out, max_frames):
+    """Write RUN's interactive viewer: one self-contained HTML file (no server, works offline)."""
+    from cosim.analysis.load import DamagedRun
+    from cosim.analysis.sweep import is_sweep
+    from cosim.analysis.view import render
+
+    if is_sweep(run_dir):
+        first = next(iter(sorted(p.parent for p in Path(run_dir).rglob("run.json"))), None)
+        raise UsageProblem(f"{run_dir}: is a sweep folder; view one of its runs"
+                           + (f", e.g. cosim view {first}" if first else ""))
+    path = _run_dir(run_dir)
+    try:
+        page, info = render(path, Path(out) if out else None, max_frames=max_frames)
+    except DamagedRun as exc:
+        raise UsageProblem(str(exc)) from None
+    except OSError as exc:
+        raise _writing(str(out or Path(run_dir) / "figures"), exc) from None
+    click.echo(str(page))
+    click.echo(f"  {info['bytes'] / 1e6:.1f} MB; {info['frames_kept']} of {info['frames_total']} samples, true links "
+               f"every {info['link_step']} frame(s); {info['perceived']}")
+
+
+@cli.command()
 @click.argument("runs", metavar="RUN_A RUN_B ...", nargs=-1, required=True)
 @click.option("--out", "out", default=None, help="Overlay figure of J_n and r_n (default: compare.png next to the first run).")
 @click.option("--label", "labels", multiple=True, metavar="TEXT",

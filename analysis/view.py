@@ -1,0 +1,188 @@
+"""``cosim view``: one self-contained HTML file to scrub through a run in a browser.
+
+The page is our own (a canvas, an SVG-free chart, a slider) with the run's data in one embedded
+JSON block: no server, no network, no library to load, so it opens from disk and works offline.
+What it shows at the slider's time t:
+
+- agents at their sampled positions with trails of the last ``trail_s`` seconds;
+- links coloured by quality phi: the true links (a_ij >= P_T after jamming, computed as the
+  recorder does), or, for a chosen agent of a des run with a packet log, the links as that agent
+  perceives them: the senders it admitted within ``receiver.entry_timeout_s`` before t, drawn
+  where they were when they sent and coloured by the quality its receiver measured;
+- jamming areas active at t, jam detections as they happen, and for a chosen agent the jam
+  points it knows at t (its own detections and those it learned; lockstep: the global list);
+- the destination square; J_n, r_n and the delivery ratio over time with a cursor at t;
+- hovering an agent shows its position, true neighbours, table size, known jams, isolation.
+
+Large runs are decimated so the file stays small: at most ``max_frames`` frames (evenly spaced
+samples, always the first and the last), and true links stored for at most ``max_link_rows``
+(frame, i, j) rows in all (links then come from the nearest stored frame at or before t, and the
+page says which). ``render`` returns what it kept, and the page's footer repeats it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .load import DamagedRun, load_run
+
+__all__ = ["render", "view_data"]
+
+
+def _areas(cfg: dict) -> list[dict]:
+    out = []
+    for a in cfg.get("jamming", {}).get("areas", []):
+        w = a.get("active_s")
+        d = {"kind": a["kind"], "on": [w[0], w[1]] if w else [None, None]}
+        if a["kind"] == "rect":
+            d.update(min=a["min_m"], max=a["max_m"])
+        elif a["kind"] == "disc":
+            d.update(center=a["center_m"], radius=a["radius_m"])
+        else:
+            d.update(vertices=a["vertices_m"])
+        out.append(d)
+    return out
+
+
+def _true_links(sc, q: np.ndarray, t: float):
+    """The true links at t (a_ij >= P_T after jamming), as the recorder finds them."""
+    from cosim.models.channel import communication_range
+    from cosim.models.links import pair_links
+    from scipy.spatial import cKDTree
+
+    rng = communication_range(sc.channel) * (1 + 1e-9)
+    pairs = cKDTree(q).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
+    if not len(pairs):
+        return np.zeros((0, 3))
+    pi, pj = pairs[:, 0], pairs[:, 1]
+    _, _, _, _, phi, nb = pair_links(q, pi, pj, sc.channel, sc.areas_at(t), sc.a_factor, sc.g_factor)
+    return np.column_stack([pi[nb], pj[nb], phi[nb]])
+
+
+def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 500_000,
+              max_perceived_rows: int = 1_000_000, trail_s: float = 60.0) -> dict:
+    """The page's data block for a run folder (see the module docstring)."""
+    run = load_run(run_dir, tables=())
+    try:
+        agents = run.agents
+        metrics = run.metrics
+    except AttributeError as exc:
+        raise DamagedRun(f"{run_dir}: {exc}") from None
+    if not len(agents) or not len(metrics):
+        raise DamagedRun(f"{run_dir}: holds no samples to view (run.json status {run.status!r})")
+    cfg = run.config
+    ts = np.sort(agents.t_s.unique())
+    if len(ts) > max_frames:
+        keep = np.unique(np.linspace(0, len(ts) - 1, max_frames).round().astype(int))
+        frames = ts[keep]
+    else:
+        frames = ts
+    n = int(agents.agent.max()) + 1
+    a = agents[agents.t_s.isin(frames)].sort_values(["t_s", "agent"])
+    xy = a[["x_m", "y_m"]].to_numpy().reshape(len(frames), n, 2)
+    pos = np.round(xy, 2)
+    cols = {c: a[c].to_numpy().reshape(len(frames), n) for c in ("n_neighbors", "n_table", "known_jams")}
+    iso = a["isolated"].to_numpy().reshape(len(frames), n)
+
+    # true links, within a budget of rows
+    from cosim.config import RunConfig
+    from cosim.scenario import build_scenario
+
+    sc = build_scenario(RunConfig.model_validate(cfg))
+    probe = {k: _true_links(sc, xy[k], float(frames[k])) for k in sorted({0, len(frames) // 2, len(frames) - 1})}
+    per_frame = max(max(len(v) for v in probe.values()), 1)  # the densest of the first, middle and last
+    step = max(1, int(np.ceil(per_frame * len(frames) / max_link_rows)))
+    link_frames = list(range(0, len(frames), step))
+    links = {}
+    for k in link_frames:
+        lk = probe[k] if k in probe else _true_links(sc, xy[k], float(frames[k]))
+        links[str(k)] = [[int(i), int(j), round(float(p), 3)] for i, j, p in lk]
+
+    ev = run.events if (Path(run_dir) / "events.parquet").is_file() else pd.DataFrame(columns=["kind"])
+    det = ev[ev.kind == "jam_detected"]
+    learned = ev[ev.kind == "jam_learned"]
+    detections = [[float(r.t_s), int(r.agent), float(r.jam_x_m), float(r.jam_y_m)] for r in det.itertuples()]
+    learned_rows = [[float(r.t_s), int(r.agent), float(r.jam_x_m), float(r.jam_y_m)] for r in learned.itertuples()]
+    known0 = [list(map(float, p)) for p in cfg.get("detection", {}).get("known_points_m", []) or []]
+
+    m = metrics.sort_values("t_s")
+    series = {"t": m.t_s.round(3).tolist(), "J_n": _nan_none(m.J_n), "r_n": _nan_none(m.r_n)}
+    perceived = None
+    note_perceived = "true links only: this run has no packet log"
+    if (Path(run_dir) / "packets.parquet").is_file():
+        import pyarrow.parquet as pq
+
+        meta = pq.ParquetFile(Path(run_dir) / "packets.parquet").metadata
+        if meta.num_rows and run.info.get("engine") == "des":
+            pk = pd.read_parquet(Path(run_dir) / "packets.parquet",
+                                 columns=["t_tx_s", "t_rx_s", "src", "dst", "kind", "delivered", "admitted",
+                                          "quality_measured", "distance_m"])
+            bins = np.append(frames, np.inf)
+            idx = np.clip(np.searchsorted(bins, pk.t_tx_s.to_numpy(), side="right") - 1, 0, len(frames) - 1)
+            r_max = _comm_range(cfg)
+            in_range = pk.distance_m.to_numpy() <= r_max
+            sent = np.bincount(idx[in_range], minlength=len(frames))
+            got = np.bincount(idx[in_range], weights=pk.delivered.to_numpy()[in_range], minlength=len(frames))
+            ratio = np.where(sent > 0, got / np.maximum(sent, 1), np.nan)
+            series["delivery_t"] = [float(t) for t in frames]
+            series["delivery"] = _nan_none(pd.Series(ratio))
+            adm = pk[pk.admitted & (pk.kind == "beacon")]
+            if len(adm) <= max_perceived_rows and run.info.get("config", {}).get("logging", {}).get("packets") == "all":
+                perceived = {"timeout_s": float(cfg["receiver"]["entry_timeout_s"]),
+                             "rows": np.column_stack([adm.t_rx_s.round(4), adm.t_tx_s.round(4), adm.dst, adm.src,
+                                                      adm.quality_measured.round(4)]).tolist()}
+                note_perceived = (f"perceived links from {len(adm):,} admitted beacons of the packet log "
+                                  f"(entry timeout {perceived['timeout_s']:g} s)")
+            else:
+                note_perceived = ("true links only: the packet log is sampled or too large "
+                                  f"({len(adm):,} admitted beacons, limit {max_perceived_rows:,})")
+    dest = cfg.get("destination", {})
+
+    return {
+        "meta": {"name": cfg.get("name"), "engine": run.info.get("engine"), "seed": run.info.get("seed"),
+                 "status": run.status, "n": n, "sim_time_s": run.info.get("sim_time_s"),
+                 "P_T": cfg.get("channel", {}).get("reception_threshold"), "R_m": _comm_range(cfg),
+                 "frames_total": int(len(ts)), "frames_kept": int(len(frames)), "link_step": step,
+                 "link_frames": len(link_frames), "trail_s": trail_s, "perceived": note_perceived,
+                 "stop_rule_s": run.info.get("stop_rule_first_met_s")},
+        "frames": [float(t) for t in frames],
+        "pos": pos.reshape(len(frames), -1).tolist(),
+        "n_neighbors": cols["n_neighbors"].tolist(), "n_table": cols["n_table"].tolist(),
+        "known_jams": cols["known_jams"].tolist(), "isolated": iso.astype(int).tolist(),
+        "links": links, "areas": _areas(cfg),
+        "destination": {"x": dest.get("position_m", [0, 0])[0], "y": dest.get("position_m", [0, 0])[1],
+                        "side": dest.get("square_side_m", 4.0)},
+        "detections": detections, "learned": learned_rows, "known0": known0,
+        "shared_list": run.info.get("engine") == "lockstep" or cfg.get("sharing", {}).get("mode") == "oracle",
+        "series": series, "perceived": perceived,
+    }
+
+
+def _comm_range(cfg: dict) -> float:
+    from cosim.config import ChannelConfig
+    from cosim.models.channel import communication_range
+
+    return float(communication_range(ChannelConfig.model_validate(cfg["channel"]).params()))
+
+
+def _nan_none(s: pd.Series) -> list:
+    return [None if v != v else round(float(v), 5) for v in s.to_numpy(float)]
+
+
+def render(run_dir: str | Path, out: str | Path | None = None, **options) -> tuple[Path, dict]:
+    """Write the viewer of a run folder to ``out`` (default RUN/figures/view.html); returns the path
+    and a summary (file size, frames kept, link frames, what the perceived view uses)."""
+    data = view_data(run_dir, **options)
+    out = Path(out) if out is not None else Path(run_dir) / "figures" / "view.html"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    page = _PAGE.replace("/*DATA*/", json.dumps(data, separators=(",", ":")).replace("</", "<\\/"))
+    out.write_text(page)
+    info = {**data["meta"], "bytes": out.stat().st_size}
+    return out, info
+
+
+_PAGE = Path(__file__).with_name("view.html").read_text()

@@ -1,0 +1,145 @@
+"""The run viewer in a real browser (headless Chromium): the page opens from disk, the slider is
+moved (through the page's address, which sets the slider and fires its input event as a drag
+does), and what the page shows is checked against the run's Parquet files."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+PAPER = ROOT / "experiments" / "paper"
+
+
+def _chromium() -> str:
+    for name in ("chromium", "chromium-browser", "google-chrome", "chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    if os.environ.get("CI"):
+        pytest.fail("no Chromium on this CI machine: .ci/run installs it from the system's package manager")
+    pytest.skip("no Chromium here (apt-get install chromium); CI installs it and runs this test")
+
+
+def _dom(browser: str, page: pathlib.Path, fragment: str) -> dict:
+    r = subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--dump-dom",
+                        f"{page.resolve().as_uri()}#{fragment}"], capture_output=True, text=True, timeout=120)
+    m = re.search(r'<pre id="state">(.*?)</pre>', r.stdout, re.S)
+    assert m, (r.stdout[-500:], r.stderr[-500:])
+    return json.loads(m.group(1).replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">"))
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    import cosim
+
+    root = tmp_path_factory.mktemp("view")
+    return {
+        "lockstep": cosim.run(PAPER / "fig6.toml", out=root / "ls", overrides={"time.duration_s": 120}).path,
+        "des": cosim.run(PAPER / "fig6_cosim.toml", out=root / "des", overrides={"time.duration_s": 120}).path,
+    }
+
+
+@pytest.mark.slow
+def test_positions_shown_at_a_time_are_the_runs(runs, tmp_path):
+    from cosim.analysis.view import render
+
+    browser = _chromium()
+    for name, run in runs.items():
+        page, info = render(run, tmp_path / f"{name}.html")
+        agents = pd.read_parquet(run / "agents.parquet")
+        for t in (0.0, 41.0, 87.0, 120.0):
+            state = _dom(browser, page, f"t={t:g}")
+            assert state["t"] == t
+            truth = agents[agents.t_s == t].sort_values("agent")[["x_m", "y_m"]].to_numpy()
+            shown = np.array(state["positions"])
+            assert shown.shape == truth.shape and np.abs(shown - truth).max() <= 0.005 + 1e-9, (name, t)
+        assert info["bytes"] < 20e6
+
+
+@pytest.mark.slow
+def test_the_perceived_table_and_known_jams_of_a_chosen_agent(runs, tmp_path):
+    from cosim.analysis.view import render
+
+    browser = _chromium()
+    run = runs["des"]
+    page, _ = render(run, tmp_path / "des.html")
+    pk = pd.read_parquet(run / "packets.parquet")
+    ev = pd.read_parquet(run / "events.parquet")
+    timeout = json.loads((run / "run.json").read_text())["config"]["receiver"]["entry_timeout_s"]
+    for who, t in ((2, 50.0), (5, 80.0), (0, 110.0)):
+        state = _dom(browser, page, f"t={t:g}&agent={who}&mode=perceived")
+        mine = pk[(pk.dst == who) & pk.admitted & (pk.kind == "beacon") & (pk.t_rx_s <= t) & (pk.t_rx_s > t - timeout)]
+        assert state["mode"] == "perceived" and state["links"] == mine.src.nunique(), (who, t)
+        known = ev[((ev.kind == "jam_detected") | (ev.kind == "jam_learned")) & (ev.agent == who) & (ev.t_s <= t)]
+        assert len(state["known_jams"]) == len(known), (who, t)
+
+
+@pytest.mark.slow
+def test_a_screenshot_of_the_viewer(runs, tmp_path):
+    """The README's picture of the viewer is this screenshot (COSIM_DOC_FIGURES=1 writes it there)."""
+    from cosim.analysis.view import render
+
+    browser = _chromium()
+    page, _ = render(runs["des"], tmp_path / "des.html")
+    shot = tmp_path / "viewer.png"
+    subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+                    f"--screenshot={shot}", "--window-size=1200,720", f"{page.resolve().as_uri()}#t=60&agent=2"],
+                   capture_output=True, timeout=120)
+    data = shot.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 30_000  # a drawn page, not a blank one
+    if os.environ.get("COSIM_DOC_FIGURES"):
+        shutil.copy(shot, ROOT / "docs" / "figures" / "viewer.png")
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in PAPER.glob("*.toml")))
+def test_every_paper_configs_run_and_a_sweep_run_renders(name, tmp_path):
+    import cosim
+    from cosim.analysis.view import view_data
+
+    run = cosim.run(PAPER / f"{name}.toml", out=tmp_path / name, overrides={"time.duration_s": 20})
+    d = view_data(run.path)
+    assert len(d["frames"]) == len(pd.read_parquet(run.path / "metrics.parquet"))
+    assert len(d["pos"][0]) == 2 * d["meta"]["n"] and d["meta"]["engine"] == run.info["engine"]
+    path = run.view(tmp_path / f"{name}.html")
+    assert path.read_text().count('<script type="application/json" id="data">') == 1
+
+
+def test_a_sweeps_run_renders_and_the_sweep_folder_points_to_one(tmp_path, capsys):
+    from cosim.cli import main
+    from cosim.sweeps import execute_run, expand, load_sweep
+
+    sw, base, bp = load_sweep(ROOT / "experiments/sweeps/smoke.toml")
+    task = expand(sw, base, bp, tmp_path / "smoke", ["time.duration_s=20", "time.stop_at_rule=false"])[0]
+    (tmp_path / "smoke").mkdir()
+    (tmp_path / "smoke" / "sweep.json").write_text("{}")
+    assert execute_run(task)["status"] == "complete"
+    for args, code in ((["view", task.out], 0), (["view", str(tmp_path / "smoke")], 2)):
+        try:
+            main(args)
+            got = 0
+        except SystemExit as exc:
+            got = exc.code
+        out = capsys.readouterr()
+        assert got == code, out.err
+    assert (pathlib.Path(task.out) / "figures" / "view.html").is_file()
+    assert "view one of its runs" in out.err
+
+
+def test_decimation_keeps_large_runs_small(tmp_path):
+    """Frames and stored link frames are capped (the page says so)."""
+    import cosim
+    from cosim.analysis.view import view_data
+
+    run = cosim.run(PAPER / "fig6.toml", out=tmp_path / "r", overrides={"time.duration_s": 100})
+    d = view_data(run.path, max_frames=21, max_link_rows=50)
+    assert len(d["frames"]) == 21 and d["frames"][0] == 0.0 and d["frames"][-1] == 100.0
+    assert d["meta"]["link_step"] > 1 and sum(len(v) for v in d["links"].values()) <= 50 + 25
