@@ -29,12 +29,21 @@ def _chromium() -> str:
     pytest.skip("no Chromium here (apt-get install chromium); CI installs it and runs this test")
 
 
-def _dom(browser: str, page: pathlib.Path, fragment: str) -> dict:
+def _page(browser: str, page: pathlib.Path, fragment: str) -> str:
     r = subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--dump-dom",
                         f"{page.resolve().as_uri()}#{fragment}"], capture_output=True, text=True, timeout=120)
-    m = re.search(r'<pre id="state">(.*?)</pre>', r.stdout, re.S)
-    assert m, (r.stdout[-500:], r.stderr[-500:])
-    return json.loads(m.group(1).replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">"))
+    return r.stdout
+
+
+def _unescape(text: str) -> str:
+    return text.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", '"').replace("&amp;", "&")
+
+
+def _dom(browser: str, page: pathlib.Path, fragment: str) -> dict:
+    out = _page(browser, page, fragment)
+    m = re.search(r'<pre id="state">(.*?)</pre>', out, re.S)
+    assert m, out[-500:]
+    return json.loads(_unescape(m.group(1)))
 
 
 @pytest.fixture(scope="module")
@@ -143,3 +152,23 @@ def test_decimation_keeps_large_runs_small(tmp_path):
     d = view_data(run.path, max_frames=21, max_link_rows=50)
     assert len(d["frames"]) == 21 and d["frames"][0] == 0.0 and d["frames"][-1] == 100.0
     assert d["meta"]["link_step"] > 1 and sum(len(v) for v in d["links"].values()) <= 50 + 25
+
+
+@pytest.mark.slow
+def test_hovering_an_agent_shows_its_state(runs, tmp_path):
+    from cosim.analysis.view import render
+
+    browser = _chromium()
+    run = runs["des"]
+    page, _ = render(run, tmp_path / "des.html")
+    agents = pd.read_parquet(run / "agents.parquet")
+    for who, t in ((3, 40.0), (6, 95.0)):
+        out = _page(browser, page, f"t={t:g}&hover={who}")
+        m = re.search(r'<div id="tip"[^>]*>(.*?)</div>', out, re.S)
+        assert m and "display: block" in out[m.start():m.start() + 200], out[-800:]
+        tip = _unescape(m.group(1))
+        row = agents[(agents.t_s == t) & (agents.agent == who)].iloc[0]
+        assert f"agent {who}\n" in tip
+        assert f"position ({row.x_m:.2f}, {row.y_m:.2f}) m" in tip
+        assert f"true neighbours {row.n_neighbors}" in tip and f"table entries {row.n_table}" in tip
+        assert f"known jam points {row.known_jams}" in tip
