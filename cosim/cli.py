@@ -1,4 +1,4 @@
-"""The ``cosim`` command line: run and validate experiments.
+"""The ``cosim`` command line: run, validate, plot, compare, view, sweep and bench.
 
 Bad input (config files, arguments) ends with one line on stderr naming the
 file, the key and what is allowed, and exit status 2; ``--debug`` shows the
