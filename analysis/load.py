@@ -152,16 +152,17 @@ def check_run(path: str | Path, info: dict | None = None, tables: Iterable[str] 
         try:
             n = pq.ParquetFile(f).metadata.num_rows
         except Exception as exc:  # pyarrow raises several kinds for a damaged file
-            problems.append(f"{f}: unreadable ({_short(exc)})")
+            problems.append(f"{f}: unreadable ({error_line(exc)})")
             continue
         if t in rows and rows[t] != n:
             problems.append(f"{f}: holds {n} rows, run.json counts {rows[t]}")
     return problems
 
 
-def _short(exc: BaseException) -> str:
+def error_line(exc: BaseException) -> str:
+    """The first line of an exception's message (at most 200 characters), or its type's name."""
     text = str(exc).strip().splitlines()
-    return text[0][:160] if text else type(exc).__name__
+    return (text[0][:200] if text else "") or type(exc).__name__
 
 
 def load_run(path: str | Path, tables: Iterable[str] = TABLES, check: bool = True) -> Run:

@@ -163,10 +163,11 @@ def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 
 
 
 def _comm_range(cfg: dict) -> float:
-    from cosim.config import ChannelConfig
     from cosim.models.channel import communication_range
 
-    return float(communication_range(ChannelConfig.model_validate(cfg["channel"]).params()))
+    from .metrics import channel_params
+
+    return float(communication_range(channel_params(cfg)))
 
 
 def _nan_none(s: pd.Series) -> list:

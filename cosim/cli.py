@@ -60,13 +60,6 @@ def _load(config: str, overrides: tuple[str, ...], seed: int | None, engine: str
     return api_load_config(config, extra)
 
 
-def _prepare_out(out: str | None, cfg, overwrite: bool) -> tuple[Path, bool]:
-    """The run folder, checked and made writable; and whether this call made it (cosim.api)."""
-    from .api import prepare_run_folder
-
-    return prepare_run_folder(out, cfg, overwrite)
-
-
 def _drop_if_empty(path: Path, created: bool) -> bool:
     """Remove a run folder this command made if nothing was written into it."""
     try:
@@ -98,53 +91,11 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
     raise KeyboardInterrupt(f"signal {signum}")
 
 
-class _Progress:
-    """A progress bar of simulated time on stderr: only on a terminal, and only once a run has
-    taken PROGRESS_DELAY_S of wall time (short runs print nothing extra)."""
-
-    def __init__(self, total_s: float, stream, delay_s: float):
-        from tqdm import tqdm
-
-        import os
-
-        try:
-            sized = os.get_terminal_size(stream.fileno()).columns > 0
-        except (OSError, ValueError, AttributeError):
-            sized = False
-        self.bar = tqdm(total=total_s, unit="sim s", file=stream, delay=delay_s, leave=False,
-                        dynamic_ncols=sized, ncols=None if sized else 80,
-                        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}, {rate_fmt}]")
-
-    def to(self, t_s: float) -> None:
-        self.bar.update(t_s - self.bar.n)
-
-    def close(self) -> None:
-        self.bar.close()
-
-
-PROGRESS_DELAY_S = 3.0
-
-
-def _progress_bar(cfg, stream=None):
-    import os
-
-    stream = stream or sys.stderr
-    try:
-        tty = stream.isatty()
-    except (AttributeError, ValueError):
-        tty = False
-    if not tty:
-        return None
-    delay = float(os.environ.get("COSIM_PROGRESS_DELAY_S", PROGRESS_DELAY_S))
-    return _Progress(cfg.time.duration_s, stream, delay)
-
-
 def _comm_range(info: dict) -> float:
+    from cosim.analysis.metrics import channel_params
     from cosim.models.channel import communication_range
 
-    from .config import ChannelConfig
-
-    return communication_range(ChannelConfig.model_validate(info["config"]["channel"]).params())
+    return communication_range(channel_params(info["config"]))
 
 
 def _fmt(x, spec: str) -> str:
@@ -171,13 +122,17 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     cfg = _load(config, overrides, seed, engine)
     _warn(config, cfg)
     check_fits(cfg, config)  # before a folder is made
-    path, created = _prepare_out(out, cfg, overwrite)
+    from .api import prepare_run_folder
+
+    path, created = prepare_run_folder(out, cfg, overwrite)
     # Explicit handlers: a run started in the background by a shell inherits SIGINT ignored.
     old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     _STOPPING.update(once=True, now=False)
     from .folders import FolderBusy
 
-    bar = None if quiet else _progress_bar(cfg)
+    from .progress import progress_bar
+
+    bar = None if quiet else progress_bar(cfg)
     try:
         info = run_experiment(cfg, path, progress=None if bar is None else bar.to)
     except FolderBusy as exc:  # another run took the folder between the check and the start

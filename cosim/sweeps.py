@@ -50,6 +50,7 @@ from pydantic import Field, ValidationError, field_validator
 
 from .config import (ConfigError, _format_error, _Section, config_to_dict, folder_name, parse_config, read_toml,
                      set_dotted)
+from .analysis.load import error_line
 from .folders import clear_run_folder, config_sha256
 
 __all__ = ["SweepFile", "RunTask", "load_sweep", "expand", "execute_run", "run_sweep", "SUMMARY_COLUMNS"]
@@ -289,11 +290,6 @@ def execute_run(task: RunTask) -> dict:
     return row
 
 
-def _short(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return (text[0][:200] if text else "") or type(exc).__name__
-
-
 def _finished_row(task: RunTask) -> tuple[dict | None, str]:
     """On resume: the run's row if the run is whole (row.json and run.json say complete, the config
     hash is the sweep's for this point, every Parquet file opens with the rows run.json counts),
@@ -465,7 +461,7 @@ def run_sweep(
                 try:
                     client = Client(scheduler, timeout=f"{connect_timeout_s}s")
                 except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
-                    status, error = "failed", f"--scheduler {scheduler}: cannot connect ({_short(exc)})"
+                    status, error = "failed", f"--scheduler {scheduler}: cannot connect ({error_line(exc)})"
                     raise SweepProblem(error) from None
             else:
                 from .signals import critical
@@ -507,7 +503,7 @@ def run_sweep(
         except SweepProblem:
             raise
         except Exception as exc:  # the sweep.json must not say complete
-            status, error = "failed", f"{type(exc).__name__}: {_short(exc)}"
+            status, error = "failed", f"{type(exc).__name__}: {error_line(exc)}"
             raise
         finally:
             if cluster is not None:

@@ -46,3 +46,16 @@ def tiny_config(**sections) -> dict:
         else:
             cfg[k] = v
     return cfg
+
+
+def cli_in_process(capsys, *args):
+    """(exit status, stdout, stderr) of ``cosim ARGS`` run in this process (cosim.cli.main)."""
+    from cosim.cli import main
+
+    try:
+        main([str(a) for a in args])
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err

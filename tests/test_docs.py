@@ -57,7 +57,7 @@ def test_every_config_key_the_model_names_exists():
     keys = set(re.findall(r"`((?:time|channel|controller|jamming|detection|lockstep|destination)\.[a-z_.]+)`", text))
     assert len(keys) > 15
     for k in keys:
-        assert f"`{k}`" in reference or any(f"`{k}." in reference for _ in [0]), k
+        assert f"`{k}`" in reference or f"`{k}." in reference, k  # a key, or a section of keys
     # and the bare movement keys it names inside `controller.movement`
     for k in ("destination_speed_mps", "slowdown_radius_m", "avoid_speed_mps", "avoid_outer_m", "avoid_inner_m",
               "edge_speed_mps", "edge_radius_m"):

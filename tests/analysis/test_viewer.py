@@ -57,6 +57,14 @@ def runs(tmp_path_factory):
     }
 
 
+@pytest.fixture(scope="module")
+def des_page(runs, tmp_path_factory):
+    """The viewer of the des run, rendered once for the browser tests."""
+    from cosim.analysis.view import render
+
+    return render(runs["des"], tmp_path_factory.mktemp("page") / "des.html")[0]
+
+
 @pytest.mark.slow
 def test_positions_shown_at_a_time_are_the_runs(runs, tmp_path):
     from cosim.analysis.view import render
@@ -75,12 +83,9 @@ def test_positions_shown_at_a_time_are_the_runs(runs, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_perceived_table_and_known_jams_of_a_chosen_agent(runs, tmp_path):
-    from cosim.analysis.view import render
-
+def test_the_perceived_table_and_known_jams_of_a_chosen_agent(runs, des_page):
     browser = _chromium()
-    run = runs["des"]
-    page, _ = render(run, tmp_path / "des.html")
+    run, page = runs["des"], des_page
     pk = pd.read_parquet(run / "packets.parquet")
     ev = pd.read_parquet(run / "events.parquet")
     timeout = json.loads((run / "run.json").read_text())["config"]["receiver"]["entry_timeout_s"]
@@ -93,12 +98,10 @@ def test_the_perceived_table_and_known_jams_of_a_chosen_agent(runs, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_screenshot_of_the_viewer(runs, tmp_path):
+def test_a_screenshot_of_the_viewer(des_page, tmp_path):
     """The README's picture of the viewer is this screenshot (COSIM_DOC_FIGURES=1 writes it there)."""
-    from cosim.analysis.view import render
-
     browser = _chromium()
-    page, _ = render(runs["des"], tmp_path / "des.html")
+    page = des_page
     shot = tmp_path / "viewer.png"
     subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
                     f"--screenshot={shot}", "--window-size=1200,720", f"{page.resolve().as_uri()}#t=60&agent=2"],
@@ -155,12 +158,9 @@ def test_decimation_keeps_large_runs_small(tmp_path):
 
 
 @pytest.mark.slow
-def test_hovering_an_agent_shows_its_state(runs, tmp_path):
-    from cosim.analysis.view import render
-
+def test_hovering_an_agent_shows_its_state(runs, des_page):
     browser = _chromium()
-    run = runs["des"]
-    page, _ = render(run, tmp_path / "des.html")
+    run, page = runs["des"], des_page
     agents = pd.read_parquet(run / "agents.parquet")
     for who, t in ((3, 40.0), (6, 95.0)):
         out = _page(browser, page, f"t={t:g}&hover={who}")

@@ -8,20 +8,10 @@ import pathlib
 
 import pytest
 
+from tests.conftest import cli_in_process as cosim_cli
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
-
-
-def cosim_cli(capsys, *args):
-    from cosim.cli import main
-
-    try:
-        main([str(a) for a in args])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_load_config_from_a_path_a_dict_or_a_config_with_dict_or_list_overrides():

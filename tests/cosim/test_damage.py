@@ -22,22 +22,11 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+from tests.conftest import cli_in_process as cosim
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
 FIG6_COSIM = ROOT / "experiments" / "paper" / "fig6_cosim.toml"
-
-
-def cosim(capsys, *args):
-    """(exit status, stdout, stderr) of ``cosim ARGS`` run in this process."""
-    from cosim.cli import main
-
-    try:
-        main([str(a) for a in args])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def one_line_error(code, err, *needles):
@@ -332,7 +321,7 @@ def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
 
 
 def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
-    from cosim.sweeps import SUMMARY_COLUMNS, _write_summary
+    from cosim.sweeps import _write_summary
 
     (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "status": "interrupted", "grid": {}}))
     _write_summary(tmp_path, [], [])
@@ -341,7 +330,6 @@ def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
     (tmp_path / "summary.parquet").write_bytes(b"PAR1garbage")
     code, _, err = cosim(capsys, "plot", tmp_path)
     one_line_error(code, err, "summary.parquet: unreadable")
-    assert SUMMARY_COLUMNS
 
 
 def test_resume_checks_each_finished_run_before_keeping_it(tmp_path, good_run):
