@@ -13,6 +13,8 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .config_radio import CsmaConfig, JammerConfig, SinrConfig
+
 __all__ = ["RunConfig", "ConfigError"]  # and the loading names of cosim/config_load.py (below)
 
 #: Coordinates are bounded (100,000 km either way): far beyond any mission, and small enough that
@@ -286,10 +288,11 @@ class LockstepConfig(_Section):
 class MediumConfig(_Section):
     """The radio medium of the ``des`` engine: loss and delay of every packet."""
 
-    channel: Literal["paper", "ideal", "unit_disk"] = Field(
+    channel: Literal["paper", "ideal", "unit_disk", "sinr"] = Field(
         "paper",
         description="paper: Bernoulli(a(r) x jamming factor); ideal: no loss, no delay, delivered exactly "
-        "when a x factor >= P_T; unit_disk: p = 1 within unit_disk_range_m (x jamming factor)",
+        "when a x factor >= P_T; unit_disk: p = 1 within unit_disk_range_m (x jamming factor); sinr: a shared "
+        "channel with interference, collisions, half duplex, a MAC and jammers that emit (docs/radio.md)",
     )
     unit_disk_range_m: float = Field(100.0, gt=0, description="range of the unit_disk channel (m)")
     latency_s: float = Field(0.0, ge=0, description="fixed latency added to every delivery (s)")
@@ -302,6 +305,13 @@ class MediumConfig(_Section):
         1e-9, gt=0, lt=1, description="receivers whose reception probability is below this are not candidates"
     )
     topology_period_s: float = Field(1.0, gt=0, description="how often the candidate graph is rebuilt (s)")
+    sinr: SinrConfig = SinrConfig()
+    mac: Literal["none", "aloha", "csma"] = Field(
+        "csma", description="sinr: none (on air when generated, dropped if the radio is busy), aloha (pure ALOHA "
+        "with the transmit queue) or csma (unslotted CSMA/CA, IEEE 802.15.4)")
+    csma: CsmaConfig = CsmaConfig()
+    queue_packets: int = Field(8, ge=1, le=100000, description="sinr, aloha and csma: transmit queue per agent "
+                               "(the packet on air not counted); a packet arriving at a full queue is dropped")
 
 
 class BeaconConfig(_Section):
@@ -310,6 +320,9 @@ class BeaconConfig(_Section):
         "random", description="first beacon at a uniform random time in [0, period_s) or at t = 0"
     )
     size_bytes: int = Field(30, ge=1, description="beacon size (for airtime)")
+    timing: Literal["periodic", "poisson"] = Field(
+        "periodic", description="periodic (every period_s from the phase) or poisson (exponential gaps of mean "
+        "period_s; needs medium.channel = \"sinr\")")
 
 
 class ReceiverConfig(_Section):
@@ -400,6 +413,7 @@ class RunConfig(_Section):
     logging: LoggingConfig = LoggingConfig()
     mobility: MobilityConfig = MobilityConfig()
     output: OutputConfig = OutputConfig()
+    jammers: list[JammerConfig] = Field([], description="jammers that emit power (medium.channel = \"sinr\")")
 
     @property
     def n_agents(self) -> int:
@@ -444,6 +458,10 @@ class RunConfig(_Section):
             d += max_distance_m / SPEED_OF_LIGHT_MPS
         if md.jitter == "uniform":
             d += md.jitter_max_s
+        if md.channel == "sinr" and md.mac == "csma":  # the longest channel access before a first beacon
+            c = md.csma
+            d += sum((2 ** min(c.min_be + k, c.max_be) - 1) * c.backoff_unit_s + c.cca_s
+                     for k in range(c.max_backoffs + 1)) + c.turnaround_s
         return d
 
     def with_values(self, values: dict[str, Any]) -> "RunConfig":
@@ -462,6 +480,18 @@ class RunConfig(_Section):
     def _delays_shorter_than_beacon_period(self):
         # The des engine keeps one in-flight beacon per link (cosim/des/tables.py): a beacon
         # must arrive before the same sender's next one is sent.
+        if self.medium.channel != "sinr":
+            if self.jammers:
+                raise ValueError("jammers: emitters need medium.channel = \"sinr\" (the other channels know "
+                                 "only the jamming areas)")
+            if self.beacon.timing == "poisson":
+                raise ValueError("beacon.timing: \"poisson\" needs medium.channel = \"sinr\" (its transmitter "
+                                 "sends one packet at a time; the other channels keep one beacon in flight per link)")
+        else:
+            if self.engine != "des":
+                return self
+            _sinr_checks(self)
+            return self
         worst = self.max_delay_s(100_000.0)
         if self.engine == "des" and worst >= self.beacon.period_s:
             raise ValueError(
@@ -469,6 +499,23 @@ class RunConfig(_Section):
                 f"airtime + jitter + propagation), got {self.beacon.period_s:g} s"
             )
         return self
+
+
+def _sinr_checks(cfg: "RunConfig") -> None:
+    """The sinr channel's own consistency: a beacon arrives before its sender's next one can end."""
+    from cosim.models.radio import params_from_config, reach_m
+
+    md = cfg.medium
+    p = params_from_config(md.sinr)
+    if not md.airtime:
+        raise ValueError("medium.airtime: a shared channel carries every packet for its airtime; "
+                         "false is allowed only on the paper, ideal and unit_disk channels")
+    airtime = min(cfg.beacon.size_bytes, cfg.sharing.report_bytes) * 8.0 / md.bit_rate_bps
+    if md.propagation_delay and reach_m(p) / SPEED_OF_LIGHT_MPS >= airtime:
+        raise ValueError(
+            f"medium.sinr: the interference reach ({reach_m(p):.4g} m) takes longer to cross at the speed of "
+            f"light than the shortest packet's airtime ({airtime:g} s); lower tx_power_dbm or raise "
+            "reference_loss_db (or the packet sizes)")
 
 
 # ---------------------------------------------------------------- loading

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import pyarrow as pa
 
+from .config_radio import CAUSES
+
 __all__ = ["AGENTS", "EVENTS", "METRICS", "SCHEMAS", "EVENT_KINDS"]
 
 
@@ -93,6 +95,19 @@ PACKETS = pa.schema(
            "the link quality the receiver measured (receiver.quality: exact a x jamming factor, rssi with "
            "log-normal noise, or prr the reception ratio of the sender's recent beacons), delivered packets; "
            "else null", nullable=True),
+        _f("t_gen_s", pa.float64(), "s", "when the packet was generated (sinr: before queueing and channel access; "
+           "the other channels: t_tx_s)"),
+        _f("cause", pa.dictionary(pa.int8(), pa.string()), "",
+           "what happened at this receiver, one of: " + ", ".join(CAUSES) + " (lost: the paper channel's draw "
+           "failed; sinr: below_sensitivity, sinr (the SINR fell short: interference or noise), half_duplex (the "
+           "receiver was transmitting), dropped_busy / dropped_queue (the packet never went on air: radio busy or "
+           "channel access failed / transmit queue full))"),
+        _f("sinr_db", pa.float64(), "dB", "sinr: the lowest SINR over the airtime; else null", nullable=True),
+        _f("interferer_agent", pa.int32(), "1",
+           "sinr, cause sinr: the strongest interfering agent where the SINR was lowest, else null", nullable=True),
+        _f("interferer_jammer", pa.int32(), "1",
+           "sinr, cause sinr: the strongest jammer (index into [[jammers]]) where the SINR was lowest, else null",
+           nullable=True),
     ]
 )
 

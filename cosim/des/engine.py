@@ -13,7 +13,9 @@ order of simultaneous events is ``scheduling.Priority``.
 
 Randomness: six children of ``SeedSequence(seed)``, in this order: beacon
 phases, channel draws, delay jitter, packet-log sampling, random-waypoint
-mobility, the receiver's measurement noise (``receiver.quality = "rssi"``).
+mobility, the receiver's measurement noise (``receiver.quality = "rssi"``);
+the sinr channel takes five more: fading, shadowing, CSMA backoffs, Poisson
+beacon gaps, jammers (``Radio``/``Medium`` become ``SinrRadio``/``SinrMedium``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 import simpy
 
 from cosim.models.channel import near_field
+from cosim.models.radio import params_from_config
 
 from ..behaviour import make_behaviour
 from ..config import RunConfig
@@ -29,10 +32,13 @@ from ..recorder import Recorder
 from ..scenario import Scenario
 from .beacons import Radio
 from .control import Control
+from .jammers import Jammers
 from .knowledge import JamKnowledge
+from .mac import SinrRadio
 from .medium import Medium
 from .motion import Motion
 from .scheduling import Priority, at, check_simpy_layout
+from .sinr import SinrMedium
 from .sharing import make_sharing
 from .tables import NeighbourTables, table_entries
 
@@ -49,9 +55,13 @@ class DesEngine:
         self.h = cfg.time.control_period_s
         self.end = cfg.time.steps * self.h
         self.env = simpy.Environment()
-        streams = np.random.SeedSequence(cfg.seed).spawn(6)
+        root = np.random.SeedSequence(cfg.seed)
+        streams = root.spawn(6)
         rng_phase, rng_channel, rng_delay, rng_log, self.rng_mobility, rng_measure = (
             np.random.default_rng(s) for s in streams)
+        sinr = cfg.medium.channel == "sinr"
+        if sinr:  # five more children: fading, shadowing, MAC backoffs, Poisson beacon gaps, jammers
+            fading_s, shadow_s, mac_s, timing_s, jammer_s = root.spawn(5)
         self.motion = Motion(sc.start_positions, self.h)
         self.tables = NeighbourTables(n)
         mp = sc.movement
@@ -59,13 +69,24 @@ class DesEngine:
         self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position)
         self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
                                     positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl)
-        self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
+        if sinr:
+            self.jammers = Jammers(cfg.jammers, params_from_config(cfg.medium.sinr), jammer_s)
+            self.medium = SinrMedium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets,
+                                     rng_fading=np.random.default_rng(fading_s),
+                                     rng_shadow=np.random.default_rng(shadow_s), jammers=self.jammers)
+        else:
+            self.jammers = None
+            self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
         rec.packet_counts = self.medium.counts
         phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         if cfg.beacon.phase == "zero":
             phases = np.zeros(n)
-        self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
-                           cfg.beacon.period_s, phases, self.end)
+        if sinr:
+            self.radio = SinrRadio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event, cfg,
+                                   phases, self.end, np.random.default_rng(mac_s), timing_s)
+        else:
+            self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
+                               cfg.beacon.period_s, phases, self.end)
         self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
                                self.medium, rec.event, destination=sc.destination,
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,

@@ -232,8 +232,10 @@ class Medium:
             p = lq
         elif self.channel == "ideal":
             p = (lq >= self.p_t).astype(float)
-        else:
+        elif self.channel == "unit_disk":
             p = (r <= self.md.unit_disk_range_m).astype(float) * factor
+        else:  # sinr: decided by the shared channel when the airtime is over (cosim/des/sinr.py)
+            p = np.full(k, np.nan)
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
                      in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy())
@@ -339,6 +341,9 @@ class Medium:
                     delivered=delivered if keep is None else delivered[keep],
                     admitted=admitted if keep is None else admitted[keep], delay_s=dk,
                     quality_measured=measured if keep is None else measured[keep],
+                    t_gen_s=t, cause=np.where(delivered if keep is None else delivered[keep], "received", "lost"),
+                    sinr_db=np.full(m, np.nan), interferer_agent=np.full(m, np.nan),
+                    interferer_jammer=np.full(m, np.nan),
                 )
         if not na:
             return np.zeros(0), np.zeros(0)

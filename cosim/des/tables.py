@@ -58,6 +58,8 @@ class NeighbourTables:
         self._keys = {"entry": np.zeros(0, np.int64), "pending": np.zeros(0, np.int64)}
         self._listed = {"entry": np.zeros((n, n), bool), "pending": np.zeros((n, n), bool)}
         self._unsorted: dict[str, list] = {"entry": [], "pending": []}
+        #: called with t before arrived beacons are looked for (the sinr channel resolves what ended by t)
+        self.before_read = None
 
     # ------------------------------------------------------------ writes
     def write_entries(self, rows: np.ndarray, cols, values) -> None:
@@ -78,6 +80,8 @@ class NeighbourTables:
     # ------------------------------------------------------------ reads
     def arrived(self, t: float):
         """(rows, cols) of the pending beacons that have arrived by t, row-major."""
+        if self.before_read is not None:
+            self.before_read(t)
         keys, r, c = self._links("pending")
         rx = self.pending_t_rx[r, c]
         due = rx <= t
@@ -86,6 +90,8 @@ class NeighbourTables:
 
     def arrived_at(self, rows, t: float, col=None):
         """(rows, cols) of arrived pending beacons of receivers ``rows`` (from sender ``col``)."""
+        if self.before_read is not None:
+            self.before_read(t)
         rows = np.atleast_1d(np.asarray(rows))
         if col is None:
             r, c = np.nonzero(self.pending_t_rx[rows] <= t)
