@@ -4,6 +4,10 @@
   N nodes, random waypoint at 10 m/s in a 300 m x 300 m arena, a 30-byte
   broadcast every 0.1 s per node (random phase), unit-disk range 100 m, no
   loss, no delay; every delivered packet is admitted into a table.
+- ``comm-sinr``: comm-unit-disk's nodes, arena and mobility on the shared
+  channel (``medium.channel = "sinr"``, unslotted CSMA/CA, 250 kbit/s): every
+  candidate within the interference reach (232 m) is a reception evaluated
+  against the summed interference; ``us_per_reception`` is its cost.
 - ``swarm``: the full co-simulation: the paper's controller on N agents on a
   jittered grid at about 20 neighbours in range (25.2 m spacing), beacons
   and control at 10 Hz, the paper channel with 2 ms latency and 0-5 ms
@@ -42,7 +46,7 @@ from .config import parse_config
 
 __all__ = ["WORKLOADS", "workload_config", "run_one", "run_bench"]
 
-WORKLOADS = ("comm-unit-disk", "swarm")
+WORKLOADS = ("comm-unit-disk", "swarm", "comm-sinr")
 SPACING_M = math.sqrt(math.pi * 63.646**2 / 20.0)  # ~20 neighbours within the paper's range R
 
 
@@ -70,6 +74,24 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
             "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},  # unit disk: nothing to measure
             "detection": {"enabled": False},
             "sharing": {"mode": "oracle"},  # no jam payload on beacons: communication only
+            "output": {**common["output"], "sample_every_steps": 1},
+        })
+    if workload == "comm-sinr":
+        # comm-unit-disk's nodes and mobility on the shared channel: 30-byte beacons at 10 Hz and
+        # 250 kbit/s through unslotted CSMA/CA, log-distance path loss, O-QPSK packet error rate
+        pos = rng.uniform(0, 300, (n, 2))
+        return parse_config({
+            **common,
+            "time": {"duration_s": duration_s, "control_period_s": 1.0},
+            "swarm": {"positions_m": pos.tolist()},
+            "destination": {"position_m": [150.0, 150.0]},
+            "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
+            "medium": {"channel": "sinr", "mac": "csma", "bit_rate_bps": 250e3, "latency_s": 0.0,
+                       "propagation_delay": True, "topology_period_s": 0.25},
+            "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
+            "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},
+            "detection": {"enabled": False},
+            "sharing": {"mode": "oracle"},
             "output": {**common["output"], "sample_every_steps": 1},
         })
     if workload == "swarm":
@@ -140,6 +162,8 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0) -> dict:
         "sim_s": info["sim_time_s"],
         "transmissions": pc["transmissions"],
         "deliveries": pc["delivered"],
+        "receptions": pc["candidates"],
+        "us_per_reception": round(wall / pc["candidates"] * 1e6, 4) if pc["candidates"] else None,
         "admitted": pc["admitted"],
         "us_per_delivery": round(wall / pc["delivered"] * 1e6, 4) if pc["delivered"] else None,
         "control_ticks": ticks,

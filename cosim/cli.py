@@ -203,6 +203,10 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         in_r = pc["delivered_in_range"] / pc["candidates_in_range"] if pc["candidates_in_range"] else float("nan")
         click.echo(f"  packets: {pc['transmissions']} sent, delivery ratio {_fmt(ratio, '.4f')} over all candidates, "
                    f"{_fmt(in_r, '.4f')} within the {_comm_range(info):.1f} m range; {pc['admitted']} admitted")
+        if "rx_sinr" in pc:
+            click.echo(f"  shared channel: {pc['generated']} generated; at receivers lost to the SINR {pc['rx_sinr']}, "
+                       f"half duplex {pc['rx_half_duplex']}, below sensitivity {pc['rx_below_sensitivity']}; never on air: "
+                       f"radio busy or channel access failed {pc['dropped_busy']}, queue full {pc['dropped_queue']}")
     b = info.get("lockstep_baseline")
     if b:
         tb = b["stop_rule_first_met_s"]
@@ -214,6 +218,8 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
             later = f"lockstep: {_fmt(tb, 'g') if tb is not None else 'never'}"
         click.echo(f"  vs lockstep ({b['update']} update, same config): stop rule {later}; "
                    f"jam detections {counts.get('jam_detected', 0) - b['jam_detections']:+d} ({b['jam_detections']} on lockstep)")
+        if (info.get("config") or {}).get("jammers"):
+            click.echo("  (lockstep knows only the jamming areas: the jammers emit on the sinr channel alone)")
 
 
 def _run_dir(path: str) -> Path:
@@ -382,7 +388,8 @@ def _int_list(text: str) -> list[int]:
 
 
 @cli.command()
-@click.option("--workload", type=click.Choice(["comm-unit-disk", "swarm", "all"]), default="all", show_default=True)
+@click.option("--workload", default="comm-unit-disk,swarm", show_default=True, metavar="W[,W...]",
+              help="comm-unit-disk, swarm, comm-sinr, or all.")
 @click.option("--agents", "agents", default="7,50,200,1000", show_default=True, metavar="N[,N...]")
 @click.option("--duration-s", type=click.FloatRange(min=0.1), default=60.0, show_default=True, help="Simulated seconds.")
 @click.option("--repeat", type=click.IntRange(min=1), default=1, show_default=True, help="Runs per point; the table shows the median.")
@@ -398,7 +405,10 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
     from .capacity import check_fits
 
     ns = _int_list(agents)
-    wls = WORKLOADS if workload == "all" else (workload,)
+    wls = WORKLOADS if workload == "all" else tuple(w.strip() for w in workload.split(","))
+    bad = [w for w in wls if w not in WORKLOADS]
+    if bad or not wls:
+        raise UsageProblem(f"--workload {workload!r}: choose from {', '.join(WORKLOADS)} or all (comma-separated)")
     for w in wls:
         for n in ns:
             try:
@@ -414,13 +424,14 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
         else:
             click.echo(f"  {row['workload']:<15} N={row['agents']:<5} rep {row['repeat']}: {row['wall_s']:.2f} s wall for "
                        f"{row['sim_s']:g} s simulated, {row['deliveries']} deliveries, {row['us_per_delivery']} us each, "
+                       f"{row['us_per_reception']} us per evaluated reception, "
                        f"peak {row['peak_rss_mb']} MB", err=True)
     df = pd.DataFrame(rows)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     df.to_parquet(out_path, index=False)
     if not as_json:
-        cols = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "control_ticks",
-                "realtime_factor", "peak_rss_mb"]
+        cols = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "us_per_reception",
+                "control_ticks", "realtime_factor", "peak_rss_mb"]
         med = df.groupby(["workload", "agents"], sort=False)[cols].median().reset_index()
         click.echo(f"median of {repeat} run(s) per point:")
         click.echo(med.to_string(index=False))

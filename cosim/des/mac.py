@@ -41,7 +41,7 @@ from .tables import N_ENTRY
 __all__ = ["SinrRadio"]
 
 #: waiting transmissions that trigger a resolution on their own (bounds memory between reads)
-MAX_WAITING = 2048
+MAX_WAITING = 512
 
 
 class _PoissonGaps:

@@ -79,6 +79,7 @@ class Links:
     p: np.ndarray
     in_range: np.ndarray
     beacon_no: np.ndarray | None = None  # per transmission: the sender's beacon number (beacons)
+    q_dst: np.ndarray | None = None  # per link: the receiver's position at the transmission's time
 
 
 @dataclass
@@ -238,7 +239,7 @@ class Medium:
             p = np.full(k, np.nan)
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
-                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy())
+                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc)
 
     def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
         """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""

@@ -46,6 +46,16 @@ CONFIGS = {
     "missing destination": (GOOD.replace("[destination]\nposition_m = [130, 100]\n", "[destination]\n"), "destination.position_m"),
     "negative seed": (replace("seed = 0", "seed = -1"), "seed"),
     "float seed": (replace("seed = 0", "seed = 1.5"), "seed"),
+    "jammer without the sinr channel": (GOOD + "\n[[jammers]]\nposition_m = [50, 50]\npower_dbm = 10\n", "jammers"),
+    "poisson beacons without the sinr channel": (GOOD + '\n[beacon]\ntiming = "poisson"\n', "beacon.timing"),
+    "jammer with a position and waypoints": (
+        replace('engine = "lockstep"', 'engine = "des"') + '\n[medium]\nchannel = "sinr"\n\n[[jammers]]\n'
+        "position_m = [50, 50]\nwaypoints_m = [[0, 0], [9, 9]]\nspeed_mps = 1\npower_dbm = 10\n", "jammers[0]"),
+    "jammer behaviour unknown": (
+        replace('engine = "lockstep"', 'engine = "des"') + '\n[medium]\nchannel = "sinr"\n\n[[jammers]]\n'
+        'position_m = [50, 50]\npower_dbm = 10\nbehaviour = "sweep"\n', "jammers[0].behaviour"),
+    "unknown mac": (GOOD + '\n[medium]\nmac = "tdma"\n', "medium.mac"),
+    "csma exponents in the wrong order": (GOOD + "\n[medium.csma]\nmin_be = 6\nmax_be = 4\n", "medium.csma"),
     "not TOML": ("name = [\n", "not valid TOML"),
     "empty file": ("", "file is empty"),
     "binary file": (b"\x89PNG\r\n\x1a\n\x00\xff", "not a UTF-8"),

@@ -15,7 +15,7 @@ from cosim.runner import run_experiment
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 KEYS = {"workload", "agents", "wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "control_ticks",
-        "peak_rss_mb"}
+        "peak_rss_mb", "receptions", "us_per_reception"}
 
 
 @pytest.mark.slow
@@ -44,6 +44,19 @@ def test_bench_table_and_bad_agents(tmp_path):
     assert "median of 2 run(s) per point" in r.stdout and "us_per_delivery" in r.stdout
     r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--agents", "7,x"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "--agents" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--workload", "swarm,ns3"], capture_output=True,
+                       text=True, cwd=ROOT)
+    assert r.returncode == 2 and "--workload 'swarm,ns3'" in r.stderr
+
+
+def test_comm_sinr_workload_costs_per_evaluated_reception(tmp_path):
+    from cosim.bench import run_one
+
+    row = run_one("comm-sinr", 20, 2.0)
+    assert row["receptions"] >= row["deliveries"] > 0
+    assert row["us_per_reception"] == pytest.approx(row["wall_s"] / row["receptions"] * 1e6, rel=1e-3)
+    cfg = workload_config("comm-sinr", 20, 2.0)
+    assert cfg.medium.channel == "sinr" and cfg.medium.mac == "csma" and cfg.beacon.period_s == 0.1
 
 
 def test_comm_workload_is_what_it_claims(tmp_path):

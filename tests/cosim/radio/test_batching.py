@@ -1,0 +1,65 @@
+"""The shared channel resolves transmissions in batches; the result is that of resolving each on
+its own (reference_sinr.py, the per-transmission code), and does not depend on how the engine
+groups them (resolving at every transmission's start instead of at reads)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.analysis.load import load_run
+from cosim.runner import run_experiment
+from tests.cosim.des.reference import use_engine
+
+from .helpers import radio_config
+from .reference_sinr import OneAtATimeEngine
+
+JAMMERS = [{"position_m": [5, 5], "power_dbm": -10.0, "behaviour": "random", "mean_on_s": 0.05, "mean_off_s": 0.2},
+           {"position_m": [-20, 0], "power_dbm": 0.0, "behaviour": "reactive", "sense_threshold_dbm": -75.0,
+            "burst_s": 1e-3}]
+
+
+def busy_config(mac, reception):
+    pos = np.random.default_rng(5).uniform(-30, 30, (30, 2))
+    return radio_config(pos, seed=3, duration_s=4.0, beacon={"timing": "poisson", "period_s": 0.02, "size_bytes": 60},
+                        medium={"mac": mac, "bit_rate_bps": 250e3},
+                        sinr={"reception": reception, "fading": "rayleigh", "shadowing_sigma_db": 4.0},
+                        jammers=JAMMERS, receiver={"quality": "rssi", "admission": "threshold"},
+                        sharing={"mode": "piggyback"})
+
+
+def run(cfg, out):
+    run_experiment(cfg, out)
+    return load_run(out)
+
+
+@pytest.mark.parametrize("mac,reception", [("csma", "per"), ("aloha", "threshold"), ("none", "per")])
+def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, reception):
+    cfg = busy_config(mac, reception)
+    batched = run(cfg, tmp_path / "batched")
+    use_engine(monkeypatch, OneAtATimeEngine)
+    single = run(cfg, tmp_path / "single")
+    a, b = batched.packets, single.packets
+    assert len(a) > 20000 and set(a.cause) >= {"received", "sinr", "half_duplex"}
+    assert (a.cause == "sinr").sum() > 1000 and a.interferer_jammer.notna().sum() > 100
+    for col in ("t_tx_s", "src", "dst", "seq", "cause", "delivered", "admitted", "interferer_agent",
+                "interferer_jammer"):
+        pd.testing.assert_series_equal(a[col], b[col])
+    np.testing.assert_allclose(a.sinr_db, b.sinr_db, rtol=1e-9, atol=1e-9)
+    pd.testing.assert_frame_equal(batched.agents, single.agents)
+
+
+def test_resolution_does_not_depend_on_when_the_engine_resolves(tmp_path, monkeypatch):
+    import cosim.des.mac as mac
+
+    cfg = busy_config("csma", "per")
+    a = run(cfg, tmp_path / "at_reads")
+    monkeypatch.setattr(mac, "MAX_WAITING", 0)  # resolve at every transmission's start
+    b = run(cfg, tmp_path / "at_starts")
+    # the log is written as packets are resolved (dropped ones at once): the same rows, in an order
+    # that follows the resolutions
+    key = ["src", "seq", "dst"]
+    pa_, pb_ = (x.packets.sort_values(key, kind="stable").reset_index(drop=True) for x in (a, b))
+    assert len(pa_) > 20000
+    pd.testing.assert_frame_equal(pa_, pb_, check_categorical=False)
+    pd.testing.assert_frame_equal(a.agents, b.agents)
+    pd.testing.assert_frame_equal(a.events, b.events)

@@ -1,0 +1,65 @@
+"""The sinr channel on the paper's configs, its counters against its log, and reproducibility."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from cosim.analysis.load import load_run
+from cosim.config import load_config
+from cosim.runner import run_experiment
+
+from ...conftest import PAPER
+
+
+def run(tmp_path, name, *sets):
+    cfg = load_config(PAPER / f"{name}.toml", list(sets))
+    out = tmp_path / "_".join([name, *[s.split("=")[0] for s in sets]]).replace(".", "_")
+    run_experiment(cfg, out)
+    return load_run(out)
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in PAPER.glob("*.toml")))
+def test_every_paper_config_takes_the_sinr_channel(name):
+    cfg = load_config(PAPER / f"{name}.toml", ['medium.channel="sinr"'])
+    assert cfg.medium.channel == "sinr"
+
+
+def test_fig6_cosim_on_the_sinr_channel_detects_the_area_and_counts_add_up(tmp_path):
+    r = run(tmp_path, "fig6_cosim", 'medium.channel="sinr"', "time.duration_s=120.0")
+    info = r.info
+    assert info["status"] == "complete"
+    pc = info["packet_counts"]
+    pk = r.packets
+    assert pc["candidates"] == len(pk)
+    causes = pk.cause.value_counts()
+    for c in ("below_sensitivity", "sinr", "half_duplex"):
+        assert pc["rx_" + c] == causes.get(c, 0)
+    assert pc["delivered"] == causes.get("received", 0) == int(pk.delivered.sum())
+    assert pc["admitted"] == int(pk.admitted.sum())
+    sent = pk.drop_duplicates(["src", "seq"])
+    assert pc["dropped_busy"] + pc["dropped_queue"] == int(sent.cause.isin(["dropped_busy", "dropped_queue"]).sum())
+    assert pc["generated"] >= pc["transmissions"] + pc["dropped_busy"] + pc["dropped_queue"]
+    assert (pk.t_tx_s >= pk.t_gen_s).all()
+    assert info["event_counts"].get("jam_detected", 0) > 0  # the paper's area cuts links under sinr too
+    assert pk[pk.inside].cause.isin(["below_sensitivity", "half_duplex"]).all()
+
+
+def test_paper_channel_fills_the_radio_columns_from_its_draw(tmp_path):
+    pk = run(tmp_path, "fig6_cosim", "time.duration_s=30.0").packets
+    assert set(pk.cause) == {"received", "lost"}
+    assert ((pk.cause == "received") == pk.delivered).all()
+    assert (pk.t_gen_s == pk.t_tx_s).all()
+    assert pk.sinr_db.isna().all() and pk.interferer_agent.isna().all() and pk.interferer_jammer.isna().all()
+
+
+def test_sinr_runs_are_reproducible_from_their_seed(tmp_path):
+    sets = ['medium.channel="sinr"', "time.duration_s=40.0", 'medium.sinr.fading="rayleigh"',
+            "medium.sinr.shadowing_sigma_db=4.0", 'beacon.timing="poisson"']
+    a = run(tmp_path / "a", "fig6_cosim", *sets)
+    b = run(tmp_path / "b", "fig6_cosim", *sets)
+    c = run(tmp_path / "c", "fig6_cosim", *sets, "seed=9")
+    for t in ("packets", "agents", "events"):
+        pd.testing.assert_frame_equal(getattr(a, t), getattr(b, t))
+    assert not a.packets.equals(c.packets)
+    assert json.dumps(a.info["packet_counts"]) == json.dumps(b.info["packet_counts"])
