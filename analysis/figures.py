@@ -7,6 +7,7 @@ drew, so tests can check that what is plotted equals what the logs say.
 - snapshots.png      formation at chosen times, links coloured by quality phi
 - metrics.png        J_n and r_n over time, true and as the agents perceive them (paper Fig 7)
 - delivery.png       delivered fraction against distance, model a(r), binomial bands (des)
+- delivery_by_cause.png, sinr_map.png   the shared channel's (analysis/radio.py)
 - jam_knowledge.png  when each agent learned each jam point, after how many hops (des)
 - connectivity.png   links, connected components, algebraic connectivity over time
 - run.gif            an animation of the run (``--animate``)
@@ -28,6 +29,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from cosim.models.channel import communication_range, reception_probability  # noqa: E402
 from cosim.models.links import link_state  # noqa: E402
+from cosim.models.radio import JammerPath  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
 from .metrics import areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
@@ -66,6 +68,12 @@ def _draw_areas(ax, cfg: dict, t: float | None = None) -> None:
             ax.add_patch(mpatches.Circle(a["center_m"], a["radius_m"], **style))
         else:
             ax.add_patch(mpatches.Polygon(a["vertices_m"], closed=True, **style))
+    for k, jc in enumerate(cfg.get("jammers", [])):  # emitters (sinr channel): position, or path and position at t
+        path = JammerPath.of(jc)
+        if len(path.pts) > 1:
+            ax.plot(path.pts[:, 0], path.pts[:, 1], ":", color="black", lw=1, label="jammer path" if k == 0 else None)
+        q = path.at(0.0 if t is None else t)
+        ax.plot(q[0], q[1], "*", color="black", ms=13, label=f"jammer ({jc.get('behaviour', 'constant')})" if k == 0 else None)
     known = cfg.get("jamming", {}).get("known_points_m", [])
     if known:
         k = np.asarray(known)
@@ -391,8 +399,15 @@ def _plot_run(run_dir, at, animate_gif) -> dict[str, Path]:
         "metrics": plot_metrics(run, out)[0],
         "connectivity": plot_connectivity(run, out)[0],
     }
+    from .radio import is_sinr, plot_delivery_by_cause, plot_sinr_map
+
     if "packets" in run.tables and len(run.packets):
-        made["delivery"] = plot_delivery(run, out)[0]
+        if is_sinr(run):  # the paper's a(r) is not this channel's model: the causes instead
+            made["delivery_by_cause"] = plot_delivery_by_cause(run, out)[0]
+        else:
+            made["delivery"] = plot_delivery(run, out)[0]
+    if is_sinr(run) and run.config.get("jammers"):
+        made["sinr_map"] = plot_sinr_map(run, out)[0]
     if run.info.get("engine") == "des" or (len(run.events) and (run.events.kind == "jam_detected").any()):
         made["jam_knowledge"] = plot_jam_knowledge(run, out)[0]
     if animate_gif:

@@ -9,7 +9,7 @@ What it shows at the slider's time t:
   recorder does), or, for a chosen agent of a des run with a packet log, the links as that agent
   perceives them: the senders it admitted within ``receiver.entry_timeout_s`` before t, drawn
   where they were when they sent and coloured by the quality its receiver measured;
-- jamming areas active at t, jam detections as they happen, and for a chosen agent the jam
+- jamming areas active at t, jammers where they are at t (sinr channel), jam detections as they happen, and for a chosen agent the jam
   points it knows at t (its own detections and those it learned; lockstep: the global list);
 - the destination square; J_n, r_n and the delivery ratio over time with a cursor at t;
 - hovering an agent shows its position, true neighbours, table size, known jams, isolation.
@@ -45,6 +45,19 @@ def _areas(cfg: dict) -> list[dict]:
         else:
             d.update(vertices=a["vertices_m"])
         out.append(d)
+    return out
+
+
+def _jammers(cfg: dict, frames) -> list[dict]:
+    """Each jammer (sinr channel): behaviour, power and its position at every kept frame."""
+    from cosim.models.radio import JammerPath
+
+    out = []
+    for jc in cfg.get("jammers", []):
+        path = JammerPath.of(jc)
+        q = path.at(np.asarray(frames, float)).reshape(-1, 2)
+        out.append({"behaviour": jc.get("behaviour", "constant"), "power_dbm": jc["power_dbm"],
+                    "path": path.pts.round(3).tolist(), "pos": q.round(3).tolist()})
     return out
 
 
@@ -153,7 +166,7 @@ def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 
         "pos": pos.reshape(len(frames), -1).tolist(),
         "n_neighbors": cols["n_neighbors"].tolist(), "n_table": cols["n_table"].tolist(),
         "known_jams": cols["known_jams"].tolist(), "isolated": iso.astype(int).tolist(),
-        "links": links, "areas": _areas(cfg),
+        "links": links, "areas": _areas(cfg), "jammers": _jammers(cfg, frames),
         "destination": {"x": dest.get("position_m", [0, 0])[0], "y": dest.get("position_m", [0, 0])[1],
                         "side": dest.get("square_side_m", 4.0)},
         "detections": detections, "learned": learned_rows, "known0": known0,

@@ -21,7 +21,7 @@ from math import comb
 import numpy as np
 from scipy.special import erfc
 
-__all__ = ["RadioParams", "params_from_config", "dbm_to_mw", "mw_to_dbm", "path_loss_db", "mean_rx_dbm",
+__all__ = ["RadioParams", "JammerPath", "admission_sinr", "params_from_config", "dbm_to_mw", "mw_to_dbm", "path_loss_db", "mean_rx_dbm",
            "distance_at_dbm", "reach_m", "ber", "success_probability", "quality_constant"]
 
 _K = np.arange(2, 17)
@@ -98,3 +98,46 @@ def quality_constant(beta: float, p: RadioParams, r0_m: float) -> float:
     falling as r^-v; c = beta SNR(r0) with this radio's mean SNR at r0."""
     snr_r0 = float(dbm_to_mw(mean_rx_dbm(r0_m, p) - p.noise_dbm))
     return beta * snr_r0
+
+
+def admission_sinr(c: float, p_t: float) -> float:
+    """The SINR (linear) at which the measured quality exp(-c / SINR) reaches P_T."""
+    return c / -np.log(p_t)
+
+
+class JammerPath:
+    """Where a jammer is at time t: fixed, or along waypoints at a speed (at the first at t = 0;
+    ``loop`` closes the path, else it stays at the last point)."""
+
+    def __init__(self, points, speed_mps: float = 0.0, loop: bool = False):
+        pts = [tuple(map(float, q)) for q in points]
+        if loop and len(pts) > 1:
+            pts = pts + [pts[0]]
+        self.pts = np.asarray(pts, float).reshape(-1, 2)
+        seg = np.hypot(*np.diff(self.pts, axis=0).T) if len(self.pts) > 1 else np.zeros(0)
+        self.cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self.total = float(self.cum[-1])
+        self.speed = float(speed_mps)
+        self.loop = loop
+
+    @classmethod
+    def of(cls, cfg) -> "JammerPath":
+        """The path of a ``[[jammers]]`` entry (a config object or its dict)."""
+        get = cfg.get if isinstance(cfg, dict) else (lambda k, d=None: getattr(cfg, k, d))
+        pos = get("position_m")
+        if pos is not None:
+            return cls([pos])
+        return cls(get("waypoints_m"), get("speed_mps", 0.0), bool(get("loop", False)))
+
+    def at(self, t):
+        """Position(s) at time(s) t: (2,) for a number, (k, 2) for an array."""
+        ts = np.atleast_1d(np.asarray(t, float))
+        if self.total <= 0 or self.speed <= 0:
+            out = np.repeat(self.pts[:1], len(ts), axis=0)
+        else:
+            s = self.speed * np.maximum(ts, 0.0)
+            s = np.mod(s, self.total) if self.loop else np.minimum(s, self.total)
+            k = np.minimum(np.searchsorted(self.cum, s, side="right") - 1, len(self.pts) - 2)
+            f = (s - self.cum[k]) / np.maximum(self.cum[k + 1] - self.cum[k], 1e-300)
+            out = self.pts[k] + f[:, None] * (self.pts[k + 1] - self.pts[k])
+        return out[0] if np.ndim(t) == 0 else out

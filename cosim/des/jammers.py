@@ -26,31 +26,9 @@ import bisect
 
 import numpy as np
 
-from cosim.models.radio import RadioParams, dbm_to_mw, mean_rx_dbm
+from cosim.models.radio import JammerPath, RadioParams, dbm_to_mw, mean_rx_dbm
 
 __all__ = ["Jammers"]
-
-
-class _Path:
-    def __init__(self, cfg):
-        pts = [cfg.position_m] if cfg.position_m is not None else list(cfg.waypoints_m)
-        if cfg.loop and len(pts) > 1:
-            pts = pts + [pts[0]]
-        self.pts = np.asarray(pts, float).reshape(-1, 2)
-        seg = np.hypot(*np.diff(self.pts, axis=0).T) if len(self.pts) > 1 else np.zeros(0)
-        self.cum = np.concatenate([[0.0], np.cumsum(seg)])
-        self.total = float(self.cum[-1])
-        self.speed = cfg.speed_mps
-        self.loop = cfg.loop
-
-    def at(self, t: float) -> np.ndarray:
-        if self.total <= 0 or self.speed <= 0:
-            return self.pts[0].copy()
-        s = self.speed * max(t, 0.0)
-        s = s % self.total if self.loop else min(s, self.total)
-        k = min(int(np.searchsorted(self.cum, s, side="right")) - 1, len(self.pts) - 2)
-        f = (s - self.cum[k]) / max(self.cum[k + 1] - self.cum[k], 1e-300)
-        return self.pts[k] + f * (self.pts[k + 1] - self.pts[k])
 
 
 class Jammers:
@@ -60,7 +38,7 @@ class Jammers:
         self.cfgs = list(cfgs)
         self.params = params
         self.m = len(self.cfgs)
-        self.paths = [_Path(c) for c in self.cfgs]
+        self.paths = [JammerPath.of(c) for c in self.cfgs]
         self.power_mw = np.array([float(dbm_to_mw(c.power_dbm)) for c in self.cfgs])
         kids = seed_seq.spawn(self.m) if self.m else []
         self.rngs = [np.random.default_rng(k) for k in kids]

@@ -172,3 +172,19 @@ def test_hovering_an_agent_shows_its_state(runs, des_page):
         assert f"position ({row.x_m:.2f}, {row.y_m:.2f}) m" in tip
         assert f"true neighbours {row.n_neighbors}" in tip and f"table entries {row.n_table}" in tip
         assert f"known jam points {row.known_jams}" in tip
+
+
+@pytest.mark.slow
+def test_a_moving_jammer_is_drawn_where_it_is(tmp_path):
+    import cosim
+    from cosim.analysis.view import render
+    from cosim.models.radio import JammerPath
+
+    browser = _chromium()
+    r = cosim.run(ROOT / "experiments" / "radio" / "jammer_moving.toml", out=tmp_path / "run",
+                  overrides={"time.duration_s": 60})
+    page, _ = render(r.path, tmp_path / "page.html")
+    path = JammerPath.of(r.config["jammers"][0])
+    for t in (0.0, 17.0, 60.0):
+        state = _dom(browser, page, f"t={t:g}")
+        assert np.abs(np.array(state["jammers"][0]) - path.at(t)).max() <= 0.0005 + 1e-9
