@@ -38,7 +38,31 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
     else:
         per = 0
         what = "the interpreter and the libraries"
-    return BASE_BYTES + per * pairs + 2000 * n, what
+    extra = _sinr_bytes(cfg) if cfg.engine == "des" and cfg.medium.channel == "sinr" else 0
+    return BASE_BYTES + per * pairs + 2000 * n + extra, what
+
+
+#: the shared channel: bytes per (transmission, candidate) link held while the transmission is on
+#: air or waiting to be resolved (its link arrays and received powers), and how many are held at most
+SINR_BYTES_PER_LINK = 200
+SINR_HELD_TRANSMISSIONS = 1024
+
+
+def _sinr_bytes(cfg: RunConfig) -> int:
+    """The shared channel: per-link shadowing (two float64 per pair, when on), and the
+    transmissions held, each with a link per candidate (counted at the start positions)."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from cosim.models.radio import params_from_config, reach_m
+
+    n = cfg.n_agents
+    q = np.asarray(cfg.swarm.positions_m, float).reshape(-1, 2)
+    tree = cKDTree(q)
+    links = int(tree.count_neighbors(tree, reach_m(params_from_config(cfg.medium.sinr)))) - n if n > 1 else 0
+    per_tx = max(links / max(n, 1), 1.0)
+    shadow = 16 * n * n if cfg.medium.sinr.shadowing_sigma_db > 0 else 0
+    return int(shadow + SINR_HELD_TRANSMISSIONS * per_tx * SINR_BYTES_PER_LINK)
 
 
 def available_memory() -> int | None:

@@ -46,6 +46,23 @@ def reference_markdown() -> str:
         return text.replace("typing.", "").replace("|", "\\|")
 
     walk(RunConfig, "")
+    from .config_radio import JammerConfig
+
+    jammer_rows: list[str] = []
+    rows_before, rows[:] = rows[:], []
+    walk(JammerConfig, "jammers[].")
+    jammer_rows, rows[:] = rows[:], rows_before
+    jammers = [
+        "",
+        "## Jammers",
+        "",
+        "Each `[[jammers]]` entry (only with `medium.channel = \"sinr\"`; docs/radio.md) is a table with "
+        "these keys; `--set jammers.0.power_dbm=-5` reaches one by index.",
+        "",
+        "| key | type | default | meaning |",
+        "|---|---|---|---|",
+        *jammer_rows,
+    ]
     area = [
         "",
         "## Jamming areas",
@@ -72,7 +89,7 @@ def reference_markdown() -> str:
         "| key | type | default | meaning |",
         "|---|---|---|---|",
     ]
-    return "\n".join(head + rows + area)
+    return "\n".join(head + rows + area + jammers) + "\n"
 
 
 def _listed(idx: np.ndarray, shown: int = 5) -> str:

@@ -310,6 +310,8 @@ class Recorder:
         self.packets = folder.tables.get("packets")
         #: the medium's packet counters (des), kept also when a run fails or is interrupted
         self.packet_counts: dict[str, int] | None = None
+        #: the sinr channel's jammers: a callable giving their summary for run.json (des engine)
+        self.jammer_summary = None
         #: called with the simulated time of every sample (the CLI's progress bar), or None
         self.progress = None
 

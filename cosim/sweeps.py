@@ -197,6 +197,8 @@ SUMMARY_COLUMNS = [
     "run", "rep", "seed", "status", "error", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
     "detections", "min_J_n", "mean_J_n", "final_J_n", "final_r_n_m", "delivery_ratio", "packets_sent",
     "jam_latency_mean_s", "agents_lost", "detections_outside",
+    # the shared channel's (medium.channel = "sinr"; null on the others)
+    "packets_generated", "lost_sinr", "lost_half_duplex", "lost_below_sensitivity", "dropped_busy", "dropped_queue",
 ]
 
 
@@ -245,6 +247,10 @@ def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metri
     pc = info.get("packet_counts") or {}
     row["delivery_ratio"] = pc["delivered_in_range"] / pc["candidates_in_range"] if pc.get("candidates_in_range") else None
     row["packets_sent"] = int(pc.get("transmissions", 0))
+    if "generated" in pc:
+        row.update(packets_generated=pc["generated"], lost_sinr=pc["rx_sinr"], lost_half_duplex=pc["rx_half_duplex"],
+                   lost_below_sensitivity=pc["rx_below_sensitivity"], dropped_busy=pc["dropped_busy"],
+                   dropped_queue=pc["dropped_queue"])
     if events is not None and len(events):
         lat = events[events.kind == "jam_learned"].latency_s
         row["jam_latency_mean_s"] = float(lat.mean()) if len(lat) else None
@@ -325,6 +331,8 @@ SUMMARY_TYPES = {
     "detections": "Int64", "min_J_n": "float64", "mean_J_n": "float64", "final_J_n": "float64",
     "final_r_n_m": "float64", "delivery_ratio": "float64", "packets_sent": "Int64",
     "jam_latency_mean_s": "float64", "agents_lost": "Int64", "detections_outside": "Int64",
+    "packets_generated": "Int64", "lost_sinr": "Int64", "lost_half_duplex": "Int64", "lost_below_sensitivity": "Int64",
+    "dropped_busy": "Int64", "dropped_queue": "Int64",
 }
 
 

@@ -78,6 +78,8 @@ class DesEngine:
             self.jammers = None
             self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
         rec.packet_counts = self.medium.counts
+        if self.jammers is not None and self.jammers.m:
+            rec.jammer_summary = lambda: self.jammers.summary(self.env.now)
         phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         if cfg.beacon.phase == "zero":
             phases = np.zeros(n)

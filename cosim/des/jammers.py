@@ -123,3 +123,15 @@ class Jammers:
                 self.starts[j].append(s)
                 self.ends[j].append(min(s + c.burst_s, c.active_s[1]))
                 self.bursts[j] += 1
+
+    def summary(self, t_end: float) -> list[dict]:
+        """Per jammer, for run.json: behaviour, time spent emitting in [0, t_end], bursts (reactive)."""
+        out = []
+        for j, c in enumerate(self.cfgs):
+            on = sum(b - a for a, b in self.intervals(j, 0.0, t_end)) if t_end > 0 else 0.0
+            row = {"behaviour": c.behaviour, "power_dbm": c.power_dbm, "emitting_s": round(float(on), 6),
+                   "emitting_fraction": round(float(on / t_end), 6) if t_end > 0 else None}
+            if c.behaviour == "reactive":
+                row["bursts"] = int(self.bursts[j])
+            out.append(row)
+        return out

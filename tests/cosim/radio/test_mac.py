@@ -93,6 +93,10 @@ def test_pulse_jammer_hits_only_while_on(tmp_path):
     during = (phase < 0.5) | (end > 2.0)  # overlaps an on period (0-0.5 s of every 2 s)
     assert ((on_air.cause == "sinr") == during).all()
     assert 0.2 < during.mean() < 0.3
+    import json
+
+    jam_info = json.loads((tmp_path / "run" / "run.json").read_text())["jammers"][0]
+    assert jam_info["emitting_s"] == pytest.approx(10 * 0.5) and jam_info["emitting_fraction"] == pytest.approx(0.25)
 
 
 def test_random_jammer_duty_cycle(tmp_path):
@@ -150,3 +154,8 @@ def test_reactive_jammer_hits_only_packets_it_could_sense(tmp_path):
     assert len(f_to_r) > 500 and 0 < hit.sum() < 0.2 * len(f_to_r)
     assert ((f_to_r.cause == "sinr") == hit).all()  # F's packets are hit only inside N's bursts
     assert (f_to_r[hit].interferer_jammer == 0).all()
+    import json
+
+    jam_info = json.loads((tmp_path / "run" / "run.json").read_text())["jammers"][0]
+    assert jam_info["bursts"] == len(bursts) and jam_info["behaviour"] == "reactive"
+    assert jam_info["emitting_s"] == pytest.approx(len(bursts) * 4e-3, rel=1e-6, abs=4e-3)

@@ -63,3 +63,18 @@ def test_sinr_runs_are_reproducible_from_their_seed(tmp_path):
         pd.testing.assert_frame_equal(getattr(a, t), getattr(b, t))
     assert not a.packets.equals(c.packets)
     assert json.dumps(a.info["packet_counts"]) == json.dumps(b.info["packet_counts"])
+
+
+def test_memory_estimate_counts_the_shared_channel():
+    from cosim.bench import workload_config
+    from cosim.capacity import BASE_BYTES, SINR_BYTES_PER_LINK, SINR_HELD_TRANSMISSIONS, memory_estimate
+
+    paper = memory_estimate(workload_config("comm-unit-disk", 200, 10.0))[0]
+    cfg = workload_config("comm-sinr", 200, 10.0)
+    sinr = memory_estimate(cfg)[0]
+    # every other agent of the 300 m arena is within the 232 m reach for most agents: about 190 links
+    held = sinr - paper
+    assert 150 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK < held < 200 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK
+    shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
+    assert shadowed - sinr == 16 * 200 * 200
+    assert sinr > BASE_BYTES
