@@ -156,7 +156,7 @@ def figures(out: Path, curve: pd.DataFrame) -> None:
     ax.plot(curve.G, curve.S_measured, "o", color="tab:red", label="measured at the listening centre")
     ax.set_xlabel("offered load G")
     ax.set_ylabel("throughput S at the centre")
-    ax.set_title("Pure ALOHA on the shared channel (experiments/sweeps/aloha_curve.toml)")
+    ax.set_title("Pure ALOHA on the shared channel (sweeps/aloha_curve.toml)", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.savefig(FIGS / "radio_aloha.png", dpi=130)

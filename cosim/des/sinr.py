@@ -191,9 +191,6 @@ class SinrMedium(Medium):
                     total += float(jm.power_at(j, q, a)[0])
         return total
 
-    def transmitting(self, i: int, a: float, b: float) -> bool:
-        return any(tx.src == i for tx in self.overlapping(a, b))
-
     # ------------------------------------------------------------ resolution
     def resolve(self, t: float, deliver) -> None:
         """Resolve every waiting transmission that ended by t, in order of end; ``deliver(tx,

@@ -100,7 +100,8 @@ def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
     w = TableWriter(tmp_path / "p.parquet", PACKETS, {}, 1000)
     row = dict(t_tx_s=[0.0], t_rx_s=[0.1], src=[0], dst=[1], kind=["beacon"], seq=[0], distance_m=[10.0],
                p_receive=[0.9], jammed=[False], inside=[False], delivered=[True], admitted=[True], delay_s=[0.1],
-               quality_measured=[0.95])
+               quality_measured=[0.95], t_gen_s=[0.0], cause=["received"], sinr_db=[float("nan")],
+               interferer_agent=[float("nan")], interferer_jammer=[float("nan")])
     w.append(**row)
     # an interrupted second append: some columns got their batch, the count did not move
     for name in list(row)[:5]:

@@ -23,11 +23,14 @@ def test_paper_configs_are_shipped():
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.relative_to(ROOT).as_posix() for p in CONFIGS])
 def test_config_runs_briefly(path, tmp_path):
-    cfg = load_config(path, ["time.duration_s=30"])
+    h = load_config(path).time.control_period_s
+    cfg = load_config(path, [f"time.duration_s={30 * h!r}"])  # 30 control steps
     info = run_experiment(cfg, tmp_path)
     assert info["status"] == "complete"
-    assert info["sim_time_s"] == 30.0
+    assert info["sim_time_s"] == pytest.approx(30 * h)
     for name in ("agents", "events", "metrics"):
         df = pd.read_parquet(tmp_path / f"{name}.parquet")
         assert list(df.columns)
-    assert len(pd.read_parquet(tmp_path / "agents.parquet")) == 31 * cfg.n_agents
+    every, steps = cfg.output.sample_every_steps, cfg.time.steps  # samples at 0, every, 2 every, ..., the last step
+    samples = len(set(range(0, steps, every)) | {steps})
+    assert len(pd.read_parquet(tmp_path / "agents.parquet")) == samples * cfg.n_agents

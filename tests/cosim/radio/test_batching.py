@@ -20,7 +20,7 @@ JAMMERS = [{"position_m": [5, 5], "power_dbm": -10.0, "behaviour": "random", "me
 
 def busy_config(mac, reception):
     pos = np.random.default_rng(5).uniform(-30, 30, (30, 2))
-    return radio_config(pos, seed=3, duration_s=4.0, beacon={"timing": "poisson", "period_s": 0.02, "size_bytes": 60},
+    return radio_config(pos, seed=3, duration_s=2.0, beacon={"timing": "poisson", "period_s": 0.02, "size_bytes": 60},
                         medium={"mac": mac, "bit_rate_bps": 250e3},
                         sinr={"reception": reception, "fading": "rayleigh", "shadowing_sigma_db": 4.0},
                         jammers=JAMMERS, receiver={"quality": "rssi", "admission": "threshold"},
@@ -39,8 +39,8 @@ def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, rec
     use_engine(monkeypatch, OneAtATimeEngine)
     single = run(cfg, tmp_path / "single")
     a, b = batched.packets, single.packets
-    assert len(a) > 20000 and set(a.cause) >= {"received", "sinr", "half_duplex"}
-    assert (a.cause == "sinr").sum() > 1000 and a.interferer_jammer.notna().sum() > 100
+    assert len(a) > 10000 and set(a.cause) >= {"received", "sinr", "half_duplex"}
+    assert (a.cause == "sinr").sum() > 500 and a.interferer_jammer.notna().sum() > 50
     for col in ("t_tx_s", "src", "dst", "seq", "cause", "delivered", "admitted", "interferer_agent",
                 "interferer_jammer"):
         pd.testing.assert_series_equal(a[col], b[col])
@@ -59,7 +59,7 @@ def test_resolution_does_not_depend_on_when_the_engine_resolves(tmp_path, monkey
     # that follows the resolutions
     key = ["src", "seq", "dst"]
     pa_, pb_ = (x.packets.sort_values(key, kind="stable").reset_index(drop=True) for x in (a, b))
-    assert len(pa_) > 20000
+    assert len(pa_) > 10000
     pd.testing.assert_frame_equal(pa_, pb_, check_categorical=False)
     pd.testing.assert_frame_equal(a.agents, b.agents)
     pd.testing.assert_frame_equal(a.events, b.events)

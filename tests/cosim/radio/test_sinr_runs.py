@@ -9,7 +9,9 @@ from cosim.analysis.load import load_run
 from cosim.config import load_config
 from cosim.runner import run_experiment
 
-from ...conftest import PAPER
+from ...conftest import PAPER, ROOT
+
+ROOT_RADIO = ROOT / "experiments" / "radio"
 
 
 def run(tmp_path, name, *sets):
@@ -78,3 +80,16 @@ def test_memory_estimate_counts_the_shared_channel():
     shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
     assert shadowed - sinr == 16 * 200 * 200
     assert sinr > BASE_BYTES
+
+
+def test_flooded_reports_travel_as_packets_on_the_shared_channel(tmp_path):
+    cfg = load_config(ROOT_RADIO / "fig6_sinr.toml", ['sharing.mode="flood"', "time.duration_s=150.0"])
+    run_experiment(cfg, tmp_path / "run")
+    r = load_run(tmp_path / "run")
+    learned = r.events[r.events.kind == "jam_learned"]
+    jam = r.packets[(r.packets.kind == "jam") & r.packets.admitted]
+    assert len(learned) > 0 and len(jam) >= len(learned)
+    for _, e in learned.iterrows():  # each learning is an admitted report that arrived then
+        hit = jam[(jam.src == e.peer) & (jam.dst == e.agent) & ((jam.t_rx_s - e.t_s).abs() < 1e-9)]
+        assert len(hit) == 1, e
+        assert hit.t_rx_s.iloc[0] >= hit.t_tx_s.iloc[0] + 40 * 8 / 250e3  # after the report's airtime
