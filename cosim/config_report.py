@@ -150,4 +150,14 @@ def config_warnings(cfg: RunConfig) -> list[str]:
             f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is not longer than beacon.period_s "
             f"({cfg.beacon.period_s:g} s): one lost beacon empties a table entry"
         )
+    md = cfg.medium
+    radio_keys = sorted({"sinr", "mac", "csma", "queue_packets"} & md.model_fields_set)
+    if radio_keys and (md.channel != "sinr" or cfg.engine != "des"):
+        where = f'medium.channel = "{md.channel}"' if md.channel != "sinr" else 'engine = "lockstep"'
+        out.append(f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
+                   f"ignored: {', '.join('medium.' + k for k in radio_keys)}")
+    if md.channel == "sinr" and cfg.engine == "des" and md.sinr.sensitivity_dbm < md.sinr.noise_dbm - md.sinr.interference_floor_db:
+        out.append(f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
+                   f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "
+                   "are not evaluated, so packets they could decode are never logged")
     return out

@@ -65,6 +65,13 @@ def cases():
     out["swarm_300"] = lambda: _bench("swarm", 300, 20.0)
     out["comm_unit_disk_50_sampled"] = lambda: _bench("comm-unit-disk", 50, 5.0, 'logging.packets="sampled"')
     out["comm_unit_disk_50_zero_phase"] = lambda: _bench("comm-unit-disk", 50, 5.0, 'beacon.phase="zero"')
+    radio = ROOT / "experiments" / "radio"
+    out["fig6_sinr_200s"] = lambda: load_config(radio / "fig6_sinr.toml", ["time.duration_s=200.0"])
+    out["jammer_reactive_flood_prr"] = lambda: load_config(radio / "jammer_reactive.toml", [
+        "time.duration_s=100.0", 'sharing.mode="flood"', 'receiver.quality="prr"', 'medium.sinr.fading="rayleigh"',
+        "medium.sinr.shadowing_sigma_db=4.0", 'beacon.timing="poisson"'])
+    out["congestion_3s_aloha"] = lambda: load_config(radio / "congestion.toml", ["time.duration_s=3.0",
+                                                                                  'medium.mac="aloha"'])
     return out
 
 

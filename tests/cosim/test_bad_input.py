@@ -146,3 +146,11 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
     assert any("cannot arrive before time.duration_s" in w for w in warns)
     r = cosim("validate", ROOT / "experiments/paper/fig6.toml")
     assert r.returncode == 0 and "warning" not in r.stderr
+    # the shared channel's keys on another channel are ignored, and it says so
+    r = cosim("validate", ROOT / "experiments/paper/fig6_cosim.toml", "--set", "medium.mac=aloha",
+              "--set", "medium.csma.min_be=2")
+    assert r.returncode == 0 and "medium.csma: set, but only the des engine's sinr channel uses it" in r.stderr
+    assert "ignored: medium.csma, medium.mac" in r.stderr
+    for path in sorted((ROOT / "experiments" / "radio").glob("*.toml")):
+        r = cosim("validate", path)
+        assert r.returncode == 0 and "medium." not in r.stderr, (path, r.stderr)  # no radio warning
