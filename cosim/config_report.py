@@ -156,6 +156,9 @@ def config_warnings(cfg: RunConfig) -> list[str]:
         where = f'medium.channel = "{md.channel}"' if md.channel != "sinr" else 'engine = "lockstep"'
         out.append(f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
                    f"ignored: {', '.join('medium.' + k for k in radio_keys)}")
+    if cfg.jammers and cfg.engine != "des":
+        out.append(f"jammers: {len(cfg.jammers)} jammer(s) that emit power, but the lockstep engine has no radio: "
+                   "ignored (only jamming.areas act on lockstep)")
     if md.channel == "sinr" and cfg.engine == "des" and md.sinr.sensitivity_dbm < md.sinr.noise_dbm - md.sinr.interference_floor_db:
         out.append(f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
                    f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "

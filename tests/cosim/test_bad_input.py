@@ -151,6 +151,8 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
               "--set", "medium.csma.min_be=2")
     assert r.returncode == 0 and "medium.csma: set, but only the des engine's sinr channel uses it" in r.stderr
     assert "ignored: medium.csma, medium.mac" in r.stderr
+    r = cosim("validate", ROOT / "experiments/radio/fig6_sinr.toml", "--set", "engine=lockstep")
+    assert r.returncode == 0 and "jammers: 1 jammer(s) that emit power, but the lockstep engine has no radio" in r.stderr
     for path in sorted((ROOT / "experiments" / "radio").glob("*.toml")):
         r = cosim("validate", path)
         assert r.returncode == 0 and "medium." not in r.stderr, (path, r.stderr)  # no radio warning
