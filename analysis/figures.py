@@ -83,6 +83,15 @@ def _draw_areas(ax, cfg: dict, t: float | None = None) -> None:
 def _draw_destination(ax, cfg: dict) -> None:
     dest = cfg["destination"]["position_m"]
     s = cfg["destination"]["square_side_m"]
+    wps = cfg["destination"].get("waypoints_m") or []
+    side = cfg["destination"].get("waypoint_square_side_m") or s
+    for k, w in enumerate(wps):  # a mission's waypoints, in order, before the destination
+        ax.add_patch(mpatches.Rectangle((w[0] - side / 2, w[1] - side / 2), side, side, fill=False, lw=1.5,
+                                        edgecolor="dimgray", ls="--", label="waypoints" if k == 0 else None))
+        ax.annotate(str(k), (w[0], w[1]), textcoords="offset points", xytext=(4, 4), fontsize=8, color="dimgray")
+    if wps:
+        path = np.array(list(wps) + [dest])
+        ax.plot(path[:, 0], path[:, 1], ":", color="dimgray", lw=0.8)
     ax.add_patch(mpatches.Rectangle((dest[0] - s / 2, dest[1] - s / 2), s, s, fill=False, lw=2,
                                     edgecolor="black", label="destination square"))
 

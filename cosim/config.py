@@ -78,8 +78,22 @@ class SwarmConfig(_Section):
 
 
 class DestinationConfig(_Section):
-    position_m: Point = Field(..., description="destination (m)")
+    position_m: Point = Field(..., description="destination (m): the last waypoint of a mission")
     square_side_m: float = Field(4.0, gt=0, description="side of the destination square of the stop rule (m)")
+    waypoints_m: list[Point] = Field(
+        [], description="waypoints visited in order before position_m; the swarm goes on to the next when its "
+        "centroid is in the current one's square (lockstep: the true centroid; des: each agent's estimate from "
+        "its table); the stop rule is the last")
+    waypoint_square_side_m: float | None = Field(
+        None, gt=0, description="side of every waypoint's square (m); default square_side_m")
+
+    def mission(self):
+        """(points (k, 2), square sides (k,)): the waypoints, then position_m."""
+        import numpy as np
+
+        pts = np.array(list(self.waypoints_m) + [self.position_m], dtype=float).reshape(-1, 2)
+        side = self.square_side_m if self.waypoint_square_side_m is None else self.waypoint_square_side_m
+        return pts, np.array([side] * len(self.waypoints_m) + [self.square_side_m], dtype=float)
 
 
 class ChannelConfig(_Section):

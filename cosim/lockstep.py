@@ -12,6 +12,9 @@ is a config option (docs/config.md):
   this time (iteration 25 = 24 s in the authors' code for Figs 3, 4, 6);
 - ``detection.reverse_factor`` and ``detection.isolation_test``.
 
+With ``destination.waypoints_m`` every agent steers to the first waypoint the
+swarm's true centroid has not reached yet (the recorder's progression).
+
 Iteration k (k = 1..K) moves time from (k - 1) h to k h. An agent whose
 isolation test fires does not take the step it computed: it moves back by
 reverse_factor times the step it took in the previous iteration, and the step
@@ -50,9 +53,13 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
     jams: list[tuple[float, float]] = list(sc.known_jams)
 
+    waypoints, _ = sc.mission()
+
     def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
+        # the current waypoint: the next one the true centroid has not reached (an oracle, like the rest)
+        target = waypoints[len(rec.waypoints_reached_s)]
         return behaviour.step(oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], jams, sc,
-                                           last_linked[rows]))
+                                           last_linked[rows], target))
 
     t = 0.0
     rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
@@ -97,7 +104,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
 
 
 def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
-                 jams: list, sc: Scenario, last_linked: np.ndarray | None = None) -> AgentViews:
+                 jams: list, sc: Scenario, last_linked: np.ndarray | None = None,
+                 destination: np.ndarray | None = None) -> AgentViews:
     """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
     after jamming) at its true position with its true a_ij and phi_ij, the one global jam
     list."""
@@ -109,7 +117,8 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
         t_s=t, position=q[rows], velocity=v[rows], prev_step=prev_step, link_agent=ri, link_peer=cj,
         link_position=q[cj], link_velocity=v[cj], link_age_s=np.zeros(len(ri)), link_quality=ls.a[ri, cj],
         link_phi=ls.phi[ri, cj],
-        nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)), destination=sc.destination,
+        nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
+        destination=sc.destination if destination is None else destination,
         may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked,
     )
 

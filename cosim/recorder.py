@@ -303,6 +303,7 @@ class Recorder:
         self.sc = scenario
         self.stop_at_rule = stop_at_rule
         self.stop_rule_first_met_s: float | None = None
+        self.waypoints_reached_s: list[float] = []  # when the true centroid reached each waypoint before the last
         self.stop_requested = False
         self.counts: dict[str, int] = {}
         self.last_metrics: dict[str, float] = {}
@@ -315,13 +316,22 @@ class Recorder:
         #: called with the simulated time of every sample (the CLI's progress bar), or None
         self.progress = None
 
-    def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None):
+    def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None,
+              waypoint=None):
         self.counts[kind] = self.counts.get(kind, 0) + 1
         jx, jy = (None, None) if jam is None else jam
-        self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s)
+        self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s, waypoint)
 
     def check_stop_rule(self, t: float, q: np.ndarray) -> None:
-        if self.stop_rule_first_met_s is None and self.sc.stop_rule(q):
+        pts, sides = self.sc.mission()
+        k = len(self.waypoints_reached_s)
+        if k < len(pts) - 1 and self.sc.in_square(q.mean(axis=0), pts[k], sides[k]):
+            # the swarm's true centroid reached waypoint k (the last one is the stop rule's)
+            self.waypoints_reached_s.append(float(t))
+            c = q.mean(axis=0)
+            self.event(t, -1, "waypoint_reached", float(c[0]), float(c[1]), waypoint=k)
+            return
+        if self.stop_rule_first_met_s is None and k == len(pts) - 1 and self.sc.stop_rule(q):
             self.stop_rule_first_met_s = float(t)
             c = q.mean(axis=0)
             self.event(t, -1, "stop_rule_met", float(c[0]), float(c[1]))

@@ -84,6 +84,7 @@ def _summary(rec: Recorder) -> dict:
     return {
         **counts,
         "stop_rule_first_met_s": rec.stop_rule_first_met_s,
+        "waypoints_reached_s": list(rec.waypoints_reached_s),
         "event_counts": dict(rec.counts),
         "final": {k: m.get(k) for k in ("t_s", "J_n", "r_n", "n_links", "n_components")} if m else {},
     }

@@ -33,6 +33,18 @@ class Scenario:
     square_side_m: float
     known_jams: tuple
     windows: tuple = ()  # (start_s, end_s) of each area
+    waypoints: np.ndarray | None = None  # (k, 2): the mission, the destination last
+    waypoint_sides: np.ndarray | None = None  # (k,): each one's square side
+
+    def mission(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.waypoints is None:
+            return self.destination[None, :], np.array([self.square_side_m])
+        return self.waypoints, self.waypoint_sides
+
+    @staticmethod
+    def in_square(c: np.ndarray, centre: np.ndarray, side) -> np.ndarray:
+        """Points c (..., 2) inside the closed squares of ``side`` around ``centre``."""
+        return np.all(np.abs(np.asarray(c) - centre) <= np.asarray(side)[..., None] / 2.0, axis=-1)
 
     def areas_at(self, t: float) -> tuple:
         """The jamming areas switched on at time t (an area is on for start_s <= t < end_s)."""
@@ -69,4 +81,5 @@ def build_scenario(cfg: RunConfig) -> Scenario:
         square_side_m=cfg.destination.square_side_m,
         known_jams=tuple(tuple(map(float, p)) for p in cfg.jamming.known_points_m),
         windows=tuple(a.window() for a in cfg.jamming.areas),
+        waypoints=cfg.destination.mission()[0], waypoint_sides=cfg.destination.mission()[1],
     )

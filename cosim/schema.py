@@ -36,7 +36,7 @@ AGENTS = pa.schema(
     ]
 )
 
-EVENT_KINDS = ["isolated", "jam_detected", "reconnected", "jam_sent", "jam_learned", "stop_rule_met"]
+EVENT_KINDS = ["isolated", "jam_detected", "reconnected", "jam_sent", "jam_learned", "waypoint_reached", "stop_rule_met"]
 
 EVENTS = pa.schema(
     [
@@ -50,6 +50,8 @@ EVENTS = pa.schema(
         _f("peer", pa.int32(), "1", "the agent it was learned from (jam_learned), else null", nullable=True),
         _f("hops", pa.int32(), "1", "hops the jam point travelled from its detector (jam_learned, jam_sent), else null", nullable=True),
         _f("latency_s", pa.float64(), "s", "time since the jam was detected (jam_learned), else null", nullable=True),
+        _f("waypoint", pa.int32(), "1", "waypoint_reached: the index of the waypoint reached (agent -1: the swarm's "
+           "true centroid; an agent: its own estimate); else null", nullable=True),
     ]
 )
 

@@ -153,7 +153,8 @@ def movement_to(q, dest, jam, d_0, p: MovementParams):
     """As ``movement``, with each agent's nearest known jam point (m, 2) and its distance d_0 (m,)
     already found (agents that know different points; d_0 = inf where none)."""
     q = np.asarray(q, dtype=float)
-    v_dest, d_m = unit_vectors(np.asarray(dest, dtype=float)[None, :] - q)
+    dest = np.asarray(dest, dtype=float)
+    v_dest, d_m = unit_vectors((dest if dest.ndim == 2 else dest[None, :]) - q)  # one destination, or one per agent
     s1 = f1(d_m, p.a_m, p.b_m)
     v_turn, _ = turn_vectors(q, jam, p.turn)
     s2 = f2(d_0, p.a_0, p.b_0, p.b_f)

@@ -2,7 +2,7 @@
 
     python tools/fixed_seed_digest.py OUT.json            # run every case, write the digests
     python tools/fixed_seed_digest.py OUT.json --check REF.json   # and compare with an earlier file
-    ... --without-radio-columns   # leave packets.parquet's radio columns out (see RADIO_COLUMNS)
+    ... --without-new-columns     # leave the columns added since out (see NEW_COLUMNS)
 
 Each case is a shipped config (or a benchmark workload) with a fixed seed and
 overrides. A file's digest is the SHA-256 of its Arrow IPC stream with the
@@ -75,17 +75,18 @@ def cases():
     return out
 
 
-#: packets.parquet columns added with the shared-channel radio. Left out of the digest with
-#: ``--without-radio-columns``, so that the files of commits before and after it compare; the
-#: paper channel fills them from the other columns (tests/cosim/test_sinr.py checks it).
-RADIO_COLUMNS = ("t_gen_s", "cause", "sinr_db", "interferer_agent", "interferer_jammer")
-WITHOUT_RADIO = "--without-radio-columns" in sys.argv
+#: columns added since the first digests: packets.parquet's of the shared-channel radio (the paper
+#: channel fills them from its other columns, tests/cosim/radio/test_sinr_runs.py) and
+#: events.parquet's waypoint index (null without waypoint missions). Left out of the digest with
+#: ``--without-new-columns``, so that the files of commits before and after them compare.
+NEW_COLUMNS = ("t_gen_s", "cause", "sinr_db", "interferer_agent", "interferer_jammer", "waypoint")
+WITHOUT_NEW = "--without-new-columns" in sys.argv
 
 
 def digest_table(path: Path) -> str:
     t = pq.read_table(path)
-    if WITHOUT_RADIO:
-        t = t.drop_columns([c for c in RADIO_COLUMNS if c in t.column_names])
+    if WITHOUT_NEW:
+        t = t.drop_columns([c for c in NEW_COLUMNS if c in t.column_names])
     # data, names and types only: schema and field metadata hold descriptions and provenance
     t = t.cast(pa.schema([pa.field(f.name, f.type, f.nullable) for f in t.schema]))
     sink = pa.BufferOutputStream()

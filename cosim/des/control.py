@@ -44,11 +44,14 @@ class Control:
 
     def __init__(self, behaviour, tables: NeighbourTables, sharing: Sharing, knowledge: JamKnowledge,
                  motion: Motion, medium: Medium, event: Callable, *, destination: np.ndarray,
-                 entry_timeout_s: float, extrapolate: bool, warmup_s: float = 0.0):
+                 entry_timeout_s: float, extrapolate: bool, warmup_s: float = 0.0, waypoints=None):
         self.behaviour = behaviour
         self.tables, self.sharing, self.knowledge = tables, sharing, knowledge
         self.motion, self.medium, self.event = motion, medium, event
         self.destination = destination
+        #: waypoint missions: each agent's own progress (the index of the waypoint it steers to)
+        self.waypoints, self.waypoint_sides = (None, None) if waypoints is None else waypoints
+        self.target = np.zeros(len(motion.q0), dtype=np.int64)
         self.timeout = entry_timeout_s
         self.extrapolate = extrapolate
         n = len(motion.q0)
@@ -71,9 +74,30 @@ class Control:
             last_linked_step=self.last_linked_step,
             link_agent=ri, link_peer=cj, link_position=np.stack([x, y], -1), link_velocity=np.stack([vx, vy], -1),
             link_age_s=age, link_quality=quality, nearest_jam=near, nearest_jam_distance_m=d0,
-            known_jams=self.knowledge.known_counts(), destination=self.destination,
+            known_jams=self.knowledge.known_counts(), destination=self.destinations(t, q, ri, x, y),
             may_isolate=np.full(self.n, self.n >= 2 and t >= self.warmup_s), jam_reach_m=self.knowledge.reach_m,
         )
+
+    def destinations(self, t: float, q: np.ndarray, ri: np.ndarray, x: np.ndarray, y: np.ndarray):
+        """Each agent's waypoint. An agent goes on to the next when its own estimate of the swarm's
+        centroid (the mean of its position and the positions its valid table entries hold) is in
+        the current one's square: it knows no other agent's position or progress."""
+        if self.waypoints is None or len(self.waypoints) < 2:
+            return self.destination
+        n = self.n
+        cnt = np.bincount(ri, minlength=n) + 1.0
+        est = np.stack([(np.bincount(ri, weights=x, minlength=n) + q[:, 0]) / cnt,
+                        (np.bincount(ri, weights=y, minlength=n) + q[:, 1]) / cnt], axis=1)
+        last = len(self.waypoints) - 1
+        while True:
+            k = self.target
+            hit = (k < last) & np.all(np.abs(est - self.waypoints[k]) <= self.waypoint_sides[k][:, None] / 2.0, axis=1)
+            if not hit.any():
+                break
+            for i in np.nonzero(hit)[0].tolist():
+                self.event(t, i, "waypoint_reached", float(q[i, 0]), float(q[i, 1]), waypoint=int(k[i]))
+            self.target = k + hit
+        return self.waypoints[self.target]
 
     def tick(self, t: float) -> None:
         views = self.views(t)

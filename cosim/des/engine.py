@@ -92,7 +92,8 @@ class DesEngine:
         self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
                                self.medium, rec.event, destination=sc.destination,
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
-                               warmup_s=cfg.isolation_warmup_s)
+                               warmup_s=cfg.isolation_warmup_s,
+                               waypoints=sc.mission() if cfg.destination.waypoints_m else None)
         self.stop = self.env.event()
         self.t_reached = 0.0
 
