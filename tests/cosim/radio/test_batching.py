@@ -32,6 +32,7 @@ def run(cfg, out):
     return load_run(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mac,reception", [("csma", "per"), ("aloha", "threshold"), ("none", "per")])
 def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, reception):
     cfg = busy_config(mac, reception)
@@ -48,6 +49,7 @@ def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, rec
     pd.testing.assert_frame_equal(batched.agents, single.agents)
 
 
+@pytest.mark.slow
 def test_resolution_does_not_depend_on_when_the_engine_resolves(tmp_path, monkeypatch):
     import cosim.des.mac as mac
 

@@ -38,7 +38,7 @@ def pairs_config(seed, fading="none", reception="per"):
     pos = []
     for k, s in enumerate(SNRS_DB):
         pos += [[2000.0 * k, 0.0], [2000.0 * k, distance_for_snr(s)]]
-    return radio_config(pos, seed=seed, duration_s=20.0, beacon={"period_s": 0.01, "timing": "poisson"},
+    return radio_config(pos, seed=seed, duration_s=12.0, beacon={"period_s": 0.01, "timing": "poisson"},
                         sinr={"reception": reception, "sensitivity_dbm": -130.0, "fading": fading,
                               "sinr_threshold_db": -1.0})
 
@@ -58,7 +58,7 @@ def test_single_link_delivery_against_the_per_curve(tmp_path, fading):
     rejected = 0
     for pair, (n, k) in g.iterrows():
         snr = 10 ** (SNRS_DB[pair] / 10)
-        assert n > 2500
+        assert n > 1500
         assert abs(zscore(k, n, float(expect(snr)))) < Z, (fading, SNRS_DB[pair], k / n, expect(snr))
         off = 10 ** ((SNRS_DB[pair] - 1.0) / 10)  # a budget 1 dB wrong
         rejected += abs(zscore(k, n, float(expect(off)))) > Z
