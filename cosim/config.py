@@ -272,6 +272,9 @@ class DetectionConfig(_Section):
     reverse_factor: float = Field(
         1.2, ge=0, description="back off by this times the previous step (paper 1.1, authors' code 1.2)"
     )
+    jam_point_ttl_s: float | None = Field(
+        None, gt=0, description="forget a jam point this long after its detection (its detection time travels "
+        "with it; points of jamming.known_points_m count from t = 0); none: never")
     backoff: Literal["computed", "retrace"] = Field(
         "computed",
         description="an isolated agent moves by -reverse_factor x its previous computed step (the paper: "

@@ -52,13 +52,21 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     prev_step = np.zeros_like(q)
     last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
     jams: list[tuple[float, float]] = list(sc.known_jams)
+    born: list[float] = [0.0] * len(jams)  # each point's detection time (the config's: 0)
+    ttl = cfg.detection.jam_point_ttl_s
+
+    def live_jams(t: float) -> list:
+        """The global list, without the points older than detection.jam_point_ttl_s at t."""
+        if ttl is None:
+            return jams
+        return [p for p, b in zip(jams, born) if t - b < ttl]
 
     waypoints, _ = sc.mission()
 
     def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
         # the current waypoint: the next one the true centroid has not reached (an oracle, like the rest)
         target = waypoints[len(rec.waypoints_reached_s)]
-        return behaviour.step(oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], jams, sc,
+        return behaviour.step(oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], live_jams(t), sc,
                                            last_linked[rows], target))
 
     t = 0.0
@@ -78,7 +86,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
                 fs[:, i] = st.f[:, 0]
                 if st.isolated[0]:
                     iso_all[i] = True
-                    _detect(i, q[i], jams, rec, t_start)
+                    _detect(i, q[i], jams, rec, t_start, born, live_jams(t_start))
                 else:
                     last_linked[i] = st.taken[0]
                 q[i] = q[i] + st.taken[0]
@@ -87,7 +95,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
             st = step_rows(np.arange(n), q, t_start, areas, v)
             fs[:] = st.f
             for i in np.nonzero(st.isolated)[0]:
-                _detect(int(i), q[i], jams, rec, t_start)
+                _detect(int(i), q[i], jams, rec, t_start, born, live_jams(t_start))
             last_linked = np.where(st.isolated[:, None], last_linked, st.taken)
             q = q + st.taken
             prev_step = st.computed
@@ -123,10 +131,12 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
     )
 
 
-def _detect(i: int, pos: np.ndarray, jams: list, rec: Recorder, t: float) -> None:
-    """An isolated agent: log it, and add its position to the jam list if new."""
+def _detect(i: int, pos: np.ndarray, jams: list, rec: Recorder, t: float, born: list, live: list) -> None:
+    """An isolated agent: log it, and add its position to the jam list if new (or known only as
+    an expired point)."""
     x, y = float(pos[0]), float(pos[1])
     rec.event(t, i, "isolated", x, y, jam=(x, y))
-    if (x, y) not in jams:
+    if (x, y) not in live:
         jams.append((x, y))
+        born.append(t)
         rec.event(t, i, "jam_detected", x, y, jam=(x, y))

@@ -68,7 +68,7 @@ class Control:
         self.sharing.promote(None, t)
         q = self.motion.positions(t)
         ri, cj, x, y, vx, vy, quality, age = table_entries(self.tables, t, self.timeout, self.extrapolate)
-        near, d0 = self.knowledge.nearest(q)
+        near, d0 = self.knowledge.nearest(q, t)
         return AgentViews(
             t_s=t, position=q, velocity=self.motion.velocities(), prev_step=self.prev_step,
             last_linked_step=self.last_linked_step,
@@ -144,7 +144,7 @@ class Control:
         x, y = float(q_i[0]), float(q_i[1])
         self.event(t, i, "isolated", x, y, jam=(x, y))
         self.in_isolation[i] = True
-        if self.sharing.knows_point_at(i, x, y):
+        if self.sharing.knows_point_at(i, x, y, t):
             return
         pid = self.knowledge.add_point(x, y, t, i)
         self.event(t, i, "jam_detected", x, y, jam=(x, y), hops=0)

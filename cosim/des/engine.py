@@ -66,7 +66,8 @@ class DesEngine:
         self.tables = NeighbourTables(n)
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
-        self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position)
+        self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position,
+                                      ttl_s=cfg.detection.jam_point_ttl_s)
         self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
                                     positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl)
         if sinr:

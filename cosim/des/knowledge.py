@@ -31,8 +31,10 @@ class JamKnowledge:
     """Who knows which jam point. ``event`` is the recorder's event sink and ``position(i, t)``
     where agent i is (the ``jam_learned`` events carry it)."""
 
-    def __init__(self, n: int, config_points, reach_m: float, event: Callable, position: Callable):
+    def __init__(self, n: int, config_points, reach_m: float, event: Callable, position: Callable,
+                 ttl_s: float | None = None):
         self.n = n
+        self.ttl = np.inf if ttl_s is None else float(ttl_s)  # points older than this are ignored
         self.event = event
         self.position = position
         self.reach_m = reach_m
@@ -82,11 +84,12 @@ class JamKnowledge:
         return col
 
     # ------------------------------------------------------------ per agent
-    def knows_at(self, i: int, x: float, y: float) -> bool:
-        """Agent i knows a jam point at exactly (x, y)."""
-        if (x, y) in self._config_set:
+    def knows_at(self, i: int, x: float, y: float, t: float = 0.0) -> bool:
+        """Agent i knows a jam point at exactly (x, y) that has not expired by t."""
+        if (x, y) in self._config_set and t < self.ttl:
             return True
-        return any(self.rank[i, self.k0 + pid] >= 0 for pid in self._ids_at.get((x, y), ()))
+        return any(self.rank[i, self.k0 + pid] >= 0 and t - self.points[pid].t_detected < self.ttl
+                   for pid in self._ids_at.get((x, y), ()))
 
     def n_known(self, i: int) -> int:
         return self.k0 + len(self.known[i])
@@ -113,8 +116,9 @@ class JamKnowledge:
                    latency_s=t - p.t_detected)
         return True
 
-    def nearest(self, q: np.ndarray):
-        """Each agent's nearest known jam point (first in its list on ties) and the distance.
+    def nearest(self, q: np.ndarray, t: float = 0.0):
+        """Each agent's nearest known jam point not expired by t (first in its list on ties) and
+        the distance.
 
         Only points within ``reach_m`` (the reach of the avoidance and edge terms) can
         change the movement term, so a k-d tree over every point finds those; an agent
@@ -138,6 +142,9 @@ class JamKnowledge:
         pk = np.fromiter((k for x in lists for k in x), dtype=np.int64, count=int(lens.sum()))
         rk = self.rank[ag, pk]
         keep = rk >= 0
+        if self.ttl < np.inf:  # detection times: the config's points at 0, the registry's as detected
+            born = np.concatenate([np.zeros(self.k0), [p.t_detected for p in self.points]])
+            keep &= t - born[pk] < self.ttl
         ag, pk, rk = ag[keep], pk[keep], rk[keep]
         if not len(ag):
             return near, d0

@@ -62,8 +62,8 @@ class Sharing:
         """Agent i detected the new point pid at t."""
         self.knowledge.add_known(i, pid, 0)
 
-    def knows_point_at(self, i: int, x: float, y: float) -> bool:
-        return self.knowledge.knows_at(i, x, y)
+    def knows_point_at(self, i: int, x: float, y: float, t: float = 0.0) -> bool:
+        return self.knowledge.knows_at(i, x, y, t)
 
     # -- hooks of the control tick and the radio
     def has_work(self) -> np.ndarray:
@@ -196,8 +196,8 @@ class Oracle(Sharing):
         ev = at(self.env, t, Priority.COMMIT)
         ev.callbacks.append(lambda _ev, pid=pid: self.commit(pid, t))
 
-    def knows_point_at(self, i: int, x: float, y: float) -> bool:
-        if self.knowledge.knows_at(i, x, y):
+    def knows_point_at(self, i: int, x: float, y: float, t: float = 0.0) -> bool:
+        if self.knowledge.knows_at(i, x, y, t):
             return True
         return any(pid in self.pending for pid in self.knowledge.ids_at(x, y))
 
