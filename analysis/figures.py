@@ -61,13 +61,20 @@ def _draw_areas(ax, cfg: dict, t: float | None = None) -> None:
             label = f"jamming area (on {w[0]:g}-{w[1]:g} s)"
         style = dict(facecolor=(1, 0, 0, 0.18 if on else 0.04), edgecolor="red", lw=1.2, label=label,
                      ls="-" if on else ":")
+        from cosim.config import JammingConfig
+
+        area = JammingConfig.model_validate({"areas": [a]}).areas[0]
+        dx, dy = area.offsets(0.0 if t is None else float(t))  # a moving area where it is at t
+        if area.moves and t is None and area.path_m:
+            pth = np.asarray(area.path_m, float)
+            ax.plot(pth[:, 0], pth[:, 1], ":", color="red", lw=0.8)
         if a["kind"] == "rect":
             (x0, y0), (x1, y1) = a["min_m"], a["max_m"]
-            ax.add_patch(mpatches.Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
+            ax.add_patch(mpatches.Rectangle((x0 + dx, y0 + dy), x1 - x0, y1 - y0, **style))
         elif a["kind"] == "disc":
-            ax.add_patch(mpatches.Circle(a["center_m"], a["radius_m"], **style))
+            ax.add_patch(mpatches.Circle((a["center_m"][0] + dx, a["center_m"][1] + dy), a["radius_m"], **style))
         else:
-            ax.add_patch(mpatches.Polygon(a["vertices_m"], closed=True, **style))
+            ax.add_patch(mpatches.Polygon(np.asarray(a["vertices_m"], float) + [dx, dy], closed=True, **style))
     for k, jc in enumerate(cfg.get("jammers", [])):  # emitters (sinr channel): position, or path and position at t
         path = JammerPath.of(jc)
         if len(path.pts) > 1:

@@ -32,9 +32,9 @@ def channel_params(cfg: dict) -> ChannelParams:
 
 
 def areas_at(cfg: dict, t: float) -> tuple:
-    """The jamming areas of a run's config that are on at time t."""
+    """The jamming areas of a run's config that are on at time t, where they are at t."""
     jam = JammingConfig.model_validate(cfg.get("jamming", {}))
-    return tuple(a.shape() for a in jam.areas if a.window()[0] <= t < a.window()[1])
+    return tuple(a.shape_at(t) for a in jam.areas if a.window()[0] <= t < a.window()[1])
 
 
 def recompute_metrics(run: Run) -> pd.DataFrame:

@@ -33,11 +33,16 @@ from .load import DamagedRun, load_run
 __all__ = ["render", "view_data"]
 
 
-def _areas(cfg: dict) -> list[dict]:
+def _areas(cfg: dict, frames=()) -> list[dict]:
+    from cosim.config import JammingConfig
+
     out = []
     for a in cfg.get("jamming", {}).get("areas", []):
         w = a.get("active_s")
         d = {"kind": a["kind"], "on": [w[0], w[1]] if w else [None, None]}
+        area = JammingConfig.model_validate({"areas": [a]}).areas[0]
+        if area.moves:  # where it is at every kept frame, as a displacement of its geometry
+            d["offsets"] = area.offsets(np.asarray(frames, float)).reshape(-1, 2).round(3).tolist()
         if a["kind"] == "rect":
             d.update(min=a["min_m"], max=a["max_m"])
         elif a["kind"] == "disc":
@@ -166,7 +171,7 @@ def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 
         "pos": pos.reshape(len(frames), -1).tolist(),
         "n_neighbors": cols["n_neighbors"].tolist(), "n_table": cols["n_table"].tolist(),
         "known_jams": cols["known_jams"].tolist(), "isolated": iso.astype(int).tolist(),
-        "links": links, "areas": _areas(cfg), "jammers": _jammers(cfg, frames),
+        "links": links, "areas": _areas(cfg, frames), "jammers": _jammers(cfg, frames),
         "destination": {"x": dest.get("position_m", [0, 0])[0], "y": dest.get("position_m", [0, 0])[1],
                         "side": dest.get("square_side_m", 4.0)},
         "detections": detections, "learned": learned_rows, "known0": known0,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .config_radio import CsmaConfig, JammerConfig, SinrConfig
@@ -179,12 +180,48 @@ class _AreaBase(_Section):
     active_s: Point | None = Field(
         None, description="[start, end) in seconds when the jammer is on; always on if absent"
     )
+    velocity_mps: Point | None = Field(None, description="the area moves at this constant velocity (m/s)")
+    path_m: list[Point] = Field(
+        [], description="or the area moves along these points at speed_mps: its geometry is given where it is at "
+        "t = 0, at the first point, and it translates with the path")
+    speed_mps: float = Field(0.0, ge=0, description="speed along path_m (m/s)")
+    loop: bool = Field(False, description="path_m: back to the first point after the last (else it stays at the last)")
 
     @model_validator(mode="after")
     def _window(self):
         if self.active_s is not None and not self.active_s[1] > self.active_s[0]:
             raise ValueError(f"active_s: end must be after start (got {list(self.active_s)})")
+        if self.velocity_mps is not None and self.path_m:
+            raise ValueError("velocity_mps: give velocity_mps or path_m, not both")
+        if len(self.path_m) >= 2 and self.speed_mps <= 0:
+            raise ValueError("speed_mps: an area moving along path_m needs a speed > 0")
         return self
+
+    @property
+    def moves(self) -> bool:
+        return self.velocity_mps is not None or len(self.path_m) >= 2
+
+    def offsets(self, t) -> np.ndarray:
+        """Its displacement from the given geometry at time(s) t: (2,) for a number, (k, 2) for an array."""
+        ts = np.atleast_1d(np.asarray(t, float))
+        if self.velocity_mps is not None:
+            out = ts[:, None] * np.asarray(self.velocity_mps, float)[None, :]
+        elif len(self.path_m) >= 2:
+            from cosim.models.radio import JammerPath
+
+            path = JammerPath(self.path_m, self.speed_mps, self.loop)
+            out = path.at(ts).reshape(-1, 2) - path.pts[0]
+        else:
+            out = np.zeros((len(ts), 2))
+        return out[0] if np.ndim(t) == 0 else out
+
+    def shape_at(self, t: float):
+        """The shape where the area is at time t."""
+        sh = self.shape()
+        if not self.moves:
+            return sh
+        dx, dy = self.offsets(float(t))
+        return sh.shifted(float(dx), float(dy))
 
     def window(self) -> tuple[float, float]:
         """[start, end) in seconds when the area is on ((-inf, inf) if always)."""

@@ -33,6 +33,7 @@ class Scenario:
     square_side_m: float
     known_jams: tuple
     windows: tuple = ()  # (start_s, end_s) of each area
+    motions: tuple = ()  # per area: its config entry when it moves (offsets(t)), else None
     waypoints: np.ndarray | None = None  # (k, 2): the mission, the destination last
     waypoint_sides: np.ndarray | None = None  # (k,): each one's square side
 
@@ -47,10 +48,15 @@ class Scenario:
         return np.all(np.abs(np.asarray(c) - centre) <= np.asarray(side)[..., None] / 2.0, axis=-1)
 
     def areas_at(self, t: float) -> tuple:
-        """The jamming areas switched on at time t (an area is on for start_s <= t < end_s)."""
-        if not self.windows:
-            return self.areas
-        return tuple(a for a, (t0, t1) in zip(self.areas, self.windows) if t0 <= t < t1)
+        """The jamming areas switched on at time t (an area is on for start_s <= t < end_s), each
+        where it is at t."""
+        motions = self.motions or (None,) * len(self.areas)
+        windows = self.windows or ((-np.inf, np.inf),) * len(self.areas)
+        out = []
+        for a, (t0, t1), m in zip(self.areas, windows, motions):
+            if t0 <= t < t1:
+                out.append(a if m is None else a.shifted(*map(float, m.offsets(float(t)))))
+        return tuple(out)
 
     def stop_rule(self, q: np.ndarray) -> bool:
         """The paper's stop rule: the centroid is inside the destination square (closed)."""
@@ -81,5 +87,6 @@ def build_scenario(cfg: RunConfig) -> Scenario:
         square_side_m=cfg.destination.square_side_m,
         known_jams=tuple(tuple(map(float, p)) for p in cfg.jamming.known_points_m),
         windows=tuple(a.window() for a in cfg.jamming.areas),
+        motions=tuple(a if a.moves else None for a in cfg.jamming.areas),
         waypoints=cfg.destination.mission()[0], waypoint_sides=cfg.destination.mission()[1],
     )

@@ -47,6 +47,9 @@ class Rect:
         """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
         return (self.xmin, self.ymin, self.xmax, self.ymax)
 
+    def shifted(self, dx: float, dy: float) -> "Rect":
+        return Rect(self.xmin + dx, self.ymin + dy, self.xmax + dx, self.ymax + dy)
+
     def contains(self, pts) -> np.ndarray:
         """Boolean array: points (..., 2) inside or on the boundary."""
         x, y = _xy(pts)
@@ -89,6 +92,9 @@ class Disc:
     def bbox(self) -> tuple[float, float, float, float]:
         """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
         return (self.cx - self.radius, self.cy - self.radius, self.cx + self.radius, self.cy + self.radius)
+
+    def shifted(self, dx: float, dy: float) -> "Disc":
+        return Disc(self.cx + dx, self.cy + dy, self.radius)
 
     def contains(self, pts) -> np.ndarray:
         x, y = _xy(pts)
@@ -155,6 +161,9 @@ class Polygon:
         """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
         v = np.asarray(self.vertices, float)
         return (float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max()))
+
+    def shifted(self, dx: float, dy: float) -> "Polygon":
+        return Polygon(tuple((x + dx, y + dy) for x, y in self.vertices))
 
     def contains(self, pts) -> np.ndarray:
         """Even-odd rule, with points on an edge counted as inside."""

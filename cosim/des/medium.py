@@ -139,6 +139,7 @@ class Medium:
             self.fixed_delay["beacon"] == 0.0 and not md.propagation_delay and not self.jitter)
         self.boxes = [area.bbox() for area in sc.areas]
         self.windows = sc.windows or [(-np.inf, np.inf)] * len(sc.areas)
+        self.motions = sc.motions or (None,) * len(sc.areas)
         self.counts = dict.fromkeys(PACKET_COUNTERS, 0)
         self.seq = np.zeros(self.n, dtype=np.int64)  # each sender's next packet sequence number
         self.speed_bound = np.inf
@@ -216,14 +217,18 @@ class Medium:
             full = lens > 0
             rmax = np.full(nb, -np.inf)
             rmax[full] = np.maximum.reduceat(r, off[:-1][full])
-            for area, (x0, y0, x1, y1), (w0, w1) in zip(sc.areas, self.boxes, self.windows):
+            for area, (x0, y0, x1, y1), (w0, w1), mv in zip(sc.areas, self.boxes, self.windows, self.motions):
+                # a moving area: the link's ends taken relative to where the area is at each
+                # transmission's time (the same as moving the area there)
+                shift = mv.offsets(ts).reshape(-1, 2) if mv is not None else None
+                qo = qs if shift is None else qs - shift
                 # transmissions whose longest link could reach the area's box while it is on
-                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= qs[:, 0]) & (qs[:, 0] <= x1 + rmax)
-                        & (y0 - rmax <= qs[:, 1]) & (qs[:, 1] <= y1 + rmax))
+                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= qo[:, 0]) & (qo[:, 0] <= x1 + rmax)
+                        & (y0 - rmax <= qo[:, 1]) & (qo[:, 1] <= y1 + rmax))
                 if not near.any():
                     continue
                 m = near[tx]
-                ps, pc = qs[tx[m]], qc[m]
+                ps, pc = qo[tx[m]], (qc[m] if shift is None else qc[m] - shift[tx[m]])
                 touch[m] |= area.segments_touch(ps, pc)
                 inside[m] |= area.contains(pc) | area.contains(ps)
         factor = np.where(touch, sc.a_factor, 1.0)

@@ -188,3 +188,17 @@ def test_a_moving_jammer_is_drawn_where_it_is(tmp_path):
     for t in (0.0, 17.0, 60.0):
         state = _dom(browser, page, f"t={t:g}")
         assert np.abs(np.array(state["jammers"][0]) - path.at(t)).max() <= 0.0005 + 1e-9
+
+
+@pytest.mark.slow
+def test_a_moving_area_is_drawn_where_it_is(tmp_path):
+    import cosim
+    from cosim.analysis.view import render
+
+    browser = _chromium()
+    r = cosim.run(PAPER / "fig6.toml", out=tmp_path / "run",
+                  overrides={"time.duration_s": 60, "jamming.areas.0.velocity_mps": [0.5, -0.25]})
+    page, _ = render(r.path, tmp_path / "page.html")
+    for t in (0.0, 33.0, 60.0):
+        state = _dom(browser, page, f"t={t:g}")
+        assert np.allclose(state["area_offsets"][0], [0.5 * t, -0.25 * t], atol=1e-3)
