@@ -69,7 +69,10 @@ def reference_markdown() -> str:
         "",
         "Each entry of `jamming.areas` is a table with `kind`, its geometry (metres, closed sets) and "
         "optionally `active_s = [start, end]` (the jammer is on for start <= t < end). "
-        "`--set` reaches into lists by index: `--set jamming.areas.0.radius_m=30`.",
+        "`--set` reaches into lists by index: `--set jamming.areas.0.radius_m=30`. An area moves with "
+        "`velocity_mps = [vx, vy]`, or along `path_m = [[x, y], ...]` at `speed_mps` (`loop` to go round): its "
+        "geometry is where it is at t = 0 and it translates; every link is judged against the area where it is "
+        "at the transmission's time (des) or the step's start (lockstep).",
         "",
         "| kind | keys |",
         "|---|---|",
