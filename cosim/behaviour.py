@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import importlib
 
+import numpy as np
+
+from cosim.models.controllers import adaptive_turn
 from cosim.models.step import AgentViews, Step, StepParams, paper_step
 
 __all__ = ["Behaviour", "PaperBehaviour", "load_behaviour", "make_behaviour", "step_params", "BUILTIN"]
@@ -41,10 +44,24 @@ class Behaviour:
 
 
 class PaperBehaviour(Behaviour):
-    """The paper's controller: gradient + movement, isolation test, back-off."""
+    """The paper's controller: gradient + movement, isolation test, back-off. With
+    ``controller.movement.turn = "adaptive"`` it keeps each agent's turn direction for the
+    encounter it is in (``cosim.models.controllers.adaptive_turn``)."""
+
+    def __init__(self, params: StepParams, config):
+        super().__init__(params, config)
+        self.adaptive = params.movement.turn == "adaptive"
+        self.signs = np.zeros(config.n_agents if config is not None else 0, dtype=np.int64)
 
     def step(self, views: AgentViews) -> Step:
-        return paper_step(views, self.params)
+        if not self.adaptive:
+            return paper_step(views, self.params)
+        ids = np.arange(views.m) if views.agent is None else np.asarray(views.agent)
+        mp = self.params.movement
+        if views.t_s >= self.params.movement_start_s - 1e-9 * self.params.h_s:
+            self.signs[ids] = adaptive_turn(views.position, views.destination, views.nearest_jam,
+                                            views.nearest_jam_distance_m, mp, self.signs[ids])
+        return paper_step(views, self.params, self.signs[ids])
 
 
 BUILTIN = {"paper": PaperBehaviour}

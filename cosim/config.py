@@ -131,8 +131,9 @@ class MovementConfig(_Section):
     avoid_inner_m: float = Field(0.0, ge=0, description="[b_f] avoidance acts for d_0 >= b_f")
     edge_speed_mps: float = Field(0.0, ge=0, description="[a_f] edge-following speed")
     edge_radius_m: float = Field(5.0, ge=0, description="[e_f] edge following acts for d_0 <= e_f")
-    turn: Literal["clockwise", "counterclockwise"] = Field(
-        "clockwise", description="sign of eqs. (16)/(18); the authors' code turns clockwise"
+    turn: Literal["clockwise", "counterclockwise", "adaptive"] = Field(
+        "clockwise", description="sign of eqs. (16)/(18); the authors' code turns clockwise; adaptive: per agent "
+        "and encounter, the way round the known jam point towards the destination, kept until the encounter ends"
     )
     start_s: float = Field(
         0.0, ge=0, description="movement acts in controller steps that start at t >= start_s "

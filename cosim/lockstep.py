@@ -127,7 +127,7 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
         link_phi=ls.phi[ri, cj],
         nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
         destination=sc.destination if destination is None else destination,
-        may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked,
+        may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked, agent=np.asarray(rows),
     )
 
 

@@ -96,13 +96,32 @@ def turn_vectors(q, target, turn: Turn = "clockwise") -> tuple[np.ndarray, np.nd
     Returns (vectors (m, 2), distances d (m,)).
     """
     w = np.asarray(target, dtype=float) - np.asarray(q, dtype=float)
-    if turn == "clockwise":
+    if isinstance(turn, np.ndarray):  # a sign per agent: +1 clockwise, -1 counterclockwise
+        rot = turn[:, None] * np.stack([w[..., 1], -w[..., 0]], -1)
+    elif turn == "clockwise":
         rot = np.stack([w[..., 1], -w[..., 0]], -1)
     elif turn == "counterclockwise":
         rot = np.stack([-w[..., 1], w[..., 0]], -1)
     else:
         raise ValueError(f"turn must be 'clockwise' or 'counterclockwise', not {turn!r}")
     return unit_vectors(rot)
+
+
+def adaptive_turn(q, dest, jam, d_0, p: "MovementParams", signs: np.ndarray) -> np.ndarray:
+    """The adaptive turn (controller.movement.turn = "adaptive"): per agent, +1 (clockwise) or -1.
+
+    An encounter starts when a known jam point comes within reach of the avoidance or edge
+    term (f2 + f3 > 0): the agent takes the direction round the point whose turn vector points
+    towards its destination (clockwise on an exact tie), and keeps it until the encounter ends
+    (f2 + f3 = 0 again: ``signs`` becomes 0). ``signs`` (0: no encounter) is the state carried
+    from one step to the next; returns the new one."""
+    q = np.asarray(q, dtype=float)
+    active = (f2(d_0, p.a_0, p.b_0, p.b_f) + f3(d_0, p.a_f, p.e_f)) > 0
+    dest = np.asarray(dest, dtype=float)
+    v_dest, _ = unit_vectors((dest if dest.ndim == 2 else dest[None, :]) - q)
+    v_cw, _ = turn_vectors(q, jam, "clockwise")
+    new = np.where((v_cw * v_dest).sum(-1) >= 0, 1, -1)
+    return np.where(active, np.where(signs == 0, new, signs), 0).astype(np.int64)
 
 
 def nearest_points(q, points) -> tuple[np.ndarray, np.ndarray]:
@@ -149,14 +168,15 @@ def movement(q, dest, jam_points, p: MovementParams):
     return movement_to(q, dest, jam, d_0, p)
 
 
-def movement_to(q, dest, jam, d_0, p: MovementParams):
+def movement_to(q, dest, jam, d_0, p: MovementParams, turn=None):
     """As ``movement``, with each agent's nearest known jam point (m, 2) and its distance d_0 (m,)
-    already found (agents that know different points; d_0 = inf where none)."""
+    already found (agents that know different points; d_0 = inf where none); ``turn``: a sign per
+    agent (the adaptive turn) instead of ``p.turn``."""
     q = np.asarray(q, dtype=float)
     dest = np.asarray(dest, dtype=float)
     v_dest, d_m = unit_vectors((dest if dest.ndim == 2 else dest[None, :]) - q)  # one destination, or one per agent
     s1 = f1(d_m, p.a_m, p.b_m)
-    v_turn, _ = turn_vectors(q, jam, p.turn)
+    v_turn, _ = turn_vectors(q, jam, p.turn if turn is None else np.where(turn == 0, 1, turn))
     s2 = f2(d_0, p.a_0, p.b_0, p.b_f)
     s3 = f3(d_0, p.a_f, p.e_f)
     m = s1[:, None] * v_dest + (s2 + s3)[:, None] * v_turn

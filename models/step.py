@@ -98,6 +98,7 @@ class AgentViews:
     jam_reach_m: float = np.inf
     link_phi: np.ndarray | None = None
     last_linked_step: np.ndarray | None = None  # (m, 2): the last step taken while linked (NaN: never)
+    agent: np.ndarray | None = None  # (m,): which agent each row is (None: rows 0..m-1 are agents 0..m-1)
 
     @property
     def m(self) -> int:
@@ -183,14 +184,15 @@ def _retrace(views: AgentViews, p: StepParams, paper: np.ndarray) -> np.ndarray:
     return np.where(never[:, None], paper, -p.reverse_factor * np.where(never[:, None], 0.0, last))
 
 
-def paper_step(views: AgentViews, p: StepParams) -> Step:
-    """The paper's controller step for every agent of ``views``."""
+def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None) -> Step:
+    """The paper's controller step for every agent of ``views`` (``turn``: the adaptive turn's
+    sign per agent, else the configured direction)."""
     m = views.m
     z = gradient_over_links(views, p)
     f = np.zeros((3, m))
     if views.t_s >= p.movement_start_s - 1e-9 * p.h_s:
         mv, s1, s2, s3 = movement_to(views.position, views.destination, views.nearest_jam,
-                                     views.nearest_jam_distance_m, p.movement)
+                                     views.nearest_jam_distance_m, p.movement, turn)
         z = z + p.repeat * mv
         f[:] = s1, s2, s3
     if p.detection:
