@@ -34,15 +34,20 @@ def _last_beacon_before(eng, j, t):
     return ph + np.floor((t - ph) / per) * per
 
 
+#: the shared channel without medium access (so every beacon is on air within 8 ms of its instant)
+SINR = ('medium.channel="sinr"', 'medium.mac="none"')
+
+
+@pytest.mark.parametrize("channel", [(), SINR], ids=["paper", "sinr"])
 @pytest.mark.parametrize("tick", [40.0, 61.0])
-def test_what_happens_to_the_truth_after_the_last_beacon_changes_nothing_in_the_next_step(tmp_path, tick):
+def test_what_happens_to_the_truth_after_the_last_beacon_changes_nothing_in_the_next_step(tmp_path, tick, channel):
     i, j = 0, 1
-    base = _engine(tmp_path / "a")
+    base = _engine(tmp_path / "a", *channel)
     t_b = _last_beacon_before(base, j, tick)
     t_cut = (t_b + 0.02 + tick) / 2  # after that beacon arrived (every delay < 10 ms), before the tick
     assert t_b + 0.01 < t_cut < tick and _last_beacon_before(base, j, t_cut) == t_b
     base.env.run(until=t_cut)
-    other = _engine(tmp_path / "b")
+    other = _engine(tmp_path / "b", *channel)
     other.env.run(until=t_cut)
     # the truth changes: j jumps 30 m, and a new jammer appears over i
     other.motion.q0[j] += [30.0, -30.0]
@@ -58,6 +63,7 @@ def test_what_happens_to_the_truth_after_the_last_beacon_changes_nothing_in_the_
     np.testing.assert_array_equal(sa.isolated[i], sb.isolated[i])
     # i's view is the same, entry by entry
     mi_a, mi_b = va.links_of(i), vb.links_of(i)
+    assert len(mi_a) >= 2 and j in va.link_peer[mi_a]  # i knows j (and another): the check has something to hold
     np.testing.assert_array_equal(va.link_position[mi_a], vb.link_position[mi_b])
     np.testing.assert_array_equal(va.link_quality[mi_a], vb.link_quality[mi_b])
     # ...while j's own step does see its own new position
