@@ -8,6 +8,7 @@ drew, so tests can check that what is plotted equals what the logs say.
 - metrics.png        J_n and r_n over time, true and as the agents perceive them (paper Fig 7)
 - delivery.png       delivered fraction against distance, model a(r), binomial bands (des)
 - delivery_by_cause.png, sinr_map.png   the shared channel's (analysis/radio.py)
+- localisation.png   the agents' estimates of the jamming against the truth (analysis/localisation.py)
 - jam_knowledge.png  when each agent learned each jam point, after how many hops (des)
 - connectivity.png   links, connected components, algebraic connectivity over time
 - run.gif            an animation of the run (``--animate``)
@@ -426,6 +427,10 @@ def _plot_run(run_dir, at, animate_gif) -> dict[str, Path]:
         made["sinr_map"] = plot_sinr_map(run, out)[0]
     if run.info.get("engine") == "des" or (len(run.events) and (run.events.kind == "jam_detected").any()):
         made["jam_knowledge"] = plot_jam_knowledge(run, out)[0]
+    if "estimates" in run.tables and len(run.estimates):
+        from .localisation import plot_localisation
+
+        made["localisation"] = plot_localisation(run, out)[0]
     if animate_gif:
         made["animation"] = animate(run, out)[0]
     return made

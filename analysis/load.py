@@ -18,7 +18,7 @@ import pyarrow.dataset as ds
 __all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES", "DamagedRun", "NotARunFolder", "read_run_json",
            "check_run"]
 
-TABLES = ("agents", "events", "metrics", "packets")
+TABLES = ("agents", "events", "metrics", "packets", "estimates")
 
 
 def _nullable_ints(df: pd.DataFrame, schema: pa.Schema) -> pd.DataFrame:

@@ -442,6 +442,16 @@ class OutputConfig(_Section):
     row_group_rows: int = Field(65536, ge=1, description="rows buffered per Parquet row group")
 
 
+class LocalisationConfig(_Section):
+    """Each agent's estimate of the jamming areas from its known jam points (estimates.parquet)."""
+
+    enabled: bool = Field(False, description="write estimates.parquet at every sample")
+    cluster_distance_m: float = Field(
+        20.0, gt=0, description="two jam points within this distance belong to one cluster (single linkage)")
+    half_life_s: float | None = Field(
+        None, gt=0, description="weight a point by 2^(-age / half_life_s) in its cluster's centre; none: equally")
+
+
 class RunConfig(_Section):
     """A whole experiment."""
 
@@ -468,6 +478,7 @@ class RunConfig(_Section):
     logging: LoggingConfig = LoggingConfig()
     mobility: MobilityConfig = MobilityConfig()
     output: OutputConfig = OutputConfig()
+    localisation: LocalisationConfig = LocalisationConfig()
     jammers: list[JammerConfig] = Field([], description="jammers that emit power (medium.channel = \"sinr\")")
 
     @property

@@ -71,6 +71,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
 
     t = 0.0
     rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
+    if rec.localisation is not None:
+        rec.estimates(t, -1, np.array(jams, float).reshape(-1, 2), np.array(born, float))
     if rec.stop_requested:
         return t
     v = np.zeros_like(q)  # the step each agent flew last, per second
@@ -104,6 +106,9 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
         t = k * h
         if k % cfg.output.sample_every_steps == 0 or k == cfg.time.steps:
             rec.sample(t, q, (q - q_old) / h, iso_all, fs, np.full(n, len(jams)))
+            if rec.localisation is not None:  # the one global list: agent -1
+                live = [(p, b) for p, b in zip(jams, born) if ttl is None or t - b < ttl]
+                rec.estimates(t, -1, np.array([p for p, _ in live]).reshape(-1, 2), np.array([b for _, b in live]))
         else:
             rec.check_stop_rule(t, q)
         if rec.stop_requested:

@@ -303,7 +303,8 @@ class Recorder:
         self.sc = scenario
         self.stop_at_rule = stop_at_rule
         self.stop_rule_first_met_s: float | None = None
-        self.waypoints_reached_s: list[float] = []  # when the true centroid reached each waypoint before the last
+        self.waypoints_reached_s: list[float] = []
+        self.localisation = None  # the run's LocalisationConfig when estimates are written  # when the true centroid reached each waypoint before the last
         self.stop_requested = False
         self.counts: dict[str, int] = {}
         self.last_metrics: dict[str, float] = {}
@@ -321,6 +322,18 @@ class Recorder:
         self.counts[kind] = self.counts.get(kind, 0) + 1
         jx, jy = (None, None) if jam is None else jam
         self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s, waypoint)
+
+    def estimates(self, t: float, agent: int, points: np.ndarray, detected_s: np.ndarray) -> None:
+        """Write agent's estimate of the jamming areas at t from the points it knows (localisation)."""
+        from cosim.models.localise import estimate
+
+        w = self.folder.tables.get("estimates")
+        if w is None or not len(points):
+            return
+        loc = self.localisation
+        for e in estimate(points, detected_s, t, loc.cluster_distance_m, loc.half_life_s):
+            w.append_row(t, agent, e["cluster"], e["x_m"], e["y_m"], e["radius_m"], e["hull_area_m2"],
+                         e["n_points"], e["mean_age_s"])
 
     def check_stop_rule(self, t: float, q: np.ndarray) -> None:
         pts, sides = self.sc.mission()

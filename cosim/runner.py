@@ -57,10 +57,13 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
     tables = TABLES[cfg.engine]
     if cfg.engine == "des" and cfg.logging.packets == "counters":
         tables = tables[:-1]
+    if cfg.localisation.enabled:
+        tables = (*tables, "estimates")
     with held():  # a signal here waits for the try below, which closes the folder
         folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
                            oracles=cfg.oracles())
         rec = Recorder(folder, sc, cfg.time.stop_at_rule, cfg.output.algebraic_connectivity)
+        rec.localisation = cfg.localisation if cfg.localisation.enabled else None
         rec.progress = progress
     try:
         raise_pending()  # a signal that came while the folder opened

@@ -11,7 +11,7 @@ import pyarrow as pa
 
 from .config_radio import CAUSES
 
-__all__ = ["AGENTS", "EVENTS", "METRICS", "SCHEMAS", "EVENT_KINDS"]
+__all__ = ["AGENTS", "EVENTS", "METRICS", "ESTIMATES", "SCHEMAS", "EVENT_KINDS"]
 
 
 def _f(name: str, typ: pa.DataType, unit: str, desc: str, nullable: bool = False) -> pa.Field:
@@ -113,7 +113,21 @@ PACKETS = pa.schema(
     ]
 )
 
-SCHEMAS = {"agents": AGENTS, "events": EVENTS, "metrics": METRICS, "packets": PACKETS}
+ESTIMATES = pa.schema(
+    [
+        _f("t_s", pa.float64(), "s", "simulated time of the sample"),
+        _f("agent", pa.int32(), "1", "whose estimate (lockstep: -1, the one global list)"),
+        _f("cluster", pa.int32(), "1", "cluster of its known jam points (single linkage within localisation.cluster_distance_m)"),
+        _f("x_m", pa.float64(), "m", "estimated centre x (recency-weighted mean of the cluster's points)"),
+        _f("y_m", pa.float64(), "m", "estimated centre y"),
+        _f("radius_m", pa.float64(), "m", "largest distance from the centre to a point of the cluster"),
+        _f("hull_area_m2", pa.float64(), "m^2", "area of the points' convex hull (0 below three points)"),
+        _f("n_points", pa.int32(), "1", "jam points in the cluster"),
+        _f("mean_age_s", pa.float64(), "s", "mean time since their detection"),
+    ]
+)
+
+SCHEMAS = {"agents": AGENTS, "events": EVENTS, "metrics": METRICS, "packets": PACKETS, "estimates": ESTIMATES}
 
 
 def markdown() -> str:

@@ -154,6 +154,18 @@ class DesEngine:
         ctl = self.control
         self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.f_terms.copy(),
                         self.knowledge.known_counts(), perceived)
+        if self.rec.localisation is not None:
+            self.write_estimates(t)
+
+    def write_estimates(self, t: float) -> None:
+        """Each agent's estimate of the jamming areas from the points it knows (not expired)."""
+        kn = self.knowledge
+        xy = np.vstack([kn.config_xy, np.array([(p.x, p.y) for p in kn.points]).reshape(-1, 2)])
+        born = np.concatenate([np.zeros(kn.k0), [p.t_detected for p in kn.points]])
+        for i in range(self.n):
+            ids = np.concatenate([np.arange(kn.k0), kn.k0 + np.asarray(kn.known[i], dtype=np.int64)]).astype(np.int64)
+            ids = ids[t - born[ids] < kn.ttl]
+            self.rec.estimates(t, i, xy[ids], born[ids])
 
     def topology(self):
         period = self.cfg.medium.topology_period_s
