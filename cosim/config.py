@@ -74,8 +74,47 @@ class TimeConfig(_Section):
         return self
 
 
+class FormationConfig(_Section):
+    """A seeded start formation (``cosim.models.formation``) instead of listing positions_m."""
+
+    kind: Literal["hex", "disc", "line"] = Field(..., description="hexagonal lattice, random in a disc, or a line")
+    n: int = Field(..., ge=1, le=1_000_000, description="number of agents")
+    spacing_m: float = Field(32.0, gt=0, description="lattice side / line spacing (m; 32.07 m is the paper's r*)")
+    center_m: Point = Field((0.0, 0.0), description="centre of the formation (m)")
+    radius_m: float | None = Field(None, gt=0, description="disc: its radius (default: the hex formation's)")
+    heading_deg: float = Field(0.0, description="line: its direction (degrees from the x axis)")
+    jitter_m: float = Field(0.0, ge=0, description="uniform jitter of +- this in x and y (m)")
+    seed: int = Field(0, ge=0, description="the formation's own seed (disc and jitter)")
+
+    def positions(self) -> list:
+        from cosim.models.formation import formation
+
+        return formation(self.kind, self.n, self.spacing_m, self.center_m, self.radius_m, self.seed,
+                         self.jitter_m, self.heading_deg).tolist()
+
+
 class SwarmConfig(_Section):
     positions_m: list[Point] = Field(..., min_length=1, description="start position of each agent (m)")
+    formation: FormationConfig | None = Field(
+        None, description="a seeded formation that gives positions_m (give one of the two)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_formation(cls, data):
+        if isinstance(data, dict) and data.get("formation") is not None:
+            from pydantic import ValidationError
+
+            try:
+                f = FormationConfig.model_validate(data["formation"])
+            except ValidationError:  # reported with its key by the field's own validation
+                return {**data, "positions_m": data.get("positions_m") or [[0.0, 0.0]]}
+            pos = f.positions()
+            if "positions_m" in data and data["positions_m"] is not None:
+                given = np.asarray(data["positions_m"], float)
+                if given.shape != np.shape(pos) or not np.allclose(given, pos, rtol=0, atol=1e-9):
+                    raise ValueError("positions_m: give formation or positions_m, not both")
+            return {**data, "positions_m": pos}
+        return data
 
 
 class DestinationConfig(_Section):

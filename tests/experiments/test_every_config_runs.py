@@ -21,7 +21,13 @@ def test_paper_configs_are_shipped():
     assert {"paper/fig2.toml", "paper/fig3.toml", "paper/fig4.toml", "paper/fig6.toml", "paper/fig6_as_written.toml"} <= found
 
 
-@pytest.mark.parametrize("path", CONFIGS, ids=[p.relative_to(ROOT).as_posix() for p in CONFIGS])
+def _param(p):
+    # the 1000-agent scenario takes ~10 s even for 30 steps: in the whole suite (CI), not on every edit
+    marks = [pytest.mark.slow] if "1000" in p.stem else []
+    return pytest.param(p, marks=marks, id=p.relative_to(ROOT).as_posix())
+
+
+@pytest.mark.parametrize("path", [_param(p) for p in CONFIGS])
 def test_config_runs_briefly(path, tmp_path):
     h = load_config(path).time.control_period_s
     cfg = load_config(path, [f"time.duration_s={30 * h!r}"])  # 30 control steps
