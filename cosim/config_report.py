@@ -26,6 +26,10 @@ def reference_markdown() -> str:
             if isinstance(ann, type) and issubclass(ann, BaseModel):
                 walk(ann, key + ".")
                 continue
+            inner = [a for a in typing.get_args(ann) if isinstance(a, type) and issubclass(a, BaseModel)]
+            if inner:  # an optional section (absent by default): its keys
+                walk(inner[0], key + ".")
+                continue
             if f.is_required():
                 default = "required"
             elif f.default_factory is not None:

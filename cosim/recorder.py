@@ -297,14 +297,18 @@ class Recorder:
     writes the packet log through ``packets`` and counts into ``packet_counts``.
     """
 
+    #: the run's LocalisationConfig when estimates.parquet is written (the runner sets it), else None
+    localisation = None
+    #: the sinr channel's jammers: a callable giving their summary for run.json (des engine)
+    jammer_summary = None
+
     def __init__(self, folder: RunFolder, scenario, stop_at_rule: bool, algebraic: bool = True):
         self.folder = folder
         self.algebraic = algebraic
         self.sc = scenario
         self.stop_at_rule = stop_at_rule
         self.stop_rule_first_met_s: float | None = None
-        self.waypoints_reached_s: list[float] = []
-        self.localisation = None  # the run's LocalisationConfig when estimates are written  # when the true centroid reached each waypoint before the last
+        self.waypoints_reached_s: list[float] = []  # when the true centroid reached each waypoint before the last
         self.stop_requested = False
         self.counts: dict[str, int] = {}
         self.last_metrics: dict[str, float] = {}
@@ -312,8 +316,6 @@ class Recorder:
         self.packets = folder.tables.get("packets")
         #: the medium's packet counters (des), kept also when a run fails or is interrupted
         self.packet_counts: dict[str, int] | None = None
-        #: the sinr channel's jammers: a callable giving their summary for run.json (des engine)
-        self.jammer_summary = None
         #: called with the simulated time of every sample (the CLI's progress bar), or None
         self.progress = None
 

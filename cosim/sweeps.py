@@ -223,7 +223,11 @@ def run_outcomes(folder: Path, cfg) -> dict:
     for area in cfg.jamming.areas:
         t0, t1 = area.window()
         on = ((det.t_s >= t0) & (det.t_s < t1)).to_numpy()
-        inside |= on & area.shape().contains(pts)
+        if area.moves:  # where the area was at each detection
+            rel = pts - area.offsets(det.t_s.to_numpy(float)).reshape(-1, 2)
+            inside |= on & area.shape().contains(rel)
+        else:
+            inside |= on & area.shape().contains(pts)
     out["detections_outside"] = int((~inside).sum())
     return out
 
