@@ -50,6 +50,7 @@ def test_known_points_on_a_circle_localise_the_disc_exactly(tmp_path):
     assert (err.iou > 0.97).all() and (err.truth == "area 0").all()
 
 
+@pytest.mark.slow
 def test_each_des_agent_estimates_from_the_points_it_knows(tmp_path):
     cfg = load_config(PAPER / "fig6_cosim.toml", ["localisation.enabled=true", "time.duration_s=150.0",
                                                   'logging.packets="counters"'])

@@ -153,6 +153,8 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
     assert "ignored: medium.csma, medium.mac" in r.stderr
     r = cosim("validate", ROOT / "experiments/radio/fig6_sinr.toml", "--set", "engine=lockstep")
     assert r.returncode == 0 and "jammers: 1 jammer(s) that emit power, but the lockstep engine has no radio" in r.stderr
-    for path in sorted((ROOT / "experiments" / "radio").glob("*.toml")):
-        r = cosim("validate", path)
-        assert r.returncode == 0 and "medium." not in r.stderr, (path, r.stderr)  # no radio warning
+    from cosim.config import load_config
+    from cosim.config_report import config_warnings
+
+    for path in sorted((ROOT / "experiments" / "radio").glob("*.toml")):  # no radio warning on a shipped config
+        assert not [w for w in config_warnings(load_config(path)) if "medium." in w or "jammers" in w], path

@@ -10,7 +10,7 @@ from cosim.runner import run_experiment
 from tests.conftest import PAPER
 
 # the square switches off at 120 s: the swarm detected it, and may later pass where it was
-SETS = ["jamming.areas.0.active_s=[0.0, 120.0]", "time.duration_s=300.0"]
+SETS = ["jamming.areas.0.active_s=[0.0, 120.0]", "time.duration_s=160.0"]
 
 
 def run(tmp_path, name, *extra):

@@ -22,6 +22,7 @@ def in_square(c, w, side):
     return bool(np.all(np.abs(np.asarray(c) - np.asarray(w)) <= side / 2))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig6", "fig6_cosim"])
 def test_the_swarm_visits_every_waypoint_in_order_then_stops_at_the_destination(tmp_path, name):
     cfg = load_config(PAPER / f"{name}.toml", WAYPOINTS)

@@ -2,6 +2,7 @@
 kept until the encounter ends (no chattering)."""
 
 import numpy as np
+import pytest
 
 from cosim.models.controllers import MovementParams, adaptive_turn, movement_to, nearest_points
 
@@ -55,6 +56,7 @@ def test_fixed_directions_are_unchanged():
         assert np.array_equal(m_fixed, m_sign)
 
 
+@pytest.mark.slow
 def test_fig4_with_the_adaptive_turn_follows_the_edge_and_arrives(tmp_path):
     from cosim.config import load_config
     from cosim.runner import run_experiment

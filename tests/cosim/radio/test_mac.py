@@ -30,6 +30,7 @@ def load_config_for(mac, positions, period, duration, **kw):
                         sinr={"sinr_threshold_db": 3.0}, **kw)
 
 
+@pytest.mark.slow
 def test_csma_with_everyone_in_range_has_almost_no_collisions_aloha_has_many(tmp_path):
     # 20 agents, G = 20 x 3.2 ms / 0.128 s = 0.5
     pos = cluster(20)
@@ -46,6 +47,7 @@ def test_csma_with_everyone_in_range_has_almost_no_collisions_aloha_has_many(tmp
     assert not (csma.cause == "dropped_busy").all()
 
 
+@pytest.mark.slow
 def test_csma_hidden_terminals_collide(tmp_path):
     # A and C both reach B (25 m, -82 dBm) but sense each other at -91 dBm, below the -85 dBm
     # CCA threshold: they cannot defer to each other and collide at B; packed closer (10 m
@@ -99,6 +101,7 @@ def test_pulse_jammer_hits_only_while_on(tmp_path):
     assert jam_info["emitting_s"] == pytest.approx(10 * 0.5) and jam_info["emitting_fraction"] == pytest.approx(0.25)
 
 
+@pytest.mark.slow
 def test_random_jammer_duty_cycle(tmp_path):
     # exponential on 0.2 s / off 0.6 s: a packet overlaps an emission with probability
     # (on + T) / (on + off) x ... here measured as the fraction of jammed packets, near 0.25

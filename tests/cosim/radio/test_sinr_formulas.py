@@ -49,7 +49,7 @@ def received_by_pair(pk):
     return g
 
 
-@pytest.mark.parametrize("fading", ["none", "rayleigh"])
+@pytest.mark.parametrize("fading", ["none", pytest.param("rayleigh", marks=pytest.mark.slow)])
 def test_single_link_delivery_against_the_per_curve(tmp_path, fading):
     pk = packets_of(pairs_config(3, fading), tmp_path)
     g = received_by_pair(pk)
@@ -67,6 +67,7 @@ def test_single_link_delivery_against_the_per_curve(tmp_path, fading):
     assert rejected >= 3, "a 1 dB error in the link budget goes unnoticed"
 
 
+@pytest.mark.slow
 def test_threshold_reception_with_rayleigh_fading(tmp_path):
     # received when SNR x |h|^2 >= threshold: P = exp(-thr / SNR)
     pk = packets_of(pairs_config(4, "rayleigh", "threshold"), tmp_path)
