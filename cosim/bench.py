@@ -60,7 +60,13 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
         "logging": {"packets": "counters"},
         "output": {"algebraic_connectivity": n <= 200},
     }
-    if workload == "comm-unit-disk":
+    if workload in ("comm-unit-disk", "comm-sinr"):
+        # comm-sinr: comm-unit-disk's nodes and mobility on the shared channel: 30-byte beacons at
+        # 10 Hz and 250 kbit/s through unslotted CSMA/CA, log-distance path loss, O-QPSK error rate
+        medium = ({"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0, "airtime": False,
+                   "propagation_delay": False, "topology_period_s": 0.25} if workload == "comm-unit-disk" else
+                  {"channel": "sinr", "mac": "csma", "bit_rate_bps": 250e3, "latency_s": 0.0,
+                   "propagation_delay": True, "topology_period_s": 0.25})
         pos = rng.uniform(0, 300, (n, 2))
         return parse_config({
             **common,
@@ -68,30 +74,11 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
             "swarm": {"positions_m": pos.tolist()},
             "destination": {"position_m": [150.0, 150.0]},
             "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
-            "medium": {"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0,
-                       "airtime": False, "propagation_delay": False, "topology_period_s": 0.25},
+            "medium": medium,
             "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
-            "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},  # unit disk: nothing to measure
+            "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},  # nothing to measure
             "detection": {"enabled": False},
             "sharing": {"mode": "oracle"},  # no jam payload on beacons: communication only
-            "output": {**common["output"], "sample_every_steps": 1},
-        })
-    if workload == "comm-sinr":
-        # comm-unit-disk's nodes and mobility on the shared channel: 30-byte beacons at 10 Hz and
-        # 250 kbit/s through unslotted CSMA/CA, log-distance path loss, O-QPSK packet error rate
-        pos = rng.uniform(0, 300, (n, 2))
-        return parse_config({
-            **common,
-            "time": {"duration_s": duration_s, "control_period_s": 1.0},
-            "swarm": {"positions_m": pos.tolist()},
-            "destination": {"position_m": [150.0, 150.0]},
-            "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
-            "medium": {"channel": "sinr", "mac": "csma", "bit_rate_bps": 250e3, "latency_s": 0.0,
-                       "propagation_delay": True, "topology_period_s": 0.25},
-            "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
-            "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},
-            "detection": {"enabled": False},
-            "sharing": {"mode": "oracle"},
             "output": {**common["output"], "sample_every_steps": 1},
         })
     if workload == "swarm":

@@ -7,17 +7,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
+
+from .config_base import Point, _Section
 
 __all__ = ["SinrConfig", "CsmaConfig", "JammerConfig", "CAUSES", "MODULATIONS"]
 
 #: what happened to a packet at a candidate receiver (packets.parquet ``cause``)
 CAUSES = ("received", "lost", "below_sensitivity", "sinr", "half_duplex", "dropped_busy", "dropped_queue")
 MODULATIONS = ("oqpsk", "bpsk")
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class SinrConfig(_Section):
@@ -78,8 +76,8 @@ class CsmaConfig(_Section):
 class JammerConfig(_Section):
     """A jammer that emits power (``medium.channel = "sinr"``)."""
 
-    position_m: tuple[float, float] | None = Field(None, description="where the jammer stands (or waypoints_m)")
-    waypoints_m: list[tuple[float, float]] = Field(
+    position_m: Point | None = Field(None, description="where the jammer stands (or waypoints_m)")
+    waypoints_m: list[Point] = Field(
         [], description="a trajectory: the jammer flies through these points in order at speed_mps")
     speed_mps: float = Field(0.0, ge=0, description="speed along waypoints_m")
     loop: bool = Field(False, description="back to the first waypoint after the last (else it stays at the last)")
@@ -101,9 +99,6 @@ class JammerConfig(_Section):
             raise ValueError("position_m or waypoints_m: give exactly one (a fixed position, or a trajectory)")
         if self.waypoints_m and len(self.waypoints_m) >= 2 and self.speed_mps <= 0:
             raise ValueError("speed_mps: a jammer with several waypoints needs a speed > 0")
-        for p in [self.position_m] if self.position_m else self.waypoints_m:
-            if any(abs(c) > 1e8 for c in p):
-                raise ValueError("position_m / waypoints_m: coordinates must be within +-1e8 m")
         if not self.active_s[0] < self.active_s[1]:
             raise ValueError(f"active_s: start must be before end, got {list(self.active_s)}")
         return self

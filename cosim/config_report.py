@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import json
+import re
+import types
 import typing
 from typing import Literal
 
@@ -26,7 +28,8 @@ def reference_markdown() -> str:
             if isinstance(ann, type) and issubclass(ann, BaseModel):
                 walk(ann, key + ".")
                 continue
-            inner = [a for a in typing.get_args(ann) if isinstance(a, type) and issubclass(a, BaseModel)]
+            args = typing.get_args(ann) if typing.get_origin(ann) in (typing.Union, types.UnionType) else ()
+            inner = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
             if inner:  # an optional section (absent by default): its keys
                 walk(inner[0], key + ".")
                 continue
@@ -47,6 +50,7 @@ def reference_markdown() -> str:
         if origin is Literal:
             return " \\| ".join(f'"{a}"' for a in typing.get_args(ann))
         text = getattr(ann, "__name__", None) or str(ann)
+        text = re.sub(r"Annotated\[float, FieldInfo\(.*?\]\)\]", "float", text)  # a bounded coordinate
         return text.replace("typing.", "").replace("|", "\\|")
 
     walk(RunConfig, "")

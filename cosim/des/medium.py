@@ -300,6 +300,14 @@ class Medium:
         heard = np.minimum(w, b - first + 1)
         return np.bitwise_count(bits) / heard, (d_, s_, b, first, bits)
 
+    def commit_prr(self, update) -> None:
+        """Keep the reception-ratio state that measured links leave behind (``_measure``)."""
+        if update is not None:
+            d_, s_, b, first, bits = update
+            self.prr_last[d_, s_] = b
+            self.prr_first[d_, s_] = first
+            self.prr_bits[d_, s_] = bits
+
     def streams_state(self):
         return [r.bit_generator.state for r in self._streams]
 
@@ -314,11 +322,7 @@ class Medium:
         and the measured quality of each admitted link."""
         c = self.counts
         delivered, dl, admitted = d.delivered, d.delay, d.admitted
-        if d.prr_update is not None:
-            d_, s_, b, first, bits = d.prr_update
-            self.prr_last[d_, s_] = b
-            self.prr_first[d_, s_] = first
-            self.prr_bits[d_, s_] = bits
+        self.commit_prr(d.prr_update)
         nd = len(dl)
         na = int(np.count_nonzero(admitted))
         in_range = g.in_range[l0:l1]

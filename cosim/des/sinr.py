@@ -371,11 +371,7 @@ class SinrMedium(Medium):
             measured = true_q ** (10.0 ** (-self.sigma_db * noise / 10.0))
         else:
             measured, upd = self._measure(g, 0, len(g.dst), delivered, tx.kind)
-            if upd is not None:
-                d_, s_, b, first, bits = upd
-                self.prr_last[d_, s_] = b
-                self.prr_first[d_, s_] = first
-                self.prr_bits[d_, s_] = bits
+            self.commit_prr(upd)
         admitted = delivered.copy()
         if self.threshold:
             admitted[delivered] = measured >= self.p_t

@@ -55,16 +55,17 @@ def test_single_link_delivery_against_the_per_curve(tmp_path, fading):
     g = received_by_pair(pk)
     expect = per_success if fading == "none" else rayleigh_success
     wrong_bpsk = lambda s: (1 - 0.5 * erfc(np.sqrt(s))) ** BITS  # noqa: E731
-    rejected = 0
+    rejected = bpsk_rejected = 0
     for pair, (n, k) in g.iterrows():
         snr = 10 ** (SNRS_DB[pair] / 10)
         assert n > 1500
         assert abs(zscore(k, n, float(expect(snr)))) < Z, (fading, SNRS_DB[pair], k / n, expect(snr))
         off = 10 ** ((SNRS_DB[pair] - 1.0) / 10)  # a budget 1 dB wrong
         rejected += abs(zscore(k, n, float(expect(off)))) > Z
-        if fading == "none":
-            assert abs(zscore(k, n, float(wrong_bpsk(snr)))) > Z or 0.01 < float(wrong_bpsk(snr)) < 0.99
+        bpsk_rejected += abs(zscore(k, n, float(wrong_bpsk(snr)))) > Z
     assert rejected >= 3, "a 1 dB error in the link budget goes unnoticed"
+    if fading == "none":
+        assert bpsk_rejected >= 3, "the BPSK curve in place of O-QPSK goes unnoticed"
 
 
 @pytest.mark.slow
