@@ -36,6 +36,7 @@ def localisation_error(run: Run) -> pd.DataFrame:
     est = run.estimates.copy()
     cfg = run.config
     rows = []
+    memo: dict = {}  # (x, y, radius, truth, t for a moving area) -> IoU: many estimates repeat
     for t, g in est.groupby("t_s", sort=True):
         truths = [(f"area {k}", _centre(s), s) for k, s in enumerate(areas_at(cfg, float(t)))]
         truths += [(f"jammer {k}", JammerPath.of(j).at(float(t)), None) for k, j in enumerate(cfg.get("jammers", []))]
@@ -47,7 +48,13 @@ def localisation_error(run: Run) -> pd.DataFrame:
             d = [float(np.hypot(*(c - tc))) for _, tc, _ in truths]
             k = int(np.argmin(d))
             name, _, shape = truths[k]
-            iou = disc_iou(e.x_m, e.y_m, e.radius_m, shape) if shape is not None else np.nan
+            key = (e.x_m, e.y_m, e.radius_m, name, repr(shape))
+            if shape is None:
+                iou = np.nan
+            elif key in memo:
+                iou = memo[key]
+            else:
+                iou = memo[key] = disc_iou(e.x_m, e.y_m, e.radius_m, shape)
             rows.append((idx, name, d[k], iou))
     m = pd.DataFrame(rows, columns=["i", "truth", "centre_error_m", "iou"]).set_index("i")
     return est.join(m)

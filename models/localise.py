@@ -10,6 +10,8 @@ than three points or collinear ones).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -63,14 +65,18 @@ def estimate(points: np.ndarray, detected_s: np.ndarray, t: float, link_m: float
 
 
 def disc_iou(cx: float, cy: float, r: float, shape, step_m: float = 0.25) -> float:
-    """Intersection over union of the disc (cx, cy, r) and a ``cosim.models.geometry`` shape, on a grid."""
+    """Intersection over union of the disc (cx, cy, r) and a ``cosim.models.geometry`` shape.
+
+    The intersection and the shape's area are counted on a grid over the shape's bounding box
+    (cells of ``step_m``, coarser for a shape wider than 512 cells), the disc's area is pi r^2: the
+    cost does not grow with the disc, however large an estimate's radius."""
     x0, y0, x1, y1 = shape.bbox()
-    x0, y0 = min(x0, cx - r), min(y0, cy - r)
-    x1, y1 = max(x1, cx + r), max(y1, cy + r)
-    xs = np.arange(x0, x1 + step_m, step_m)
-    ys = np.arange(y0, y1 + step_m, step_m)
-    g = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
-    a = np.hypot(g[:, 0] - cx, g[:, 1] - cy) <= r
+    step = max(step_m, (x1 - x0) / 512, (y1 - y0) / 512)
+    xs = np.arange(x0 + step / 2, x1, step)
+    ys = np.arange(y0 + step / 2, y1, step)
+    gx, gy = np.meshgrid(xs, ys)
+    g = np.stack([gx.ravel(), gy.ravel()], -1)
     b = shape.contains(g)
-    union = np.count_nonzero(a | b)
-    return float(np.count_nonzero(a & b) / union) if union else 0.0
+    inter = np.count_nonzero(b & (np.hypot(g[:, 0] - cx, g[:, 1] - cy) <= r)) * step * step
+    union = math.pi * r * r + np.count_nonzero(b) * step * step - inter
+    return float(min(inter / union, 1.0)) if union > 0 else 0.0

@@ -34,6 +34,25 @@ def test_disc_iou():
     assert half == pytest.approx(math.pi * 50 / (800 + math.pi * 50), abs=0.01)
 
 
+def _lens_iou(r1, r2, d):
+    """The IoU of two discs from the area of their lens (closed form)."""
+    if d >= r1 + r2:
+        inter = 0.0
+    elif d <= abs(r1 - r2):
+        inter = math.pi * min(r1, r2) ** 2
+    else:
+        inter = (r1 * r1 * math.acos((d * d + r1 * r1 - r2 * r2) / (2 * d * r1))
+                 + r2 * r2 * math.acos((d * d + r2 * r2 - r1 * r1) / (2 * d * r2))
+                 - 0.5 * math.sqrt((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2)))
+    return inter / (math.pi * (r1 * r1 + r2 * r2) - inter)
+
+
+@pytest.mark.parametrize("r1, r2, d", [(10, 10, 5), (20, 10, 7), (10, 30, 15), (2000, 30, 1990), (800, 30, 300)])
+def test_disc_iou_against_the_lens_formula(r1, r2, d):
+    # an estimate far larger than the area (a wide cluster of false detections) costs no more
+    assert disc_iou(d, 0.0, r1, Disc(0.0, 0.0, r2)) == pytest.approx(_lens_iou(r1, r2, d), rel=0.01, abs=2e-4)
+
+
 def test_known_points_on_a_circle_localise_the_disc_exactly(tmp_path):
     from cosim.analysis.localisation import localisation_error
 
