@@ -220,11 +220,14 @@ class DetectionConfig(_Section):
     jam_point_ttl_s: float | None = Field(
         None, gt=0, description="forget a jam point this long after its detection (its detection time travels "
         "with it; points of jamming.known_points_m count from t = 0); none: never")
-    backoff: Literal["computed", "retrace"] = Field(
+    backoff: Literal["computed", "retrace", "rejoin"] = Field(
         "computed",
         description="an isolated agent moves by -reverse_factor x its previous computed step (the paper: "
         "'computed'; once isolated, that step holds no gradient and points wherever the movement term does), "
-        "or x the last step it took while linked, the way it came in, until it is linked again ('retrace')",
+        "or x the last step it took while linked, the way it came in, until it is linked again ('retrace'), "
+        "or straight towards where its neighbours were at its last linked tick (the mean of the positions its "
+        "links held), by steps as long as retrace's (at least the destination speed x h), and waits there "
+        "('rejoin')",
     )
     warmup_s: float | None = Field(
         None, ge=0,

@@ -27,7 +27,7 @@ import numpy as np
 
 from cosim.models.controllers import nearest_points
 from cosim.models.links import link_state
-from cosim.models.step import AgentViews
+from cosim.models.step import AgentViews, link_centroids
 
 from .behaviour import make_behaviour
 from .config import RunConfig
@@ -51,6 +51,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     q = sc.start_positions.copy()
     prev_step = np.zeros_like(q)
     last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
+    last_peers = np.full_like(q, np.nan)  # where its neighbours were at that tick
+    seen: dict = {}  # the views of the last step_rows call (for the neighbours' centroids)
     jams: list[tuple[float, float]] = list(sc.known_jams)
     born: list[float] = [0.0] * len(jams)  # each point's detection time (the config's: 0)
     ttl = cfg.detection.jam_point_ttl_s
@@ -66,8 +68,10 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
         # the current waypoint: the next one the true centroid has not reached (an oracle, like the rest)
         target = waypoints[len(rec.waypoints_reached_s)]
-        return behaviour.step(oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], live_jams(t), sc,
-                                           last_linked[rows], target))
+        views = oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], live_jams(t), sc,
+                             last_linked[rows], target, last_peers[rows])
+        seen["views"] = views
+        return behaviour.step(views)
 
     t = 0.0
     rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
@@ -91,6 +95,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
                     _detect(i, q[i], jams, rec, t_start, born, live_jams(t_start))
                 else:
                     last_linked[i] = st.taken[0]
+                    last_peers[i] = link_centroids(seen["views"])[0]
                 q[i] = q[i] + st.taken[0]
                 prev_step[i] = st.computed[0]
         else:
@@ -99,6 +104,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
             for i in np.nonzero(st.isolated)[0]:
                 _detect(int(i), q[i], jams, rec, t_start, born, live_jams(t_start))
             last_linked = np.where(st.isolated[:, None], last_linked, st.taken)
+            last_peers = np.where(st.isolated[:, None], last_peers, link_centroids(seen["views"]))
             q = q + st.taken
             prev_step = st.computed
             iso_all = st.isolated
@@ -118,7 +124,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
 
 def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
                  jams: list, sc: Scenario, last_linked: np.ndarray | None = None,
-                 destination: np.ndarray | None = None) -> AgentViews:
+                 destination: np.ndarray | None = None, last_peers: np.ndarray | None = None) -> AgentViews:
     """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
     after jamming) at its true position with its true a_ij and phi_ij, the one global jam
     list."""
@@ -133,6 +139,7 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
         nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
         destination=sc.destination if destination is None else destination,
         may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked, agent=np.asarray(rows),
+        last_linked_peers=last_peers,
     )
 
 

@@ -40,7 +40,8 @@ import numpy as np
 from .channel import ChannelParams, near_field, rho_printed
 from .controllers import MovementParams, movement_to
 
-__all__ = ["StepParams", "AgentViews", "Step", "paper_step", "gradient_over_links", "isolated_over_links"]
+__all__ = ["StepParams", "AgentViews", "Step", "paper_step", "gradient_over_links", "isolated_over_links",
+           "link_centroids"]
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,8 @@ class StepParams:
     isolation_test: str = "phi"  # "phi" or "a"
     reverse_factor: float = 1.0
     evidence_window_s: float = float("inf")  # the isolation test looks at links younger than this
-    backoff: str = "computed"  # back off along the previous computed step (the paper) or "retrace" the last linked one
+    backoff: str = "computed"  # the previous computed step (the paper), "retrace" the last linked one, or "rejoin"
+    min_backoff_m: float = 0.0  # rejoin: the shortest back-off step (m) while the agent is away from its target
 
 
 @dataclass(frozen=True)
@@ -98,6 +100,7 @@ class AgentViews:
     jam_reach_m: float = np.inf
     link_phi: np.ndarray | None = None
     last_linked_step: np.ndarray | None = None  # (m, 2): the last step taken while linked (NaN: never)
+    last_linked_peers: np.ndarray | None = None  # (m, 2): where its neighbours were, as known, when last linked
     agent: np.ndarray | None = None  # (m,): which agent each row is (None: rows 0..m-1 are agents 0..m-1)
 
     @property
@@ -184,6 +187,19 @@ def _retrace(views: AgentViews, p: StepParams, paper: np.ndarray) -> np.ndarray:
     return np.where(never[:, None], paper, -p.reverse_factor * np.where(never[:, None], 0.0, last))
 
 
+def _rejoin(views: AgentViews, p: StepParams, paper: np.ndarray) -> np.ndarray:
+    """Back towards the neighbours it last heard: straight to the centroid of the positions its
+    links held at its last linked tick, by steps of reverse_factor x the last linked step (at least
+    ``min_backoff_m``), stopping there (an agent never linked backs off as the paper says)."""
+    last, peers = views.last_linked_step, views.last_linked_peers
+    never = np.isnan(last).any(axis=1) | np.isnan(peers).any(axis=1)
+    length = np.maximum(p.reverse_factor * np.hypot(*np.where(never[:, None], 0.0, last).T), p.min_backoff_m)
+    to = np.where(never[:, None], 0.0, peers) - views.position
+    d = np.hypot(to[:, 0], to[:, 1])
+    scale = np.where(d > length, length / np.where(d > 0, d, 1.0), 1.0)
+    return np.where(never[:, None], paper, to * scale[:, None])
+
+
 def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None) -> Step:
     """The paper's controller step for every agent of ``views`` (``turn``: the adaptive turn's
     sign per agent, else the configured direction)."""
@@ -200,9 +216,21 @@ def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None)
     else:
         iso = np.zeros(m, bool)
     computed = z * p.h_s
-    if p.backoff not in ("computed", "retrace"):
-        raise ValueError(f"backoff must be 'computed' or 'retrace', not {p.backoff!r}")
+    if p.backoff not in ("computed", "retrace", "rejoin"):
+        raise ValueError(f"backoff must be 'computed', 'retrace' or 'rejoin', not {p.backoff!r}")
     taken = np.where(iso[:, None], -p.reverse_factor * views.prev_step, computed)
     if p.backoff == "retrace" and views.last_linked_step is not None and iso.any():
         taken = np.where(iso[:, None], _retrace(views, p, taken), taken)
+    if p.backoff == "rejoin" and views.last_linked_peers is not None and iso.any():
+        taken = np.where(iso[:, None], _rejoin(views, p, taken), taken)
     return Step(computed=computed, taken=taken, isolated=iso, f=f)
+
+
+def link_centroids(views: AgentViews) -> np.ndarray:
+    """(m, 2): the mean of the positions each agent's links hold (NaN for an agent with none)."""
+    m = views.m
+    ri = views.link_agent
+    cnt = np.bincount(ri, minlength=m).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.stack([np.bincount(ri, views.link_position[:, 0], m) / cnt,
+                         np.bincount(ri, views.link_position[:, 1], m) / cnt], axis=1)

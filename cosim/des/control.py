@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-from cosim.models.step import AgentViews, Step
+from cosim.models.step import AgentViews, Step, link_centroids
 
 from .knowledge import JamKnowledge
 from .medium import Medium
@@ -58,6 +58,7 @@ class Control:
         self.n = n
         self.prev_step = np.zeros((n, 2))
         self.last_linked_step = np.full((n, 2), np.nan)  # the last step taken while linked (NaN: never)
+        self.last_linked_peers = np.full((n, 2), np.nan)  # where its links were then, as it knew them
         self.f_terms = np.zeros((3, n))  # f1, f2, f3 of the last tick (for the log)
         self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
@@ -71,7 +72,7 @@ class Control:
         near, d0 = self.knowledge.nearest(q, t)
         return AgentViews(
             t_s=t, position=q, velocity=self.motion.velocities(), prev_step=self.prev_step,
-            last_linked_step=self.last_linked_step,
+            last_linked_step=self.last_linked_step, last_linked_peers=self.last_linked_peers,
             link_agent=ri, link_peer=cj, link_position=np.stack([x, y], -1), link_velocity=np.stack([vx, vy], -1),
             link_age_s=age, link_quality=quality, nearest_jam=near, nearest_jam_distance_m=d0,
             known_jams=self.knowledge.known_counts(), destination=self.destinations(t, q, ri, x, y),
@@ -128,6 +129,7 @@ class Control:
         self.prev_step = step.computed
         linked = ~iso & views.may_isolate  # tested and linked (not merely before the warm-up)
         self.last_linked_step = np.where(linked[:, None], taken, self.last_linked_step)
+        self.last_linked_peers = np.where(linked[:, None], link_centroids(views), self.last_linked_peers)
 
     def _hold_range(self, a: int, b: int, t: float, taken: np.ndarray, speeds: np.ndarray) -> None:
         """Hold agents a..b-1 in order; rebuild the candidates where one speeds past the bound."""

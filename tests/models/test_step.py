@@ -125,3 +125,28 @@ def test_retrace_backs_off_the_way_it_came():
     np.testing.assert_array_equal(back.taken[1], -1.2 * prev[1])  # never linked: the paper's rule
     with pytest.raises(ValueError, match="backoff"):
         paper_step(views, StepParams(channel=P, movement=MV, h_s=1.0, backoff="sideways"))
+
+
+def test_rejoin_flies_to_where_its_neighbours_were_and_waits_there():
+    q = np.array([[0.0, 0.0], [500.0, 0.0], [1000.0, 0.0], [2000.0, 0.0]])  # no links: all isolated
+    prev = np.array([[1.0, 2.0], [0.0, -1.0], [3.0, 3.0], [0.0, 0.0]])
+    last_step = np.array([[2.0, 0.0], [0.0, 1.0], [np.nan, np.nan], [0.0, 0.0]])
+    peers = np.array([[0.0, 30.0], [501.0, 0.0], [0.0, 0.0], [2000.0, 0.0]])  # agent 2 never linked
+    _, views = _views(q, prev, [], ())
+    views = AgentViews(**{**views.__dict__, "last_linked_step": last_step, "last_linked_peers": peers})
+    p = StepParams(channel=P, movement=MV, h_s=1.0, reverse_factor=1.2, backoff="rejoin", min_backoff_m=0.5)
+    st = paper_step(views, p)
+    assert st.isolated.all()
+    np.testing.assert_allclose(st.taken[0], [0.0, 2.4])  # towards the peers, 1.2 x the last linked step
+    np.testing.assert_allclose(st.taken[1], [1.0, 0.0])  # closer than a step: exactly there
+    np.testing.assert_array_equal(st.taken[2], -1.2 * prev[2])  # never linked: the paper's rule
+    np.testing.assert_array_equal(st.taken[3], [0.0, 0.0])  # there already: waits
+    slow = AgentViews(**{**views.__dict__, "last_linked_step": np.zeros((4, 2))})
+    np.testing.assert_allclose(paper_step(slow, p).taken[0], [0.0, 0.5])  # at least min_backoff_m
+    # a linked agent is not touched by the back-off rule
+    q2 = np.array([[0.0, 0.0], [20.0, 0.0]])
+    _, linked = _views(q2, np.zeros((2, 2)), [], ())
+    linked = AgentViews(**{**linked.__dict__, "last_linked_step": np.ones((2, 2)), "last_linked_peers": np.ones((2, 2))})
+    a, b = paper_step(linked, p), paper_step(linked, StepParams(channel=P, movement=MV, h_s=1.0))
+    assert not a.isolated.any()
+    np.testing.assert_array_equal(a.taken, b.taken)
