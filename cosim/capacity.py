@@ -1,8 +1,11 @@
 """Will a run fit in this machine's memory? An estimate from the config, checked before anything runs.
 
-The des engine keeps dense per-link neighbour tables (``cosim.des.tables``): an entry slot of
-7 float64 fields, a pending slot of 8, a read counter and two flags per ordered pair of agents,
-plus three per-link integers when ``receiver.quality = "prr"``. The lockstep engine with
+The des engine keeps per-link neighbour tables (``cosim.des.tables``) for the links that carried
+a beacon: an entry slot of 7 float64 fields, a pending slot of 8, a read counter, two flags and
+the link's place in a hash table, about 350 bytes per link with the slack of the arrays'
+doubling, plus three per-link integers when ``receiver.quality = "prr"``. The links are counted
+as the ordered pairs within the candidate reach at the start positions, twice over for the new
+neighbours that motion brings (``DES_LINK_SLACK``). The lockstep engine with
 ``lockstep.update = "synchronous"`` builds the (n, n) link state of every pair at once (about
 10 float64 arrays). Everything else grows with the agents or the links in range, and the
 Parquet writers hold at most ``output.row_group_rows`` rows per table. A run whose estimate is
@@ -20,8 +23,9 @@ __all__ = ["memory_estimate", "available_memory", "check_fits", "BASE_BYTES"]
 
 #: the interpreter, numpy, pandas, pyarrow, scipy and simpy imported, and the writers open
 BASE_BYTES = 250 * 2**20
-DES_BYTES_PER_PAIR = (7 + 8 + 1) * 8 + 2  # entry + pending slots, jams_read, two listed flags
-PRR_BYTES_PER_PAIR = 3 * 8
+DES_BYTES_PER_LINK = 350  # entry + pending slots, jams_read, two listed flags, key, hash; doubling slack
+PRR_BYTES_PER_LINK = 120  # first, last, bits, and their own hash table
+DES_LINK_SLACK = 2.0  # links ever used over a run / links at the start
 LOCKSTEP_SYNC_BYTES_PER_PAIR = 10 * 8
 
 
@@ -30,16 +34,49 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
     n = cfg.n_agents
     pairs = n * n
     if cfg.engine == "des":
-        per = DES_BYTES_PER_PAIR + (PRR_BYTES_PER_PAIR if cfg.receiver.quality == "prr" else 0)
-        what = f"the des engine's neighbour tables, {per} bytes per pair of agents"
+        per = DES_BYTES_PER_LINK + (PRR_BYTES_PER_LINK if cfg.receiver.quality == "prr" else 0)
+        links = DES_LINK_SLACK * _start_links(cfg, _candidate_reach_m(cfg))
+        what = f"the des engine's neighbour tables, {per} bytes per link, {links:,.0f} links"
+        need = per * links
     elif cfg.lockstep.update == "synchronous":
-        per = LOCKSTEP_SYNC_BYTES_PER_PAIR
-        what = f"the synchronous lockstep's link state, {per} bytes per pair of agents"
+        need = LOCKSTEP_SYNC_BYTES_PER_PAIR * pairs
+        what = f"the synchronous lockstep's link state, {LOCKSTEP_SYNC_BYTES_PER_PAIR} bytes per pair of agents"
     else:
-        per = 0
+        need = 0
         what = "the interpreter and the libraries"
     extra = _sinr_bytes(cfg) if cfg.engine == "des" and cfg.medium.channel == "sinr" else 0
-    return BASE_BYTES + per * pairs + 2000 * n + extra, what
+    return int(BASE_BYTES + need + 2000 * n + extra), what
+
+
+def _candidate_reach_m(cfg: RunConfig) -> float:
+    """How far a beacon can be delivered (the des medium's candidate reach)."""
+    import numpy as np
+
+    from cosim.models.channel import communication_range
+
+    md = cfg.medium
+    p = cfg.channel.params()
+    if md.channel == "paper":
+        return float(p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v))
+    if md.channel == "unit_disk":
+        return float(md.unit_disk_range_m)
+    if md.channel == "sinr":
+        from cosim.models.radio import params_from_config, reach_m
+
+        return float(reach_m(params_from_config(md.sinr)))
+    return float(communication_range(p))
+
+
+def _start_links(cfg: RunConfig, reach: float) -> int:
+    """Ordered pairs of agents within ``reach`` at the start positions."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    n = cfg.n_agents
+    if n < 2:
+        return 0
+    tree = cKDTree(np.asarray(cfg.swarm.positions_m, float).reshape(-1, 2))
+    return int(tree.count_neighbors(tree, reach)) - n
 
 
 #: the shared channel: bytes per (transmission, candidate) link held while the transmission is on
@@ -49,19 +86,14 @@ SINR_HELD_TRANSMISSIONS = 1024
 
 
 def _sinr_bytes(cfg: RunConfig) -> int:
-    """The shared channel: per-link shadowing (two float64 per pair, when on), and the
-    transmissions held, each with a link per candidate (counted at the start positions)."""
-    import numpy as np
-    from scipy.spatial import cKDTree
-
+    """The shared channel: per-link shadowing (two float64 and a hash entry per link drawn, when
+    on), and the transmissions held, each with a link per candidate (counted at the start)."""
     from cosim.models.radio import params_from_config, reach_m
 
     n = cfg.n_agents
-    q = np.asarray(cfg.swarm.positions_m, float).reshape(-1, 2)
-    tree = cKDTree(q)
-    links = int(tree.count_neighbors(tree, reach_m(params_from_config(cfg.medium.sinr)))) - n if n > 1 else 0
+    links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))
     per_tx = max(links / max(n, 1), 1.0)
-    shadow = 16 * n * n if cfg.medium.sinr.shadowing_sigma_db > 0 else 0
+    shadow = 100 * DES_LINK_SLACK * links if cfg.medium.sinr.shadowing_sigma_db > 0 else 0
     return int(shadow + SINR_HELD_TRANSMISSIONS * per_tx * SINR_BYTES_PER_LINK)
 
 

@@ -196,7 +196,9 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None
 SUMMARY_COLUMNS = [
     "run", "rep", "seed", "status", "error", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
     "detections", "min_J_n", "mean_J_n", "final_J_n", "final_r_n_m", "delivery_ratio", "packets_sent",
-    "jam_latency_mean_s", "agents_lost", "detections_outside",
+    "jam_latency_mean_s", "agents_lost", "detections_outside", "detections_by_lost",
+    # with localisation.enabled (null without): the agents' estimates against the truth
+    "loc_centre_error_m", "loc_iou", "loc_within_10m_s",
     # the shared channel's (medium.channel = "sinr"; null on the others)
     "packets_generated", "lost_sinr", "lost_half_duplex", "lost_below_sensitivity", "dropped_busy", "dropped_queue",
 ]
@@ -211,10 +213,12 @@ def run_outcomes(folder: Path, cfg) -> dict:
     """
     out: dict[str, Any] = {}
     try:
-        a = pd.read_parquet(folder / "agents.parquet", columns=["t_s", "n_neighbors"])
+        a = pd.read_parquet(folder / "agents.parquet", columns=["t_s", "agent", "n_neighbors"])
+        last = a[a.t_s == a.t_s.max()]
+        lost = last.agent[last.n_neighbors == 0]
         if len(a):
-            out["agents_lost"] = int((a[a.t_s == a.t_s.max()].n_neighbors == 0).sum())
-        ev = pd.read_parquet(folder / "events.parquet", columns=["t_s", "kind", "jam_x_m", "jam_y_m"])
+            out["agents_lost"] = len(lost)
+        ev = pd.read_parquet(folder / "events.parquet", columns=["t_s", "agent", "kind", "jam_x_m", "jam_y_m"])
     except Exception:  # a half-written file of a failed run: no outcome
         return out
     det = ev[ev.kind == "jam_detected"]
@@ -229,7 +233,29 @@ def run_outcomes(folder: Path, cfg) -> dict:
         else:
             inside |= on & area.shape().contains(pts)
     out["detections_outside"] = int((~inside).sum())
+    out["detections_by_lost"] = int(det.agent.isin(lost).sum())
+    if cfg.localisation.enabled and (folder / "estimates.parquet").exists():
+        out.update(localisation_outcomes(folder))
     return out
+
+
+def localisation_outcomes(folder: Path) -> dict:
+    """How well the agents' estimates (estimates.parquet) localise the truth: per agent and sample
+    its best cluster (the smallest centre error, the largest IoU); ``loc_centre_error_m`` and
+    ``loc_iou`` are the medians over agents at the last sample, ``loc_within_10m_s`` the first
+    time the median centre error over the agents with an estimate is 10 m or less."""
+    from .analysis.load import load_run
+    from .analysis.localisation import localisation_error
+
+    err = localisation_error(load_run(folder)).dropna(subset=["truth"])
+    if not len(err):
+        return {}
+    best = err.groupby(["t_s", "agent"]).agg(e=("centre_error_m", "min"), iou=("iou", "max"))
+    med = best.groupby(level="t_s").median()
+    end = med.iloc[-1]
+    within = med.index[med.e <= 10.0]
+    return {"loc_centre_error_m": float(end.e), "loc_iou": None if np.isnan(end.iou) else float(end.iou),
+            "loc_within_10m_s": float(within[0]) if len(within) else None}
 
 
 def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metrics: pd.DataFrame | None,

@@ -47,6 +47,7 @@ from cosim.models.channel import communication_range, reception_probability
 
 from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario
+from .linkstore import LinkStore
 from .motion import Motion
 
 __all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
@@ -114,9 +115,11 @@ class Medium:
         self.sigma_db = rx.rssi_sigma_db
         self.prr_window = rx.prr_window
         if rx.quality == "prr":  # per (receiver, sender): first and last beacon number heard, a bit per number
-            self.prr_first = np.zeros((self.n, self.n), dtype=np.int64)
-            self.prr_last = np.full((self.n, self.n), -1, dtype=np.int64)
-            self.prr_bits = np.zeros((self.n, self.n), dtype=np.uint64)
+            # kept per link heard (cosim.des.linkstore), read like (n, n) arrays
+            self.prr_store = LinkStore(self.n)
+            self.prr_first = self.prr_store.field("first", (), np.int64, 0)
+            self.prr_last = self.prr_store.field("last", (), np.int64, -1)
+            self.prr_bits = self.prr_store.field("bits", (), np.uint64, 0)
         self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
         self.packets = packets  # the packet log's writer (append(**columns)), or None
         p = sc.channel

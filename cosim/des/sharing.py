@@ -112,9 +112,7 @@ class Piggyback(Sharing):
         """Before agent i's beacon at t: read what has arrived, if it can carry new points."""
         if self.pending_info[i] <= t:
             self.promote(i, t)
-            tb = self.tables
-            informative = tb.pending_carried[i] > tb.jams_read[i]
-            self.pending_info[i] = tb.pending_t_rx[i][informative].min() if informative.any() else np.inf
+            self.pending_info[i] = self.tables.informative_arrival(i)
 
     def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray) -> None:
         """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``pending_info`` a bound."""

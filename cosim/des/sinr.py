@@ -47,6 +47,7 @@ import numpy as np
 from cosim.models.radio import ber, dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant, reach_m
 
 from ..config import SPEED_OF_LIGHT_MPS
+from .linkstore import LinkStore
 from .medium import Links, Medium
 
 __all__ = ["SinrMedium", "Transmission", "SINR_COUNTERS"]
@@ -100,8 +101,9 @@ class SinrMedium(Medium):
         self.propagation = cfg.medium.propagation_delay
         self.counts.update(dict.fromkeys(SINR_COUNTERS, 0))
         if s.shadowing_sigma_db > 0:  # per link (upper triangle): value (dB) and time of the last draw
-            self.shadow = np.zeros((self.n, self.n))
-            self.shadow_t = np.full((self.n, self.n), -np.inf)
+            self.shadow_store = LinkStore(self.n)  # per link drawn (cosim.des.linkstore)
+            self.shadow = self.shadow_store.field("db", (), float, 0.0)
+            self.shadow_t = self.shadow_store.field("t", (), float, -np.inf)
         self.on_air: list[Transmission] = []  # registered, in start order; kept while they can matter
         self.on_air_t0: list[float] = []  # their starts (nondecreasing: a transmission registers at its start)
         self.max_air = self.airtime(max(cfg.beacon.size_bytes, cfg.sharing.report_bytes))

@@ -1,6 +1,8 @@
 """Neighbour tables: what every receiver knows of every sender, from received beacons only.
 
-Dense (n, n) arrays, row = receiver, column = sender, with two slots per link:
+Per-link state, row = receiver, column = sender, in memory proportional to the links that
+ever carried a beacon (``cosim.des.linkstore``: a hash table of (row, column) pairs and one array
+per field, read and written like the dense (n, n) arrays they replace), two slots per link:
 
 - the **entry** (what the controller uses): arrival time, send time, the
   position and velocity the beacon carried, and the link quality the
@@ -20,13 +22,14 @@ Every write goes through ``write_entries`` / ``write_pending``, which keep a
 sorted list of the links written; finding the arrived beacons (``arrived``)
 and the valid entries (``valid``) then costs in proportion to the links in
 use, not to n^2, and returns links in row-major order, as ``np.nonzero`` over
-the dense arrays would. The arrays are allocated with ``np.zeros`` (lazy
-pages) and read only for listed links.
+dense arrays would.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .linkstore import LinkStore
 
 __all__ = ["NeighbourTables", "table_entries"]
 
@@ -43,49 +46,64 @@ class NeighbourTables:
 
     def __init__(self, n: int):
         self.n = n
-        self.entry = np.zeros((n, n, N_ENTRY))
-        self.pending = np.zeros((n, n, N_ENTRY + 1))
-        self.pending[..., 0] = np.inf  # nothing pending
+        self.store = st = LinkStore(n)
+        self.entry = st.field("entry", (N_ENTRY,))
+        pend = np.zeros(N_ENTRY + 1)
+        pend[0] = np.inf  # nothing pending
+        self.pending = st.field("pending", (N_ENTRY + 1,), default=pend)
         # named views of the slots: entry_t_rx, entry_x, ..., pending_t_rx, ..., pending_carried
         for k, name in enumerate(FIELDS):
-            setattr(self, f"entry_{name}", self.entry[..., k])
-            setattr(self, f"pending_{name}", self.pending[..., k])
-        self.pending_carried = self.pending[..., CARRIED]
+            setattr(self, f"entry_{name}", self.entry.col(k))
+            setattr(self, f"pending_{name}", self.pending.col(k))
+        self.pending_carried = self.pending.col(CARRIED)
         #: piggyback: how many of sender j's known points receiver i has already read
-        self.jams_read = np.zeros((n, n), dtype=np.int64)
-        # per slot kind ("entry", "pending"): the sorted link keys (row x n + column) listed,
-        # a flag per link that is listed (or about to be), and keys written since the last look
+        self.jams_read = st.field("jams_read", (), np.int64, 0)
+        # per slot kind ("entry", "pending"): the sorted link keys (row x n + column) listed and
+        # their slots, a flag per link that is listed (or about to be), and links written since
+        # the last look
         self._keys = {"entry": np.zeros(0, np.int64), "pending": np.zeros(0, np.int64)}
-        self._listed = {"entry": np.zeros((n, n), bool), "pending": np.zeros((n, n), bool)}
+        self._kslots = {"entry": np.zeros(0, np.int64), "pending": np.zeros(0, np.int64)}
+        st.field("listed_entry", (), bool, False)
+        st.field("listed_pending", (), bool, False)
         self._unsorted: dict[str, list] = {"entry": [], "pending": []}
         #: called with t before arrived beacons are looked for (the sinr channel resolves what ended by t)
         self.before_read = None
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes held for the links (the hash table and every per-link field)."""
+        return self.store.nbytes
+
     # ------------------------------------------------------------ writes
     def write_entries(self, rows: np.ndarray, cols, values) -> None:
         """Set the entries of links (rows, cols) to ``values`` (k, 7)."""
-        self.entry[rows, cols] = values
-        self._list("entry", rows, cols)
+        s = self.store.slots(rows, cols, create=True)
+        self.store.array("entry")[s] = values
+        self._list("entry", s)
 
     def write_pending(self, rows: np.ndarray, cols, block) -> None:
         """Set the pending beacons of links (rows, cols) to ``block`` (k, 8)."""
-        self.pending[rows, cols] = block
-        self._list("pending", rows, cols)
+        s = self.store.slots(rows, cols, create=True)
+        self.store.array("pending")[s] = block
+        self._list("pending", s)
 
     def move_pending(self, rows: np.ndarray, cols) -> None:
         """Pending beacons of links (rows, cols) become their entries."""
-        self.write_entries(rows, cols, self.pending[rows, cols, :N_ENTRY])
-        self.pending_t_rx[rows, cols] = np.inf
+        s = self.store.slots(rows, cols, create=True)
+        pend = self.store.array("pending")
+        self.store.array("entry")[s] = pend[s, :N_ENTRY]
+        pend[s, 0] = np.inf
+        self._list("entry", s)
 
     # ------------------------------------------------------------ reads
     def arrived(self, t: float):
         """(rows, cols) of the pending beacons that have arrived by t, row-major."""
         if self.before_read is not None:
             self.before_read(t)
-        keys, r, c = self._links("pending")
-        rx = self.pending_t_rx[r, c]
+        keys, r, c, s = self._links("pending")
+        rx = self.store.array("pending")[s, 0]
         due = rx <= t
-        self._retain("pending", keys, r, c, ~due & (rx < np.inf))  # still pending
+        self._retain("pending", keys, s, ~due & (rx < np.inf))  # still pending
         return r[due], c[due]
 
     def arrived_at(self, rows, t: float, col=None):
@@ -93,11 +111,22 @@ class NeighbourTables:
         if self.before_read is not None:
             self.before_read(t)
         rows = np.atleast_1d(np.asarray(rows))
-        if col is None:
-            r, c = np.nonzero(self.pending_t_rx[rows] <= t)
-            return rows[r], c
+        if col is None:  # every listed pending beacon of these rows, by row as given, then column
+            keys, _, c, s = self._links("pending")
+            idx, rep = self._row_ranges(keys, rows)
+            due = self.store.array("pending")[s[idx], 0] <= t
+            return rep[due], c[idx][due]
         r = rows[self.pending_t_rx[rows, col] <= t]
         return r, np.full(len(r), col)
+
+    def informative_arrival(self, i: int) -> float:
+        """The earliest arrival of a pending beacon to i carrying points i has not read (inf: none)."""
+        keys, _, _, s = self._links("pending")
+        idx, _ = self._row_ranges(keys, np.array([i]))
+        s = s[idx]
+        pend = self.store.array("pending")
+        informative = pend[s, CARRIED] > self.store.array("jams_read")[s]
+        return float(pend[s[informative], 0].min()) if informative.any() else np.inf
 
     def take_arrived(self, r: np.ndarray, c: np.ndarray, with_carried: bool):
         """Move the arrived beacons of links (r, c) into the entries; with ``with_carried``
@@ -111,38 +140,48 @@ class NeighbourTables:
     def valid(self, t: float, timeout: float):
         """(rows, cols) of the entries younger than timeout at t, row-major (times only grow:
         an entry too old now stays too old until it is written again)."""
-        keys, r, c = self._links("entry")
-        ok = (t - self.entry_t_rx[r, c] < timeout) & (r != c)
-        self._retain("entry", keys, r, c, ok)
+        keys, r, c, s = self._links("entry")
+        ok = (t - self.store.array("entry")[s, 0] < timeout) & (r != c)
+        self._retain("entry", keys, s, ok)
         return r[ok], c[ok]
 
     # ------------------------------------------------------------ the link lists
-    def _list(self, kind: str, rows: np.ndarray, cols) -> None:
-        listed = self._listed[kind]
-        fresh = ~listed[rows, cols]
+    def _row_ranges(self, keys: np.ndarray, rows: np.ndarray):
+        """Indices into ``keys`` of the links of each of ``rows`` (in that order), and each one's row."""
+        n = self.n
+        lo = np.searchsorted(keys, rows * n)
+        hi = np.searchsorted(keys, rows * n + n)
+        cnt = hi - lo
+        if not cnt.sum():
+            return np.zeros(0, np.int64), np.zeros(0, rows.dtype)
+        starts = np.repeat(lo - np.concatenate([[0], np.cumsum(cnt)[:-1]]), cnt)
+        return starts + np.arange(cnt.sum()), np.repeat(rows, cnt)
+
+    def _list(self, kind: str, slots: np.ndarray) -> None:
+        listed = self.store.array(f"listed_{kind}")
+        slots = np.atleast_1d(slots)
+        fresh = ~listed[slots]
         if fresh.any():
-            rows = rows[fresh]
-            cols = cols[fresh] if np.ndim(cols) else cols
-            listed[rows, cols] = True
-            self._unsorted[kind].append(rows * self.n + cols)
+            s = slots[fresh]
+            listed[s] = True
+            self._unsorted[kind].append(s)
 
     def _links(self, kind: str):
         new = self._unsorted[kind]
         if new:
-            keys = np.sort(np.concatenate([self._keys[kind], *new]))
-            if len(keys) > 1:  # a link written twice in one call was listed twice: once is enough
-                dup = keys[1:] == keys[:-1]
-                if dup.any():
-                    keys = keys[np.concatenate([[True], ~dup])]
-            self._keys[kind] = keys
+            slots = np.concatenate([self._kslots[kind], *new])
+            slots = np.unique(slots)  # a link written twice in one call was listed twice: once is enough
+            keys = self.store.keys[slots]
+            o = np.argsort(keys)
+            self._keys[kind], self._kslots[kind] = keys[o], slots[o]
             self._unsorted[kind] = []
         keys = self._keys[kind]
-        return keys, keys // self.n, keys % self.n
+        return keys, keys // self.n, keys % self.n, self._kslots[kind]
 
-    def _retain(self, kind: str, keys, r, c, keep) -> None:
+    def _retain(self, kind: str, keys, slots, keep) -> None:
         self._keys[kind] = keys[keep]
-        drop = ~keep
-        self._listed[kind][r[drop], c[drop]] = False
+        self._kslots[kind] = slots[keep]
+        self.store.array(f"listed_{kind}")[slots[~keep]] = False
 
 
 def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):

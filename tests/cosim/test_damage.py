@@ -505,21 +505,29 @@ def test_warnings_are_summarised_and_vectorised(capsys):
         "swarm.positions_m[77]: agents 12 and 77 start at the same point"]
 
 
-def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys):
-    from cosim.capacity import check_fits, memory_estimate
+def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys, tmp_path):
+    from cosim.capacity import DES_BYTES_PER_LINK, DES_LINK_SLACK, check_fits, memory_estimate
     from cosim.config import ConfigError, parse_config
     from tests.conftest import tiny_config
 
-    pos = [[float(i), 0.0] for i in range(200_000)]
+    # 200,000 agents 1 cm apart on a line: every agent has about 2 x 35 m / 1 cm neighbours within reach
+    pos = [[0.01 * i, 0.0] for i in range(200_000)]
     cfg = parse_config(tiny_config(engine="des", swarm={"positions_m": pos}))
-    need, _ = memory_estimate(cfg)
-    assert need > 5e12  # 130 bytes x 4e10 pairs
-    with pytest.raises(ConfigError, match=r"200,000 agents on the des engine need about 4\.\d TiB"):
+    need, what = memory_estimate(cfg)
+    assert need > 200_000 * 5000 * DES_BYTES_PER_LINK * DES_LINK_SLACK and "per link" in what
+    with pytest.raises(ConfigError, match=r"200,000 agents on the des engine need about \d+\.\d TiB"):
         check_fits(cfg, "x.toml", available=24 * 2**30)
     small = parse_config(tiny_config(engine="des"))
     assert check_fits(small, "x.toml", available=24 * 2**30) < 300 * 2**20
-    code, _, err = cosim(capsys, "bench", "--agents", "100000", "--workload", "swarm")
-    one_line_error(code, err, "100,000 agents", "available")
+    # memory in proportion to the links: the same agents spread out fit
+    spread = parse_config(tiny_config(engine="des", swarm={"positions_m": [[400.0 * i, 0.0] for i in range(200_000)]}))
+    assert memory_estimate(spread)[0] < 2**30
+    src = tmp_path / "crowd.toml"
+    src.write_text('name = "crowd"\nengine = "des"\n[time]\nduration_s = 10.0\n[swarm.formation]\n'
+                   'kind = "disc"\nn = 300000\nradius_m = 5.0\n[destination]\nposition_m = [0, 0]\n')
+    code, _, err = cosim(capsys, "run", str(src), "--out", str(tmp_path / "run"))
+    one_line_error(code, err, "300,000 agents", "available")
+    assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("args,needle", [

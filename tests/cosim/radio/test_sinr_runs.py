@@ -71,14 +71,20 @@ def test_memory_estimate_counts_the_shared_channel():
     from cosim.bench import workload_config
     from cosim.capacity import BASE_BYTES, SINR_BYTES_PER_LINK, SINR_HELD_TRANSMISSIONS, memory_estimate
 
-    paper = memory_estimate(workload_config("comm-unit-disk", 200, 10.0))[0]
+    from cosim.capacity import _sinr_bytes
+
     cfg = workload_config("comm-sinr", 200, 10.0)
     sinr = memory_estimate(cfg)[0]
     # every other agent of the 300 m arena is within the 232 m reach for most agents: about 190 links
-    held = sinr - paper
+    held = _sinr_bytes(cfg)
     assert 150 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK < held < 200 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK
     shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
-    assert shadowed - sinr == 16 * 200 * 200
+    from cosim.capacity import DES_LINK_SLACK, _start_links
+    from cosim.models.radio import params_from_config, reach_m
+
+    links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))
+    assert 150 * 200 < links < 200 * 200
+    assert abs((shadowed - sinr) - 100 * DES_LINK_SLACK * links) <= 1  # per link drawn, not per pair
     assert sinr > BASE_BYTES
 
 

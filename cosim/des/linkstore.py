@@ -1,0 +1,201 @@
+"""Per-link state in memory proportional to the links used, not to n^2.
+
+A ``LinkStore`` gives every (row, column) pair that was ever written a slot, through a hash table
+of numpy arrays (open addressing, linear probing, vectorised over a batch of keys), and keeps each
+field as one array over the slots. A ``LinkField`` reads and writes like the dense (n, n) array it
+replaces: ``f[rows, cols]`` gathers (a pair never written reads the field's default, as a fresh
+dense array would), ``f[rows, cols] = v`` scatters (the last of repeated pairs wins, as numpy's
+fancy assignment does), ``f[i, :] = v`` sets every pair of row i written so far, and ``f[i]``
+returns row i as a dense (n,) array. Slot 0 holds the defaults and is never written.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["LinkStore", "LinkField"]
+
+_EMPTY = -1
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+class LinkStore:
+    """Slots for (row, col) pairs of an n x n relation, and the per-slot fields."""
+
+    def __init__(self, n: int, capacity: int = 1024):
+        self.n = n
+        self.count = 1  # slot 0: the defaults
+        self._bits = max(10, int(np.ceil(np.log2(max(capacity, 2) * 2))))
+        self._hkeys = np.full(1 << self._bits, _EMPTY, dtype=np.int64)
+        self._hslots = np.zeros(1 << self._bits, dtype=np.int64)
+        self._cap = max(capacity, 16)
+        self.keys = np.full(self._cap, _EMPTY, dtype=np.int64)  # the key of each slot
+        self._fields: dict[str, tuple[np.ndarray, object]] = {}
+
+    # ------------------------------------------------------------ fields
+    def field(self, name: str, shape: tuple = (), dtype=float, default=0) -> "LinkField":
+        """A field of ``shape`` per link (e.g. (8,) for a block), read as ``default`` where unwritten."""
+        arr = np.empty((self._cap, *shape), dtype=dtype)
+        arr[...] = default
+        self._fields[name] = (arr, default)
+        return LinkField(self, name)
+
+    def array(self, name: str) -> np.ndarray:
+        return self._fields[name][0]
+
+    @property
+    def nbytes(self) -> int:
+        return (self._hkeys.nbytes + self._hslots.nbytes + self.keys.nbytes
+                + sum(a.nbytes for a, _ in self._fields.values()))
+
+    # ------------------------------------------------------------ keys -> slots
+    def _hash(self, keys: np.ndarray) -> np.ndarray:
+        return ((keys.astype(np.uint64) * _GOLDEN) >> np.uint64(64 - self._bits)).astype(np.int64)
+
+    def find(self, keys: np.ndarray) -> np.ndarray:
+        """The slot of each key (0 where it was never added)."""
+        keys = np.asarray(keys, dtype=np.int64).ravel()
+        out = np.zeros(len(keys), dtype=np.int64)
+        if not len(keys):
+            return out
+        mask = (1 << self._bits) - 1
+        pos = self._hash(keys)
+        todo = np.arange(len(keys))
+        hk, hs = self._hkeys, self._hslots
+        while len(todo):
+            p = pos[todo]
+            at = hk[p]
+            hit = at == keys[todo]
+            if hit.any():
+                out[todo[hit]] = hs[p[hit]]
+            go = ~hit & (at != _EMPTY)
+            todo = todo[go]
+            pos[todo] = (p[go] + 1) & mask
+        return out
+
+    def add(self, keys: np.ndarray) -> np.ndarray:
+        """The slot of each key, giving new keys new slots (in order of first appearance)."""
+        keys = np.asarray(keys, dtype=np.int64).ravel()
+        slots = self.find(keys)
+        new = slots == 0
+        if not new.any():
+            return slots
+        fresh, first = np.unique(keys[new], return_index=True)
+        fresh = fresh[np.argsort(first)]  # first appearance
+        m = len(fresh)
+        self._reserve(self.count + m)
+        ids = np.arange(self.count, self.count + m, dtype=np.int64)
+        self.count += m
+        self.keys[ids] = fresh
+        self._insert(fresh, ids)
+        return self.find(keys)
+
+    def _insert(self, keys: np.ndarray, ids: np.ndarray) -> None:
+        """Put distinct keys (absent so far) into the hash table."""
+        if 2 * (self.count + 1) > (1 << self._bits):
+            self._rehash(self._bits + max(1, int(np.ceil(np.log2(2 * (self.count + 1) / (1 << self._bits))))))
+            return  # the rehash inserted every slot's key, these included
+        mask = (1 << self._bits) - 1
+        pos = self._hash(keys)
+        todo = np.arange(len(keys))
+        hk, hs = self._hkeys, self._hslots
+        while len(todo):
+            p = pos[todo]
+            empty = hk[p] == _EMPTY
+            cand = todo[empty]
+            hk[p[empty]] = keys[cand]  # several may claim one place: the last write wins
+            won = hk[p[empty]] == keys[cand]
+            hs[p[empty][won]] = ids[cand[won]]
+            done = np.zeros(len(todo), bool)
+            done[np.nonzero(empty)[0][won]] = True
+            todo = todo[~done]
+            pos[todo] = (pos[todo] + 1) & mask
+
+    def _rehash(self, bits: int) -> None:
+        self._bits = bits
+        self._hkeys = np.full(1 << bits, _EMPTY, dtype=np.int64)
+        self._hslots = np.zeros(1 << bits, dtype=np.int64)
+        ids = np.arange(1, self.count, dtype=np.int64)
+        self._insert(self.keys[ids], ids)
+
+    def _reserve(self, size: int) -> None:
+        if size <= self._cap:
+            return
+        cap = self._cap
+        while cap < size:
+            cap *= 2
+        self.keys = np.concatenate([self.keys, np.full(cap - self._cap, _EMPTY, dtype=np.int64)])
+        for name, (arr, default) in self._fields.items():
+            grown = np.empty((cap, *arr.shape[1:]), dtype=arr.dtype)
+            grown[: self._cap] = arr
+            grown[self._cap:] = default
+            self._fields[name] = (grown, default)
+        self._cap = cap
+
+    # ------------------------------------------------------------ (rows, cols) -> slots
+    def slots(self, rows, cols, create: bool = False) -> np.ndarray:
+        r = np.asarray(rows, dtype=np.int64)
+        c = np.asarray(cols, dtype=np.int64)
+        r, c = np.broadcast_arrays(r, c)
+        k = (r * self.n + c).ravel()
+        s = self.add(k) if create else self.find(k)
+        return s.reshape(r.shape)
+
+    def row_slots(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(columns, slots) of every pair of row i written so far, by column."""
+        used = self.keys[1:self.count]
+        m = np.nonzero(used // self.n == i)[0]
+        cols = used[m] % self.n
+        o = np.argsort(cols)
+        return cols[o], m[o] + 1
+
+
+class LinkField:
+    """One field of a ``LinkStore``, indexed like a dense (n, n[, ...]) array (see the module)."""
+
+    def __init__(self, store: LinkStore, name: str, column: int | None = None):
+        self.store, self.name, self.column = store, name, column
+
+    def col(self, k: int) -> "LinkField":
+        """Column k of a block field, as a field of its own (e.g. a table's arrival times)."""
+        return LinkField(self.store, self.name, k)
+
+    def _split(self, idx):
+        if not isinstance(idx, tuple):
+            idx = (idx,)
+        r, c, rest = idx[0], (idx[1] if len(idx) > 1 else None), idx[2:]
+        if self.column is not None:
+            rest = (self.column, *rest)
+        return r, c, rest
+
+    def __getitem__(self, idx):
+        r, c, rest = self._split(idx)
+        st = self.store
+        arr = st.array(self.name)
+        if c is None or (isinstance(c, slice) and c == slice(None)):
+            return self._dense_rows(r)
+        s = st.slots(r, c)
+        return arr[(s, *rest)] if rest else (arr[s] if np.ndim(s) else arr[int(s)])
+
+    def __setitem__(self, idx, value) -> None:
+        r, c, rest = self._split(idx)
+        st = self.store
+        if isinstance(c, slice) and c == slice(None):  # every pair of row r written so far
+            _, s = st.row_slots(int(r))
+        else:
+            s = st.slots(r, c, create=True)
+        arr = st.array(self.name)  # after a possible growth
+        arr[(s, *rest)] = value
+
+    def _dense_rows(self, r):
+        st = self.store
+        arr, default = st._fields[self.name]
+        if self.column is not None:
+            arr, default = arr[:, self.column], np.asarray(default).ravel()[self.column] if np.ndim(default) else default
+        if np.ndim(r) == 0:
+            out = np.empty((st.n, *arr.shape[1:]), dtype=arr.dtype)
+            out[...] = default
+            cols, s = st.row_slots(int(r))
+            out[cols] = arr[s]
+            return out
+        return np.stack([self._dense_rows(int(i)) for i in np.asarray(r).ravel()])

@@ -1,0 +1,73 @@
+"""cosim.des.linkstore: per-link fields read and written exactly like the dense (n, n) arrays they
+replace, in memory proportional to the links written."""
+
+import numpy as np
+import pytest
+
+from cosim.des.linkstore import LinkStore
+from cosim.des.tables import N_ENTRY, NeighbourTables
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fields_behave_like_dense_arrays_through_growth_and_repeated_pairs(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(5, 60))
+    st = LinkStore(n, capacity=4)  # grows many times
+    f = st.field("f")
+    b = st.field("b", (3,), default=np.array([np.inf, 0.0, -1.0]))
+    k = st.field("k", (), np.int64, -1)
+    dense_f, dense_k = np.zeros((n, n)), np.full((n, n), -1, np.int64)
+    dense_b = np.zeros((n, n, 3))
+    dense_b[...] = [np.inf, 0.0, -1.0]
+    col1 = b.col(1)
+    for _ in range(300):
+        m = int(rng.integers(1, 40))
+        r, c = rng.integers(0, n, m), rng.integers(0, n, m)  # repeated pairs too: the last write wins
+        v = rng.normal(size=m)
+        op = rng.integers(0, 5)
+        if op == 0:
+            f[r, c] = v
+            dense_f[r, c] = v
+        elif op == 1:
+            blk = rng.normal(size=(m, 3))
+            b[r, c] = blk
+            dense_b[r, c] = blk
+        elif op == 2:
+            k[r, c] = (v * 100).astype(np.int64)
+            dense_k[r, c] = (v * 100).astype(np.int64)
+        elif op == 3:
+            col = int(rng.integers(0, n))
+            col1[r, col] = v  # a scalar column, as tables write one sender's links
+            dense_b[r, col, 1] = v
+        else:
+            i = int(rng.integers(0, n))
+            f[i, :] = 7.0  # every pair of row i written so far
+            written = np.zeros(n, bool)
+            _, s = st.row_slots(i)
+            written[st.keys[s] % n] = True
+            dense_f[i, written] = 7.0
+        q_r, q_c = rng.integers(0, n, 50), rng.integers(0, n, 50)
+        np.testing.assert_array_equal(f[q_r, q_c], dense_f[q_r, q_c])
+        np.testing.assert_array_equal(b[q_r, q_c], dense_b[q_r, q_c])
+        np.testing.assert_array_equal(col1[q_r, q_c], dense_b[q_r, q_c, 1])
+        np.testing.assert_array_equal(k[q_r, q_c], dense_k[q_r, q_c])
+    i = int(rng.integers(0, n))
+    np.testing.assert_array_equal(f[i], dense_f[i])
+    np.testing.assert_array_equal(b[i], dense_b[i])
+    assert f[int(q_r[0]), int(q_c[0])] == dense_f[q_r[0], q_c[0]]  # scalar indices give a scalar
+
+
+def test_memory_follows_the_links_not_n_squared():
+    tb = NeighbourTables(1_000_000)  # dense tables would need 1e12 x 15 doubles
+    empty = tb.nbytes
+    assert empty < 2_000_000
+    rng = np.random.default_rng(0)
+    k = 200_000
+    rows = rng.integers(0, 1_000_000, k)
+    block = np.zeros((k, N_ENTRY + 1))
+    block[:, 0] = 1.0
+    tb.write_pending(rows, (rows + 1) % 1_000_000, block)
+    per_link = (tb.nbytes - empty) / k
+    assert 100 < per_link < 600  # the fields (17 numbers) and the hash table, per link
+    r, c = tb.arrived(2.0)
+    assert len(r) == len(np.unique(rows)) and np.all(c == (r + 1) % 1_000_000)
