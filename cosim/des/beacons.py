@@ -144,9 +144,9 @@ class Radio:
             if len(late):
                 b1 = b0 + int(late[0])
             l0, l1 = g.off[b0], g.off[b1]
-            d_, s_ = g.dst[l0:l1], g.src[l0:l1]
-            prev = tb.pending[d_, s_]
-            hit = np.nonzero((prev[:, 0] <= g.t[l0:l1]) & (prev[:, N_ENTRY] > tb.jams_read[d_, s_]))[0]
+            sl = _slots(tb, g, slice(l0, l1))
+            prev = tb.store.array("pending")[sl]
+            hit = np.nonzero((prev[:, 0] <= g.t[l0:l1]) & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]))[0]
             if len(hit):
                 b1 = min(b1, int(g.tx[l0 + hit[0]]))
             if b1 == b0:
@@ -159,7 +159,7 @@ class Radio:
             # A receiver that beacons later in the window and whose new pending beacon (with
             # points new to it) has arrived by then must read it first: cut the window there.
             dst = g.dst[l0:l1]
-            new = d.admitted & (carried[g.tx[l0:l1] - b0] > tb.jams_read[dst, g.src[l0:l1]])
+            new = d.admitted & (carried[g.tx[l0:l1] - b0] > tb.store.array("jams_read")[_slots(tb, g, slice(l0, l1))])
             if new.any():
                 full = np.full(l1 - l0, np.nan)
                 full[d.delivered] = d.delay
@@ -197,6 +197,7 @@ class Radio:
             return
         sel = np.nonzero(d.admitted)[0] + l0
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
+        sl = _slots(tb, g, sel)
         block = np.empty((na, N_ENTRY + 1))  # the table fields: t_rx, t_tx, x, y, vx, vy, quality, carried
         block[:, 0] = t_rx
         block[:, 1] = g.t[sel]
@@ -205,20 +206,20 @@ class Radio:
         block[:, 6] = measured
         block[:, 7] = carried[tx - b0] if pig is not None else 0
         if self.direct:
-            tb.write_entries(dsts, src, block[:, :N_ENTRY])
+            tb.write_entries(dsts, src, block[:, :N_ENTRY], slots=sl)
             return
         # The previous beacon on each of these links has arrived (every delay is shorter than
         # the beacon period): it becomes the table entry before the new one is pending.
-        prev = tb.pending[dsts, src]
+        prev = tb.store.array("pending")[sl]
         arrived = prev[:, 0] <= g.t[sel]
-        if alone and pig is not None and (arrived & (prev[:, N_ENTRY] > tb.jams_read[dsts, src])).any():
+        if alone and pig is not None and (arrived & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl])).any():
             # it carries jam points: the receivers read them, in arrival order
             self.sharing.promote(dsts, float(g.ts[b0]), col=int(srcs[0]))
         else:
-            tb.write_entries(dsts[arrived], src[arrived], prev[arrived, :N_ENTRY])
-        tb.write_pending(dsts, src, block)
+            tb.write_entries(dsts[arrived], src[arrived], prev[arrived, :N_ENTRY], slots=sl[arrived])
+        tb.write_pending(dsts, src, block, slots=sl)
         if pig is not None:
-            pig.noted_pending(dsts, block[:, 7], src, t_rx)
+            pig.noted_pending(dsts, block[:, 7], src, t_rx, slots=sl)
 
     # ------------------------------------------------------------ flooded reports
     def send_report(self, src: int, t: float, report) -> None:
@@ -240,3 +241,10 @@ class Radio:
         for dst, tr in zip(g.dst[d.admitted].tolist(), t_rx.tolist()):
             ev = at(self.env, tr, Priority.RADIO)
             ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
+
+
+def _slots(tb: NeighbourTables, g: Links, sel) -> np.ndarray:
+    """The table slots of links ``sel`` of g (carried by the candidates, else looked up)."""
+    if g.slot is not None:
+        return g.slot[sel]
+    return tb.slots(g.dst[sel], g.src[sel])

@@ -78,6 +78,7 @@ class DesEngine:
         else:
             self.jammers = None
             self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
+        self.medium.link_store = self.tables.store  # candidate links carry their table slots
         rec.packet_counts = self.medium.counts
         if self.jammers is not None and self.jammers.m:
             rec.jammer_summary = lambda: self.jammers.summary(self.env.now)

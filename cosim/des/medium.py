@@ -81,6 +81,7 @@ class Links:
     in_range: np.ndarray
     beacon_no: np.ndarray | None = None  # per transmission: the sender's beacon number (beacons)
     q_dst: np.ndarray | None = None  # per link: the receiver's position at the transmission's time
+    slot: np.ndarray | None = None  # per link: its slot in the neighbour tables (``Medium.link_store``)
 
 
 @dataclass
@@ -121,6 +122,9 @@ class Medium:
             self.prr_last = self.prr_store.field("last", (), np.int64, -1)
             self.prr_bits = self.prr_store.field("bits", (), np.uint64, 0)
         self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
+        #: the neighbour tables' link store (set by the engine): candidate links carry their slots
+        self.link_store = None
+        self.cand_key = self.cand_slot = None
         self.packets = packets  # the packet log's writer (append(**columns)), or None
         p = sc.channel
         self.comm_range = communication_range(p)
@@ -172,6 +176,26 @@ class Medium:
         self.cand_idx = key % n
         self.cand_len = np.bincount(key // n, minlength=n)
         self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
+        if self.link_store is not None:  # each candidate link's slot in the tables (row: receiver)
+            self.cand_slot = self._slots_of(key)
+        self.cand_key = key
+
+    def _slots_of(self, key: np.ndarray) -> np.ndarray:
+        """Slots of candidate links ``key`` (sender x n + receiver, sorted): those of the last
+        rebuild's candidates by a sorted search, the others from the link store."""
+        n = self.n
+        old, old_slot = self.cand_key, self.cand_slot
+        slot = np.zeros(len(key), dtype=np.int64)
+        miss = np.ones(len(key), bool)
+        if old is not None and len(old) and len(key):
+            at = np.minimum(np.searchsorted(old, key), len(old) - 1)
+            hit = old[at] == key
+            slot[hit] = old_slot[at[hit]]
+            miss = ~hit
+        if miss.any():
+            k = key[miss]
+            slot[miss] = self.link_store.slots(k % n, k // n, create=True)
+        return slot
 
     def candidates(self, i: int) -> np.ndarray:
         return self.cand_idx[self.cand_ptr[i]: self.cand_ptr[i + 1]]
@@ -208,7 +232,9 @@ class Medium:
         np.cumsum(lens, out=off[1:])
         k = int(off[-1])
         tx = np.repeat(np.arange(nb), lens)
-        dst = self.cand_idx[np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)]
+        at = np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)
+        dst = self.cand_idx[at]
+        slot = self.cand_slot[at] if self.link_store is not None else None
         t = ts[tx]
         qs = mo.positions_at(srcs, ts)
         qc = mo.positions_at(dst, t)
@@ -247,7 +273,7 @@ class Medium:
             p = np.full(k, np.nan)
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
-                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc)
+                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc, slot=slot)
 
     def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
         """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""

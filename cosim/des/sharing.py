@@ -47,10 +47,10 @@ class Sharing:
         """Move arrived beacons into the tables (``rows=None``: every receiver; ``col``: only
         from that sender) and learn what they carried."""
         tb = self.tables
-        r, c = tb.arrived(t) if rows is None else tb.arrived_at(rows, t, col)
+        r, c, s = tb.arrived(t, with_slots=True) if rows is None else tb.arrived_at(rows, t, col, with_slots=True)
         if not len(r):
             return
-        got = tb.take_arrived(r, c, self.carries_jams)
+        got = tb.take_arrived(r, c, self.carries_jams, slots=s)
         if got is not None:
             self.read_carried(r, c, *got)
 
@@ -114,9 +114,11 @@ class Piggyback(Sharing):
             self.promote(i, t)
             self.pending_info[i] = self.tables.informative_arrival(i)
 
-    def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray) -> None:
+    def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray, slots=None) -> None:
         """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``pending_info`` a bound."""
-        new = carried > self.tables.jams_read[dsts, srcs]
+        tb = self.tables
+        read = tb.jams_read[dsts, srcs] if slots is None else tb.store.array("jams_read")[slots]
+        new = carried > read
         if new.any():
             np.minimum.at(self.pending_info, dsts[new], t_rx[new])
 

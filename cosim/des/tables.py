@@ -75,49 +75,57 @@ class NeighbourTables:
         return self.store.nbytes
 
     # ------------------------------------------------------------ writes
-    def write_entries(self, rows: np.ndarray, cols, values) -> None:
+    def slots(self, rows, cols) -> np.ndarray:
+        """The slots of links (rows, cols), made for links never written (callers that know them
+        pass ``slots=`` to the methods below and save the look-up)."""
+        return self.store.slots(rows, cols, create=True)
+
+    def write_entries(self, rows: np.ndarray, cols, values, slots=None) -> None:
         """Set the entries of links (rows, cols) to ``values`` (k, 7)."""
-        s = self.store.slots(rows, cols, create=True)
+        s = self.store.slots(rows, cols, create=True) if slots is None else slots
         self.store.array("entry")[s] = values
         self._list("entry", s)
 
-    def write_pending(self, rows: np.ndarray, cols, block) -> None:
+    def write_pending(self, rows: np.ndarray, cols, block, slots=None) -> None:
         """Set the pending beacons of links (rows, cols) to ``block`` (k, 8)."""
-        s = self.store.slots(rows, cols, create=True)
+        s = self.store.slots(rows, cols, create=True) if slots is None else slots
         self.store.array("pending")[s] = block
         self._list("pending", s)
 
-    def move_pending(self, rows: np.ndarray, cols) -> None:
+    def move_pending(self, rows: np.ndarray, cols, slots=None) -> None:
         """Pending beacons of links (rows, cols) become their entries."""
-        s = self.store.slots(rows, cols, create=True)
+        s = self.store.slots(rows, cols, create=True) if slots is None else slots
         pend = self.store.array("pending")
         self.store.array("entry")[s] = pend[s, :N_ENTRY]
         pend[s, 0] = np.inf
         self._list("entry", s)
 
     # ------------------------------------------------------------ reads
-    def arrived(self, t: float):
-        """(rows, cols) of the pending beacons that have arrived by t, row-major."""
+    def arrived(self, t: float, with_slots: bool = False):
+        """(rows, cols[, slots]) of the pending beacons that have arrived by t, row-major."""
         if self.before_read is not None:
             self.before_read(t)
         keys, r, c, s = self._links("pending")
         rx = self.store.array("pending")[s, 0]
         due = rx <= t
         self._retain("pending", keys, s, ~due & (rx < np.inf))  # still pending
-        return r[due], c[due]
+        return (r[due], c[due], s[due]) if with_slots else (r[due], c[due])
 
-    def arrived_at(self, rows, t: float, col=None):
-        """(rows, cols) of arrived pending beacons of receivers ``rows`` (from sender ``col``)."""
+    def arrived_at(self, rows, t: float, col=None, with_slots: bool = False):
+        """(rows, cols[, slots]) of arrived pending beacons of receivers ``rows`` (from sender ``col``)."""
         if self.before_read is not None:
             self.before_read(t)
         rows = np.atleast_1d(np.asarray(rows))
         if col is None:  # every listed pending beacon of these rows, by row as given, then column
             keys, _, c, s = self._links("pending")
             idx, rep = self._row_ranges(keys, rows)
-            due = self.store.array("pending")[s[idx], 0] <= t
-            return rep[due], c[idx][due]
-        r = rows[self.pending_t_rx[rows, col] <= t]
-        return r, np.full(len(r), col)
+            s = s[idx]
+            due = self.store.array("pending")[s, 0] <= t
+            return (rep[due], c[idx][due], s[due]) if with_slots else (rep[due], c[idx][due])
+        s = self.store.slots(rows, col)
+        due = self.store.array("pending")[s, 0] <= t
+        r = rows[due]
+        return (r, np.full(len(r), col), s[due]) if with_slots else (r, np.full(len(r), col))
 
     def informative_arrival(self, i: int) -> float:
         """The earliest arrival of a pending beacon to i carrying points i has not read (inf: none)."""
@@ -128,22 +136,24 @@ class NeighbourTables:
         informative = pend[s, CARRIED] > self.store.array("jams_read")[s]
         return float(pend[s[informative], 0].min()) if informative.any() else np.inf
 
-    def take_arrived(self, r: np.ndarray, c: np.ndarray, with_carried: bool):
+    def take_arrived(self, r: np.ndarray, c: np.ndarray, with_carried: bool, slots=None):
         """Move the arrived beacons of links (r, c) into the entries; with ``with_carried``
         returns their (carried counts, arrival times) as they were, else None."""
+        s = self.store.slots(r, c, create=True) if slots is None else slots
         out = None
         if with_carried:
-            out = self.pending_carried[r, c].astype(np.int64), self.pending_t_rx[r, c].copy()
-        self.move_pending(r, c)
+            pend = self.store.array("pending")
+            out = pend[s, CARRIED].astype(np.int64), pend[s, 0].copy()
+        self.move_pending(r, c, slots=s)
         return out
 
-    def valid(self, t: float, timeout: float):
-        """(rows, cols) of the entries younger than timeout at t, row-major (times only grow:
-        an entry too old now stays too old until it is written again)."""
+    def valid(self, t: float, timeout: float, with_slots: bool = False):
+        """(rows, cols[, slots]) of the entries younger than timeout at t, row-major (times only
+        grow: an entry too old now stays too old until it is written again)."""
         keys, r, c, s = self._links("entry")
         ok = (t - self.store.array("entry")[s, 0] < timeout) & (r != c)
         self._retain("entry", keys, s, ok)
-        return r[ok], c[ok]
+        return (r[ok], c[ok], s[ok]) if with_slots else (r[ok], c[ok])
 
     # ------------------------------------------------------------ the link lists
     def _row_ranges(self, keys: np.ndarray, rows: np.ndarray):
@@ -169,11 +179,17 @@ class NeighbourTables:
     def _links(self, kind: str):
         new = self._unsorted[kind]
         if new:
-            slots = np.concatenate([self._kslots[kind], *new])
-            slots = np.unique(slots)  # a link written twice in one call was listed twice: once is enough
-            keys = self.store.keys[slots]
-            o = np.argsort(keys)
-            self._keys[kind], self._kslots[kind] = keys[o], slots[o]
+            # links listed since the last look (a link written twice in one call was listed twice:
+            # once is enough), merged into the sorted list (none of them is in it)
+            add = np.sort(np.concatenate(new))
+            if len(add) > 1:
+                add = add[np.concatenate([[True], add[1:] != add[:-1]])]
+            k_add = self.store.keys[add]
+            o = np.argsort(k_add)
+            k_add, add = k_add[o], add[o]
+            at = np.searchsorted(self._keys[kind], k_add)
+            self._keys[kind] = np.insert(self._keys[kind], at, k_add)
+            self._kslots[kind] = np.insert(self._kslots[kind], at, add)
             self._unsorted[kind] = []
         keys = self._keys[kind]
         return keys, keys // self.n, keys % self.n, self._kslots[kind]
@@ -188,11 +204,11 @@ def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapola
     """Valid entries of every table at t, row-major:
     (rows, cols, x, y, vx, vy, measured quality, ages); positions moved on with the sent velocity when
     ``extrapolate``."""
-    ri, cj = tables.valid(t, timeout_s)
-    x, y = tables.entry_x[ri, cj], tables.entry_y[ri, cj]
-    vx, vy = tables.entry_vx[ri, cj], tables.entry_vy[ri, cj]
+    ri, cj, s = tables.valid(t, timeout_s, with_slots=True)
+    e = tables.store.array("entry")[s]
+    x, y, vx, vy = e[:, 2], e[:, 3], e[:, 4], e[:, 5]
     if extrapolate:
-        dt = t - tables.entry_t_tx[ri, cj]
+        dt = t - e[:, 1]
         x = x + vx * dt
         y = y + vy * dt
-    return ri, cj, x, y, vx, vy, tables.entry_quality[ri, cj], t - tables.entry_t_rx[ri, cj]
+    return ri, cj, x, y, vx, vy, e[:, 6], t - e[:, 0]
