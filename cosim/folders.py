@@ -19,10 +19,11 @@ from pathlib import Path
 __all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer",
            "run_state", "HEARTBEAT_S", "config_sha256"]
 
-_TABLES = ("agents", "events", "metrics", "packets")
+_TABLES = ("agents", "events", "metrics", "packets", "estimates")
 RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
              *(f"{t}.parquet" for t in _TABLES))
-SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp")
+RUN_TABLE_FILES = tuple(f"{t}.parquet" for t in _TABLES)
+SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts")
 
 
 def _remove(p: Path) -> None:

@@ -42,7 +42,7 @@ import zlib
 from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -52,6 +52,7 @@ from .config import (ConfigError, _format_error, _Section, config_to_dict, folde
                      set_dotted)
 from .analysis.load import error_line
 from .folders import clear_run_folder, config_sha256
+from .sweep_summary import SUMMARY_TYPES, SummaryWriter, grid_dtype, summary_frame  # noqa: F401 (re-exported)
 
 __all__ = ["SweepFile", "RunTask", "load_sweep", "expand", "execute_run", "run_sweep", "SUMMARY_COLUMNS"]
 
@@ -98,6 +99,9 @@ class SweepFile(_Section):
     engine: str | None = Field(None, pattern="^(lockstep|des)$")
     set: dict[str, Any] = Field(default_factory=dict, description="overrides applied to every run")
     grid: dict[str, list[Any] | RangeSpec] = Field(default_factory=dict, description="dotted key -> values")
+    keep: Literal["all", "summary"] = Field(
+        "all", description="what each run folder keeps once its summary row is made: every file ('all'), or "
+        "only run.json and row.json, its counters and outcome ('summary': for campaigns of many runs)")
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,7 @@ class RunTask:
     config: dict  # raw config dict (validated once on the driver)
     out: str  # absolute run folder
     config_sha256: str = ""  # hash of the resolved config (run.json's config_sha256 when it ran)
+    keep: str = "all"  # the sweep's keep: "summary" drops the run's tables once its row is made
 
 
 def _render(v: Any) -> str:
@@ -159,7 +164,12 @@ def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
 
 
 def expand(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None) -> list[RunTask]:
-    """Every run of the sweep, each config validated here (errors name the sweep key).
+    """Every run of the sweep, as a list (``iter_tasks`` makes them one at a time)."""
+    return list(iter_tasks(sw, base, base_path, out, overrides))
+
+
+def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None):
+    """Every run of the sweep, one at a time, each config validated here (errors name the sweep key).
 
     Order: the base config, the sweep's ``[set]``, ``overrides`` (``--set`` on the command line:
     a list of "dotted.key=value" or a dict), then the grid point, then engine and seed."""
@@ -171,7 +181,6 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None
                 raise ConfigError(f"--set {k}: is a grid key of this sweep; change the grid instead")
     keys = list(sw.grid)
     values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
-    tasks = []
     for combo in product(*values) if keys else [()]:
         params = dict(zip(keys, combo))
         for rep in range(sw.seeds):
@@ -189,8 +198,7 @@ def expand(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None
             cfg["seed"] = seed
             resolved = config_to_dict(parse_config(cfg, source=f"{base_path} with grid point {params}"))
             rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
-            tasks.append(RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved)))
-    return tasks
+            yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep)
 
 
 SUMMARY_COLUMNS = [
@@ -323,6 +331,11 @@ def execute_run(task: RunTask) -> dict:
             pass
     out.mkdir(parents=True, exist_ok=True)
     (out / "row.json").write_text(json.dumps(row, default=str))
+    if task.keep == "summary" and row["status"] == "complete":  # the sweep asked for counters only
+        from .folders import RUN_TABLE_FILES, _remove
+
+        for name in (*RUN_TABLE_FILES, "figures"):
+            _remove(out / name)
     return row
 
 
@@ -347,45 +360,18 @@ def _finished_row(task: RunTask) -> tuple[dict | None, str]:
         return None, f"{out / 'run.json'}: status {info.get('status')!r}"
     if info.get("config_sha256") != task.config_sha256:
         return None, f"{out / 'run.json'}: its config is not this point's"
+    if task.keep == "summary":  # its tables were dropped on purpose: run.json and row.json are the run
+        return row, ""
     problems = check_run(out, info)
     if problems:
         return None, problems[0]
     return row, ""
 
 
-#: summary.parquet's column types, the same whether or not any run finished (pandas nullable
-#: integers and booleans, so a missing value does not turn a column into floats or objects)
-SUMMARY_TYPES = {
-    "run": "string", "rep": "Int64", "seed": "Int64", "status": "string", "error": "string",
-    "wall_time_s": "float64", "sim_time_s": "float64", "stop_rule_s": "float64", "reached": "boolean",
-    "detections": "Int64", "min_J_n": "float64", "mean_J_n": "float64", "final_J_n": "float64",
-    "final_r_n_m": "float64", "delivery_ratio": "float64", "packets_sent": "Int64",
-    "jam_latency_mean_s": "float64", "agents_lost": "Int64", "detections_outside": "Int64",
-    "packets_generated": "Int64", "lost_sinr": "Int64", "lost_half_duplex": "Int64", "lost_below_sensitivity": "Int64",
-    "dropped_busy": "Int64", "dropped_queue": "Int64",
-}
-
-
-def grid_dtype(values: list) -> str:
-    """The pandas type of a grid key's column (and hive partition) from its values."""
-    if values and all(isinstance(v, bool) for v in values):
-        return "boolean"
-    if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-        return "Int64"
-    if values and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        return "float64"
-    return "string"  # strings, and lists or tables as JSON
-
-
 def _write_summary(out: Path, rows: list[dict], params: list[str], grid: dict | None = None) -> Path:
-    df = pd.DataFrame(rows, columns=params + SUMMARY_COLUMNS) if rows else pd.DataFrame(columns=params + SUMMARY_COLUMNS)
-    for c in params:
-        if df[c].map(lambda v: isinstance(v, (list, dict))).any():
-            df[c] = df[c].map(lambda v: json.dumps(v))
-        df[c] = df[c].astype(grid_dtype(list((grid or {}).get(c, df[c].tolist()))))
-    for c, t in SUMMARY_TYPES.items():
-        df[c] = df[c].astype(t)
-    df = df.sort_values("run").reset_index(drop=True)
+    """summary.parquet of ``rows`` at once (sorted by run), atomically (a sweep streams its rows
+    through ``cosim.sweep_summary.SummaryWriter`` instead)."""
+    df = summary_frame(rows, params, SUMMARY_COLUMNS, grid).sort_values("run").reset_index(drop=True)
     tmp = out / "summary.parquet.tmp"
     try:
         df.to_parquet(tmp, index=False)
@@ -394,6 +380,20 @@ def _write_summary(out: Path, rows: list[dict], params: list[str], grid: dict | 
         tmp.unlink(missing_ok=True)
         raise
     return out / "summary.parquet"
+
+
+def _spec(tasks) -> tuple[int, str]:
+    """(how many runs, the hash of their keys and configs), streamed: the same hash as
+    ``config_sha256({"runs": [[key, config hash], ...]})`` of the whole list."""
+    import hashlib
+
+    h = hashlib.sha256(b'{"runs":[')
+    n = 0
+    for t in tasks:
+        h.update((b"," if n else b"") + json.dumps([t.key, t.config_sha256], separators=(",", ":")).encode())
+        n += 1
+    h.update(b"]}")
+    return n, h.hexdigest()
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -433,8 +433,7 @@ def run_sweep(
         raise SweepProblem(f"--out {out}: exists and is not a directory")
     if meta_path.exists() and not (resume or overwrite):
         raise SweepProblem(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to start over")
-    tasks = expand(sw, base, base_path, out.resolve(), overrides)
-    spec = config_sha256({"runs": [[t.key, t.config_sha256] for t in tasks]})
+    n_tasks, spec = _spec(iter_tasks(sw, base, base_path, out.resolve(), overrides))
     if resume and meta_path.exists() and not overwrite:
         try:
             old_spec = json.loads(meta_path.read_text()).get("spec_sha256")
@@ -463,31 +462,34 @@ def run_sweep(
         raise SweepProblem(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
     params = list(sw.grid)
     grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
-    rows: dict[str, dict] = {}
-    rerun: dict[str, str] = {}
-    todo = []
-    for t in tasks:
-        if resume:
-            row, why = _finished_row(t)
-            if row is not None:
-                rows[t.key] = row
-                continue
-            if why:
-                rerun[t.key] = why
-        todo.append(t)
     scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     n_workers = workers or os.cpu_count() or 1
     meta = {"name": sw.name, "sweep_file": str(Path(path).resolve()), "base": str(base_path), "status": "running",
-            "grid": {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()},
-            "seeds": sw.seeds, "seed": sw.seed, "runs": len(tasks), "spec_sha256": spec,
-            "skipped_complete": len(rows), "rerun_not_whole": len(rerun),
-            "rerun_reasons": dict(list(rerun.items())[:100]),
-            "executor": scheduler or f"local:{n_workers}", "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+            "grid": grid, "seeds": sw.seeds, "seed": sw.seed, "runs": n_tasks, "spec_sha256": spec,
+            "keep": sw.keep, "executor": scheduler or f"local:{n_workers}",
+            "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     from .signals import held, raise_pending
 
     with held():  # sweep.json says running only inside the try below, which always updates it
         _write_json(meta_path, meta)
-        _write_summary(out, list(rows.values()), params, grid)
+        summary = SummaryWriter(out, params, SUMMARY_COLUMNS, grid)
+        summary.merge()
+    skipped, rerun = 0, {}
+
+    def todo():
+        """The runs to do, one at a time; on resume, the whole ones' rows go straight to the summary."""
+        nonlocal skipped
+        for t in iter_tasks(sw, base, base_path, out.resolve(), overrides):
+            if resume:
+                row, why = _finished_row(t)
+                if row is not None:
+                    summary.add(row)
+                    skipped += 1
+                    continue
+                if why and len(rerun) < 100:
+                    rerun[t.key] = why
+            yield t
+
     t0 = time.time()
     cluster = None
     status = "complete"
@@ -512,14 +514,23 @@ def run_sweep(
                     client = Client(cluster)
             with client:
                 ex = client.get_executor(pure=False)
-                futs = {ex.submit(execute_run, t): t for t in todo}
-                by_future = {f: t for f, t in futs.items()}
-                last_write = 0.0
-                bar = tqdm(total=len(tasks), initial=len(rows), disable=True if quiet else None, unit="run",
-                           desc=sw.name)
+                # a bounded window of runs in flight: the client holds neither every task nor every row
+                window = max(8, 4 * (sum(client.nthreads().values()) or n_workers))
+                bar = tqdm(total=n_tasks, disable=True if quiet else None, unit="run", desc=sw.name)
+                pending: dict = {}
+                source = todo()
                 try:
-                    for fut in as_completed(list(futs)):
-                        t = by_future[fut]
+                    while True:
+                        for t in source:
+                            pending[ex.submit(execute_run, t)] = t
+                            if len(pending) >= window:
+                                break
+                        bar.n = summary.rows  # the whole runs found on resume count as done
+                        bar.refresh()
+                        if not pending:
+                            break
+                        fut = next(as_completed(list(pending)))
+                        t = pending.pop(fut)
                         try:
                             row = fut.result()
                         except KilledWorker as exc:
@@ -528,11 +539,7 @@ def run_sweep(
                             (Path(t.out) / "row.json").write_text(json.dumps(row, default=str))
                         except Exception as exc:
                             row = _row(t, None, f"{type(exc).__name__}: {exc}", 0.0, None, None)
-                        rows[t.key] = row
-                        bar.update(1)
-                        if time.time() - last_write > 1.0:
-                            _write_summary(out, list(rows.values()), params, grid)
-                            last_write = time.time()
+                        summary.add(row)
                 finally:
                     bar.close()
         except KeyboardInterrupt:
@@ -546,9 +553,9 @@ def run_sweep(
         finally:
             if cluster is not None:
                 cluster.close()
-            summary_path = _write_summary(out, list(rows.values()), params, grid)
-            failed = sum(1 for r in rows.values() if r.get("status") != "complete")
-            meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=len(rows),
-                        failed=failed, summary=str(summary_path), error=error)
+            summary_path = summary.merge()
+            meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=summary.rows,
+                        failed=summary.failed, skipped_complete=skipped, rerun_not_whole=len(rerun),
+                        rerun_reasons=rerun, summary=str(summary_path), error=error)
             _write_json(meta_path, meta)
     return pd.read_parquet(out / "summary.parquet")

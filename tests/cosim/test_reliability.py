@@ -207,6 +207,8 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
+        if err.startswith("Fatal Python error: init_") and "cosim" not in err:
+            continue  # it came while CPython itself was starting (a busy machine), before any code of ours
         assert "Traceback" not in err, err
         assert p.returncode in (0, 130), (p.returncode, err)
         if p.returncode == 130:

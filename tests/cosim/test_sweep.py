@@ -237,3 +237,38 @@ def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
         n_points *= len(v)
     assert len(tasks) == n_points * sw.seeds
     assert (name != "smoke") or len(tasks) <= 8
+
+
+def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):
+    from cosim.sweep_summary import SummaryWriter
+    from cosim.sweeps import SUMMARY_COLUMNS
+
+    w = SummaryWriter(tmp_path, ["beacon.period_s"], SUMMARY_COLUMNS, {"beacon.period_s": [0.2, 0.5]},
+                      flush_rows=7, flush_s=1e9, merge_s=1e9)
+    for k in range(50):
+        w.add({"beacon.period_s": [0.2, 0.5][k % 2], "run": f"r{k:03d}", "status": "complete" if k % 5 else "failed",
+               "detections": k})
+        assert len(w.buffer) < 7  # never more than one part's rows in memory
+    assert w.n_parts == 7 and len(list((tmp_path / "_summary_parts").glob("part-*.parquet"))) == 7
+    df = pd.read_parquet(w.merge())
+    assert df.run.tolist() == [f"r{k:03d}" for k in range(50)]  # in the order they finished
+    assert str(df.detections.dtype) == "Int64" and str(df["beacon.period_s"].dtype) == "float64"
+    assert w.rows == 50 and w.failed == 10
+    again = SummaryWriter(tmp_path, ["beacon.period_s"], SUMMARY_COLUMNS, {"beacon.period_s": [0.2, 0.5]})
+    assert not list((tmp_path / "_summary_parts").iterdir())  # a new invocation starts its parts anew
+    assert len(pd.read_parquet(again.merge())) == 0
+
+
+def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_path):
+    f = write_sweep(tmp_path, 'seed = 3\nseeds = 3\nkeep = "summary"\n[set]\n"time.duration_s" = 20.0\n'
+                              '"logging.packets" = "counters"\n')
+    out = tmp_path / "out"
+    df = run_sweep(f, out, workers=2, quiet=True)
+    assert len(df) == 3 and (df.status == "complete").all() and df.packets_sent.notna().all()
+    for run in df.run:
+        assert sorted(p.name for p in (out / run).iterdir()) == ["row.json", "run.json"]
+    stamps = {run: (out / run / "run.json").stat().st_mtime_ns for run in df.run}
+    df2 = run_sweep(f, out, workers=1, resume=True, quiet=True)
+    assert sorted(df2.run) == sorted(df.run) and all((out / r / "run.json").stat().st_mtime_ns == ns
+                                                      for r, ns in stamps.items())
+    assert json.loads((out / "sweep.json").read_text())["skipped_complete"] == 3
