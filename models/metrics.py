@@ -50,7 +50,17 @@ def jn_rn_literal(phi, r, neighbor) -> tuple[float, float]:
 
 
 def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int, float]:
-    """``graph_measures`` from an edge list (i[k] < j[k], row-major order) of n agents."""
+    """``graph_measures`` from an edge list (i[k] < j[k], distinct pairs) of n agents.
+
+    Without the algebraic connectivity, the components come from scipy's sparse graph routines
+    (the same counts as networkx, at a fraction of the cost for large swarms)."""
+    if not algebraic:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
+        m = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
+        return len(i), int(connected_components(m, directed=False)[0]) if n else 0, float("nan")
     g = nx.Graph()
     g.add_nodes_from(range(n))
     g.add_edges_from(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))

@@ -45,6 +45,7 @@ class JamKnowledge:
         self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
         self._ids_at: dict[tuple[float, float], list[int]] = {}  # registry ids by exact position
         self.known: list[list[int]] = [[] for _ in range(n)]
+        self.n_known = np.zeros(n, dtype=np.int64)  # len(known[i]), kept as an array
         self.hops = np.full((n, 16), -1, dtype=np.int32)
         self.rank = np.full((n, self.k0 + 16), -1, dtype=np.int32)
         self.rank[:, : self.k0] = np.arange(self.k0)
@@ -95,13 +96,14 @@ class JamKnowledge:
         return self.k0 + len(self.known[i])
 
     def known_counts(self) -> np.ndarray:
-        return np.array([self.k0 + len(k) for k in self.known])
+        return self.k0 + self.n_known
 
     def add_known(self, agents, pid: int, hops: int) -> None:
         """``agents`` now know registry point pid, at the end of their lists, over ``hops`` hops."""
         col = self._column(pid)
         for i in np.atleast_1d(agents).tolist():
             self.known[i].append(pid)
+            self.n_known[i] += 1
             self.rank[i, col] = self.k0 + len(self.known[i]) - 1
             self.hops[i, pid] = hops
 

@@ -101,8 +101,7 @@ class Piggyback(Sharing):
             tb.jams_read[i, j] = carried[k]
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
-        known = self.knowledge.known
-        return np.fromiter((len(known[i]) for i in srcs.tolist()), dtype=np.int64, count=len(srcs))
+        return self.knowledge.n_known[srcs]
 
     def must_read_first(self, srcs: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """Which of these senders may have an arrived beacon with new points to read first."""

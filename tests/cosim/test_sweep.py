@@ -228,7 +228,7 @@ def test_summary_statistics(tmp_path):
     assert s.loc[2, "failed"] == 1 and s.loc[2, "success_rate"] == 0.0
 
 
-@pytest.mark.parametrize("name", ["smoke", "realistic_comm", "jam_area_size"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "experiments/sweeps").glob("*.toml")))
 def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
     sw, base, bp = load_sweep(ROOT / "experiments/sweeps" / f"{name}.toml")
     tasks = expand(sw, base, bp, tmp_path)  # every run config is validated here
@@ -237,6 +237,7 @@ def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
         n_points *= len(v)
     assert len(tasks) == n_points * sw.seeds
     assert (name != "smoke") or len(tasks) <= 8
+    assert (name != "campaign_isolation") or (len(tasks) >= 10_000 and sw.keep == "summary")
 
 
 def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):

@@ -78,3 +78,22 @@ def test_graph_measures_leave_no_graph_full_of_edges_for_the_cyclic_collector():
     finally:
         gc.enable()
     assert left == []
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_components_without_the_spectrum_match_networkx(seed):
+    import networkx as nx
+
+    from cosim.models.metrics import graph_measures_edges
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 300))
+    pairs = {tuple(sorted(p)) for p in rng.integers(0, n, (int(rng.integers(0, 2 * n)), 2)) if p[0] != p[1]}
+    i = np.array([p[0] for p in sorted(pairs)], dtype=np.int64)
+    j = np.array([p[1] for p in sorted(pairs)], dtype=np.int64)
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from(pairs)
+    links, comps, ac = graph_measures_edges(n, i, j, algebraic=False)
+    assert (links, comps) == (g.number_of_edges(), nx.number_connected_components(g)) and np.isnan(ac)
+    assert graph_measures_edges(n, i, j, algebraic=True)[:2] == (links, comps)
