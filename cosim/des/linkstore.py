@@ -187,6 +187,19 @@ class LinkField:
         arr = st.array(self.name)  # after a possible growth
         arr[(s, *rest)] = value
 
+    def dense(self) -> np.ndarray:
+        """The whole field as the dense (n, n[, ...]) array it stands for (inspection and tests;
+        n x n memory)."""
+        st = self.store
+        arr, default = st._fields[self.name]
+        if self.column is not None:
+            arr, default = arr[:, self.column], np.asarray(default).ravel()[self.column] if np.ndim(default) else default
+        out = np.empty((st.n, st.n, *arr.shape[1:]), dtype=arr.dtype)
+        out[...] = default
+        keys = st.keys[1:st.count]
+        out[keys // st.n, keys % st.n] = arr[1:st.count]
+        return out
+
     def _dense_rows(self, r):
         st = self.store
         arr, default = st._fields[self.name]

@@ -162,9 +162,9 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
     a, b = engines
     assert a.knowledge.known == b.knowledge.known == [[0], [0], [0]]
     np.testing.assert_array_equal(a.knowledge.hops, b.knowledge.hops)
-    np.testing.assert_array_equal(a.tables.entry, b.tables.entry)
-    np.testing.assert_array_equal(a.tables.pending, b.tables.pending)
-    np.testing.assert_array_equal(a.tables.jams_read, b.tables.jams_read)
+    np.testing.assert_array_equal(a.tables.entry.dense(), b.tables.entry.dense())
+    np.testing.assert_array_equal(a.tables.pending.dense(), b.tables.pending.dense())
+    np.testing.assert_array_equal(a.tables.jams_read.dense(), b.tables.jams_read.dense())
     np.testing.assert_array_equal(a.sharing.pending_info, b.sharing.pending_info)
     rows_a, rows_b = a.rec.folder.tables["events"]._rows, b.rec.folder.tables["events"]._rows
     assert rows_a == rows_b and [r[2] for r in rows_a].count("jam_learned") == 2
