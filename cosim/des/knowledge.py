@@ -45,7 +45,7 @@ class JamKnowledge:
         self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
         self._ids_at: dict[tuple[float, float], list[int]] = {}  # registry ids by exact position
         self.known: list[list[int]] = [[] for _ in range(n)]
-        self.n_known = np.zeros(n, dtype=np.int64)  # len(known[i]), kept as an array
+        self.known_len = np.zeros(n, dtype=np.int64)  # len(known[i]), kept as an array
         self.hops = np.full((n, 16), -1, dtype=np.int32)
         self.rank = np.full((n, self.k0 + 16), -1, dtype=np.int32)
         self.rank[:, : self.k0] = np.arange(self.k0)
@@ -96,14 +96,14 @@ class JamKnowledge:
         return self.k0 + len(self.known[i])
 
     def known_counts(self) -> np.ndarray:
-        return self.k0 + self.n_known
+        return self.k0 + self.known_len
 
     def add_known(self, agents, pid: int, hops: int) -> None:
         """``agents`` now know registry point pid, at the end of their lists, over ``hops`` hops."""
         col = self._column(pid)
         for i in np.atleast_1d(agents).tolist():
             self.known[i].append(pid)
-            self.n_known[i] += 1
+            self.known_len[i] += 1
             self.rank[i, col] = self.k0 + len(self.known[i]) - 1
             self.hops[i, pid] = hops
 

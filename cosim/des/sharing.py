@@ -101,7 +101,7 @@ class Piggyback(Sharing):
             tb.jams_read[i, j] = carried[k]
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
-        return self.knowledge.n_known[srcs]
+        return self.knowledge.known_len[srcs]
 
     def must_read_first(self, srcs: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """Which of these senders may have an arrived beacon with new points to read first."""
