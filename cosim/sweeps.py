@@ -52,7 +52,7 @@ from .config import (ConfigError, _format_error, _Section, config_to_dict, folde
                      set_dotted)
 from .analysis.load import error_line
 from .folders import clear_run_folder, config_sha256
-from .sweep_summary import SUMMARY_TYPES, SummaryWriter, grid_dtype, summary_frame  # noqa: F401 (re-exported)
+from .sweep_summary import SUMMARY_TYPES, SummaryWriter, grid_dtype  # noqa: F401 (SUMMARY_TYPES, grid_dtype re-exported)
 
 __all__ = ["SweepFile", "RunTask", "load_sweep", "expand", "execute_run", "run_sweep", "SUMMARY_COLUMNS"]
 
@@ -366,20 +366,6 @@ def _finished_row(task: RunTask) -> tuple[dict | None, str]:
     if problems:
         return None, problems[0]
     return row, ""
-
-
-def _write_summary(out: Path, rows: list[dict], params: list[str], grid: dict | None = None) -> Path:
-    """summary.parquet of ``rows`` at once (sorted by run), atomically (a sweep streams its rows
-    through ``cosim.sweep_summary.SummaryWriter`` instead)."""
-    df = summary_frame(rows, params, SUMMARY_COLUMNS, grid).sort_values("run").reset_index(drop=True)
-    tmp = out / "summary.parquet.tmp"
-    try:
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, out / "summary.parquet")
-    except BaseException:  # the old summary stays; no half file behind
-        tmp.unlink(missing_ok=True)
-        raise
-    return out / "summary.parquet"
 
 
 def _spec(tasks) -> tuple[int, str]:

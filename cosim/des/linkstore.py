@@ -187,13 +187,18 @@ class LinkField:
         arr = st.array(self.name)  # after a possible growth
         arr[(s, *rest)] = value
 
+    def _source(self):
+        """(the per-slot array, the default) of this field or of its column."""
+        arr, default = self.store._fields[self.name]
+        if self.column is None:
+            return arr, default
+        return arr[:, self.column], (np.asarray(default).ravel()[self.column] if np.ndim(default) else default)
+
     def dense(self) -> np.ndarray:
         """The whole field as the dense (n, n[, ...]) array it stands for (inspection and tests;
         n x n memory)."""
         st = self.store
-        arr, default = st._fields[self.name]
-        if self.column is not None:
-            arr, default = arr[:, self.column], np.asarray(default).ravel()[self.column] if np.ndim(default) else default
+        arr, default = self._source()
         out = np.empty((st.n, st.n, *arr.shape[1:]), dtype=arr.dtype)
         out[...] = default
         keys = st.keys[1:st.count]
@@ -202,9 +207,7 @@ class LinkField:
 
     def _dense_rows(self, r):
         st = self.store
-        arr, default = st._fields[self.name]
-        if self.column is not None:
-            arr, default = arr[:, self.column], np.asarray(default).ravel()[self.column] if np.ndim(default) else default
+        arr, default = self._source()
         if np.ndim(r) == 0:
             out = np.empty((st.n, *arr.shape[1:]), dtype=arr.dtype)
             out[...] = default

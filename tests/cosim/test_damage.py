@@ -321,10 +321,11 @@ def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
 
 
 def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
-    from cosim.sweeps import _write_summary
+    from cosim.sweep_summary import SummaryWriter
+    from cosim.sweeps import SUMMARY_COLUMNS
 
     (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "status": "interrupted", "grid": {}}))
-    _write_summary(tmp_path, [], [])
+    SummaryWriter(tmp_path, [], SUMMARY_COLUMNS, {}).merge()
     code, _, err = cosim(capsys, "plot", tmp_path)
     one_line_error(code, err, "no finished run to plot yet")
     (tmp_path / "summary.parquet").write_bytes(b"PAR1garbage")

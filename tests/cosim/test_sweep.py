@@ -183,16 +183,17 @@ def test_cli_sweep_and_plot(tmp_path):
 
 
 def test_summary_columns_are_typed_with_or_without_finished_runs(tmp_path):
-    from cosim.sweeps import SUMMARY_TYPES, _write_summary
+    from cosim.sweep_summary import SummaryWriter
+    from cosim.sweeps import SUMMARY_COLUMNS, SUMMARY_TYPES
 
     grid = {"beacon.period_s": [0.2, 0.5], "sharing.flood_ttl": [1, 2]}
-    (tmp_path / "a").mkdir()
-    (tmp_path / "b").mkdir()
-    empty = pd.read_parquet(_write_summary(tmp_path / "a", [], list(grid), grid))
+    empty = pd.read_parquet(SummaryWriter(tmp_path / "a", list(grid), SUMMARY_COLUMNS, grid).merge())
     row = {"beacon.period_s": 0.2, "sharing.flood_ttl": 2, "run": "x", "rep": 0, "seed": 7, "status": "complete",
            "error": None, "wall_time_s": 1.0, "sim_time_s": 3.0, "stop_rule_s": None, "reached": False,
            "detections": 0, "packets_sent": 10, "agents_lost": None, "detections_outside": 0}
-    full = pd.read_parquet(_write_summary(tmp_path / "b", [row], list(grid), grid))
+    w = SummaryWriter(tmp_path / "b", list(grid), SUMMARY_COLUMNS, grid)
+    w.add(row)
+    full = pd.read_parquet(w.merge())
     assert dict(empty.dtypes.astype(str)) == dict(full.dtypes.astype(str))
     assert str(full["sharing.flood_ttl"].dtype) == "Int64" and str(full["beacon.period_s"].dtype) == "float64"
     assert str(full.agents_lost.dtype) == "Int64" and full.agents_lost.isna().all()
