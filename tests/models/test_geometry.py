@@ -95,3 +95,19 @@ def test_jam_factors():
     np.testing.assert_array_equal(g, [0.5, 1.0])
     a, g = jam_factors(np.array([True]), 0.1, 0.9)
     assert a[0] == 0.1 and g[0] == 0.9
+
+
+def test_u_polygon_touching_segments_and_the_cavity():
+    # u_trap's U (mouth to +y): the cavity x 190-250, y -20-100 is outside the area
+    U = Polygon(((150, -60), (290, -60), (290, 100), (250, 100), (250, -20), (190, -20), (190, 100), (150, 100)))
+    inside_cavity = np.array([[220.0, 40.0], [200.0, 90.0]])
+    assert not U.contains(inside_cavity).any()
+    assert U.contains(np.array([[170.0, 40.0], [270.0, 0.0], [220.0, -40.0]])).all()
+    p, q = np.array([[200.0, 0.0], [220.0, 140.0], [140.0, 100.0], [170.0, 120.0], [100.0, 100.0]]), \
+        np.array([[240.0, 90.0], [220.0, 110.0], [150.0, 100.0], [190.0, 100.0], [149.0, 100.0]])
+    # within the cavity; above the mouth; ending on a vertex; along the top edge of an arm (touching
+    # segments); stopping 1 m short of a vertex
+    np.testing.assert_array_equal(U.segments_touch(p, q), [False, False, True, True, False])
+    # a segment across the cavity from one arm's inner face to the other's touches both
+    assert U.segments_touch(np.array([189.0, 50.0]), np.array([251.0, 50.0]))
+    assert not U.segments_touch(np.array([191.0, 50.0]), np.array([249.0, 50.0]))
