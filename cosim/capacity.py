@@ -35,7 +35,8 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
     pairs = n * n
     if cfg.engine == "des":
         per = DES_BYTES_PER_LINK + (PRR_BYTES_PER_LINK if cfg.receiver.quality == "prr" else 0)
-        links = DES_LINK_SLACK * _start_links(cfg, _candidate_reach_m(cfg))
+        start = _start_links(cfg, _candidate_reach_m(cfg))
+        links = DES_LINK_SLACK * start
         what = f"the des engine's neighbour tables, {per} bytes per link, {links:,.0f} links"
         need = per * links
     elif cfg.lockstep.update == "synchronous":
@@ -44,7 +45,8 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
     else:
         need = 0
         what = "the interpreter and the libraries"
-    extra = _sinr_bytes(cfg) if cfg.engine == "des" and cfg.medium.channel == "sinr" else 0
+    # the sinr channel's candidate reach is its interference reach: the same links
+    extra = _sinr_bytes(cfg, start) if cfg.engine == "des" and cfg.medium.channel == "sinr" else 0
     return int(BASE_BYTES + need + 2000 * n + extra), what
 
 
@@ -85,13 +87,14 @@ SINR_BYTES_PER_LINK = 200
 SINR_HELD_TRANSMISSIONS = 1024
 
 
-def _sinr_bytes(cfg: RunConfig) -> int:
+def _sinr_bytes(cfg: RunConfig, links: int | None = None) -> int:
     """The shared channel: per-link shadowing (two float64 and a hash entry per link drawn, when
     on), and the transmissions held, each with a link per candidate (counted at the start)."""
     from cosim.models.radio import params_from_config, reach_m
 
     n = cfg.n_agents
-    links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))
+    if links is None:
+        links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))
     per_tx = max(links / max(n, 1), 1.0)
     shadow = 100 * DES_LINK_SLACK * links if cfg.medium.sinr.shadowing_sigma_db > 0 else 0
     return int(shadow + SINR_HELD_TRANSMISSIONS * per_tx * SINR_BYTES_PER_LINK)

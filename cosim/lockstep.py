@@ -51,8 +51,10 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
     q = sc.start_positions.copy()
     prev_step = np.zeros_like(q)
     last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
-    last_peers = np.full_like(q, np.nan)  # where its neighbours were at that tick
-    seen: dict = {}  # the views of the last step_rows call (for the neighbours' centroids)
+    # where its neighbours were at that tick (kept for the rejoin back-off only), from the views
+    # of the last step_rows call
+    last_peers = np.full_like(q, np.nan) if cfg.detection.backoff == "rejoin" else None
+    seen: dict = {}
     jams: list[tuple[float, float]] = list(sc.known_jams)
     born: list[float] = [0.0] * len(jams)  # each point's detection time (the config's: 0)
     ttl = cfg.detection.jam_point_ttl_s
@@ -69,7 +71,7 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
         # the current waypoint: the next one the true centroid has not reached (an oracle, like the rest)
         target = waypoints[len(rec.waypoints_reached_s)]
         views = oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], live_jams(t), sc,
-                             last_linked[rows], target, last_peers[rows])
+                             last_linked[rows], target, None if last_peers is None else last_peers[rows])
         seen["views"] = views
         return behaviour.step(views)
 
@@ -95,7 +97,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
                     _detect(i, q[i], jams, rec, t_start, born, live_jams(t_start))
                 else:
                     last_linked[i] = st.taken[0]
-                    last_peers[i] = link_centroids(seen["views"])[0]
+                    if last_peers is not None:
+                        last_peers[i] = link_centroids(seen["views"])[0]
                 q[i] = q[i] + st.taken[0]
                 prev_step[i] = st.computed[0]
         else:
@@ -104,7 +107,8 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
             for i in np.nonzero(st.isolated)[0]:
                 _detect(int(i), q[i], jams, rec, t_start, born, live_jams(t_start))
             last_linked = np.where(st.isolated[:, None], last_linked, st.taken)
-            last_peers = np.where(st.isolated[:, None], last_peers, link_centroids(seen["views"]))
+            if last_peers is not None:
+                last_peers = np.where(st.isolated[:, None], last_peers, link_centroids(seen["views"]))
             q = q + st.taken
             prev_step = st.computed
             iso_all = st.isolated

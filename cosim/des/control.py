@@ -44,7 +44,8 @@ class Control:
 
     def __init__(self, behaviour, tables: NeighbourTables, sharing: Sharing, knowledge: JamKnowledge,
                  motion: Motion, medium: Medium, event: Callable, *, destination: np.ndarray,
-                 entry_timeout_s: float, extrapolate: bool, warmup_s: float = 0.0, waypoints=None):
+                 entry_timeout_s: float, extrapolate: bool, warmup_s: float = 0.0, waypoints=None,
+                 track_peers: bool = False):
         self.behaviour = behaviour
         self.tables, self.sharing, self.knowledge = tables, sharing, knowledge
         self.motion, self.medium, self.event = motion, medium, event
@@ -58,7 +59,8 @@ class Control:
         self.n = n
         self.prev_step = np.zeros((n, 2))
         self.last_linked_step = np.full((n, 2), np.nan)  # the last step taken while linked (NaN: never)
-        self.last_linked_peers = np.full((n, 2), np.nan)  # where its links were then, as it knew them
+        # where its links were then, as it knew them (kept for the rejoin back-off only)
+        self.last_linked_peers = np.full((n, 2), np.nan) if track_peers else None
         self.f_terms = np.zeros((3, n))  # f1, f2, f3 of the last tick (for the log)
         self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
@@ -129,7 +131,8 @@ class Control:
         self.prev_step = step.computed
         linked = ~iso & views.may_isolate  # tested and linked (not merely before the warm-up)
         self.last_linked_step = np.where(linked[:, None], taken, self.last_linked_step)
-        self.last_linked_peers = np.where(linked[:, None], link_centroids(views), self.last_linked_peers)
+        if self.last_linked_peers is not None:
+            self.last_linked_peers = np.where(linked[:, None], link_centroids(views), self.last_linked_peers)
 
     def _hold_range(self, a: int, b: int, t: float, taken: np.ndarray, speeds: np.ndarray) -> None:
         """Hold agents a..b-1 in order; rebuild the candidates where one speeds past the bound."""

@@ -95,7 +95,8 @@ class DesEngine:
                                self.medium, rec.event, destination=sc.destination,
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
                                warmup_s=cfg.isolation_warmup_s,
-                               waypoints=sc.mission() if cfg.destination.waypoints_m else None)
+                               waypoints=sc.mission() if cfg.destination.waypoints_m else None,
+                               track_peers=cfg.detection.backoff == "rejoin")
         self.stop = self.env.event()
         self.t_reached = 0.0
 
