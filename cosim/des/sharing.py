@@ -52,10 +52,11 @@ class Sharing:
             return
         got = tb.take_arrived(r, c, self.carries_jams, slots=s)
         if got is not None:
-            self.read_carried(r, c, *got)
+            self.read_carried(r, c, *got, slots=s)
 
-    def read_carried(self, r, c, carried, t_rx) -> None:
-        """Beacons on links (r, c) arrived at t_rx carrying ``carried`` points (piggyback)."""
+    def read_carried(self, r, c, carried, t_rx, slots) -> None:
+        """Beacons on links (r, c) (table slots ``slots``) arrived at t_rx carrying ``carried``
+        points (piggyback)."""
 
     # -- the agent's own knowledge
     def detected(self, i: int, pid: int, t: float) -> None:
@@ -86,19 +87,20 @@ class Piggyback(Sharing):
         #: known points already logged as sent (one jam_sent per point and sender)
         self.announced = np.zeros(n, dtype=np.int64)
 
-    def read_carried(self, r, c, carried, t_rx) -> None:
-        tb, kn = self.tables, self.knowledge
+    def read_carried(self, r, c, carried, t_rx, slots) -> None:
+        kn = self.knowledge
+        jams_read = self.tables.store.array("jams_read")  # by slot (the store does not grow here)
         # Only links carrying points the receiver has not read yet (the sender's list is
         # append-only, so a count says which) need the Python loop, earliest arrival first.
-        new = np.nonzero(carried > tb.jams_read[r, c])[0]
+        new = np.nonzero(carried > jams_read[slots])[0]
         if len(new) > 1:
             new = new[np.lexsort((c[new], t_rx[new]))]
-        for k in new:
-            i, j = int(r[k]), int(c[k])
-            for pid in kn.known[j][tb.jams_read[i, j]: carried[k]]:
+        for k, i, j, s, upto, t_k in zip(new.tolist(), r[new].tolist(), c[new].tolist(), slots[new].tolist(),
+                                         carried[new].tolist(), t_rx[new].tolist()):
+            for pid in kn.known[j][int(jams_read[s]): upto]:
                 if kn.hops[i, pid] < 0:
-                    kn.learn(i, pid, float(t_rx[k]), j, int(kn.hops[j, pid]) + 1)
-            tb.jams_read[i, j] = carried[k]
+                    kn.learn(i, pid, t_k, j, int(kn.hops[j, pid]) + 1)
+            jams_read[s] = upto
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
         return self.knowledge.known_len[srcs]
