@@ -22,7 +22,7 @@ _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 class LinkStore:
     """Slots for (row, col) pairs of an n x n relation, and the per-slot fields."""
 
-    def __init__(self, n: int, capacity: int = 1024):
+    def __init__(self, n: int, capacity: int = 1024, row_index: bool = False):
         self.n = n
         self.count = 1  # slot 0: the defaults
         self._bits = max(10, int(np.ceil(np.log2(max(capacity, 2) * 2))))
@@ -31,6 +31,12 @@ class LinkStore:
         self._cap = max(capacity, 16)
         self.keys = np.full(self._cap, _EMPTY, dtype=np.int64)  # the key of each slot
         self._fields: dict[str, tuple[np.ndarray, object]] = {}
+        #: with ``row_index``: every key made so far, sorted, and its slot (merged in when a row is
+        #: read after new keys were made), so that a row's pairs cost a search, not every link
+        self._row_index = row_index
+        self._skeys = np.zeros(0, dtype=np.int64)
+        self._sslots = np.zeros(0, dtype=np.int64)
+        self._indexed = 1  # slots below this are in the sorted index
 
     # ------------------------------------------------------------ fields
     def field(self, name: str, shape: tuple = (), dtype=float, default=0) -> "LinkField":
@@ -45,7 +51,7 @@ class LinkStore:
 
     @property
     def nbytes(self) -> int:
-        return (self._hkeys.nbytes + self._hslots.nbytes + self.keys.nbytes
+        return (self._hkeys.nbytes + self._hslots.nbytes + self.keys.nbytes + self._skeys.nbytes + self._sslots.nbytes
                 + sum(a.nbytes for a, _ in self._fields.values()))
 
     # ------------------------------------------------------------ keys -> slots
@@ -143,11 +149,28 @@ class LinkStore:
 
     def row_slots(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """(columns, slots) of every pair of row i written so far, by column."""
+        if self._row_index:
+            self._sync_rows()
+            lo, hi = np.searchsorted(self._skeys, (i * self.n, i * self.n + self.n))
+            return self._skeys[lo:hi] - i * self.n, self._sslots[lo:hi]
         used = self.keys[1:self.count]
         m = np.nonzero(used // self.n == i)[0]
         cols = used[m] % self.n
         o = np.argsort(cols)
         return cols[o], m[o] + 1
+
+    def _sync_rows(self) -> None:
+        """Merge the keys made since the last row read into the sorted index."""
+        if self._indexed == self.count:
+            return
+        ids = np.arange(self._indexed, self.count, dtype=np.int64)
+        k = self.keys[ids]
+        o = np.argsort(k)
+        k, ids = k[o], ids[o]
+        at = np.searchsorted(self._skeys, k)
+        self._skeys = np.insert(self._skeys, at, k)
+        self._sslots = np.insert(self._sslots, at, ids)
+        self._indexed = self.count
 
 
 class LinkField:

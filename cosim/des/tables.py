@@ -22,7 +22,9 @@ Every write goes through ``write_entries`` / ``write_pending``, which keep a
 sorted list of the links written; finding the arrived beacons (``arrived``)
 and the valid entries (``valid``) then costs in proportion to the links in
 use, not to n^2, and returns links in row-major order, as ``np.nonzero`` over
-dense arrays would.
+dense arrays would. One receiver's pending beacons (``arrived_at``, ``informative_arrival``: an
+agent reading its table before it beacons) are found through the link store's index of each
+row's links, in proportion to that row's links.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ class NeighbourTables:
 
     def __init__(self, n: int):
         self.n = n
-        self.store = st = LinkStore(n)
+        self.store = st = LinkStore(n, row_index=True)  # rows are read on their own (arrived_at)
         self.entry = st.field("entry", (N_ENTRY,))
         pend = np.zeros(N_ENTRY + 1)
         pend[0] = np.inf  # nothing pending
@@ -116,12 +118,13 @@ class NeighbourTables:
         if self.before_read is not None:
             self.before_read(t)
         rows = np.atleast_1d(np.asarray(rows))
-        if col is None:  # every listed pending beacon of these rows, by row as given, then column
-            keys, _, c, s = self._links("pending")
-            idx, rep = self._row_ranges(keys, rows)
-            s = s[idx]
+        if col is None:  # every pending beacon of these rows, by row as given, then column
+            got = [self.store.row_slots(int(i)) for i in rows]
+            c = np.concatenate([g[0] for g in got]) if got else np.zeros(0, np.int64)
+            s = np.concatenate([g[1] for g in got]) if got else np.zeros(0, np.int64)
+            rep = np.repeat(rows, [len(g[0]) for g in got])
             due = self.store.array("pending")[s, 0] <= t
-            return (rep[due], c[idx][due], s[due]) if with_slots else (rep[due], c[idx][due])
+            return (rep[due], c[due], s[due]) if with_slots else (rep[due], c[due])
         s = self.store.slots(rows, col)
         due = self.store.array("pending")[s, 0] <= t
         r = rows[due]
@@ -129,9 +132,7 @@ class NeighbourTables:
 
     def informative_arrival(self, i: int) -> float:
         """The earliest arrival of a pending beacon to i carrying points i has not read (inf: none)."""
-        keys, _, _, s = self._links("pending")
-        idx, _ = self._row_ranges(keys, np.array([i]))
-        s = s[idx]
+        _, s = self.store.row_slots(i)
         pend = self.store.array("pending")
         informative = pend[s, CARRIED] > self.store.array("jams_read")[s]
         return float(pend[s[informative], 0].min()) if informative.any() else np.inf
@@ -156,17 +157,6 @@ class NeighbourTables:
         return (r[ok], c[ok], s[ok]) if with_slots else (r[ok], c[ok])
 
     # ------------------------------------------------------------ the link lists
-    def _row_ranges(self, keys: np.ndarray, rows: np.ndarray):
-        """Indices into ``keys`` of the links of each of ``rows`` (in that order), and each one's row."""
-        n = self.n
-        lo = np.searchsorted(keys, rows * n)
-        hi = np.searchsorted(keys, rows * n + n)
-        cnt = hi - lo
-        if not cnt.sum():
-            return np.zeros(0, np.int64), np.zeros(0, rows.dtype)
-        starts = np.repeat(lo - np.concatenate([[0], np.cumsum(cnt)[:-1]]), cnt)
-        return starts + np.arange(cnt.sum()), np.repeat(rows, cnt)
-
     def _list(self, kind: str, slots: np.ndarray) -> None:
         listed = self.store.array(f"listed_{kind}")
         slots = np.atleast_1d(slots)

@@ -74,3 +74,22 @@ def test_memory_follows_the_links_not_n_squared():
     assert 100 < per_link < 600  # the fields (17 numbers) and the hash table, per link
     r, c = tb.arrived(2.0)
     assert len(r) == len(np.unique(rows)) and np.all(c == (r + 1) % 1_000_000)
+
+
+def test_row_index_gives_each_rows_pairs_as_a_scan_does():
+    n = 50
+    rng = np.random.default_rng(3)
+    indexed, scanned = LinkStore(n, capacity=4, row_index=True), LinkStore(n, capacity=4)
+    for step in range(30):  # keys made in batches, rows read in between (and growth on the way)
+        k = rng.integers(0, 12)
+        r, c = rng.integers(0, n, k), rng.integers(0, n, k)
+        assert np.array_equal(indexed.slots(r, c, create=True), scanned.slots(r, c, create=True))
+        for i in rng.integers(0, n, 5).tolist() + [0, n - 1]:
+            ci, si = indexed.row_slots(i)
+            cs, ss = scanned.row_slots(i)
+            assert np.array_equal(ci, cs) and np.array_equal(si, ss)
+            assert np.all(np.diff(ci) > 0)  # by column
+    # and they are the pairs written: every (row, column) made, nothing else
+    made = {(int(key) // n, int(key) % n) for key in scanned.keys[1:scanned.count]}
+    listed = {(i, int(j)) for i in range(n) for j in indexed.row_slots(i)[0]}
+    assert made == listed and len(made) > 50
