@@ -15,7 +15,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.dataset as ds
 
-__all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES", "DamagedRun", "NotARunFolder", "read_run_json",
+__all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES", "DamagedRun", "TablesDropped", "NotARunFolder", "read_run_json",
            "check_run"]
 
 TABLES = ("agents", "events", "metrics", "packets", "estimates")
@@ -90,6 +90,10 @@ class DamagedRun(ValueError):
     """A run folder that cannot be read as it says: the message names the file and what is wrong."""
 
 
+class TablesDropped(DamagedRun):
+    """A run whose sweep kept its counters only (``keep = "summary"``): its tables are gone on purpose."""
+
+
 class NotARunFolder(DamagedRun, FileNotFoundError):
     """The path is no run folder at all (no such folder, or no run.json in it)."""
 
@@ -143,6 +147,8 @@ def check_run(path: str | Path, info: dict | None = None, tables: Iterable[str] 
     if state == "running":
         return problems  # files still being written: their footers are not there yet
     rows = info.get("rows") if isinstance(info.get("rows"), dict) else {}
+    if info.get("tables_dropped"):  # removed on purpose by its sweep: none is expected
+        rows = {}
     for t in tables:
         f = p / f"{t}.parquet"
         if not f.is_file():
@@ -172,6 +178,8 @@ def load_run(path: str | Path, tables: Iterable[str] = TABLES, check: bool = Tru
     p = Path(path)
     info = read_run_json(p)
     tables = tuple(tables)
+    if info.get("tables_dropped") and tables:
+        raise TablesDropped(f"{p}: no tables to load: {info['tables_dropped']}")
     if check:
         problems = check_run(p, info, tables)
         if problems:
@@ -297,6 +305,9 @@ def load_runs(
         if where and any(_get(cfg, k) != v for k, v in where.items()):
             continue
         f = run_dir / f"{table}.parquet"
+        if info.get("tables_dropped"):  # its sweep kept counters only
+            skipped[str(run_dir)] = f"{run_dir}: {info['tables_dropped']}"
+            continue
         if not f.is_file():
             continue
         problems = check_run(run_dir, info, (table,))

@@ -514,6 +514,9 @@ def _validate_run(path: Path, overrides) -> None:
         for line in problems:
             _fail(line)
         sys.exit(EXIT_USAGE)
+    if info.get("tables_dropped"):
+        click.echo(f"{path}: {sentence}; {info['tables_dropped']}")
+        return
     rows = ", ".join(f"{k} {v}" for k, v in (info.get("rows") or {}).items()) or "none yet"
     click.echo(f"{path}: {sentence}; rows: {rows}")
 

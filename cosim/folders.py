@@ -33,6 +33,25 @@ def _remove(p: Path) -> None:
         p.unlink()
 
 
+#: run.json's note on a run whose tables its sweep dropped (``keep = "summary"``)
+TABLES_DROPPED = ('its sweep kept counters only (keep = "summary"): the Parquet tables and figures were '
+                  'removed; row.json and the sweep\'s summary.parquet hold its counters and outcome')
+
+
+def drop_run_tables(path: Path) -> None:
+    """Remove a finished run's tables and figures, and say so in its run.json (``tables_dropped``),
+    so that reading it tells why they are not there."""
+    import json
+
+    from .recorder import _write_json_atomic
+
+    info = json.loads((path / "run.json").read_text())
+    info["tables_dropped"] = TABLES_DROPPED
+    _write_json_atomic(path / "run.json", info)
+    for name in (*RUN_TABLE_FILES, "figures"):
+        _remove(path / name)
+
+
 def clear_run_folder(path: Path) -> list[Path]:
     """Remove the files cosim writes into a run folder; returns what is left (the user's)."""
     path = Path(path)

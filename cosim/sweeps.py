@@ -332,10 +332,9 @@ def execute_run(task: RunTask) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / "row.json").write_text(json.dumps(row, default=str))
     if task.keep == "summary" and row["status"] == "complete":  # the sweep asked for counters only
-        from .folders import RUN_TABLE_FILES, _remove
+        from .folders import drop_run_tables
 
-        for name in (*RUN_TABLE_FILES, "figures"):
-            _remove(out / name)
+        drop_run_tables(out)
     return row
 
 

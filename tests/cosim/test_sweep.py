@@ -274,3 +274,15 @@ def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_pat
     assert sorted(df2.run) == sorted(df.run) and all((out / r / "run.json").stat().st_mtime_ns == ns
                                                       for r, ns in stamps.items())
     assert json.loads((out / "sweep.json").read_text())["skipped_complete"] == 3
+    # each such folder says why it has no tables, to `cosim validate` and to the readers
+    from analysis.load import TablesDropped, load_run, load_runs
+
+    run0 = out / df.run.iloc[0]
+    assert "tables_dropped" in json.loads((run0 / "run.json").read_text())
+    r = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(run0)], capture_output=True, text=True)
+    assert r.returncode == 0 and 'keep = "summary"' in r.stdout and "row.json" in r.stdout, r.stdout + r.stderr
+    with pytest.raises(TablesDropped, match="no tables to load"):
+        load_run(run0)
+    with pytest.warns(UserWarning, match="skipped 3"):
+        got = load_runs(out, "metrics")
+    assert got.empty and all('keep = "summary"' in why for why in got.attrs["skipped"].values())
