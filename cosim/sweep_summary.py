@@ -1,10 +1,12 @@
 """A sweep's summary, streamed: rows go to disk as runs finish, the client keeps none of them.
 
 Rows are buffered (at most ``flush_rows``, or ``flush_s`` seconds) and written as one Parquet part
-each into ``OUT/_summary_parts/``, atomically; ``OUT/summary.parquet`` is made from the parts, one
-part at a time (``pyarrow.parquet.ParquetWriter``: the client holds one part, never the sweep),
-every ``merge_s`` seconds and when the sweep ends or stops, and replaced atomically, so an
-interrupted sweep keeps a readable summary of what it did. Rows are in the order the runs
+each into ``OUT/_summary_parts/``, atomically. Every ``merge_s`` seconds and when the sweep ends or
+stops, the parts written since the last merge become one chunk (``chunk-*.parquet``, the parts
+removed), and ``OUT/summary.parquet`` is made from the chunks, one chunk at a time
+(``pyarrow.parquet.ParquetWriter``: the client holds one merge interval's rows, never the sweep)
+and replaced atomically, so an interrupted sweep keeps a readable summary of what it did; a merge
+opens one file per earlier merge, not one per part. Rows are in the order the runs
 finished (sort by ``run`` for the grid's order). Every part has the same column types
 (``SUMMARY_TYPES`` and the grid keys' types from their values), so the parts concatenate.
 """
@@ -73,7 +75,9 @@ class SummaryWriter:
             shutil.rmtree(self.parts)
         self.parts.mkdir(parents=True)
         self.buffer: list[dict] = []
-        self.n_parts = 0
+        self.n_parts = 0  # parts written
+        self.n_merged = 0  # parts already in chunks
+        self.n_chunks = 0
         self.rows = 0
         self.failed = 0
         self._flushed = self._merged = time.time()
@@ -102,18 +106,28 @@ class SummaryWriter:
         self.buffer = []
 
     def merge(self) -> Path:
-        """summary.parquet from every part, one part in memory at a time; atomic."""
+        """The new parts into one chunk, summary.parquet from every chunk, one in memory at a time; atomic."""
         self.flush()
         self._merged = time.time()
+        empty = pa.Table.from_pandas(summary_frame([], self.params, self.columns, self.grid), preserve_index=False)
+        if self.n_merged < self.n_parts:
+            new = [self.parts / f"part-{k:06d}.parquet" for k in range(self.n_merged, self.n_parts)]
+            chunk = pa.concat_tables([pq.read_table(f).cast(empty.schema) for f in new])
+            path = self.parts / f"chunk-{self.n_chunks:06d}.parquet"
+            tmp = path.with_name(path.name + ".tmp")
+            pq.write_table(chunk, tmp)
+            os.replace(tmp, path)
+            for f in new:
+                f.unlink()
+            self.n_chunks += 1
+            self.n_merged = self.n_parts
         target = self.out / "summary.parquet"
         tmp = self.out / "summary.parquet.tmp"
-        empty = pa.Table.from_pandas(summary_frame([], self.params, self.columns, self.grid), preserve_index=False)
         try:
             with pq.ParquetWriter(tmp, empty.schema) as w:
-                for k in range(self.n_parts):
-                    t = pq.read_table(self.parts / f"part-{k:06d}.parquet")
-                    w.write_table(t.cast(empty.schema))
-                if not self.n_parts:
+                for k in range(self.n_chunks):
+                    w.write_table(pq.read_table(self.parts / f"chunk-{k:06d}.parquet"))
+                if not self.n_chunks:
                     w.write_table(empty)
             os.replace(tmp, target)
         except BaseException:  # the old summary stays; no half file behind

@@ -256,6 +256,14 @@ def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):
     assert df.run.tolist() == [f"r{k:03d}" for k in range(50)]  # in the order they finished
     assert str(df.detections.dtype) == "Int64" and str(df["beacon.period_s"].dtype) == "float64"
     assert w.rows == 50 and w.failed == 10
+    # a merge makes the parts since the last one one chunk: later merges open chunks, not parts
+    assert not list((tmp_path / "_summary_parts").glob("part-*")) and w.n_chunks == 1
+    for k in range(50, 60):
+        w.add({"beacon.period_s": 0.2, "run": f"r{k:03d}", "status": "complete", "detections": k})
+    df = pd.read_parquet(w.merge())
+    assert w.n_chunks == 2 and len(list((tmp_path / "_summary_parts").glob("chunk-*.parquet"))) == 2
+    assert df.run.tolist() == [f"r{k:03d}" for k in range(60)] and df.detections.tolist() == list(range(60))
+    assert pd.read_parquet(w.merge()).run.tolist() == df.run.tolist()  # nothing new: the same summary
     again = SummaryWriter(tmp_path, ["beacon.period_s"], SUMMARY_COLUMNS, {"beacon.period_s": [0.2, 0.5]})
     assert not list((tmp_path / "_summary_parts").iterdir())  # a new invocation starts its parts anew
     assert len(pd.read_parquet(again.merge())) == 0
