@@ -140,15 +140,20 @@ class Radio:
         nb = len(g.srcs)
         b1 = nb
         if pig is not None:
-            late = np.nonzero(pig.must_read_first(g.srcs[b0:], g.ts[b0:]))[0]
-            if len(late):
-                b1 = b0 + int(late[0])
-            l0, l1 = g.off[b0], g.off[b1]
-            sl = _slots(tb, g, slice(l0, l1))
-            prev = tb.store.array("pending")[sl]
-            hit = np.nonzero((prev[:, 0] <= g.t[l0:l1]) & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]))[0]
-            if len(hit):
-                b1 = min(b1, int(g.tx[l0 + hit[0]]))
+            # the first beacon that must go on its own: its sender must read first, or one of its
+            # links delivers onto an arrived pending beacon with new points. Looked for in growing
+            # blocks from b0, so that a window cut many times is not scanned to its end each time.
+            b1 = _first(b0, nb, lambda a, b: pig.must_read_first(g.srcs[a:b], g.ts[a:b]), nb)
+            pend, read = tb.store.array("pending"), tb.store.array("jams_read")
+
+            def lands_on_news(a, b):
+                sl = _slots(tb, g, slice(a, b))
+                prev = pend[sl]
+                return (prev[:, 0] <= g.t[a:b]) & (prev[:, N_ENTRY] > read[sl])
+
+            hit = _first(int(g.off[b0]), int(g.off[b1]), lands_on_news, None)
+            if hit is not None:
+                b1 = min(b1, int(g.tx[hit]))
             if b1 == b0:
                 return b0
             states = md.streams_state()
@@ -241,6 +246,18 @@ class Radio:
         for dst, tr in zip(g.dst[d.admitted].tolist(), t_rx.tolist()):
             ev = at(self.env, tr, Priority.RADIO)
             ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
+
+
+def _first(a: int, b: int, test, none, block: int = 256):
+    """The first k in a..b-1 where ``test(lo, hi)`` (a mask over lo..hi-1) is true, else ``none``;
+    tested in blocks doubling from ``block``, so the cost follows the distance to the first."""
+    while a < b:
+        hi = min(b, a + block)
+        k = np.flatnonzero(test(a, hi))
+        if len(k):
+            return a + int(k[0])
+        a, block = hi, 2 * block
+    return none
 
 
 def _slots(tb: NeighbourTables, g: Links, sel) -> np.ndarray:

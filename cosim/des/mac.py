@@ -254,12 +254,13 @@ class SinrRadio:
         block[:, 6] = measured[admitted[delivered]]
         block[:, 7] = tx.carried
         # the sender's previous beacon on these links has arrived (it ended an airtime earlier)
-        prev = tb.pending[dsts, src]
-        if pig is not None and (prev[:, N_ENTRY] > tb.jams_read[dsts, src]).any():
+        sl = g.slot[admitted] if g.slot is not None else tb.slots(dsts, src)
+        prev = tb.store.array("pending")[sl]
+        if pig is not None and (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]).any():
             self.sharing.promote(dsts, tx.t1, col=tx.src)
         else:
             arrived = prev[:, 0] < np.inf
-            tb.move_pending(dsts[arrived], src[arrived])
-        tb.write_pending(dsts, src, block)
+            tb.move_pending(dsts[arrived], src[arrived], slots=sl[arrived])
+        tb.write_pending(dsts, src, block, slots=sl)
         if pig is not None:
-            pig.noted_pending(dsts, block[:, 7], src, block[:, 0])
+            pig.noted_pending(dsts, block[:, 7], src, block[:, 0], slots=sl)
