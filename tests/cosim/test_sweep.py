@@ -283,7 +283,7 @@ def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_pat
                                                       for r, ns in stamps.items())
     assert json.loads((out / "sweep.json").read_text())["skipped_complete"] == 3
     # each such folder says why it has no tables, to `cosim validate` and to the readers
-    from analysis.load import TablesDropped, load_run, load_runs
+    from cosim.analysis.load import TablesDropped, load_run, load_runs
 
     run0 = out / df.run.iloc[0]
     assert "tables_dropped" in json.loads((run0 / "run.json").read_text())
