@@ -130,11 +130,14 @@ def _warm_parquet(path: Path) -> None:
     pq.write_table(pa.table({"x": [0.0]}), path, compression="zstd")
 
 
-def run_one(workload: str, n: int, duration_s: float, seed: int = 0) -> dict:
-    """Run one workload in this process and return its measurements."""
+def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = ()) -> dict:
+    """Run one workload in this process (with ``sets``, KEY=VALUE overrides) and return its measurements."""
+    from .config import apply_overrides, config_to_dict
     from .runner import run_experiment
 
     cfg = workload_config(workload, n, duration_s, seed)
+    if sets:
+        cfg = parse_config(apply_overrides(config_to_dict(cfg), list(sets)))
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
         _warm_parquet(Path(tmp) / "warm.parquet")
         t0 = time.perf_counter()
@@ -159,12 +162,12 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0) -> dict:
     }
 
 
-def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int = 0, echo=print):
+def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int = 0, echo=print, sets: tuple = ()):
     """Every (workload, N, repetition) in its own subprocess; yields result dicts as they come."""
     for w in workloads:
         for n in agents:
             for rep in range(repeat):
-                cmd = [sys.executable, "-m", "cosim.bench", w, str(n), repr(float(duration_s)), str(seed)]
+                cmd = [sys.executable, "-m", "cosim.bench", w, str(n), repr(float(duration_s)), str(seed), *sets]
                 r = subprocess.run(cmd, capture_output=True, text=True)
                 if r.returncode != 0:
                     raise RuntimeError(f"bench {w} N={n}: {r.stderr.strip().splitlines()[-1] if r.stderr else r.returncode}")
@@ -175,4 +178,4 @@ def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int =
 
 if __name__ == "__main__":  # one measurement, as a JSON line (used by run_bench)
     w, n, d, s = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-    print(json.dumps(run_one(w, n, d, s)))
+    print(json.dumps(run_one(w, n, d, s, tuple(sys.argv[5:]))))
