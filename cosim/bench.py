@@ -24,7 +24,8 @@ The swarm workload keeps only candidates with a(r) >= P_T
 Each (workload, N, repetition) runs in a fresh subprocess, so its peak RSS is
 its own (it includes the interpreter, the imports and the one-time set-up of
 the Parquet writer, done before the run: ``_warm_parquet``). Only the
-simulation is timed (not interpreter start-up or imports).
+simulation is timed (not interpreter start-up or imports: ``_warm_imports`` imports, before the
+clock starts, the modules a run would import on its way).
 Packets are counted, not logged; metrics are sampled once per simulated
 second.
 """
@@ -130,6 +131,16 @@ def _warm_parquet(path: Path) -> None:
     pq.write_table(pa.table({"x": [0.0]}), path, compression="zstd")
 
 
+def _warm_imports() -> None:
+    """Import what a run imports on its way (the engines, the channel models and scipy's parts
+    they use), so the timed part is the simulation only."""
+    import importlib
+
+    for name in ("cosim.des", "cosim.lockstep", "cosim.capacity", "cosim.folders", "cosim.api",
+                 "cosim.models.radio", "cosim.models.metrics", "scipy.sparse.csgraph", "scipy.special"):
+        importlib.import_module(name)
+
+
 def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = ()) -> dict:
     """Run one workload in this process (with ``sets``, KEY=VALUE overrides) and return its measurements."""
     from .config import apply_overrides, config_to_dict
@@ -140,6 +151,7 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
         cfg = parse_config(apply_overrides(config_to_dict(cfg), list(sets)))
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
         _warm_parquet(Path(tmp) / "warm.parquet")
+        _warm_imports()
         t0 = time.perf_counter()
         info = run_experiment(cfg, Path(tmp))
         wall = time.perf_counter() - t0

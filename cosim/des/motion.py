@@ -17,9 +17,14 @@ class Motion:
     """Held displacements: agent i is at q0[i] + disp[i] (t - t0[i]) / h."""
 
     def __init__(self, q: np.ndarray, h: float):
-        self.q0 = np.asarray(q, dtype=float).copy()
-        self.disp = np.zeros_like(self.q0)
-        self.t0 = np.zeros(len(self.q0))
+        q = np.asarray(q, dtype=float)
+        # one row per agent (x0, y0, dx, dy, t0), so that the positions of many links at their own
+        # times (positions_at) gather each agent's state at once; q0, disp and t0 are views into it
+        self._state = np.zeros((len(q), 5))
+        self.q0 = self._state[:, 0:2]
+        self.disp = self._state[:, 2:4]
+        self.t0 = self._state[:, 4]
+        self.q0[:] = q
         self.h = h
 
     def positions(self, t: float, idx=None) -> np.ndarray:
@@ -30,7 +35,8 @@ class Motion:
 
     def positions_at(self, idx: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """Position of agent idx[k] at time ts[k], for each k."""
-        return self.q0[idx] + self.disp[idx] * ((ts - self.t0[idx]) / self.h)[:, None]
+        s = self._state[idx]
+        return s[:, 0:2] + s[:, 2:4] * ((ts - s[:, 4]) / self.h)[:, None]
 
     def position(self, i: int, t: float) -> np.ndarray:
         return self.q0[i] + self.disp[i] * ((t - self.t0[i]) / self.h)
