@@ -27,7 +27,10 @@ the Parquet writer, done before the run: ``_warm_parquet``). Only the
 simulation is timed (not interpreter start-up or imports: ``_warm_imports`` imports, before the
 clock starts, the modules a run would import on its way).
 Packets are counted, not logged; metrics are sampled once per simulated
-second.
+second. ``beacon_groups`` and ``beacons_alone`` are the radio's sets of numpy
+calls (a run of a window's beacons, or one beacon sent on its own: its sender
+first reads an arrived beacon carrying jam points new to it) and the beacons
+sent alone (run.json's ``radio_counts``).
 """
 
 from __future__ import annotations
@@ -168,6 +171,8 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
         "us_per_reception": round(wall / pc["candidates"] * 1e6, 4) if pc["candidates"] else None,
         "admitted": pc["admitted"],
         "us_per_delivery": round(wall / pc["delivered"] * 1e6, 4) if pc["delivered"] else None,
+        "beacon_groups": (info.get("radio_counts") or {}).get("groups"),
+        "beacons_alone": (info.get("radio_counts") or {}).get("alone"),
         "control_ticks": ticks,
         "realtime_factor": round(info["sim_time_s"] / wall, 3),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),

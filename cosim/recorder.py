@@ -316,6 +316,8 @@ class Recorder:
         self.packets = folder.tables.get("packets")
         #: the medium's packet counters (des), kept also when a run fails or is interrupted
         self.packet_counts: dict[str, int] | None = None
+        #: the des radio's windows, groups and beacons sent alone (the channels without a MAC)
+        self.radio_counts: dict[str, int] | None = None
         #: called with the simulated time of every sample (the CLI's progress bar), or None
         self.progress = None
 

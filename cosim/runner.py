@@ -82,6 +82,8 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
 def _summary(rec: Recorder) -> dict:
     m = rec.last_metrics
     counts = {"packet_counts": dict(rec.packet_counts)} if rec.packet_counts is not None else {}
+    if rec.radio_counts is not None:
+        counts["radio_counts"] = dict(rec.radio_counts)
     if rec.jammer_summary is not None:
         counts["jammers"] = rec.jammer_summary()
     return {

@@ -67,6 +67,9 @@ class Radio:
         # Nothing is ever pending when no packet is delayed and no carried knowledge needs
         # reading at arrival: a delivered beacon is written as the entry itself.
         self.direct = medium.no_delay and self.piggyback is None
+        #: windows sent; groups (one set of numpy calls each: a run of a window's beacons, or one
+        #: beacon sent on its own) and beacons sent on their own; run.json's ``radio_counts``
+        self.counts = {"windows": 0, "groups": 0, "alone": 0}
         if isinstance(sharing, Flood):
             sharing.send = self.send_report
 
@@ -111,6 +114,7 @@ class Radio:
         happening in between): the effects of sending each in turn, bit for bit."""
         if not len(srcs):
             return
+        self.counts["windows"] += 1
         g = self.medium.links(srcs, ts)
         pos = np.full(len(self.phases), -1, dtype=np.int64)  # each sender's beacon in the window
         pos[srcs] = np.arange(len(srcs))
@@ -128,6 +132,7 @@ class Radio:
         self._send_alone(g, 0)
 
     def _send_alone(self, g: Links, b: int) -> None:
+        self.counts["alone"] += 1
         if self.piggyback is not None:
             self.piggyback.prepare_sender(int(g.srcs[b]), float(g.ts[b]))
         l0, l1 = int(g.off[b]), int(g.off[b + 1])
@@ -187,6 +192,7 @@ class Radio:
     def _deliver(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
         """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""
         pig, tb = self.piggyback, self.tables
+        self.counts["groups"] += 1
         srcs = g.srcs[b0:b1]
         seqs = self.medium.next_seqs(srcs, beacon=True)
         carried = None

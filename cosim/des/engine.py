@@ -91,6 +91,7 @@ class DesEngine:
         else:
             self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
                                cfg.beacon.period_s, phases, self.end)
+            rec.radio_counts = self.radio.counts
         self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
                                self.medium, rec.event, destination=sc.destination,
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,

@@ -84,6 +84,10 @@ def test_windows_give_the_files_of_one_event_per_beacon(case, tmp_path, monkeypa
     assert len(windowed) < n_beacons / 4
     run = json.loads((tmp_path / "windows" / "run.json").read_text())
     assert run["status"] == "complete"
+    # run.json's radio counters agree with the beacons counted here
+    assert ref["radio_counts"]["alone"] == ref["radio_counts"]["groups"] == n_beacons
+    assert new["radio_counts"]["alone"] == len(windowed) and run["radio_counts"] == new["radio_counts"]
+    assert new["radio_counts"]["windows"] <= new["radio_counts"]["groups"] < n_beacons / 4
 
 
 @pytest.mark.slow
@@ -94,6 +98,17 @@ def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
     info = _run(cfg, tmp_path / "w", True, monkeypatch, windowed)
     assert info["event_counts"]["jam_learned"] > 1000
     assert 0 < len(windowed) < info["packet_counts"]["transmissions"]
+    rc = info["radio_counts"]
+    assert rc["alone"] == len(windowed) and rc["windows"] <= rc["groups"]
+    assert rc["groups"] > rc["windows"]  # windows cut by the jam points they spread
+
+
+def test_radio_counts_without_jam_points_on_beacons(tmp_path, monkeypatch):
+    """Nothing to learn from a beacon (oracle sharing): every window is one group, none alone."""
+    windowed = []
+    info = _run(_bench("comm-unit-disk", 50, 2.0), tmp_path / "w", True, monkeypatch, windowed)
+    rc = info["radio_counts"]
+    assert rc["alone"] == len(windowed) == 0 and rc["groups"] == rc["windows"] > 10
 
 
 def test_a_beacon_at_the_instant_of_a_rebuild_goes_after_it(tmp_path, monkeypatch):
