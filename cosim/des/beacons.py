@@ -209,16 +209,17 @@ class Radio:
         sel = np.nonzero(d.admitted)[0] + l0
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
         sl = _slots(tb, g, sel)
-        block = np.empty((na, N_ENTRY + 1))  # the table fields: t_rx, t_tx, x, y, vx, vy, quality, carried
+        # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending)
+        block = np.empty((na, N_ENTRY if self.direct else N_ENTRY + 1))
         block[:, 0] = t_rx
         block[:, 1] = g.t[sel]
         block[:, 2:4] = g.q_src[tx]
         block[:, 4:6] = g.v_src[tx]
         block[:, 6] = measured
-        block[:, 7] = carried[tx - b0] if pig is not None else 0
         if self.direct:
-            tb.write_entries(dsts, src, block[:, :N_ENTRY], slots=sl)
+            tb.write_entries(dsts, src, block, slots=sl)
             return
+        block[:, 7] = carried[tx - b0] if pig is not None else 0
         # The previous beacon on each of these links has arrived (every delay is shorter than
         # the beacon period): it becomes the table entry before the new one is pending.
         prev = tb.store.array("pending")[sl]

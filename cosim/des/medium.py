@@ -238,10 +238,12 @@ class Medium:
         t = ts[tx]
         qs = mo.positions_at(srcs, ts)
         qc = mo.positions_at(dst, t)
-        r = np.hypot(qc[:, 0] - qs[tx, 0], qc[:, 1] - qs[tx, 1])
+        qst = qs[tx]
+        r = np.hypot(qc[:, 0] - qst[:, 0], qc[:, 1] - qst[:, 1])
         a = reception_probability(r, sc.channel)
         touch = np.zeros(k, bool)
         inside = np.zeros(k, bool)
+        jam = False  # some link of the batch may touch an area (else every factor is 1)
         if sc.areas and k:
             full = lens > 0
             rmax = np.full(nb, -np.inf)
@@ -256,19 +258,25 @@ class Medium:
                         & (y0 - rmax <= qo[:, 1]) & (qo[:, 1] <= y1 + rmax))
                 if not near.any():
                     continue
+                jam = True
                 m = near[tx]
                 ps, pc = qo[tx[m]], (qc[m] if shift is None else qc[m] - shift[tx[m]])
                 touch[m] |= area.segments_touch(ps, pc)
                 inside[m] |= area.contains(pc) | area.contains(ps)
-        factor = np.where(touch, sc.a_factor, 1.0)
-        factor[inside] = 0.0
-        lq = a * factor
+        if jam:
+            factor = np.where(touch, sc.a_factor, 1.0)
+            factor[inside] = 0.0
+            lq = a * factor
+        else:  # a factor of 1 everywhere: the same numbers without the products
+            factor, lq = None, a
         if self.channel == "paper":
             p = lq
         elif self.channel == "ideal":
             p = (lq >= self.p_t).astype(float)
         elif self.channel == "unit_disk":
-            p = (r <= self.md.unit_disk_range_m).astype(float) * factor
+            p = (r <= self.md.unit_disk_range_m).astype(float)
+            if factor is not None:
+                p = p * factor
         else:  # sinr: decided by the shared channel when the airtime is over (cosim/des/sinr.py)
             p = np.full(k, np.nan)
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
