@@ -95,8 +95,8 @@ class Piggyback(Sharing):
         new = np.nonzero(carried > jams_read[slots])[0]
         if len(new) > 1:
             new = new[np.lexsort((c[new], t_rx[new]))]
-        for k, i, j, s, upto, t_k in zip(new.tolist(), r[new].tolist(), c[new].tolist(), slots[new].tolist(),
-                                         carried[new].tolist(), t_rx[new].tolist()):
+        for i, j, s, upto, t_k in zip(r[new].tolist(), c[new].tolist(), slots[new].tolist(), carried[new].tolist(),
+                                      t_rx[new].tolist()):
             for pid in kn.known[j][int(jams_read[s]): upto]:
                 if kn.hops[i, pid] < 0:
                     kn.learn(i, pid, t_k, j, int(kn.hops[j, pid]) + 1)
