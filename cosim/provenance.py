@@ -1,5 +1,6 @@
 """Where a result came from: cosim's version and git commit, the versions of the libraries that
-shape the numbers, the interpreter and the platform. Recorded in run.json (``provenance``) and
+shape the numbers, the interpreter, the platform and numpy's vector instruction sets on this CPU.
+Recorded in run.json (``provenance``) and
 in every Parquet file's metadata (``cosim.provenance``)."""
 
 from __future__ import annotations
@@ -46,4 +47,17 @@ def provenance() -> dict:
             versions[lib] = None
     return {"cosim": __version__, "git_commit": sha, "git_dirty": dirty, "python": platform.python_version(),
             "implementation": platform.python_implementation(), "platform": platform.platform(),
-            "machine": platform.machine(), "libraries": versions}
+            "machine": platform.machine(), "libraries": versions, "numpy_simd": _numpy_simd()}
+
+
+def _numpy_simd() -> dict | None:
+    """The vector instruction sets numpy was built for (baseline) and uses on this CPU (found):
+    its elementwise functions (exp, log, ...) can differ in the last bit between them, so a seed's
+    results are bit for bit the same on CPUs with the same sets."""
+    import numpy as np
+
+    try:
+        simd = np.show_config(mode="dicts").get("SIMD Extensions") or {}
+    except Exception:  # an older numpy, or one built without this report
+        return None
+    return {"baseline": list(simd.get("baseline") or []), "found": list(simd.get("found") or [])}

@@ -109,6 +109,8 @@ def test_run_json_and_parquet_metadata_record_provenance(good_run_dir):
 
     assert prov["libraries"]["numpy"] == numpy.__version__ and prov["libraries"]["simpy"] == simpy.__version__
     assert prov["platform"] and prov["python"]
+    simd = numpy.show_config(mode="dicts")["SIMD Extensions"]  # the CPU's vector sets numpy uses
+    assert prov["numpy_simd"] == {"baseline": list(simd["baseline"]), "found": list(simd["found"])}
     if (ROOT / ".git").exists():  # run from a checkout: the commit it was
         import subprocess
 

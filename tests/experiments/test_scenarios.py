@@ -58,4 +58,8 @@ def test_u_trap_one_fixed_direction_leads_into_the_u(tmp_path):
     ccw, _, r_ccw = _run(tmp_path, "u_trap", 'engine="lockstep"', 'controller.movement.turn="counterclockwise"')
     assert cw["stop_rule_first_met_s"] is not None and in_u(r_cw) == 0
     assert np.all(r_cw.agents.y_m < 100)  # never above the arms' tips
-    assert ccw["stop_rule_first_met_s"] is None and in_u(r_ccw) > 500  # agent-samples inside the U
+    # counterclockwise goes into the U (agent-samples inside) and, if it gets out at all, arrives
+    # well after clockwise (whether lockstep's centroid ends inside the stop square differs by CPU:
+    # never on an AVX-512 machine, 534 s on an AVX2 one)
+    assert in_u(r_ccw) > 500
+    assert ccw["stop_rule_first_met_s"] is None or ccw["stop_rule_first_met_s"] > cw["stop_rule_first_met_s"] + 30
