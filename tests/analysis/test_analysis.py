@@ -169,8 +169,10 @@ def test_plotted_series_equal_recomputed_metrics(runs, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.slow
-def test_plot_run_writes_all(runs):
+def test_plot_run_writes_all(runs, monkeypatch):
+    from cosim.analysis import figures
+
+    monkeypatch.setattr(figures.animate, "__defaults__", (12, 12))  # 12 frames: the GIF is made, quicker
     made = plot_run(runs["des2"], at=[0, 60], animate_gif=True)
     assert set(made) == {"trajectories", "snapshots", "metrics", "connectivity", "delivery", "jam_knowledge", "animation"}
     assert all(p.parent == runs["des2"] / "figures" and p.exists() for p in made.values())
