@@ -234,6 +234,7 @@ def _run_in_a_terminal(args, env):
     return p.wait(), b"".join(chunks).decode(errors="replace")
 
 
+@pytest.mark.slow
 def test_a_progress_bar_on_a_terminal_only(tmp_path):
     import os
     import subprocess

@@ -7,6 +7,8 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
 
@@ -19,6 +21,7 @@ def _user_folder(tmp_path: pathlib.Path) -> pathlib.Path:
     return d
 
 
+@pytest.mark.slow
 def test_a_user_folder_with_models_py_and_analysis_py_breaks_nothing(tmp_path):
     d = _user_folder(tmp_path)
     code = (

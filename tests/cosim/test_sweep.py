@@ -229,7 +229,8 @@ def test_summary_statistics(tmp_path):
     assert s.loc[2, "failed"] == 1 and s.loc[2, "success_rate"] == 0.0
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "experiments/sweeps").glob("*.toml")))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "campaign_isolation" else n  # 10,240 configs
+                                  for n in sorted(p.stem for p in (ROOT / "experiments/sweeps").glob("*.toml"))])
 def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
     sw, base, bp = load_sweep(ROOT / "experiments/sweeps" / f"{name}.toml")
     tasks = expand(sw, base, bp, tmp_path)  # every run config is validated here
@@ -269,6 +270,7 @@ def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):
     assert len(pd.read_parquet(again.merge())) == 0
 
 
+@pytest.mark.slow
 def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_path):
     f = write_sweep(tmp_path, 'seed = 3\nseeds = 3\nkeep = "summary"\n[set]\n"time.duration_s" = 20.0\n'
                               '"logging.packets" = "counters"\n')
