@@ -152,7 +152,7 @@ class Radio:
             pend, read = tb.store.array("pending"), tb.store.array("jams_read")
 
             def lands_on_news(a, b):
-                sl = _slots(tb, g, slice(a, b))
+                sl = link_slots(tb, g, slice(a, b))
                 prev = pend[sl]
                 return (prev[:, 0] <= g.t[a:b]) & (prev[:, N_ENTRY] > read[sl])
 
@@ -169,7 +169,7 @@ class Radio:
             # A receiver that beacons later in the window and whose new pending beacon (with
             # points new to it) has arrived by then must read it first: cut the window there.
             dst = g.dst[l0:l1]
-            new = d.admitted & (carried[g.tx[l0:l1] - b0] > tb.store.array("jams_read")[_slots(tb, g, slice(l0, l1))])
+            new = d.admitted & (carried[g.tx[l0:l1] - b0] > tb.store.array("jams_read")[link_slots(tb, g, slice(l0, l1))])
             if new.any():
                 full = np.full(l1 - l0, np.nan)
                 full[d.delivered] = d.delay
@@ -208,7 +208,7 @@ class Radio:
             return
         sel = np.nonzero(d.admitted)[0] + l0
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
-        sl = _slots(tb, g, sel)
+        sl = link_slots(tb, g, sel)
         # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending)
         block = np.empty((na, N_ENTRY if self.direct else N_ENTRY + 1))
         block[:, 0] = t_rx
@@ -267,7 +267,7 @@ def _first(a: int, b: int, test, none, block: int = 256):
     return none
 
 
-def _slots(tb: NeighbourTables, g: Links, sel) -> np.ndarray:
+def link_slots(tb: NeighbourTables, g: Links, sel) -> np.ndarray:
     """The table slots of links ``sel`` of g (carried by the candidates, else looked up)."""
     if g.slot is not None:
         return g.slot[sel]

@@ -33,6 +33,7 @@ from collections import deque
 
 import numpy as np
 
+from .beacons import link_slots
 from .scheduling import Priority, at, at_exact
 from .sharing import Flood, Piggyback
 from .sinr import SinrMedium
@@ -254,7 +255,7 @@ class SinrRadio:
         block[:, 6] = measured[admitted[delivered]]
         block[:, 7] = tx.carried
         # the sender's previous beacon on these links has arrived (it ended an airtime earlier)
-        sl = g.slot[admitted] if g.slot is not None else tb.slots(dsts, src)
+        sl = link_slots(tb, g, admitted)
         prev = tb.store.array("pending")[sl]
         if pig is not None and (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]).any():
             self.sharing.promote(dsts, tx.t1, col=tx.src)

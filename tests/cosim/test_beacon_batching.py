@@ -102,7 +102,7 @@ def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
     assert info["event_counts"]["jam_learned"] > 1000
     assert 0 < len(windowed) < info["packet_counts"]["transmissions"]
     rc = info["radio_counts"]
-    assert rc["alone"] == len(windowed) and rc["windows"] <= rc["groups"]
+    assert rc["alone"] == len(windowed)
     assert rc["groups"] > rc["windows"]  # windows cut by the jam points they spread
 
 

@@ -59,7 +59,7 @@ def test_u_trap_one_fixed_direction_leads_into_the_u(tmp_path):
     assert cw["stop_rule_first_met_s"] is not None and in_u(r_cw) == 0
     assert np.all(r_cw.agents.y_m < 100)  # never above the arms' tips
     # counterclockwise goes into the U (agent-samples inside) and, if it gets out at all, arrives
-    # well after clockwise (whether lockstep's centroid ends inside the stop square differs by CPU:
-    # never on the machine the README's table came from, 534 s on an AVX2-only AMD EPYC)
+    # well after clockwise (whether lockstep's centroid ends inside the stop square differs with the CPU or
+    # the numpy release: never where the README's table came from, 534 s on an AVX2-only AMD EPYC)
     assert in_u(r_ccw) > 500
     assert ccw["stop_rule_first_met_s"] is None or ccw["stop_rule_first_met_s"] > cw["stop_rule_first_met_s"] + 30
