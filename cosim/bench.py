@@ -163,7 +163,7 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
     return {
         "workload": workload,
         "agents": n,
-        "wall_s": round(wall, 4),
+        "wall_s": round(wall, 6),  # to the microsecond: the per-delivery figures are derived from it
         "sim_s": info["sim_time_s"],
         "transmissions": pc["transmissions"],
         "deliveries": pc["delivered"],

@@ -29,7 +29,7 @@ def test_bench_json_lines_and_parquet(tmp_path):
                                                             ("swarm", 7), ("swarm", 12)]
     for x in rows:
         assert KEYS <= set(x) and x["sim_s"] == 2.0 and x["wall_s"] > 0 and x["peak_rss_mb"] > 10
-        assert x["us_per_delivery"] == pytest.approx(x["wall_s"] / x["deliveries"] * 1e6, rel=1e-3)
+        assert x["us_per_delivery"] == pytest.approx(x["wall_s"] / x["deliveries"] * 1e6, rel=1e-3, abs=1e-4)
     assert rows[0]["control_ticks"] == 0 and rows[2]["control_ticks"] == 7 * 20  # 10 Hz control for 2 s
     df = pd.read_parquet(out)
     assert len(df) == 4 and KEYS <= set(df.columns)
@@ -54,7 +54,7 @@ def test_comm_sinr_workload_costs_per_evaluated_reception(tmp_path):
 
     row = run_one("comm-sinr", 20, 2.0)
     assert row["receptions"] >= row["deliveries"] > 0
-    assert row["us_per_reception"] == pytest.approx(row["wall_s"] / row["receptions"] * 1e6, rel=1e-3)
+    assert row["us_per_reception"] == pytest.approx(row["wall_s"] / row["receptions"] * 1e6, rel=1e-3, abs=1e-4)
     cfg = workload_config("comm-sinr", 20, 2.0)
     assert cfg.medium.channel == "sinr" and cfg.medium.mac == "csma" and cfg.beacon.period_s == 0.1
 
