@@ -39,6 +39,7 @@ import numpy as np
 
 from .medium import Draws, Links, Medium
 from .motion import Motion
+from .rows import mask_rows, take_rows
 from .scheduling import Priority, at, at_exact, next_event
 from .sharing import Flood, Piggyback, Sharing
 from .tables import N_ENTRY, NeighbourTables
@@ -153,7 +154,7 @@ class Radio:
 
             def lands_on_news(a, b):
                 sl = link_slots(tb, g, slice(a, b))
-                prev = pend[sl]
+                prev = take_rows(pend, sl)
                 return (prev[:, 0] <= g.t[a:b]) & (prev[:, N_ENTRY] > read[sl])
 
             hit = _first(int(g.off[b0]), int(g.off[b1]), lands_on_news, None)
@@ -210,25 +211,29 @@ class Radio:
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
         sl = link_slots(tb, g, sel)
         # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending)
-        block = np.empty((na, N_ENTRY if self.direct else N_ENTRY + 1))
+        # what is the same for every link of a beacon (t_tx, x, y, vx, vy, carried) per beacon,
+        # then one row per link
+        per = np.empty((b1 - b0, N_ENTRY if self.direct else N_ENTRY + 1))
+        per[:, 1] = g.ts[b0:b1]
+        per[:, 2:4] = g.q_src[b0:b1]
+        per[:, 4:6] = g.v_src[b0:b1]
+        if not self.direct:
+            per[:, 7] = carried if pig is not None else 0
+        block = take_rows(per, tx - b0)
         block[:, 0] = t_rx
-        block[:, 1] = g.t[sel]
-        block[:, 2:4] = g.q_src[tx]
-        block[:, 4:6] = g.v_src[tx]
         block[:, 6] = measured
         if self.direct:
             tb.write_entries(dsts, src, block, slots=sl)
             return
-        block[:, 7] = carried[tx - b0] if pig is not None else 0
         # The previous beacon on each of these links has arrived (every delay is shorter than
         # the beacon period): it becomes the table entry before the new one is pending.
-        prev = tb.store.array("pending")[sl]
+        prev = take_rows(tb.store.array("pending"), sl)
         arrived = prev[:, 0] <= g.t[sel]
         if alone and pig is not None and (arrived & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl])).any():
             # it carries jam points: the receivers read them, in arrival order
             self.sharing.promote(dsts, float(g.ts[b0]), col=int(srcs[0]))
         else:
-            tb.write_entries(dsts[arrived], src[arrived], prev[arrived, :N_ENTRY], slots=sl[arrived])
+            tb.write_entries(dsts[arrived], src[arrived], mask_rows(prev, arrived)[:, :N_ENTRY], slots=sl[arrived])
         tb.write_pending(dsts, src, block, slots=sl)
         if pig is not None:
             pig.noted_pending(dsts, block[:, 7], src, t_rx, slots=sl)

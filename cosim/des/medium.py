@@ -49,6 +49,7 @@ from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario
 from .linkstore import LinkStore
 from .motion import Motion
+from .rows import mask_rows, take_rows
 
 __all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
 
@@ -236,10 +237,12 @@ class Medium:
         dst = self.cand_idx[at]
         slot = self.cand_slot[at] if self.link_store is not None else None
         t = ts[tx]
-        qs = mo.positions_at(srcs, ts)
-        qc = mo.positions_at(dst, t)
-        qst = qs[tx]
-        r = np.hypot(qc[:, 0] - qst[:, 0], qc[:, 1] - qst[:, 1])
+        xs, ys = mo.positions_at_xy(srcs, ts)
+        qs = np.stack([xs, ys], -1)
+        xc, yc = mo.positions_at_xy(dst, t)
+        # the receivers' positions as (k, 2): for the areas' tests and the shared channel only
+        qc = np.stack([xc, yc], -1) if (sc.areas or self.channel == "sinr") else None
+        r = np.hypot(xc - xs[tx], yc - ys[tx])
         a = reception_probability(r, sc.channel)
         touch = np.zeros(k, bool)
         inside = np.zeros(k, bool)
@@ -260,7 +263,8 @@ class Medium:
                     continue
                 jam = True
                 m = near[tx]
-                ps, pc = qo[tx[m]], (qc[m] if shift is None else qc[m] - shift[tx[m]])
+                tm = tx[m]
+                ps, pc = take_rows(qo, tm), (mask_rows(qc, m) if shift is None else mask_rows(qc, m) - take_rows(shift, tm))
                 touch[m] |= area.segments_touch(ps, pc)
                 inside[m] |= area.contains(pc) | area.contains(ps)
         if jam:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from .linkstore import LinkStore
+from .rows import put_rows, take_rows
 
 __all__ = ["NeighbourTables", "table_entries"]
 
@@ -85,20 +86,20 @@ class NeighbourTables:
     def write_entries(self, rows: np.ndarray, cols, values, slots=None) -> None:
         """Set the entries of links (rows, cols) to ``values`` (k, 7)."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
-        self.store.array("entry")[s] = values
+        put_rows(self.store.array("entry"), s, values)
         self._list("entry", s)
 
     def write_pending(self, rows: np.ndarray, cols, block, slots=None) -> None:
         """Set the pending beacons of links (rows, cols) to ``block`` (k, 8)."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
-        self.store.array("pending")[s] = block
+        put_rows(self.store.array("pending"), s, block)
         self._list("pending", s)
 
     def move_pending(self, rows: np.ndarray, cols, slots=None) -> None:
         """Pending beacons of links (rows, cols) become their entries."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
         pend = self.store.array("pending")
-        self.store.array("entry")[s] = pend[s, :N_ENTRY]
+        put_rows(self.store.array("entry"), s, take_rows(pend, s)[:, :N_ENTRY])
         pend[s, 0] = np.inf
         self._list("entry", s)
 
@@ -195,7 +196,7 @@ def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapola
     (rows, cols, x, y, vx, vy, measured quality, ages); positions moved on with the sent velocity when
     ``extrapolate``."""
     ri, cj, s = tables.valid(t, timeout_s, with_slots=True)
-    e = tables.store.array("entry")[s]
+    e = take_rows(tables.store.array("entry"), s)
     x, y, vx, vy = e[:, 2], e[:, 3], e[:, 4], e[:, 5]
     if extrapolate:
         dt = t - e[:, 1]

@@ -1,0 +1,34 @@
+"""Row gathers and scatters of 2-D arrays, as numpy's fancy indexing does them but faster.
+
+``a[idx]`` and ``a[idx] = v`` on a 2-D array go through numpy's general indexing machinery, which
+copies element by element: 4-10 times slower than ``np.take(a, idx, axis=0)`` for the few-column
+arrays the radio moves (link blocks of 2-8 floats). The results are the same arrays, bit for bit:
+these only copy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["take_rows", "mask_rows", "put_rows"]
+
+
+def take_rows(a: np.ndarray, idx) -> np.ndarray:
+    """``a[idx]`` for an integer index array along the first axis."""
+    return np.take(a, idx, axis=0)
+
+
+def mask_rows(a: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``a[mask]`` for a boolean mask along the first axis."""
+    return np.compress(mask, a, axis=0)
+
+
+def put_rows(a: np.ndarray, idx, values) -> None:
+    """``a[idx] = values`` (rows; the last of repeated indices wins, as in numpy): each row is
+    copied as one block of bytes when ``a`` is a C-contiguous 2-D array."""
+    if a.ndim != 2 or not a.flags.c_contiguous or a.shape[1] == 0:
+        a[idx] = values
+        return
+    v = np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=a.dtype), (len(idx), a.shape[1])))
+    row = np.dtype((np.void, a.shape[1] * a.itemsize))
+    a.view(row).reshape(-1)[idx] = v.view(row).reshape(-1)
