@@ -29,6 +29,11 @@ def put_rows(a: np.ndarray, idx, values) -> None:
     if a.ndim != 2 or not a.flags.c_contiguous or a.shape[1] == 0:
         a[idx] = values
         return
-    v = np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=a.dtype), (len(idx), a.shape[1])))
-    row = np.dtype((np.void, a.shape[1] * a.itemsize))
+    shape = (len(idx), a.shape[1])
+    v = values
+    if not (isinstance(v, np.ndarray) and v.dtype == a.dtype and v.shape == shape):
+        v = np.broadcast_to(np.asarray(v, dtype=a.dtype), shape)
+    if not v.flags.c_contiguous:
+        v = np.ascontiguousarray(v)
+    row = np.dtype((np.void, shape[1] * a.itemsize))
     a.view(row).reshape(-1)[idx] = v.view(row).reshape(-1)

@@ -91,10 +91,11 @@ class Piggyback(Sharing):
         kn = self.knowledge
         jams_read = self.tables.store.array("jams_read")  # by slot (the store does not grow here)
         # Only links carrying points the receiver has not read yet (the sender's list is
-        # append-only, so a count says which) need the Python loop, earliest arrival first.
+        # append-only, so a count says which) need the Python loop: earliest arrival first, then
+        # by sender, then by receiver.
         new = np.nonzero(carried > jams_read[slots])[0]
         if len(new) > 1:
-            new = new[np.lexsort((c[new], t_rx[new]))]
+            new = new[np.lexsort((r[new], c[new], t_rx[new]))]
         for i, j, s, upto, t_k in zip(r[new].tolist(), c[new].tolist(), slots[new].tolist(), carried[new].tolist(),
                                       t_rx[new].tolist()):
             for pid in kn.known[j][int(jams_read[s]): upto]:

@@ -19,10 +19,13 @@ instead of a SimPy event: a pending beacon becomes the entry the first time
 the receiver's table is read at or after its arrival (``take_arrived``).
 
 Every write goes through ``write_entries`` / ``write_pending``, which keep a
-sorted list of the links written; finding the arrived beacons (``arrived``)
-and the valid entries (``valid``) then costs in proportion to the links in
-use, not to n^2, and returns links in row-major order, as ``np.nonzero`` over
-dense arrays would. One receiver's pending beacons (``arrived_at``, ``informative_arrival``: an
+list of the links written; finding the arrived beacons (``arrived``) and the
+valid entries (``valid``) then costs in proportion to the links in use, not to
+n^2. ``valid`` returns links in row-major order, as ``np.nonzero`` over dense
+arrays would (the controller sums over them in that order); ``arrived`` in no
+particular order (every pending beacon is rewritten within a beacon period, so
+keeping them sorted cost a sort per control tick; the one reader that needs an
+order, the jam points carried, sorts what it reads: ``Piggyback.read_carried``). One receiver's pending beacons (``arrived_at``, ``informative_arrival``: an
 agent reading its table before it beacons) are found through the link store's index of each
 row's links, in proportion to that row's links.
 """
@@ -61,13 +64,14 @@ class NeighbourTables:
         self.pending_carried = self.pending.col(CARRIED)
         #: piggyback: how many of sender j's known points receiver i has already read
         self.jams_read = st.field("jams_read", (), np.int64, 0)
-        # per slot kind ("entry", "pending"): the sorted link keys (row x n + column) listed and
-        # their slots, a flag per link that is listed (or about to be), and links written since
-        # the last look
-        self._keys = {"entry": np.zeros(0, np.int64), "pending": np.zeros(0, np.int64)}
-        self._kslots = {"entry": np.zeros(0, np.int64), "pending": np.zeros(0, np.int64)}
+        # entries: the sorted link keys (row x n + column) listed and their slots; per slot kind
+        # ("entry", "pending"), a flag per link that is listed (or about to be), and the slots
+        # listed since the last look (pending slots are only ever kept in such a list)
+        self._keys = {"entry": np.zeros(0, np.int64)}
+        self._kslots = {"entry": np.zeros(0, np.int64)}
         st.field("listed_entry", (), bool, False)
         st.field("listed_pending", (), bool, False)
+        st.field("stamp", (), np.int64, 0)  # scratch: finds each slot's last copy in a list
         self._unsorted: dict[str, list] = {"entry": [], "pending": []}
         #: called with t before arrived beacons are looked for (the sinr channel resolves what ended by t)
         self.before_read = None
@@ -105,14 +109,26 @@ class NeighbourTables:
 
     # ------------------------------------------------------------ reads
     def arrived(self, t: float, with_slots: bool = False):
-        """(rows, cols[, slots]) of the pending beacons that have arrived by t, row-major."""
+        """(rows, cols[, slots]) of the pending beacons that have arrived by t, each once, in no
+        particular order."""
         if self.before_read is not None:
             self.before_read(t)
-        keys, r, c, s = self._links("pending")
+        listed = self._unsorted["pending"]
+        s = np.concatenate(listed) if listed else np.zeros(0, np.int64)
+        if len(s):  # a link written twice since the last look is listed twice: once is enough
+            stamp = self.store.array("stamp")
+            k = np.arange(len(s))
+            stamp[s] = k
+            s = s[stamp[s] == k]
         rx = self.store.array("pending")[s, 0]
         due = rx <= t
-        self._retain("pending", keys, s, ~due & (rx < np.inf))  # still pending
-        return (r[due], c[due], s[due]) if with_slots else (r[due], c[due])
+        still = ~due & (rx < np.inf)
+        self._unsorted["pending"] = [s[still]]
+        self.store.array("listed_pending")[s[~still]] = False
+        s = s[due]
+        keys = self.store.keys[s]
+        r, c = keys // self.n, keys % self.n
+        return (r, c, s) if with_slots else (r, c)
 
     def arrived_at(self, rows, t: float, col=None, with_slots: bool = False):
         """(rows, cols[, slots]) of arrived pending beacons of receivers ``rows`` (from sender ``col``)."""
