@@ -1,7 +1,9 @@
 """The recorder: buffered columns streamed to Parquet row groups, and run.json.
 
-Rows are appended as columns (numpy arrays or lists) and written as one row
-group every ``row_group_rows`` rows, so a long run holds little in memory.
+Rows are appended as columns (numpy arrays or lists) and written in row groups
+of exactly ``row_group_rows`` rows (the last one shorter), so a long run holds
+little in memory and a file's layout depends on its rows only, not on how many
+rows each append brought (the radio's batching of beacons changes no byte).
 Writers are opened when the run starts and closed in ``RunFolder.finish`` on
 every way out (complete, failed, interrupted), so every file left reads in
 pandas. Each file carries the resolved config and seed in its metadata.
@@ -60,7 +62,7 @@ class TableWriter:
         finally:
             _leave()
         if self._buffered >= self.row_group_rows:
-            self.flush()
+            self.flush(whole=True)
 
     def append_row(self, *values: Any) -> None:
         """Append one row as values in schema order (None for null); cheaper than ``append``
@@ -72,10 +74,11 @@ class TableWriter:
         finally:
             _leave()
         if self._buffered >= self.row_group_rows:
-            self.flush()
+            self.flush(whole=True)
 
-    def flush(self) -> None:
-        """Write the buffered rows as one row group.
+    def flush(self, whole: bool = False) -> None:
+        """Write the buffered rows as row groups of ``row_group_rows`` rows (with ``whole``, only
+        full ones: the rest stays buffered for the next).
 
         Appends and flushes hold back an interrupting signal (``critical``), so a row
         group is never written without being forgotten, nor an append left half done;
@@ -83,9 +86,9 @@ class TableWriter:
         count is taken from what is written, so run.json always matches the file.
         """
         with critical():  # a signal must not land between writing a row group and forgetting it
-            self._flush()
+            self._flush(whole)
 
-    def _flush(self) -> None:
+    def _flush(self, whole: bool = False) -> None:
         if self._rows:
             rows, self._rows = self._rows, []
             for f, col in zip(self.schema, zip(*rows)):
@@ -95,10 +98,19 @@ class TableWriter:
             self._cols = {f.name: [] for f in self.schema}
             self._buffered = 0
             return
+        cols = {f.name: np.concatenate([np.asarray(p) for p in self._cols[f.name][:complete]]) for f in self.schema}
+        n = len(cols[self.schema[0].name])
+        size = self.row_group_rows
+        upto = n - n % size if whole else n
+        for a in range(0, upto, size):  # each row group's arrays from its own rows only
+            self._write_group({k: v[a: a + size] for k, v in cols.items()})
+        self._cols = {k: ([v[upto:].copy()] if upto < n else []) for k, v in cols.items()}  # not a view of all
+        self._buffered = n - upto
+
+    def _write_group(self, cols: dict) -> None:
         arrays = []
         for f in self.schema:
-            parts = self._cols[f.name][:complete]
-            vals = np.concatenate([np.asarray(p) for p in parts])
+            vals = cols[f.name]
             if pa.types.is_dictionary(f.type):
                 arrays.append(pa.array(vals.astype(str)).dictionary_encode().cast(f.type))
             elif vals.dtype == object:
@@ -113,8 +125,6 @@ class TableWriter:
         table = pa.Table.from_arrays(arrays, schema=self.schema)
         self._writer.write_table(table)
         self.rows += table.num_rows
-        self._cols = {f.name: [] for f in self.schema}
-        self._buffered = 0
 
     def close(self) -> None:
         """Flush and write the footer; the file is then complete and readable."""

@@ -2,6 +2,7 @@
 
     python tools/fixed_seed_digest.py OUT.json            # run every case, write the digests
     python tools/fixed_seed_digest.py OUT.json --check REF.json   # and compare with an earlier file
+    python tools/fixed_seed_digest.py OUT.json --content          # rows only, not their row groups
     ... --without-new-columns     # leave the columns added since out (see NEW_COLUMNS)
 
 Each case is a shipped config (or a benchmark workload) with a fixed seed and
@@ -81,6 +82,9 @@ def cases():
 #: ``--without-new-columns``, so that the files of commits before and after them compare.
 NEW_COLUMNS = ("t_gen_s", "cause", "sinr_db", "interferer_agent", "interferer_jammer", "waypoint")
 WITHOUT_NEW = "--without-new-columns" in sys.argv
+#: ``--content``: the rows only, whatever their split into Parquet row groups (each column as one
+#: chunk, dictionary columns as their values), so that a change of the split alone compares equal
+CONTENT = "--content" in sys.argv
 
 
 def digest_table(path: Path) -> str:
@@ -89,6 +93,10 @@ def digest_table(path: Path) -> str:
         t = t.drop_columns([c for c in NEW_COLUMNS if c in t.column_names])
     # data, names and types only: schema and field metadata hold descriptions and provenance
     t = t.cast(pa.schema([pa.field(f.name, f.type, f.nullable) for f in t.schema]))
+    if CONTENT:
+        plain = [pa.field(f.name, f.type.value_type if pa.types.is_dictionary(f.type) else f.type, f.nullable)
+                 for f in t.schema]
+        t = t.cast(pa.schema(plain)).combine_chunks()
     sink = pa.BufferOutputStream()
     with pa.ipc.new_stream(sink, t.schema) as w:
         w.write_table(t)

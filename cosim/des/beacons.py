@@ -3,7 +3,7 @@
 One radio process sends every agent's beacons (period ``beacon.period_s``,
 first at the agent's phase). It wakes at the earliest pending beacon and
 sends, as one window, every beacon that one SimPy event per beacon would run
-before the next other event in SimPy's heap (at most half a beacon period
+before the next other event in SimPy's heap (at most 0.9 of a beacon period
 ahead, so each agent sends at most once in a window, and at most
 ``WINDOW_LINKS`` links):
 
@@ -83,14 +83,14 @@ class Radio:
         m = np.zeros(n, dtype=np.int64)
         exact = phase.copy()  # the beacon's own time, phase + m x period
         sim = phase.copy()  # its SimPy event time: at() from the agent's previous beacon
-        half = period / 2.0
+        span = 0.9 * period  # under a period: one beacon per agent, whatever the last bits of the times
         while True:
             live = exact <= self.end  # a beacon at the end instant still reaches the final sample
             if not live.any():
                 return
             t_min = float(sim[live].min())
             yield at_exact(self.env, t_min, Priority.BEACONS)
-            limit, upto = t_min + half, np.inf
+            limit, upto = t_min + span, np.inf
             head = next_event(self.env)
             if head is not None:
                 tq, pq_ = head

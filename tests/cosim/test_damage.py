@@ -216,17 +216,16 @@ def test_a_full_disk_simulated_leaves_a_failed_run_whose_files_read(tmp_path, mo
     from cosim.runner import run_experiment
 
     calls = {"n": 0}
-    real = TableWriter._flush
+    real = TableWriter._write_group
     out = tmp_path / "run"
 
-    def full(self):
-        if self._buffered:
-            calls["n"] += 1
-            if calls["n"] > 5 and (out / ".cosim-reserve").exists():
-                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        real(self)
+    def full(self, cols):
+        calls["n"] += 1
+        if calls["n"] > 5 and (out / ".cosim-reserve").exists():
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(self, cols)
 
-    monkeypatch.setattr(TableWriter, "_flush", full)
+    monkeypatch.setattr(TableWriter, "_write_group", full)
     cfg = load_config(FIG6_COSIM, ["time.duration_s=200", "output.row_group_rows=70"])
     with pytest.raises(OSError):
         run_experiment(cfg, out)

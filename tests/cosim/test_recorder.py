@@ -81,6 +81,39 @@ def test_interrupted_run_is_marked(tmp_path, monkeypatch):
     assert pq.read_table(tmp_path / "metrics.parquet").num_rows == 1
 
 
+def test_row_groups_hold_exactly_row_group_rows_whatever_the_appends(tmp_path):
+    """A file's layout depends on its rows only: the same rows appended in other batch sizes (as the
+    radio's windows of beacons bring them) give the same file, byte for byte."""
+    import numpy as np
+
+    from cosim.recorder import TableWriter
+    from cosim.schema import PACKETS
+
+    rng = np.random.default_rng(0)
+    n = 1000
+    kinds = np.where(rng.random(n) < 0.5, "beacon", "jam")
+    causes = np.where(rng.random(n) < 0.3, "lost", "received")
+    cols = dict(t_tx_s=rng.random(n), t_rx_s=rng.random(n), src=rng.integers(0, 9, n).astype(np.int32),
+                dst=rng.integers(0, 9, n).astype(np.int32), kind=kinds, seq=np.arange(n), distance_m=rng.random(n),
+                p_receive=rng.random(n), jammed=rng.random(n) < 0.5, inside=rng.random(n) < 0.1,
+                delivered=rng.random(n) < 0.5, admitted=rng.random(n) < 0.5, delay_s=rng.random(n),
+                quality_measured=np.where(rng.random(n) < 0.2, np.nan, rng.random(n)), t_gen_s=rng.random(n),
+                cause=causes, sinr_db=np.full(n, np.nan), interferer_agent=np.full(n, np.nan),
+                interferer_jammer=np.full(n, np.nan))
+    files = []
+    for k, sizes in enumerate(([1000], [7] * 142 + [6], [333, 1, 555, 111], [64] * 15 + [40])):
+        w = TableWriter(tmp_path / f"p{k}.parquet", PACKETS, {}, 128)
+        a = 0
+        for m in sizes:
+            w.append(**{c: v[a: a + m] for c, v in cols.items()})
+            a += m
+        w.close()
+        f = pq.ParquetFile(tmp_path / f"p{k}.parquet")
+        assert [f.metadata.row_group(i).num_rows for i in range(f.metadata.num_row_groups)] == [128] * 7 + [104]
+        files.append((tmp_path / f"p{k}.parquet").read_bytes())
+    assert all(b == files[0] for b in files[1:])
+
+
 def test_writer_rejects_wrong_columns(tmp_path):
     folder = RunFolder(tmp_path, {}, 0, "lockstep", ("events",), 10)
     with pytest.raises(ValueError, match="bad columns"):
