@@ -167,7 +167,8 @@ def test_a_two_percent_bias_fails_the_checks(tmp_path_factory):
     def low(g):
         g.p *= 0.98
 
-    pk = _run(tmp_path_factory, "biased", mutate=low)
+    # 50 s (5000 beacons per link): a 2% low p is 14 sigma or more away on the near links
+    pk = _run(tmp_path_factory, "biased", mutate=low, time={"duration_s": 50.0})
     bad = failures(pk)
     assert [k for k in bad if k[0] == "link"], "a 2% low channel passed"
     # and the checks accept the same log against the biased model: they measure, not guess

@@ -32,7 +32,7 @@ def expected_success(G: float) -> float:
 
 def aloha_at(G: float, tmp_path):
     lam = G / ((N_RING + 1) * T)
-    cfg = radio_config(ring(N_RING, 10.0), seed=11, duration_s=round(12.0 / G), beacon={"timing": "poisson",
+    cfg = radio_config(ring(N_RING, 10.0), seed=11, duration_s=round(6.0 / G), beacon={"timing": "poisson",
                        "period_s": 1.0 / lam}, sinr={"sinr_threshold_db": 3.0})
     pk = packets_of(cfg, tmp_path, f"g{G}")
     to_c = pk[(pk.dst == 0) & (pk.cause != "half_duplex") & (pk.cause != "dropped_busy")]
@@ -45,7 +45,7 @@ def test_pure_aloha_success_matches_formula_on_both_sides_of_the_peak(tmp_path):
     for G in (0.25, 0.5, 1.0, 2.0):
         n, k, pk = aloha_at(G, tmp_path)
         p = expected_success(G)
-        assert n > 9000
+        assert n > 4500  # then e^-G is 21 sigma or more from the formula at each G (so rejected), by the z of this check
         assert abs(zscore(k, n, p)) < Z, (G, k / n, p)
         assert abs(zscore(k, n, math.exp(-G))) > Z, f"slotted ALOHA's e^-G not rejected at G = {G}"
         # every failure is a collision with another agent: no noise-limited loss at 31 dB SNR
