@@ -105,7 +105,11 @@ def test_a_second_writer_is_refused_while_the_first_runs_and_the_first_is_untouc
         assert json.loads((out / "run.json").read_text())["writer"]["pid"] == first.pid
     finally:
         first.send_signal(signal.SIGINT)
-        first.wait(60)
+        try:
+            first.wait(60)
+        except subprocess.TimeoutExpired:
+            first.kill()
+            raise
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted" and info["engine"] == "des"  # the first run's own files, intact
     assert not (out / "run.lock").exists()  # released on the way out
@@ -159,7 +163,11 @@ def test_two_interrupts_in_a_row_still_leave_a_true_run_folder(tmp_path, gap_s):
     p.send_signal(signal.SIGINT)
     time.sleep(gap_s)
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    try:
+        _, err = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        p.kill()  # a 20000 s run left going would slow every test after this one
+        raise
     assert p.returncode == 130 and "Traceback" not in err, err
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted", info["status"]
@@ -207,8 +215,10 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
-        if err.startswith("Fatal Python error: init_") and "cosim" not in err:
-            continue  # it came while CPython itself was starting (a busy machine), before any code of ours
+        if err.startswith("Fatal Python error: init_"):
+            # it came while CPython itself was starting (a busy machine), before any code of ours ran
+            # (its traceback may name the editable install's path finder, which site imports)
+            continue
         assert "Traceback" not in err, err
         assert p.returncode in (0, 130), (p.returncode, err)
         if p.returncode == 130:
