@@ -1,6 +1,9 @@
 """A corpus of malformed configs and bad command lines: each exits 2 with one line naming the key.
 
-Every case runs the real CLI in a subprocess, as a user would.
+Every case runs the real command (``cosim.cli.main``, what the installed ``cosim`` calls) with its
+output captured in this process: the start-up of a new interpreter for each of some fifty cases
+was two thirds of this file's time. ``test_a_subprocess_gives_the_same_lines`` runs cases as a
+user would, as ``python -m cosim.cli`` in a subprocess, and checks that they print the same.
 """
 
 import pathlib
@@ -62,8 +65,36 @@ CONFIGS = {
 }
 
 
-def cosim(*args, cwd=ROOT):
+def cosim_subprocess(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+
+
+def cosim(*args, cwd=ROOT):
+    """``cosim ARGS`` run by ``cosim.cli.main`` in this process, from ``cwd``: its exit status and
+    what it printed, as a subprocess's (an exception escaping the command: status 1, its traceback)."""
+    import contextlib
+    import io
+    import os
+    import traceback
+
+    from cosim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                main([str(a) for a in args])
+                code = 0
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            except BaseException:
+                traceback.print_exc()
+                code = 1
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def check(r, needle):
@@ -77,6 +108,20 @@ def check(r, needle):
 
 def test_corpus_is_large_enough():
     assert len(CONFIGS) + len(COMMAND_LINES) >= 20
+
+
+@pytest.mark.parametrize("kind, case", [("config", "nan"), ("config", "binary file"), ("line", "unknown command"),
+                                        ("line", "set unknown key"), ("line", "out is a file")])
+def test_a_subprocess_gives_the_same_lines(tmp_path, kind, case):
+    if kind == "config":
+        content, _ = CONFIGS[case]
+        f = tmp_path / "bad.toml"
+        f.write_bytes(content if isinstance(content, bytes) else content.encode())
+        args = ["run", f, "--out", tmp_path / "out"]
+    else:
+        args = COMMAND_LINES[case][0]
+    a, b = cosim(*args), cosim_subprocess(*args)
+    assert (a.returncode, a.stdout, a.stderr) == (b.returncode, b.stdout, b.stderr)
 
 
 @pytest.mark.parametrize("case", sorted(CONFIGS))
