@@ -22,8 +22,9 @@ def test_paper_configs_are_shipped():
 
 
 def _param(p):
-    # the 1000-agent scenario takes ~10 s even for 30 steps: in the whole suite (CI), not on every edit
-    marks = [pytest.mark.slow] if "1000" in p.stem else []
+    # the 1000-agent scenario takes ~10 s even for 30 steps, the shared channel's aloha and
+    # congestion runs 5-10 s: in the whole suite (CI), not on every edit
+    marks = [pytest.mark.slow] if "1000" in p.stem or p.stem in ("aloha", "congestion") else []
     return pytest.param(p, marks=marks, id=p.relative_to(ROOT).as_posix())
 
 

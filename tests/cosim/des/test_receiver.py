@@ -128,6 +128,7 @@ def test_prr_is_the_fraction_of_the_last_w_beacon_numbers_heard(window):
             assert a == (m >= 0.94)
 
 
+@pytest.mark.slow
 def test_prr_estimates_the_reception_probability():
     md = _medium("prr", prr_window=64)
     est = {}
