@@ -264,7 +264,9 @@ class Medium:
                 jam = True
                 m = near[tx]
                 tm = tx[m]
-                ps, pc = take_rows(qo, tm), (mask_rows(qc, m) if shift is None else mask_rows(qc, m) - take_rows(shift, tm))
+                ps, pc = take_rows(qo, tm), mask_rows(qc, m)
+                if shift is not None:
+                    pc = pc - take_rows(shift, tm)
                 touch[m] |= area.segments_touch(ps, pc)
                 inside[m] |= area.contains(pc) | area.contains(ps)
         if jam:

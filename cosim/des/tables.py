@@ -25,7 +25,8 @@ n^2. ``valid`` returns links in row-major order, as ``np.nonzero`` over dense
 arrays would (the controller sums over them in that order); ``arrived`` in no
 particular order (every pending beacon is rewritten within a beacon period, so
 keeping them sorted cost a sort per control tick; the one reader that needs an
-order, the jam points carried, sorts what it reads: ``Piggyback.read_carried``). One receiver's pending beacons (``arrived_at``, ``informative_arrival``: an
+order, the jam points carried, sorts what it reads: ``Piggyback.read_carried``). One
+receiver's pending beacons (``arrived_at``, ``informative_arrival``: an
 agent reading its table before it beacons) are found through the link store's index of each
 row's links, in proportion to that row's links.
 """
