@@ -48,14 +48,37 @@ def tiny_config(**sections) -> dict:
     return cfg
 
 
-def cli_in_process(capsys, *args):
-    """(exit status, stdout, stderr) of ``cosim ARGS`` run in this process (cosim.cli.main)."""
+def cosim_in_process(*args, cwd=None):
+    """``cosim ARGS`` run by ``cosim.cli.main`` in this process (from ``cwd``): its exit status
+    and what it printed, as a subprocess's ``CompletedProcess`` (an exception escaping the
+    command: status 1 and its traceback on stderr)."""
+    import contextlib
+    import io
+    import os
+    import subprocess
+    import traceback
+
     from cosim.cli import main
 
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    os.chdir(cwd or here)
     try:
-        main([str(a) for a in args])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                main([str(a) for a in args])
+                code = 0
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            except BaseException:
+                traceback.print_exc()
+                code = 1
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
+def cli_in_process(capsys, *args):
+    """(exit status, stdout, stderr) of ``cosim ARGS`` run in this process (cosim.cli.main)."""
+    r = cosim_in_process(*args)
+    return r.returncode, r.stdout, r.stderr

@@ -12,6 +12,8 @@ import sys
 
 import pytest
 
+from tests.conftest import cosim_in_process
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6 = (ROOT / "experiments" / "paper" / "fig6.toml").read_text()
 GOOD = FIG6  # a valid config to break in one place at a time
@@ -70,31 +72,7 @@ def cosim_subprocess(*args, cwd=ROOT):
 
 
 def cosim(*args, cwd=ROOT):
-    """``cosim ARGS`` run by ``cosim.cli.main`` in this process, from ``cwd``: its exit status and
-    what it printed, as a subprocess's (an exception escaping the command: status 1, its traceback)."""
-    import contextlib
-    import io
-    import os
-    import traceback
-
-    from cosim.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    here = os.getcwd()
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                main([str(a) for a in args])
-                code = 0
-            except SystemExit as exc:
-                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-            except BaseException:
-                traceback.print_exc()
-                code = 1
-    finally:
-        os.chdir(here)
-    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+    return cosim_in_process(*args, cwd=cwd)
 
 
 def check(r, needle):
