@@ -210,9 +210,8 @@ class Radio:
         sel = np.nonzero(d.admitted)[0] + l0
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
         sl = link_slots(tb, g, sel)
-        # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending)
-        # what is the same for every link of a beacon (t_tx, x, y, vx, vy, carried) per beacon,
-        # then one row per link
+        # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending);
+        # those a beacon's links share (t_tx, x, y, vx, vy, carried) are set once per beacon
         per = np.empty((b1 - b0, N_ENTRY if self.direct else N_ENTRY + 1))
         per[:, 1] = g.ts[b0:b1]
         per[:, 2:4] = g.q_src[b0:b1]

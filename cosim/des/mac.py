@@ -34,6 +34,7 @@ from collections import deque
 import numpy as np
 
 from .beacons import link_slots
+from .rows import take_rows
 from .scheduling import Priority, at, at_exact
 from .sharing import Flood, Piggyback
 from .sinr import SinrMedium
@@ -256,7 +257,7 @@ class SinrRadio:
         block[:, 7] = tx.carried
         # the sender's previous beacon on these links has arrived (it ended an airtime earlier)
         sl = link_slots(tb, g, admitted)
-        prev = tb.store.array("pending")[sl]
+        prev = take_rows(tb.store.array("pending"), sl)
         if pig is not None and (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]).any():
             self.sharing.promote(dsts, tx.t1, col=tx.src)
         else:
