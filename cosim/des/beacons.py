@@ -18,13 +18,16 @@ ahead, so each agent sends at most once in a window, and at most
   simultaneous beacons go in agent order.
 
 Jam knowledge is the one thing a beacon can pass to a later one in the same
-window (piggyback sharing). A beacon whose sender must first read an arrived
-beacon carrying new points, or one of whose links delivers onto an arrived
-pending beacon carrying new points, is sent on its own (``send_one``: a
-window of one); and a receiver that would learn from a window beacon before
-its own beacon in the window cuts the window there (the draws past the cut
-are given back). A single beacon is a window of one: there is one beacon
-path. tests/cosim/des/reference.py sends every beacon as its own SimPy event
+window (piggyback sharing). A sender that must first read an arrived beacon
+carrying new points reads its table where its own event would: at the head
+of a run of the window's beacons, or at the start of the run when no earlier
+beacon of the run has a link to it (its reading then touches nothing those
+beacons touch; the events it logs are held back and logged in their place,
+before its beacon's). A beacon one of whose links delivers onto an arrived
+pending beacon carrying new points is sent on its own (a window of one); and
+a receiver that would learn from a window beacon before its own beacon in the
+window cuts the window there (the draws past the cut are given back). A
+single beacon is a window of one (``send_one``): there is one beacon path. tests/cosim/des/reference.py sends every beacon as its own SimPy event
 through ``send_one``; the windows give its files bit for bit
 (tests/cosim/test_beacon_batching.py).
 
@@ -70,7 +73,11 @@ class Radio:
         self.direct = medium.no_delay and self.piggyback is None
         #: windows sent; groups (one set of numpy calls each: a run of a window's beacons, or one
         #: beacon sent on its own) and beacons sent on their own; run.json's ``radio_counts``
-        self.counts = {"windows": 0, "groups": 0, "alone": 0}
+        #: (reads: senders that read their tables before beaconing; early: of them, those read at
+        #: the start of a run, not at its head)
+        self.counts = {"windows": 0, "groups": 0, "alone": 0, "reads": 0, "early": 0}
+        self._reached = np.zeros(len(phases), bool)  # scratch of _readers
+        self._held: dict[int, list] = {}  # events of early readings, until their beacons go
         if isinstance(sharing, Flood):
             sharing.send = self.send_report
 
@@ -119,13 +126,20 @@ class Radio:
         g = self.medium.links(srcs, ts)
         pos = np.full(len(self.phases), -1, dtype=np.int64)  # each sender's beacon in the window
         pos[srcs] = np.arange(len(srcs))
+        pig = self.piggyback
         b0, nb = 0, len(srcs)
         while b0 < nb:
+            if pig is not None and pig.pending_info[g.srcs[b0]] <= g.ts[b0]:
+                # the first sender must read what has arrived before it beacons (as its own event
+                # would, at this point of the order); its beacon then goes with those after it
+                self.counts["reads"] += 1
+                pig.prepare_sender(int(g.srcs[b0]), float(g.ts[b0]))
             b = self._send_run(g, pos, b0)
-            if b < nb:
+            if b == b0:  # one of its links delivers onto an arrived beacon with new points
                 self._send_alone(g, b)
                 b += 1
             b0 = b
+        assert not self._held, "an early reading's events were not logged"
 
     def send_one(self, i: int, t: float) -> None:
         """Agent i's beacon at t, on its own (a window of one)."""
@@ -146,10 +160,11 @@ class Radio:
         nb = len(g.srcs)
         b1 = nb
         if pig is not None:
-            # the first beacon that must go on its own: its sender must read first, or one of its
-            # links delivers onto an arrived pending beacon with new points. Looked for in growing
-            # blocks from b0, so that a window cut many times is not scanned to its end each time.
-            b1 = _first(b0, nb, lambda a, b: pig.must_read_first(g.srcs[a:b], g.ts[a:b]), nb)
+            # where the run ends: at the first sender that must read first and whose reading
+            # cannot be done now (below), or at the first beacon one of whose links delivers onto
+            # an arrived pending beacon with new points. Both looked for in growing blocks from
+            # b0, so that a window cut many times is not scanned to its end each time.
+            b1, early = self._readers(g, b0)
             pend, read = tb.store.array("pending"), tb.store.array("jams_read")
 
             def lands_on_news(a, b):
@@ -157,11 +172,16 @@ class Radio:
                 prev = take_rows(pend, sl)
                 return (prev[:, 0] <= g.t[a:b]) & (prev[:, N_ENTRY] > read[sl])
 
+            # (evaluated before the early readings below: a reading only ever takes news away, so
+            # a link it would have cleared ends the run one beacon early, nothing worse)
             hit = _first(int(g.off[b0]), int(g.off[b1]), lands_on_news, None)
             if hit is not None:
                 b1 = min(b1, int(g.tx[hit]))
             if b1 == b0:
                 return b0
+            early = early[early < b1]
+            if len(early):
+                self._read_early(g.srcs[early], g.ts[early])
             states = md.streams_state()
         l0, l1 = int(g.off[b0]), int(g.off[b1])
         d = md.draw(g, l0, l1, "beacon")
@@ -190,6 +210,59 @@ class Radio:
         self._deliver(g, b0, b1, l0, l1, d)
         return b1
 
+    def _readers(self, g: Links, b0: int):
+        """(b1, early): the first sender after b0 that must read what has arrived before it
+        beacons and cannot read it early (len(window) if none), and those before it that can.
+
+        A sender k can read at the start of the run, before the beacons b0..k-1 are delivered,
+        when none of those beacons has a link to k: its reading takes k's own table (row k) and
+        its knowledge only, which those deliveries do not touch, and they read nothing k's reading
+        writes. The one thing out of place would be the order of the log's events: k's learning is
+        logged when its beacon is delivered (``_read_early``, ``_deliver``)."""
+        pig, nb = self.piggyback, len(g.srcs)
+        reached, dst, off = self._reached, g.dst, g.off
+        marked = l_start = int(off[b0])
+        early = []
+        a, block, b1 = b0 + 1, 64, nb
+        try:
+            while a < nb and b1 == nb:
+                hi = min(nb, a + block)
+                for k in (a + np.flatnonzero(pig.must_read_first(g.srcs[a:hi], g.ts[a:hi]))).tolist():
+                    e = int(off[k])
+                    if e > marked:
+                        reached[dst[marked:e]] = True
+                        marked = e
+                    if reached[g.srcs[k]]:
+                        b1 = k
+                        break
+                    early.append(k)
+                a, block = hi, 2 * block
+        finally:
+            reached[dst[l_start:marked]] = False
+        return b1, np.array(early, dtype=np.int64)
+
+    def _read_early(self, srcs: np.ndarray, ts: np.ndarray) -> None:
+        """The readings of senders ``srcs`` before their beacons at ``ts`` (``_readers``), done
+        together; the events they log are kept back and logged when each one's beacon is
+        delivered, so the log is in the order one event per beacon gives."""
+        self.counts["reads"] += len(srcs)
+        self.counts["early"] += len(srcs)
+        kn = self.piggyback.knowledge
+        log, held = kn.event, self._held
+
+        def hold(t, i, *a, **k):
+            held.setdefault(i, []).append((t, i, *a, k))
+
+        kn.event = hold
+        try:
+            self.piggyback.prepare_senders(srcs, ts)
+        finally:
+            kn.event = log
+
+    def _log_held(self, i: int) -> None:
+        for *a, k in self._held.pop(i):
+            self.event(*a, **k)
+
     def _deliver(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
         """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""
         pig, tb = self.piggyback, self.tables
@@ -199,8 +272,14 @@ class Radio:
         carried = None
         if pig is not None:
             carried = pig.carried_counts(srcs)
-            for k in np.nonzero(pig.announced[srcs] < carried)[0].tolist():
-                pig.announce(int(srcs[k]), float(g.ts[b0 + k]), self.motion.position)
+            due = pig.announced[srcs] < carried
+            if self._held:
+                due |= np.fromiter((i in self._held for i in srcs.tolist()), bool, len(srcs))
+            for k in np.nonzero(due)[0].tolist():
+                i = int(srcs[k])
+                if i in self._held:  # what it learned reading early, logged now: before its beacon
+                    self._log_held(i)
+                pig.announce(i, float(g.ts[b0 + k]), self.motion.position)
         if l1 == l0:
             return
         t_rx, measured = self.medium.account(g, b0, l0, l1, d, "beacon", seqs)

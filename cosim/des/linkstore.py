@@ -159,6 +159,23 @@ class LinkStore:
         o = np.argsort(cols)
         return cols[o], m[o] + 1
 
+    def rows_slots(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(columns, slots, counts) of every pair of each of ``rows`` written so far: by row as
+        given, then by column (``row_slots`` of each, concatenated; ``counts`` per row)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        if not self._row_index:
+            got = [self.row_slots(int(i)) for i in rows]
+            cnt = np.array([len(c) for c, _ in got], dtype=np.int64)
+            cat = (lambda k: np.concatenate([x[k] for x in got])) if got else (lambda k: np.zeros(0, np.int64))
+            return cat(0), cat(1), cnt
+        self._sync_rows()
+        lo = np.searchsorted(self._skeys, rows * self.n)
+        hi = np.searchsorted(self._skeys, rows * self.n + self.n)
+        cnt = hi - lo
+        # the index ranges lo..hi-1 of every row, concatenated
+        idx = np.arange(int(cnt.sum()), dtype=np.int64) + np.repeat(lo - (np.cumsum(cnt) - cnt), cnt)
+        return self._skeys[idx] - np.repeat(rows, cnt) * self.n, self._sslots[idx], cnt
+
     def _sync_rows(self) -> None:
         """Merge the keys made since the last row read into the sorted index."""
         if self._indexed == self.count:

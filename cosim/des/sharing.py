@@ -116,6 +116,19 @@ class Piggyback(Sharing):
             self.promote(i, t)
             self.pending_info[i] = self.tables.informative_arrival(i)
 
+    def prepare_senders(self, rows: np.ndarray, ts: np.ndarray) -> None:
+        """``prepare_sender`` of each of ``rows`` (distinct agents, each at its own time in ``ts``)
+        at once. The caller sees to it that nothing one of them reads is written by another's
+        reading or by anything that one-at-a-time would do in between. What one agent learns
+        depends on its own table only, so the readings are done together; each agent's learning
+        stays in its own order (arrival, then sender)."""
+        tb = self.tables
+        r, c, s, own = tb.arrived_by(rows, ts)
+        if len(r):
+            got = tb.take_arrived(r, c, True, slots=s)
+            self.read_carried(r, c, *got, slots=s)
+        self.pending_info[rows] = tb.informative_arrivals(own)
+
     def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray, slots=None) -> None:
         """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``pending_info`` a bound."""
         tb = self.tables

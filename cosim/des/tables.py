@@ -148,6 +148,29 @@ class NeighbourTables:
         r = rows[due]
         return (r, np.full(len(r), col), s[due]) if with_slots else (r, np.full(len(r), col))
 
+    def arrived_by(self, rows: np.ndarray, ts: np.ndarray):
+        """(rows, cols, slots) of the arrived pending beacons of receivers ``rows``, each by its
+        own time ``ts`` (by row as given, then column), and each row's slots (cols, slots, counts)
+        as ``informative_arrivals`` takes them."""
+        if self.before_read is not None:
+            self.before_read(float(np.max(ts)))
+        c, s, cnt = self.store.rows_slots(rows)
+        rep = np.repeat(rows, cnt)
+        due = self.store.array("pending")[s, 0] <= np.repeat(ts, cnt)
+        return rep[due], c[due], s[due], (s, cnt)
+
+    def informative_arrivals(self, row_slots) -> np.ndarray:
+        """``informative_arrival`` of each row, from the (slots, counts) ``arrived_by`` gave (the
+        slots of a row do not change while it is read)."""
+        s, cnt = row_slots
+        pend = self.store.array("pending")
+        t = np.where(pend[s, CARRIED] > self.store.array("jams_read")[s], pend[s, 0], np.inf)
+        out = np.full(len(cnt), np.inf)
+        some = cnt > 0
+        if some.any():
+            out[some] = np.minimum.reduceat(t, (np.cumsum(cnt) - cnt)[some])
+        return out
+
     def informative_arrival(self, i: int) -> float:
         """The earliest arrival of a pending beacon to i carrying points i has not read (inf: none)."""
         _, s = self.store.row_slots(i)

@@ -104,6 +104,29 @@ def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
     rc = info["radio_counts"]
     assert rc["alone"] == len(windowed)
     assert rc["groups"] > rc["windows"]  # windows cut by the jam points they spread
+    # senders read their tables before beaconing, some of them early (at the start of a run):
+    # the comparison with one event per beacon above covers both ways
+    assert 0 < rc["early"] < rc["reads"]
+
+
+@pytest.mark.slow
+def test_reading_early_regardless_of_links_into_the_reader_breaks_the_files(tmp_path, monkeypatch):
+    """The power of the comparison: a sender that reads early although an earlier beacon of the
+    run has a link to it (a wrong rule) gives other files than one event per beacon."""
+    cfg = CASES["swarm_100_piggyback_all_packets"]()
+    ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, [])
+
+    def careless(self, g, b0):  # every later sender that must read, read early
+        k = b0 + 1 + np.flatnonzero(self.piggyback.must_read_first(g.srcs[b0 + 1:], g.ts[b0 + 1:]))
+        return len(g.srcs), k
+
+    monkeypatch.setattr(Radio, "_readers", careless)
+    new = _run(cfg, tmp_path / "careless", True, monkeypatch, [])
+    assert new["radio_counts"]["early"] > 0
+    differ = [name for name in ("agents", "events", "packets")
+              if not pd.read_parquet(tmp_path / "per_beacon" / f"{name}.parquet").equals(
+                  pd.read_parquet(tmp_path / "careless" / f"{name}.parquet"))]
+    assert differ, "the wrong rule went unnoticed"
 
 
 def test_radio_counts_without_jam_points_on_beacons(tmp_path, monkeypatch):

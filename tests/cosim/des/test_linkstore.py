@@ -89,6 +89,13 @@ def test_row_index_gives_each_rows_pairs_as_a_scan_does():
             cs, ss = scanned.row_slots(i)
             assert np.array_equal(ci, cs) and np.array_equal(si, ss)
             assert np.all(np.diff(ci) > 0)  # by column
+        rows = rng.integers(0, n, rng.integers(0, 8))  # several rows at once, repeats allowed
+        for st in (indexed, scanned):
+            c, s, cnt = st.rows_slots(rows)
+            one = [st.row_slots(int(i)) for i in rows]
+            assert cnt.tolist() == [len(x[0]) for x in one]
+            assert c.tolist() == [int(v) for x in one for v in x[0]]
+            assert s.tolist() == [int(v) for x in one for v in x[1]]
     # and they are the pairs written: every (row, column) made, nothing else
     made = {(int(key) // n, int(key) % n) for key in scanned.keys[1:scanned.count]}
     listed = {(i, int(j)) for i in range(n) for j in indexed.row_slots(i)[0]}

@@ -86,3 +86,27 @@ def test_table_entries_extrapolate_with_the_sent_velocity():
     assert (ri.tolist(), cj.tolist(), x.tolist(), age.tolist()) == ([0], [1], [5.0], [1.0])
     _, _, x2, _, _, _, _, _ = table_entries(tb, 2.0, 5.0, extrapolate=True)
     assert x2[0] == 5.0 + 0.5 * (2.0 - 0.9)
+
+
+def test_several_receivers_read_by_their_own_times_as_each_on_its_own():
+    """arrived_by (rows at their own times) and informative_arrivals give what arrived_at and
+    informative_arrival give row by row."""
+    n = 12
+    rng = np.random.default_rng(5)
+    tb = NeighbourTables(n)
+    r, c = rng.integers(0, n, 60), rng.integers(0, n, 60)
+    blocks = np.stack([_block(t, carried=k) for t, k in zip(rng.uniform(0, 1, 60), rng.integers(0, 4, 60))])
+    tb.write_pending(r, c, blocks)
+    read = tb.store.array("jams_read")
+    read[tb.slots(r, c)] = rng.integers(0, 3, 60)
+    rows = np.array([3, 0, 7, 11, 5])
+    ts = rng.uniform(0, 1, len(rows))
+    rr, cc, ss, own = tb.arrived_by(rows, ts)
+    one = [tb.arrived_at(np.array([i]), float(t), with_slots=True) for i, t in zip(rows, ts)]
+    assert rr.tolist() == [int(v) for x in one for v in x[0]]
+    assert cc.tolist() == [int(v) for x in one for v in x[1]]
+    assert ss.tolist() == [int(v) for x in one for v in x[2]]
+    by_row = dict(zip(rows.tolist(), ts.tolist()))
+    assert len(rr) > 5 and all(tb.pending_t_rx[i, j] <= by_row[i] for i, j in zip(rr.tolist(), cc.tolist()))
+    expect = [tb.informative_arrival(int(i)) for i in rows]
+    assert tb.informative_arrivals(own).tolist() == expect and np.isfinite(expect).sum() >= 2
