@@ -28,9 +28,9 @@ simulation is timed (not interpreter start-up or imports: ``_warm_imports`` impo
 clock starts, the modules a run would import on its way).
 Packets are counted, not logged; metrics are sampled once per simulated
 second. ``beacon_groups`` and ``beacons_alone`` are the radio's sets of numpy
-calls (a run of a window's beacons, or one beacon sent on its own: its sender
-first reads an arrived beacon carrying jam points new to it) and the beacons
-sent alone (run.json's ``radio_counts``).
+calls (a run of a window's beacons, or one beacon sent on its own: one of its
+links delivers onto an arrived beacon carrying jam points new to the receiver)
+and the beacons sent alone (run.json's ``radio_counts``).
 """
 
 from __future__ import annotations

@@ -291,12 +291,11 @@ class Radio:
         sl = link_slots(tb, g, sel)
         # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending);
         # those a beacon's links share (t_tx, x, y, vx, vy, carried) are set once per beacon
-        per = np.empty((b1 - b0, N_ENTRY if self.direct else N_ENTRY + 1))
+        per = np.empty((b1 - b0, N_ENTRY + 1))
         per[:, 1] = g.ts[b0:b1]
         per[:, 2:4] = g.q_src[b0:b1]
         per[:, 4:6] = g.v_src[b0:b1]
-        if not self.direct:
-            per[:, 7] = carried if pig is not None else 0
+        per[:, 7] = carried if pig is not None else 0
         block = take_rows(per, tx - b0)
         block[:, 0] = t_rx
         block[:, 6] = measured
@@ -311,7 +310,7 @@ class Radio:
             # it carries jam points: the receivers read them, in arrival order
             self.sharing.promote(dsts, float(g.ts[b0]), col=int(srcs[0]))
         else:
-            tb.write_entries(dsts[arrived], src[arrived], mask_rows(prev, arrived)[:, :N_ENTRY], slots=sl[arrived])
+            tb.write_entries(dsts[arrived], src[arrived], mask_rows(prev, arrived), slots=sl[arrived])
         tb.write_pending(dsts, src, block, slots=sl)
         if pig is not None:
             pig.noted_pending(dsts, block[:, 7], src, t_rx, slots=sl)

@@ -7,7 +7,10 @@ per field, read and written like the dense (n, n) arrays they replace), two slot
 - the **entry** (what the controller uses): arrival time, send time, the
   position and velocity the beacon carried, and the link quality the
   receiver measured on arrival (``receiver.quality``). Nothing else: no
-  entry holds anything the medium knows and the receiver does not;
+  entry holds anything the medium knows and the receiver does not (the row
+  is as wide as a pending beacon's, 8 numbers, so that a pending beacon
+  becomes the entry as one row copy; the last is the count the beacon
+  carried, read by no one from the entry);
 - the **pending** beacon: one beacon that has been delivered but has not
   arrived yet (its arrival time is in the future), with the same fields and
   the number of jam points the sender knew when it sent it (``carried``).
@@ -54,7 +57,9 @@ class NeighbourTables:
     def __init__(self, n: int):
         self.n = n
         self.store = st = LinkStore(n, row_index=True)  # rows are read on their own (arrived_at)
-        self.entry = st.field("entry", (N_ENTRY,))
+        # an entry's row has a pending beacon's width (its last field unused): 64-byte rows, and a
+        # pending beacon becomes the entry as one row copy
+        self.entry = st.field("entry", (N_ENTRY + 1,))
         pend = np.zeros(N_ENTRY + 1)
         pend[0] = np.inf  # nothing pending
         self.pending = st.field("pending", (N_ENTRY + 1,), default=pend)
@@ -89,9 +94,14 @@ class NeighbourTables:
         return self.store.slots(rows, cols, create=True)
 
     def write_entries(self, rows: np.ndarray, cols, values, slots=None) -> None:
-        """Set the entries of links (rows, cols) to ``values`` (k, 7)."""
+        """Set the entries of links (rows, cols) to ``values`` (k, 7), or to the first 7 fields of
+        pending-beacon rows (k, 8)."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
-        put_rows(self.store.array("entry"), s, values)
+        entry = self.store.array("entry")
+        if values.ndim == 2 and values.shape[1] == N_ENTRY:
+            entry[s, :N_ENTRY] = values
+        else:
+            put_rows(entry, s, values)
         self._list("entry", s)
 
     def write_pending(self, rows: np.ndarray, cols, block, slots=None) -> None:
@@ -104,7 +114,7 @@ class NeighbourTables:
         """Pending beacons of links (rows, cols) become their entries."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
         pend = self.store.array("pending")
-        put_rows(self.store.array("entry"), s, take_rows(pend, s)[:, :N_ENTRY])
+        put_rows(self.store.array("entry"), s, take_rows(pend, s))
         pend[s, 0] = np.inf
         self._list("entry", s)
 
