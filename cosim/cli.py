@@ -84,6 +84,7 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
         if _STOPPING["now"]:  # the run is already ending: a second signal must not cut its clean-up short
             return
         _STOPPING["now"] = True
+        CRITICAL.requested = True  # raised again at the next sample if the interrupt below is lost
 
     if CRITICAL.depth:  # the recorder is writing one sample into two tables: let it finish
         CRITICAL.pending = True
@@ -171,6 +172,7 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
         for sig, handler in old.items():
             signal.signal(sig, handler)
         _STOPPING.update(once=False, now=False)
+        CRITICAL.requested = False
         if bar is not None:
             bar.close()
     if info["engine"] == "des" and baseline:

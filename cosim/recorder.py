@@ -29,7 +29,7 @@ from cosim.models.metrics import centroid, graph_measures_edges
 from . import __version__
 from .provenance import provenance
 from .schema import SCHEMAS
-from .signals import CRITICAL, _leave, critical, held
+from .signals import CRITICAL, _leave, critical, held, poll
 
 __all__ = ["TableWriter", "RunFolder", "Recorder"]
 
@@ -428,6 +428,7 @@ class Recorder:
         self.folder.heartbeat(t)
         if self.progress is not None:
             self.progress(t)
+        poll()  # an interrupt a finalizer swallowed (cosim.signals)
 
 
 def _literal(n: int, i, j, phi, r) -> tuple[float, float]:

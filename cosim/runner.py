@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .config import RunConfig, config_to_dict
 from .recorder import Recorder, RunFolder
-from .signals import held, raise_pending
+from .signals import held, raise_pending, seen
 from .scenario import build_scenario
 
 __all__ = ["run_experiment", "default_run_dir", "lockstep_baseline"]
@@ -69,6 +69,7 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
         raise_pending()  # a signal that came while the folder opened
         t_reached = (run_des if cfg.engine == "des" else run_lockstep)(cfg, sc, rec)
     except KeyboardInterrupt:
+        seen()  # (a lost interrupt is raised again by the recorder's poll: this one arrived)
         folder.finish("interrupted", rec.last_metrics.get("t_s", 0.0), error="interrupted by signal",
                       **_summary(rec))
         raise

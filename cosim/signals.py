@@ -3,13 +3,19 @@ CLI's signal handler uses it, and a signal may come while anything else is being
 
 ``critical()`` blocks defer the KeyboardInterrupt of the CLI's SIGINT/SIGTERM handler to the
 block's end; ``held()`` defers it further, to the next ``critical`` end or ``raise_pending()``.
+
+A KeyboardInterrupt raised by a signal handler while a finalizer runs (an object's ``__del__``, a
+weakref callback, the garbage collector) is printed and dropped by Python, and ``cosim run``
+ignores the signals after the first (they must not cut the closing of the files short). So the
+first signal is also remembered (``CRITICAL.requested``) until the interrupt reaches the runner,
+and the recorder calls ``poll()`` after every sample: an interrupt that was lost is raised there.
 """
 
 from __future__ import annotations
 
 from contextlib import contextmanager
 
-__all__ = ["CRITICAL", "critical", "held", "raise_pending"]
+__all__ = ["CRITICAL", "critical", "held", "raise_pending", "poll", "seen"]
 
 
 class _Critical:
@@ -17,6 +23,8 @@ class _Critical:
 
     depth = 0
     pending = False
+    #: a signal asked the run to stop and the runner has not seen the interrupt yet
+    requested = False
 
 
 CRITICAL = _Critical()
@@ -46,6 +54,19 @@ def raise_pending() -> None:
     if CRITICAL.depth == 0 and CRITICAL.pending:
         CRITICAL.pending = False
         raise KeyboardInterrupt("signal")
+
+
+def poll() -> None:
+    """Raise the interrupt a signal asked for if it is held back past its block or was lost (see
+    the module docstring); outside ``critical`` and ``held`` blocks only."""
+    if CRITICAL.depth == 0 and (CRITICAL.pending or CRITICAL.requested):
+        CRITICAL.pending = CRITICAL.requested = False
+        raise KeyboardInterrupt("signal")
+
+
+def seen() -> None:
+    """The interrupt has reached the runner: nothing is left to raise again."""
+    CRITICAL.pending = CRITICAL.requested = False
 
 
 @contextmanager

@@ -27,7 +27,8 @@ before its beacon's). A beacon one of whose links delivers onto an arrived
 pending beacon carrying new points is sent on its own (a window of one); and
 a receiver that would learn from a window beacon before its own beacon in the
 window cuts the window there (the draws past the cut are given back). A
-single beacon is a window of one (``send_one``): there is one beacon path. tests/cosim/des/reference.py sends every beacon as its own SimPy event
+single beacon is a window of one (``send_one``): there is one beacon path.
+tests/cosim/des/reference.py sends every beacon as its own SimPy event
 through ``send_one``; the windows give its files bit for bit
 (tests/cosim/test_beacon_batching.py).
 
@@ -217,8 +218,9 @@ class Radio:
         A sender k can read at the start of the run, before the beacons b0..k-1 are delivered,
         when none of those beacons has a link to k: its reading takes k's own table (row k) and
         its knowledge only, which those deliveries do not touch, and they read nothing k's reading
-        writes. The one thing out of place would be the order of the log's events: k's learning is
-        logged when its beacon is delivered (``_read_early``, ``_deliver``)."""
+        writes. Or when those that have a link to k carry nothing new to k (``_nothing_new``). The
+        one thing out of place would be the order of the log's events: k's learning is logged when
+        its beacon is delivered (``_read_early``, ``_deliver``)."""
         pig, nb = self.piggyback, len(g.srcs)
         reached, dst, off = self._reached, g.dst, g.off
         marked = l_start = int(off[b0])
@@ -232,7 +234,7 @@ class Radio:
                     if e > marked:
                         reached[dst[marked:e]] = True
                         marked = e
-                    if reached[g.srcs[k]]:
+                    if reached[g.srcs[k]] and not self._nothing_new(g, l_start, e, int(g.srcs[k]), early):
                         b1 = k
                         break
                     early.append(k)
@@ -240,6 +242,24 @@ class Radio:
         finally:
             reached[dst[l_start:marked]] = False
         return b1, np.array(early, dtype=np.int64)
+
+    def _nothing_new(self, g: Links, l0: int, l1: int, i: int, early: list) -> bool:
+        """Whether every beacon among links l0..l1-1 with a link to agent i carries no point new
+        to i, and its sender does not read first (so it carries what it knows now).
+
+        Then i may read before those beacons are delivered: each one's link to i delivers a
+        beacon i will not learn from, and the earlier beacon on that link has nothing new either
+        (else the run ends at it: ``lands_on_news``). Read early, i takes that earlier beacon into
+        its entry; the delivery then leaves the entry as it is and the new beacon pending, where
+        one event per beacon would have made the new one the entry if it had arrived by i's
+        beacon. Every reader of an entry reads the arrived pending beacons first, so no one can
+        tell the two apart; and neither beacon changes what i knows."""
+        idx = l0 + np.flatnonzero(g.dst[l0:l1] == i)
+        js = g.tx[idx]
+        if early and np.isin(js, early).any():
+            return False
+        read = self.tables.store.array("jams_read")[link_slots(self.tables, g, idx)]
+        return bool(np.all(self.piggyback.carried_counts(g.srcs[js]) <= read))
 
     def _read_early(self, srcs: np.ndarray, ts: np.ndarray) -> None:
         """The readings of senders ``srcs`` before their beacons at ``ts`` (``_readers``), done

@@ -109,18 +109,27 @@ def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
     assert 0 < rc["early"] < rc["reads"]
 
 
+def _careless(self, g, b0):  # every later sender that must read, reads early
+    k = b0 + 1 + np.flatnonzero(self.piggyback.must_read_first(g.srcs[b0 + 1:], g.ts[b0 + 1:]))
+    return len(g.srcs), k
+
+
+def _news_unseen(self, g, l0, l1, i, early):  # links into the reader checked, but not for news
+    return not (early and np.isin(g.tx[l0 + np.flatnonzero(g.dst[l0:l1] == i)], early).any())
+
+
 @pytest.mark.slow
-def test_reading_early_regardless_of_links_into_the_reader_breaks_the_files(tmp_path, monkeypatch):
+@pytest.mark.parametrize("wrong", ["careless", "news_unseen"])
+def test_reading_early_by_a_wrong_rule_breaks_the_files(wrong, tmp_path, monkeypatch):
     """The power of the comparison: a sender that reads early although an earlier beacon of the
-    run has a link to it (a wrong rule) gives other files than one event per beacon."""
+    run has a link to it (careless), or although such a beacon carries points new to it
+    (news_unseen), gives other files than one event per beacon."""
     cfg = CASES["swarm_100_piggyback_all_packets"]()
     ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, [])
-
-    def careless(self, g, b0):  # every later sender that must read, read early
-        k = b0 + 1 + np.flatnonzero(self.piggyback.must_read_first(g.srcs[b0 + 1:], g.ts[b0 + 1:]))
-        return len(g.srcs), k
-
-    monkeypatch.setattr(Radio, "_readers", careless)
+    if wrong == "careless":
+        monkeypatch.setattr(Radio, "_readers", _careless)
+    else:
+        monkeypatch.setattr(Radio, "_nothing_new", _news_unseen)
     new = _run(cfg, tmp_path / "careless", True, monkeypatch, [])
     assert new["radio_counts"]["early"] > 0
     differ = [name for name in ("agents", "events", "packets")

@@ -223,3 +223,47 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
         assert p.returncode in (0, 130), (p.returncode, err)
         if p.returncode == 130:
             assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the dropped interrupt
+def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkeypatch):
+    """The handler's KeyboardInterrupt raised while a finalizer runs is printed and dropped by
+    Python, and `cosim run` ignores the signals after the first: the run went on to its end (a
+    20,000 s run that did not stop for two Ctrl-C). Now it stops at its next sample, marked
+    interrupted, its files whole."""
+    import json
+    import signal
+
+    import pandas as pd
+
+    from cosim import cli
+    from cosim.config import load_config
+    from cosim.runner import run_experiment
+    from cosim.signals import CRITICAL
+
+    # the handler as `cosim run` arms it (the first signal raises, the later ones are ignored)
+    monkeypatch.setitem(cli._STOPPING, "once", True)
+    monkeypatch.setitem(cli._STOPPING, "now", False)
+    monkeypatch.setattr(CRITICAL, "requested", False, raising=False)
+
+    class Finalised:
+        def __del__(self):  # the signal lands while this runs
+            cli._raise_interrupt(signal.SIGINT, None)
+
+    seen = []
+
+    def progress(t):
+        seen.append(t)
+        if len(seen) == 3:
+            Finalised()  # dropped at once: its __del__ raises, Python prints "Exception ignored"
+
+    cfg = load_config(ROOT / "experiments/paper/fig6_cosim.toml", ["time.duration_s=60.0"])
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(cfg, out, progress=progress)
+    cli._raise_interrupt(signal.SIGINT, None)  # a second signal now is ignored, as in `cosim run`
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted" and len(seen) == 3 and info["sim_time_s"] < 60.0
+    for name, rows in info["rows"].items():
+        assert len(pd.read_parquet(out / f"{name}.parquet")) == rows, name
+    assert CRITICAL.requested is False  # nothing left to raise in a later run in this process
