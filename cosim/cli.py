@@ -558,8 +558,10 @@ def main(argv: list[str] | None = None) -> None:
 def _main(args: list[str], debug: bool) -> None:
     try:
         cli.main(args=args, prog_name="cosim", standalone_mode=False)
-    except click.exceptions.Abort:
-        _fail("aborted")
+    except click.exceptions.Abort as exc:
+        # click turns a KeyboardInterrupt inside a command into Abort (after a new line): a
+        # signal while the command ran, said as such
+        _fail("interrupted" if isinstance(exc.__cause__, KeyboardInterrupt) else "aborted")
         sys.exit(130)
     except KeyboardInterrupt:  # a signal before a command installed its own handling
         _fail("interrupted")

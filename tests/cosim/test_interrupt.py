@@ -74,3 +74,21 @@ def test_exception_inside_a_run_marks_failed_and_exits_nonzero(tmp_path):
     m = pd.read_parquet(out / "metrics.parquet")
     assert m.t_s.max() == 100.0 and info["sim_time_s"] == 100.0  # 100 steps of 7 calls, then the 701st fails
     assert len(pd.read_parquet(out / "agents.parquet")) == 7 * 101
+
+
+def test_a_signal_inside_a_command_says_interrupted(monkeypatch, capsys):
+    """click turns a KeyboardInterrupt raised inside a command into Abort; the command line said
+    "aborted" for a Ctrl-C that landed there (seen when SIGINT came during `cosim validate`)."""
+    import click
+
+    from cosim import cli
+
+    @click.command("interrupted-here")
+    def command():
+        raise KeyboardInterrupt("signal 2")  # what the handler raises when SIGINT lands here
+
+    monkeypatch.setitem(cli.cli.commands, "interrupted-here", command)
+    with pytest.raises(SystemExit) as exc:
+        cli._main(["interrupted-here"], False)
+    err = capsys.readouterr().err
+    assert exc.value.code == 130 and err.strip() == "cosim: error: interrupted", err
