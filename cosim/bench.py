@@ -30,7 +30,8 @@ Packets are counted, not logged; metrics are sampled once per simulated
 second. ``beacon_groups`` and ``beacons_alone`` are the radio's sets of numpy
 calls (a run of a window's beacons, or one beacon sent on its own: one of its
 links delivers onto an arrived beacon carrying jam points new to the receiver)
-and the beacons sent alone (run.json's ``radio_counts``).
+and the beacons sent alone; ``beacon_reads`` the senders that read their tables before
+beaconing (run.json's ``radio_counts``).
 """
 
 from __future__ import annotations
@@ -173,6 +174,7 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
         "us_per_delivery": round(wall / pc["delivered"] * 1e6, 4) if pc["delivered"] else None,
         "beacon_groups": (info.get("radio_counts") or {}).get("groups"),
         "beacons_alone": (info.get("radio_counts") or {}).get("alone"),
+        "beacon_reads": (info.get("radio_counts") or {}).get("reads"),
         "control_ticks": ticks,
         "realtime_factor": round(info["sim_time_s"] / wall, 3),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),

@@ -433,8 +433,8 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
     df.to_parquet(out_path, index=False)
     if not as_json:
         cols = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "us_per_reception",
-                "beacon_groups", "beacons_alone", "control_ticks", "realtime_factor", "peak_rss_mb"]
-        for c in ("beacon_groups", "beacons_alone"):  # none on the shared channel
+                "beacon_groups", "beacons_alone", "beacon_reads", "control_ticks", "realtime_factor", "peak_rss_mb"]
+        for c in ("beacon_groups", "beacons_alone", "beacon_reads"):  # none on the shared channel
             df[c] = pd.to_numeric(df[c])
         med = df.groupby(["workload", "agents"], sort=False)[cols].median().reset_index()
         click.echo(f"median of {repeat} run(s) per point:")

@@ -15,7 +15,7 @@ from cosim.runner import run_experiment
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 KEYS = {"workload", "agents", "wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "control_ticks",
-        "peak_rss_mb", "receptions", "us_per_reception"}
+        "peak_rss_mb", "receptions", "us_per_reception", "beacon_groups", "beacons_alone", "beacon_reads"}
 
 
 @pytest.mark.slow
