@@ -219,6 +219,12 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
             # it came while CPython itself was starting (a busy machine), before any code of ours ran
             # (its traceback may name the editable install's path finder, which site imports)
             continue
+        frames = [line for line in err.splitlines() if line.strip().startswith('File "')]
+        if err.startswith("Traceback") and err.rstrip().endswith("KeyboardInterrupt") and frames and \
+                not any("/cosim/" in line for line in frames):
+            # it came while Python's runpy was still finding the package (seen in CI, both cores
+            # busy): no frame of ours, no handler of ours could be installed yet
+            continue
         assert "Traceback" not in err, err
         assert p.returncode in (0, 130), (p.returncode, err)
         if p.returncode == 130:
