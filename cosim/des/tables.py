@@ -94,8 +94,8 @@ class NeighbourTables:
         return self.store.slots(rows, cols, create=True)
 
     def write_entries(self, rows: np.ndarray, cols, values, slots=None) -> None:
-        """Set the entries of links (rows, cols) to ``values`` (k, 7), or to the first 7 fields of
-        pending-beacon rows (k, 8)."""
+        """Set the entries of links (rows, cols) to ``values``: (k, 7), or pending-beacon rows
+        (k, 8) copied whole (the entry's unused last field takes their carried count)."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
         entry = self.store.array("entry")
         if values.ndim == 2 and values.shape[1] == N_ENTRY:
@@ -160,8 +160,8 @@ class NeighbourTables:
 
     def arrived_by(self, rows: np.ndarray, ts: np.ndarray):
         """(rows, cols, slots) of the arrived pending beacons of receivers ``rows``, each by its
-        own time ``ts`` (by row as given, then column), and each row's slots (cols, slots, counts)
-        as ``informative_arrivals`` takes them."""
+        own time ``ts`` (by row as given, then column), and all the rows' slots with each row's
+        count, (slots, counts), as ``informative_arrivals`` takes them."""
         if self.before_read is not None:
             self.before_read(float(np.max(ts)))
         c, s, cnt = self.store.rows_slots(rows)
