@@ -44,8 +44,8 @@ class Sharing:
 
     # -- reading the tables
     def promote(self, rows, t: float, col=None) -> None:
-        """Move arrived beacons into the tables (``rows=None``: every receiver; ``col``: only
-        from that sender) and learn what they carried."""
+        """Move arrived beacons into the tables (``rows=None``: every receiver; else receivers
+        ``rows``, from sender ``col``) and learn what they carried."""
         tb = self.tables
         r, c, s = tb.arrived(t, with_slots=True) if rows is None else tb.arrived_at(rows, t, col, with_slots=True)
         if not len(r):
@@ -113,8 +113,7 @@ class Piggyback(Sharing):
     def prepare_sender(self, i: int, t: float) -> None:
         """Before agent i's beacon at t: read what has arrived, if it can carry new points."""
         if self.pending_info[i] <= t:
-            self.promote(i, t)
-            self.pending_info[i] = self.tables.informative_arrival(i)
+            self.prepare_senders(np.array([i]), np.array([t]))
 
     def prepare_senders(self, rows: np.ndarray, ts: np.ndarray) -> None:
         """``prepare_sender`` of each of ``rows`` (distinct agents, each at its own time in ``ts``)

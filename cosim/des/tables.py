@@ -29,9 +29,9 @@ arrays would (the controller sums over them in that order); ``arrived`` in no
 particular order (every pending beacon is rewritten within a beacon period, so
 keeping them sorted cost a sort per control tick; the one reader that needs an
 order, the jam points carried, sorts what it reads: ``Piggyback.read_carried``). One
-receiver's pending beacons (``arrived_at``, ``informative_arrival``: an
-agent reading its table before it beacons) are found through the link store's index of each
-row's links, in proportion to that row's links.
+receiver's pending beacons (``arrived_by``, ``informative_arrivals``: agents reading their
+tables before they beacon) are found through the link store's index of each row's links, in
+proportion to those rows' links.
 """
 
 from __future__ import annotations
@@ -141,18 +141,11 @@ class NeighbourTables:
         r, c = keys // self.n, keys % self.n
         return (r, c, s) if with_slots else (r, c)
 
-    def arrived_at(self, rows, t: float, col=None, with_slots: bool = False):
-        """(rows, cols[, slots]) of arrived pending beacons of receivers ``rows`` (from sender ``col``)."""
+    def arrived_at(self, rows, t: float, col: int, with_slots: bool = False):
+        """(rows, cols[, slots]) of arrived pending beacons of receivers ``rows`` from sender ``col``."""
         if self.before_read is not None:
             self.before_read(t)
         rows = np.atleast_1d(np.asarray(rows))
-        if col is None:  # every pending beacon of these rows, by row as given, then column
-            got = [self.store.row_slots(int(i)) for i in rows]
-            c = np.concatenate([g[0] for g in got]) if got else np.zeros(0, np.int64)
-            s = np.concatenate([g[1] for g in got]) if got else np.zeros(0, np.int64)
-            rep = np.repeat(rows, [len(g[0]) for g in got])
-            due = self.store.array("pending")[s, 0] <= t
-            return (rep[due], c[due], s[due]) if with_slots else (rep[due], c[due])
         s = self.store.slots(rows, col)
         due = self.store.array("pending")[s, 0] <= t
         r = rows[due]
@@ -170,8 +163,9 @@ class NeighbourTables:
         return rep[due], c[due], s[due], (s, cnt)
 
     def informative_arrivals(self, row_slots) -> np.ndarray:
-        """``informative_arrival`` of each row, from the (slots, counts) ``arrived_by`` gave (the
-        slots of a row do not change while it is read)."""
+        """The earliest arrival of a pending beacon to each row carrying points it has not read
+        (inf: none), from the (slots, counts) ``arrived_by`` gave (the slots of a row do not
+        change while it is read)."""
         s, cnt = row_slots
         pend = self.store.array("pending")
         t = np.where(pend[s, CARRIED] > self.store.array("jams_read")[s], pend[s, 0], np.inf)
@@ -180,13 +174,6 @@ class NeighbourTables:
         if some.any():
             out[some] = np.minimum.reduceat(t, (np.cumsum(cnt) - cnt)[some])
         return out
-
-    def informative_arrival(self, i: int) -> float:
-        """The earliest arrival of a pending beacon to i carrying points i has not read (inf: none)."""
-        _, s = self.store.row_slots(i)
-        pend = self.store.array("pending")
-        informative = pend[s, CARRIED] > self.store.array("jams_read")[s]
-        return float(pend[s[informative], 0].min()) if informative.any() else np.inf
 
     def take_arrived(self, r: np.ndarray, c: np.ndarray, with_carried: bool, slots=None):
         """Move the arrived beacons of links (r, c) into the entries; with ``with_carried``

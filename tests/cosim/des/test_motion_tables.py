@@ -89,8 +89,8 @@ def test_table_entries_extrapolate_with_the_sent_velocity():
 
 
 def test_several_receivers_read_by_their_own_times_as_each_on_its_own():
-    """arrived_by (rows at their own times) and informative_arrivals give what arrived_at and
-    informative_arrival give row by row."""
+    """arrived_by (rows at their own times) and informative_arrivals give, row by row, the row's
+    pending beacons arrived by its time and the earliest arrival of one carrying points unread."""
     n = 12
     rng = np.random.default_rng(5)
     tb = NeighbourTables(n)
@@ -102,11 +102,14 @@ def test_several_receivers_read_by_their_own_times_as_each_on_its_own():
     rows = np.array([3, 0, 7, 11, 5])
     ts = rng.uniform(0, 1, len(rows))
     rr, cc, ss, own = tb.arrived_by(rows, ts)
-    one = [tb.arrived_at(np.array([i]), float(t), with_slots=True) for i, t in zip(rows, ts)]
-    assert rr.tolist() == [int(v) for x in one for v in x[0]]
-    assert cc.tolist() == [int(v) for x in one for v in x[1]]
-    assert ss.tolist() == [int(v) for x in one for v in x[2]]
+    written = sorted(set(zip(r.tolist(), c.tolist())))  # every link written, row-major
+    due = [(i, j) for i, t in zip(rows.tolist(), ts.tolist()) for (i_, j) in written
+           if i_ == i and tb.pending_t_rx[i, j] <= t]
+    assert list(zip(rr.tolist(), cc.tolist())) == due
+    assert ss.tolist() == tb.slots(rr, cc).tolist()
     by_row = dict(zip(rows.tolist(), ts.tolist()))
     assert len(rr) > 5 and all(tb.pending_t_rx[i, j] <= by_row[i] for i, j in zip(rr.tolist(), cc.tolist()))
-    expect = [tb.informative_arrival(int(i)) for i in rows]
+    expect = [min([tb.pending_t_rx[i, j] for (i_, j) in written
+                   if i_ == i and tb.pending_carried[i, j] > read[tb.slots(np.array([i]), j)[0]]], default=np.inf)
+              for i in rows.tolist()]
     assert tb.informative_arrivals(own).tolist() == expect and np.isfinite(expect).sum() >= 2
