@@ -138,8 +138,8 @@ def gradient_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
     if not use.all():
         ri, pos = ri[use], pos[use]
     q = views.position
-    dx = q[ri, 0] - pos[:, 0]
-    dy = q[ri, 1] - pos[:, 1]
+    dx = q[:, 0].take(ri) - pos[:, 0]  # q[ri, 0], without numpy's mixed-index path
+    dy = q[:, 1].take(ri) - pos[:, 1]
     r = np.hypot(dx, dy)
     rho = rho_printed(r, p.channel)
     if p.direction == "paper":
@@ -171,7 +171,7 @@ def isolated_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
             phi = views.link_phi
         else:
             q = views.position
-            r = np.hypot(q[ri, 0] - views.link_position[:, 0], q[ri, 1] - views.link_position[:, 1])
+            r = np.hypot(q[:, 0].take(ri) - views.link_position[:, 0], q[:, 1].take(ri) - views.link_position[:, 1])
             phi = views.link_quality * near_field(r, p.channel)
         ok = phi >= p_t
     else:

@@ -3,14 +3,16 @@
 ``a[idx]`` and ``a[idx] = v`` on a 2-D array go through numpy's general indexing machinery, which
 copies element by element: 4-10 times slower than ``np.take(a, idx, axis=0)`` for the few-column
 arrays the radio moves (link blocks of 2-8 floats). The results are the same arrays, bit for bit:
-these only copy.
+these only copy. ``a[idx, k]`` and ``a[idx, k] = v`` (one column of a row block) mix an index array
+with a number, which numpy also takes through its general machinery; as a flat index into the
+C-contiguous array they cost half as much (``take_col``, ``put_col``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["take_rows", "mask_rows", "put_rows"]
+__all__ = ["take_rows", "mask_rows", "put_rows", "take_col", "put_col"]
 
 
 def take_rows(a: np.ndarray, idx) -> np.ndarray:
@@ -37,3 +39,19 @@ def put_rows(a: np.ndarray, idx, values) -> None:
         v = np.ascontiguousarray(v)
     row = np.dtype((np.void, shape[1] * a.itemsize))
     a.view(row).reshape(-1)[idx] = v.view(row).reshape(-1)
+
+
+def take_col(a: np.ndarray, idx, k: int) -> np.ndarray:
+    """``a[idx, k]`` for a C-contiguous 2-D ``a`` and an integer index array."""
+    if not a.flags.c_contiguous:
+        return a[idx, k]
+    w = a.shape[1]
+    return a.reshape(-1).take(np.asarray(idx) * w + k)
+
+
+def put_col(a: np.ndarray, idx, k: int, values) -> None:
+    """``a[idx, k] = values`` for a C-contiguous 2-D ``a`` (the last of repeated indices wins)."""
+    if not a.flags.c_contiguous:
+        a[idx, k] = values
+        return
+    a.reshape(-1)[np.asarray(idx) * a.shape[1] + k] = values

@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 from .linkstore import LinkStore
-from .rows import put_rows, take_rows
+from .rows import put_col, put_rows, take_col, take_rows
 
 __all__ = ["NeighbourTables", "table_entries"]
 
@@ -110,12 +110,13 @@ class NeighbourTables:
         put_rows(self.store.array("pending"), s, block)
         self._list("pending", s)
 
-    def move_pending(self, rows: np.ndarray, cols, slots=None) -> None:
-        """Pending beacons of links (rows, cols) become their entries."""
+    def move_pending(self, rows: np.ndarray, cols, slots=None, taken=None) -> None:
+        """Pending beacons of links (rows, cols) become their entries (``taken``: their pending
+        rows, when the caller has gathered them already)."""
         s = self.store.slots(rows, cols, create=True) if slots is None else slots
         pend = self.store.array("pending")
-        put_rows(self.store.array("entry"), s, take_rows(pend, s))
-        pend[s, 0] = np.inf
+        put_rows(self.store.array("entry"), s, take_rows(pend, s) if taken is None else taken)
+        put_col(pend, s, 0, np.inf)
         self._list("entry", s)
 
     # ------------------------------------------------------------ reads
@@ -131,7 +132,7 @@ class NeighbourTables:
             k = np.arange(len(s))
             stamp[s] = k
             s = s[stamp[s] == k]
-        rx = self.store.array("pending")[s, 0]
+        rx = take_col(self.store.array("pending"), s, 0)
         due = rx <= t
         still = ~due & (rx < np.inf)
         self._unsorted["pending"] = [s[still]]
@@ -147,7 +148,7 @@ class NeighbourTables:
             self.before_read(t)
         rows = np.atleast_1d(np.asarray(rows))
         s = self.store.slots(rows, col)
-        due = self.store.array("pending")[s, 0] <= t
+        due = take_col(self.store.array("pending"), s, 0) <= t
         r = rows[due]
         return (r, np.full(len(r), col), s[due]) if with_slots else (r, np.full(len(r), col))
 
@@ -159,7 +160,7 @@ class NeighbourTables:
             self.before_read(float(np.max(ts)))
         c, s, cnt = self.store.rows_slots(rows)
         rep = np.repeat(rows, cnt)
-        due = self.store.array("pending")[s, 0] <= np.repeat(ts, cnt)
+        due = take_col(self.store.array("pending"), s, 0) <= np.repeat(ts, cnt)
         return rep[due], c[due], s[due], (s, cnt)
 
     def informative_arrivals(self, row_slots) -> np.ndarray:
@@ -168,7 +169,7 @@ class NeighbourTables:
         change while it is read)."""
         s, cnt = row_slots
         pend = self.store.array("pending")
-        t = np.where(pend[s, CARRIED] > self.store.array("jams_read")[s], pend[s, 0], np.inf)
+        t = np.where(take_col(pend, s, CARRIED) > self.store.array("jams_read")[s], take_col(pend, s, 0), np.inf)
         out = np.full(len(cnt), np.inf)
         some = cnt > 0
         if some.any():
@@ -179,18 +180,18 @@ class NeighbourTables:
         """Move the arrived beacons of links (r, c) into the entries; with ``with_carried``
         returns their (carried counts, arrival times) as they were, else None."""
         s = self.store.slots(r, c, create=True) if slots is None else slots
-        out = None
-        if with_carried:
-            pend = self.store.array("pending")
-            out = pend[s, CARRIED].astype(np.int64), pend[s, 0].copy()
-        self.move_pending(r, c, slots=s)
-        return out
+        if not with_carried:
+            self.move_pending(r, c, slots=s)
+            return None
+        rows = take_rows(self.store.array("pending"), s)
+        self.move_pending(r, c, slots=s, taken=rows)
+        return rows[:, CARRIED].astype(np.int64), rows[:, 0].copy()
 
     def valid(self, t: float, timeout: float, with_slots: bool = False):
         """(rows, cols[, slots]) of the entries younger than timeout at t, row-major (times only
         grow: an entry too old now stays too old until it is written again)."""
         keys, r, c, s = self._links("entry")
-        ok = (t - self.store.array("entry")[s, 0] < timeout) & (r != c)
+        ok = (t - take_col(self.store.array("entry"), s, 0) < timeout) & (r != c)
         self._retain("entry", keys, s, ok)
         return (r[ok], c[ok], s[ok]) if with_slots else (r[ok], c[ok])
 
