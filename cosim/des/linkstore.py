@@ -7,6 +7,10 @@ replaces: ``f[rows, cols]`` gathers (a pair never written reads the field's defa
 dense array would), ``f[rows, cols] = v`` scatters (the last of repeated pairs wins, as numpy's
 fancy assignment does), ``f[i, :] = v`` sets every pair of row i written so far, and ``f[i]``
 returns row i as a dense (n,) array. Slot 0 holds the defaults and is never written.
+
+Which slot a pair has is the store's own business: ``reorder`` renumbers them (so that the links
+read together lie together in memory), and whoever keeps slot numbers across calls registers a
+callback (``on_reorder``) that is handed the renumbering.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ class LinkStore:
         self._skeys = np.zeros(0, dtype=np.int64)
         self._sslots = np.zeros(0, dtype=np.int64)
         self._indexed = 1  # slots below this are in the sorted index
+        self._on_reorder: list = []
 
     # ------------------------------------------------------------ fields
     def field(self, name: str, shape: tuple = (), dtype=float, default=0) -> "LinkField":
@@ -137,6 +142,35 @@ class LinkStore:
             grown[self._cap:] = default
             self._fields[name] = (grown, default)
         self._cap = cap
+
+    # ------------------------------------------------------------ renumbering
+    def on_reorder(self, callback) -> None:
+        """``callback(new_of_old)`` after every ``reorder``: slot s is now ``new_of_old[s]``."""
+        self._on_reorder.append(callback)
+
+    def reorder(self, first: np.ndarray) -> np.ndarray:
+        """Renumber the slots: the distinct slots ``first`` become 1, 2, ... in that order, every
+        other slot in use follows in its old order. Every field moves with its slot, so each pair
+        reads and writes as before; returns ``new_of_old`` (slot s is now ``new_of_old[s]``)."""
+        first = np.asarray(first, dtype=np.int64)
+        c = self.count
+        self._sync_rows()
+        rest = np.ones(c, bool)
+        rest[0] = False
+        rest[first] = False
+        old_of_new = np.concatenate([[0], first, np.flatnonzero(rest)])
+        if len(old_of_new) != c:
+            raise ValueError("reorder: the first slots must be distinct slots in use")
+        new_of_old = np.empty(c, dtype=np.int64)
+        new_of_old[old_of_new] = np.arange(c, dtype=np.int64)
+        self.keys[:c] = self.keys[old_of_new]
+        for arr, _ in self._fields.values():  # in place: arrays held by callers stay valid
+            arr[:c] = np.take(arr, old_of_new, axis=0)
+        self._hslots = new_of_old[self._hslots]  # an empty place holds 0, which stays 0
+        self._sslots = new_of_old[self._sslots]
+        for callback in self._on_reorder:
+            callback(new_of_old)
+        return new_of_old
 
     # ------------------------------------------------------------ (rows, cols) -> slots
     def slots(self, rows, cols, create: bool = False) -> np.ndarray:

@@ -179,7 +179,28 @@ class Medium:
         self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
         if self.link_store is not None:  # each candidate link's slot in the tables (row: receiver)
             self.cand_slot = self._slots_of(key)
+            self._keep_slots_in_order()
         self.cand_key = key
+
+    #: renumber the tables' slots once more than this fraction of candidate links is out of order
+    REORDER_AT = 0.25
+
+    def _keep_slots_in_order(self) -> None:
+        """Keep the tables' slots of the candidate links in candidate order (sender, receiver).
+
+        A beacon's links are read and written together, so their table rows are best side by side;
+        new links take new slots at the end, and as the swarm moves the candidates' slots scatter
+        (20 s into the 1000-agent swarm, 61% of a sender's consecutive links were no longer in
+        consecutive slots, and gathering its rows cost 15-42 ns a row instead of 6-7). Once the
+        fraction out of order passes ``REORDER_AT`` the store renumbers its slots (which changes
+        nothing a link reads or writes). Not on the sinr channel: a transmission still in the air
+        holds its links' slots."""
+        cs = self.cand_slot
+        if self.channel == "sinr" or len(cs) < 2:
+            return
+        if np.count_nonzero(np.diff(cs) != 1) <= self.REORDER_AT * (len(cs) - 1):
+            return
+        self.cand_slot = self.link_store.reorder(cs)[cs]
 
     def _slots_of(self, key: np.ndarray) -> np.ndarray:
         """Slots of candidate links ``key`` (sender x n + receiver, sorted): those of the last

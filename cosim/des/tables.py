@@ -81,6 +81,7 @@ class NeighbourTables:
         self._unsorted: dict[str, list] = {"entry": [], "pending": []}
         #: called with t before arrived beacons are looked for (the sinr channel resolves what ended by t)
         self.before_read = None
+        st.on_reorder(self._renumber)
 
     @property
     def nbytes(self) -> int:
@@ -194,6 +195,11 @@ class NeighbourTables:
         ok = (t - take_col(self.store.array("entry"), s, 0) < timeout) & (r != c)
         self._retain("entry", keys, s, ok)
         return (r[ok], c[ok], s[ok]) if with_slots else (r[ok], c[ok])
+
+    def _renumber(self, new_of_old: np.ndarray) -> None:
+        """The store renumbered its slots: so do the lists of links (their orders stay)."""
+        self._kslots = {k: new_of_old[v] for k, v in self._kslots.items()}
+        self._unsorted = {k: [new_of_old[a] for a in v] for k, v in self._unsorted.items()}
 
     # ------------------------------------------------------------ the link lists
     def _list(self, kind: str, slots: np.ndarray) -> None:

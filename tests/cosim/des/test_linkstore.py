@@ -24,7 +24,16 @@ def test_fields_behave_like_dense_arrays_through_growth_and_repeated_pairs(seed)
         m = int(rng.integers(1, 40))
         r, c = rng.integers(0, n, m), rng.integers(0, n, m)  # repeated pairs too: the last write wins
         v = rng.normal(size=m)
-        op = rng.integers(0, 5)
+        op = rng.integers(0, 6)
+        if op == 5 and st.count > 2:  # renumbered: every pair reads and writes as before
+            used = np.arange(1, st.count)
+            first = rng.permutation(used)[: int(rng.integers(1, len(used) + 1))]
+            before = st.find(st.keys[used])
+            new_of_old = st.reorder(first)
+            assert np.array_equal(new_of_old[first], np.arange(1, len(first) + 1))
+            assert np.array_equal(st.find(st.keys[new_of_old[used]]), new_of_old[before])
+            assert sorted(new_of_old.tolist()) == list(range(st.count))
+            continue
         if op == 0:
             f[r, c] = v
             dense_f[r, c] = v
@@ -89,6 +98,9 @@ def test_row_index_gives_each_rows_pairs_as_a_scan_does():
             cs, ss = scanned.row_slots(i)
             assert np.array_equal(ci, cs) and np.array_equal(si, ss)
             assert np.all(np.diff(ci) > 0)  # by column
+        if step % 7 == 6 and indexed.count > 1:  # both renumbered alike: the index follows
+            first = rng.permutation(np.arange(1, indexed.count))[: indexed.count // 2]
+            assert np.array_equal(indexed.reorder(first), scanned.reorder(first))
         rows = rng.integers(0, n, rng.integers(0, 8))  # several rows at once, repeats allowed
         for st in (indexed, scanned):
             c, s, cnt = st.rows_slots(rows)
@@ -100,3 +112,38 @@ def test_row_index_gives_each_rows_pairs_as_a_scan_does():
     made = {(int(key) // n, int(key) % n) for key in scanned.keys[1:scanned.count]}
     listed = {(i, int(j)) for i in range(n) for j in indexed.row_slots(i)[0]}
     assert made == listed and len(made) > 50
+
+
+def test_tables_renumbered_between_writes_and_reads_read_the_same():
+    """Pending beacons and entries written, the slots renumbered, then read: the same links and
+    values as with no renumbering (the tables' lists of links follow the store)."""
+    rng = np.random.default_rng(5)
+    n = 40
+    seen = []
+    for reorder in (False, True):
+        tb = NeighbourTables(n)
+        rng = np.random.default_rng(5)
+        out = []
+        for step in range(40):
+            k = int(rng.integers(1, 60))
+            r, c = rng.integers(0, n, k), rng.integers(0, n, k)
+            block = rng.uniform(0, 1, (k, N_ENTRY + 1))
+            block[:, 0] = step + rng.uniform(0, 2, k)  # arrival times, some in the future
+            if rng.random() < 0.5:
+                tb.write_pending(r, c, block)
+            else:
+                tb.write_entries(r, c, block[:, :N_ENTRY])
+            if reorder and tb.store.count > 2:
+                used = np.arange(1, tb.store.count)
+                tb.store.reorder(rng.permutation(used)[: len(used) // 2])
+            else:
+                rng.permutation(np.arange(1, tb.store.count))  # the same draws either way
+            ar, ac, s = tb.arrived(step + 1.0, with_slots=True)
+            tb.take_arrived(ar, ac, False, slots=s)
+            vr, vc, vs = tb.valid(step + 1.0, 5.0, with_slots=True)
+            o = np.lexsort((ac, ar))
+            out.append((ar[o].tolist(), ac[o].tolist(), vr.tolist(), vc.tolist(),
+                        tb.store.array("entry")[vs].tolist()))
+        seen.append(out)
+    assert seen[0] == seen[1]
+    assert sum(len(x[2]) for x in seen[0]) > 1000
