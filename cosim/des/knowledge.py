@@ -11,6 +11,7 @@ known to everyone from the start, ahead of the registry.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import chain
 from typing import Callable
 
 import numpy as np
@@ -137,11 +138,11 @@ class JamKnowledge:
             self._tree = cKDTree(self._pts_xy)
         pts = self._pts_xy
         lists = self._tree.query_ball_point(q, self.reach_m)
-        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+        lens = np.fromiter(map(len, lists), dtype=np.int64, count=n)
         if not lens.sum():
             return near, d0
         ag = np.repeat(np.arange(n), lens)
-        pk = np.fromiter((k for x in lists for k in x), dtype=np.int64, count=int(lens.sum()))
+        pk = np.fromiter(chain.from_iterable(lists), dtype=np.int64, count=int(lens.sum()))
         rk = self.rank[ag, pk]
         keep = rk >= 0
         if self.ttl < np.inf:  # detection times: the config's points at 0, the registry's as detected

@@ -98,8 +98,12 @@ class Piggyback(Sharing):
             new = new[np.lexsort((r[new], c[new], t_rx[new]))]
         for i, j, s, upto, t_k in zip(r[new].tolist(), c[new].tolist(), slots[new].tolist(), carried[new].tolist(),
                                       t_rx[new].tolist()):
-            for pid in kn.known[j][int(jams_read[s]): upto]:
-                if kn.hops[i, pid] < 0:
+            carried_pids = kn.known[j][int(jams_read[s]): upto]
+            if carried_pids:
+                # the ones i does not know, tested at once: learning one of these distinct points
+                # changes no other's entry, so testing each just before learning it is the same
+                unknown = np.compress(kn.hops[i].take(carried_pids) < 0, carried_pids)
+                for pid in unknown.tolist():
                     kn.learn(i, pid, t_k, j, int(kn.hops[j, pid]) + 1)
             jams_read[s] = upto
 
