@@ -64,28 +64,58 @@ def _run(cfg, out, batch: bool, monkeypatch, calls: list, engine=None):
     return run_experiment(cfg, out)
 
 
+def _cached(tmp_path_factory, batch: bool):
+    """A case's run, made once per module (several tests compare against the same runs): returns
+    get(case) -> (run info, run folder, the senders of the beacons sent on their own)."""
+    done = {}
+
+    def get(case):
+        if case not in done:
+            mp = pytest.MonkeyPatch()
+            calls = []
+            out = tmp_path_factory.mktemp(case) / ("windows" if batch else "per_beacon")
+            try:
+                info = _run(CASES[case](), out, batch, mp, calls)
+            finally:
+                mp.undo()
+            done[case] = (info, out, calls)
+        return done[case]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def per_beacon(tmp_path_factory):
+    """Each case with one SimPy event per beacon (the reference)."""
+    return _cached(tmp_path_factory, False)
+
+
+@pytest.fixture(scope="module")
+def windows(tmp_path_factory):
+    """Each case as the engine runs it (beacons in windows)."""
+    return _cached(tmp_path_factory, True)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
-def test_windows_give_the_files_of_one_event_per_beacon(case, tmp_path, monkeypatch):
-    cfg = CASES[case]()
-    alone, windowed = [], []
-    ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, alone)
-    new = _run(cfg, tmp_path / "windows", True, monkeypatch, windowed)
+def test_windows_give_the_files_of_one_event_per_beacon(case, per_beacon, windows):
+    ref, ref_dir, alone = per_beacon(case)
+    new, new_dir, windowed = windows(case)
     assert ref["status"] == new["status"] == "complete"
     for key in ("packet_counts", "event_counts", "final", "sim_time_s", "stop_rule_first_met_s"):
         assert new[key] == ref[key], key
-    files = sorted(p.name for p in (tmp_path / "per_beacon").glob("*.parquet"))
-    assert files == sorted(p.name for p in (tmp_path / "windows").glob("*.parquet"))
+    files = sorted(p.name for p in ref_dir.glob("*.parquet"))
+    assert files == sorted(p.name for p in new_dir.glob("*.parquet"))
     assert "agents.parquet" in files and "events.parquet" in files
     for name in files:
-        a = pd.read_parquet(tmp_path / "per_beacon" / name)
-        b = pd.read_parquet(tmp_path / "windows" / name)
+        a = pd.read_parquet(ref_dir / name)
+        b = pd.read_parquet(new_dir / name)
         pd.testing.assert_frame_equal(a, b, check_exact=True)
     # the reference sent every beacon on its own; the windows sent (almost) none that way
     n_beacons = len(alone)
     assert n_beacons > 1000
     assert len(windowed) < n_beacons / 4
-    run = json.loads((tmp_path / "windows" / "run.json").read_text())
+    run = json.loads((new_dir / "run.json").read_text())
     assert run["status"] == "complete"
     # run.json's radio counters agree with the beacons counted here
     assert ref["radio_counts"]["alone"] == ref["radio_counts"]["groups"] == n_beacons
@@ -94,11 +124,9 @@ def test_windows_give_the_files_of_one_event_per_beacon(case, tmp_path, monkeypa
 
 
 @pytest.mark.slow
-def test_piggyback_windows_do_send_beacons_on_their_own(tmp_path, monkeypatch):
+def test_piggyback_windows_do_send_beacons_on_their_own(windows):
     """The jam-point spreading case really takes the on-its-own branch, and still matches."""
-    cfg = CASES["swarm_100_piggyback_all_packets"]()
-    windowed = []
-    info = _run(cfg, tmp_path / "w", True, monkeypatch, windowed)
+    info, _, windowed = windows("swarm_100_piggyback_all_packets")
     assert info["event_counts"]["jam_learned"] > 1000
     assert 0 < len(windowed) < info["packet_counts"]["transmissions"]
     rc = info["radio_counts"]
@@ -120,12 +148,12 @@ def _news_unseen(self, g, l0, l1, i, early):  # links into the reader checked, b
 
 @pytest.mark.slow
 @pytest.mark.parametrize("wrong", ["careless", "news_unseen"])
-def test_reading_early_by_a_wrong_rule_breaks_the_files(wrong, tmp_path, monkeypatch):
+def test_reading_early_by_a_wrong_rule_breaks_the_files(wrong, per_beacon, tmp_path, monkeypatch):
     """The power of the comparison: a sender that reads early although an earlier beacon of the
     run has a link to it (careless), or although such a beacon carries points new to it
     (news_unseen), gives other files than one event per beacon."""
     cfg = CASES["swarm_100_piggyback_all_packets"]()
-    ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, [])
+    _, ref_dir, _ = per_beacon("swarm_100_piggyback_all_packets")
     if wrong == "careless":
         monkeypatch.setattr(Radio, "_readers", _careless)
     else:
@@ -133,7 +161,7 @@ def test_reading_early_by_a_wrong_rule_breaks_the_files(wrong, tmp_path, monkeyp
     new = _run(cfg, tmp_path / "careless", True, monkeypatch, [])
     assert new["radio_counts"]["early"] > 0
     differ = [name for name in ("agents", "events", "packets")
-              if not pd.read_parquet(tmp_path / "per_beacon" / f"{name}.parquet").equals(
+              if not pd.read_parquet(ref_dir / f"{name}.parquet").equals(
                   pd.read_parquet(tmp_path / "careless" / f"{name}.parquet"))]
     assert differ, "the wrong rule went unnoticed"
 
@@ -223,11 +251,11 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
 @pytest.mark.parametrize("case, links", [("fig6_cosim_flood_zero_phase_no_jitter", 13),
                                          ("comm_unit_disk_50_zero_phase", 200)])
 @pytest.mark.slow
-def test_windows_cut_by_the_link_cap_give_the_same_files(case, links, tmp_path, monkeypatch):
+def test_windows_cut_by_the_link_cap_give_the_same_files(case, links, per_beacon, tmp_path, monkeypatch):
     """A window is cut after WINDOW_LINKS links (memory); the rest, simultaneous beacons
     included, go in the next one: the files do not change."""
     cfg = CASES[case]()
-    ref = _run(cfg, tmp_path / "per_beacon", False, monkeypatch, [])
+    ref, ref_dir, _ = per_beacon(case)
     monkeypatch.setattr(Radio, "WINDOW_LINKS", links)
     windows = []
     orig = Radio.send_window
@@ -239,7 +267,7 @@ def test_windows_cut_by_the_link_cap_give_the_same_files(case, links, tmp_path, 
     monkeypatch.setattr(Radio, "send_window", counted)
     new = _run(cfg, tmp_path / "windows", True, monkeypatch, [])
     assert new["packet_counts"] == ref["packet_counts"] and new["event_counts"] == ref["event_counts"]
-    for p in sorted((tmp_path / "per_beacon").glob("*.parquet")):
+    for p in sorted(ref_dir.glob("*.parquet")):
         pd.testing.assert_frame_equal(pd.read_parquet(p), pd.read_parquet(tmp_path / "windows" / p.name),
                                       check_exact=True)
     assert max(windows) < cfg.n_agents  # the cap did cut windows of simultaneous beacons
