@@ -119,6 +119,26 @@ class JamKnowledge:
                    latency_s=t - p.t_detected)
         return True
 
+    def learn_many(self, i: int, pids: list[int], t: float, peer: int, hops: list[int]) -> None:
+        """``learn(i, pid, t, peer, hop)`` for each (pid, hop) in order: distinct points that i does
+        not know yet (one beacon's carried points), with the same lists, arrays and events."""
+        if not pids:
+            return
+        self._column(max(pids))  # the per-point arrays already hold every registered point
+        known = self.known[i]
+        base = self.k0 + len(known)
+        known.extend(pids)
+        self.known_len[i] += len(pids)
+        idx = np.asarray(pids, dtype=np.int64)
+        self.rank[i, self.k0 + idx] = base + np.arange(len(pids))
+        self.hops[i, idx] = hops
+        q = self.position(i, t)
+        x, y = float(q[0]), float(q[1])
+        points, event = self.points, self.event
+        for pid, hop in zip(pids, hops):
+            p = points[pid]
+            event(t, i, "jam_learned", x, y, jam=(p.x, p.y), peer=peer, hops=hop, latency_s=t - p.t_detected)
+
     def nearest(self, q: np.ndarray, t: float = 0.0):
         """Each agent's nearest known jam point not expired by t (first in its list on ties) and
         the distance.

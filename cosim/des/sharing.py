@@ -103,8 +103,8 @@ class Piggyback(Sharing):
                 # the ones i does not know, tested at once: learning one of these distinct points
                 # changes no other's entry, so testing each just before learning it is the same
                 unknown = np.compress(kn.hops[i].take(carried_pids) < 0, carried_pids)
-                for pid in unknown.tolist():
-                    kn.learn(i, pid, t_k, j, int(kn.hops[j, pid]) + 1)
+                if len(unknown):
+                    kn.learn_many(i, unknown.tolist(), t_k, j, (kn.hops[j].take(unknown) + 1).tolist())
             jams_read[s] = upto
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:

@@ -119,3 +119,34 @@ def test_nearest_known_point_only_among_the_agents_own_and_first_learned_on_ties
     assert near[0].tolist() == [-3.0, 4.0] and d0[0] == 5.0  # tie: the one learned first
     assert d0[1] == np.inf and near[1].tolist() == [0.0, 0.0]  # knows only the far config point
     assert kn.knows_at(1, 100.0, 100.0) and not kn.knows_at(1, 3.0, 4.0) and kn.knows_at(0, 3.0, 4.0)
+
+
+def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
+    """``learn_many`` leaves the lists, ranks, hops and events that ``learn`` one point at a time
+    leaves (points given in the config ahead of the registry, the arrays grown on the way)."""
+    rng = np.random.default_rng(2)
+    made = []
+    for batch in (False, True):
+        log = []
+        kn = JamKnowledge(6, [[1.0, 1.0], [2.0, 2.0]], 30.0,
+                          lambda *a, **k: log.append((a, sorted(k.items()))), lambda i, t: np.array([i, t]))
+        rng = np.random.default_rng(2)
+        for pid in range(40):  # more points than the arrays first hold
+            kn.add_point(float(pid), -float(pid), 0.1 * pid, int(rng.integers(0, 6)))
+        for step in range(30):
+            i = int(rng.integers(0, 6))
+            unknown = [p for p in rng.permutation(40)[: int(rng.integers(0, 9))].tolist() if kn.hops[i, p] < 0]
+            hops = rng.integers(1, 5, len(unknown)).tolist()
+            t = 5.0 + step
+            if batch:
+                kn.learn_many(i, unknown, t, 99, hops)
+            else:
+                for p, h in zip(unknown, hops):
+                    assert kn.learn(i, p, t, 99, h)
+        made.append((kn.known, kn.known_len.copy(), kn.rank.copy(), kn.hops.copy(), log))
+    (k1, l1, r1, h1, e1), (k2, l2, r2, h2, e2) = made
+    assert k1 == k2 and sum(map(len, k1)) > 60
+    np.testing.assert_array_equal(l1, l2)
+    np.testing.assert_array_equal(r1, r2)
+    np.testing.assert_array_equal(h1, h2)
+    assert e1 == e2 and len(e1) == sum(map(len, k1))
