@@ -78,6 +78,8 @@ class Sharing:
 class Piggyback(Sharing):
     mode = "piggyback"
     carries_jams = True
+    #: a beacon's carried points tested one by one up to this many, with one numpy call above
+    FEW = 8
 
     def __init__(self, knowledge, tables, event):
         super().__init__(knowledge, tables, event)
@@ -102,9 +104,14 @@ class Piggyback(Sharing):
             if carried_pids:
                 # the ones i does not know, tested at once: learning one of these distinct points
                 # changes no other's entry, so testing each just before learning it is the same
-                unknown = np.compress(kn.hops[i].take(carried_pids) < 0, carried_pids)
-                if len(unknown):
-                    kn.learn_many(i, unknown.tolist(), t_k, j, (kn.hops[j].take(unknown) + 1).tolist())
+                # (a few, the usual case, one by one: numpy's call costs more than the test)
+                hops_i, hops_j = kn.hops[i], kn.hops[j]
+                if len(carried_pids) <= self.FEW:
+                    unknown = [pid for pid in carried_pids if hops_i[pid] < 0]
+                else:
+                    unknown = np.compress(hops_i.take(carried_pids) < 0, carried_pids).tolist()
+                if unknown:
+                    kn.learn_many(i, unknown, t_k, j, [int(hops_j[pid]) + 1 for pid in unknown])
             jams_read[s] = upto
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:

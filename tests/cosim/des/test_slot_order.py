@@ -1,5 +1,6 @@
-"""The tables' slots renumbered as the swarm moves (``Medium._keep_slots_in_order``): a run's files
-do not depend on when, or whether, the store renumbers."""
+"""Two ways of doing the same thing that must leave the same files: the tables' slots renumbered
+as the swarm moves (``Medium._keep_slots_in_order``) or not, and the piggyback reader's test of a
+beacon's carried points one by one or in one numpy call (``Piggyback.FEW``)."""
 
 from __future__ import annotations
 
@@ -96,5 +97,19 @@ def test_the_default_keeps_a_senders_links_in_consecutive_slots(never, tmp_path,
     info, calls, disorder = _run(tmp_path, "default", monkeypatch, None)
     assert 0 < len(calls) < len(disorder) / 10 and max(disorder) <= Medium.REORDER_AT
     got = _frames(tmp_path / "default")
+    for name in FILES:
+        pd.testing.assert_frame_equal(got[name], never[1][name], check_exact=True)
+
+
+@pytest.mark.parametrize("few", [0, 10**9])
+def test_carried_points_tested_one_by_one_or_at_once_give_the_same_files(few, never, tmp_path, monkeypatch):
+    """The piggyback reader tests a beacon's carried points against what the receiver knows one
+    by one (a few) or in one numpy call (more): either way for every beacon, the same files."""
+    from cosim.des.sharing import Piggyback
+
+    monkeypatch.setattr(Piggyback, "FEW", few)
+    info, _, _ = _run(tmp_path, "few", monkeypatch, 2.0)
+    got = _frames(tmp_path / "few")
+    assert info["event_counts"] == never[0]["event_counts"]
     for name in FILES:
         pd.testing.assert_frame_equal(got[name], never[1][name], check_exact=True)
