@@ -112,11 +112,7 @@ class JamKnowledge:
         """Agent i learns point pid at time t from ``peer`` after ``hops`` hops (False: known)."""
         if self.hops[i, pid] >= 0:
             return False
-        self.add_known(i, pid, hops)
-        p = self.points[pid]
-        q = self.position(i, t)
-        self.event(t, i, "jam_learned", float(q[0]), float(q[1]), jam=(p.x, p.y), peer=peer, hops=hops,
-                   latency_s=t - p.t_detected)
+        self.learn_many(i, [pid], t, peer, [hops])
         return True
 
     def learn_many(self, i: int, pids: list[int], t: float, peer: int, hops: list[int]) -> None:

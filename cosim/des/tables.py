@@ -186,7 +186,7 @@ class NeighbourTables:
             return None
         rows = take_rows(self.store.array("pending"), s)
         self.move_pending(r, c, slots=s, taken=rows)
-        return rows[:, CARRIED].astype(np.int64), rows[:, 0].copy()
+        return rows[:, CARRIED].astype(np.int64), rows[:, 0]
 
     def valid(self, t: float, timeout: float, with_slots: bool = False):
         """(rows, cols[, slots]) of the entries younger than timeout at t, row-major (times only

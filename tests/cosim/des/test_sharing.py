@@ -150,3 +150,12 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
     np.testing.assert_array_equal(r1, r2)
     np.testing.assert_array_equal(h1, h2)
     assert e1 == e2 and len(e1) == sum(map(len, k1))
+    # and what they leave is what the lists say, computed here: each point's rank is its place in
+    # the agent's list (after the two config points), each event names the agent and the point
+    for i, lst in enumerate(k1):
+        assert l1[i] == len(lst) and len(set(lst)) == len(lst)
+        for place, pid in enumerate(lst):
+            assert r1[i, 2 + pid] == 2 + place and h1[i, pid] >= 1
+    for i, lst in enumerate(k1):  # an agent's events, in order, are its list (point pid at (pid, -pid))
+        mine = [(a[2], dict(k)["jam"], dict(k)["peer"]) for a, k in e1 if a[1] == i]
+        assert mine == [("jam_learned", (float(pid), -float(pid)), 99) for pid in lst]
