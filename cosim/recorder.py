@@ -35,15 +35,26 @@ __all__ = ["TableWriter", "RunFolder", "Recorder"]
 
 
 class TableWriter:
-    """Buffered column writer for one Parquet file with a fixed schema."""
+    """Buffered column writer for one Parquet file with a fixed schema.
+
+    Rows come as columns (``append``: the sampled tables) or as tuples (``append_row``,
+    ``append_rows``: the tables logged a row at a time, events). At a flush each kind of buffer
+    becomes one Arrow table (tuples in one call, as a struct array), the rows left over from the
+    last flush go first, and full row groups are written; what is left waits as Arrow data.
+    """
 
     def __init__(self, path: Path, schema: pa.Schema, metadata: dict[str, str], row_group_rows: int = 65536):
         self.path = Path(path)
         self.schema = schema.with_metadata({**(schema.metadata or {}), **metadata})
         self.row_group_rows = row_group_rows
+        # the buffered Arrow data's types: dictionary columns as plain strings, encoded per row group
+        self._plain = pa.schema([pa.field(f.name, f.type.value_type if pa.types.is_dictionary(f.type) else f.type)
+                                 for f in schema])
+        self._struct = pa.struct(list(self._plain))
         self._cols: dict[str, list] = {f.name: [] for f in schema}
-        self._rows: list[tuple] = []
-        self._buffered = 0
+        self._rows: list[tuple] = []  # counted by its length (a list's append is one step: no guard)
+        self._left: pa.Table | None = None  # rows flushed but not yet a full row group
+        self._buffered = 0  # rows in _cols and _left
         self.rows = 0
         self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
 
@@ -61,19 +72,21 @@ class TableWriter:
             self._buffered += lengths.pop()
         finally:
             _leave()
-        if self._buffered >= self.row_group_rows:
+        if self._buffered + len(self._rows) >= self.row_group_rows:
             self.flush(whole=True)
 
     def append_row(self, *values: Any) -> None:
         """Append one row as values in schema order (None for null); cheaper than ``append``
         for tables written a row at a time (events)."""
-        CRITICAL.depth += 1
-        try:
-            self._rows.append(values)
-            self._buffered += 1
-        finally:
-            _leave()
-        if self._buffered >= self.row_group_rows:
+        rows = self._rows
+        rows.append(values)
+        if len(rows) + self._buffered >= self.row_group_rows:
+            self.flush(whole=True)
+
+    def append_rows(self, rows: list[tuple]) -> None:
+        """Append rows, each a tuple as ``append_row`` takes (a list: extended in one step)."""
+        self._rows.extend(rows)
+        if len(self._rows) + self._buffered >= self.row_group_rows:
             self.flush(whole=True)
 
     def flush(self, whole: bool = False) -> None:
@@ -89,30 +102,34 @@ class TableWriter:
             self._flush(whole)
 
     def _flush(self, whole: bool = False) -> None:
+        pieces = [] if self._left is None else [self._left]
+        complete = min(len(self._cols[f.name]) for f in self.schema)
+        if complete:
+            pieces.append(self._from_columns(
+                {f.name: np.concatenate([np.asarray(p) for p in self._cols[f.name][:complete]]) for f in self.schema}))
+        self._cols = {f.name: [] for f in self.schema}
         if self._rows:
             rows, self._rows = self._rows, []
-            for f, col in zip(self.schema, zip(*rows)):
-                self._cols[f.name].append(np.array(col, dtype=object) if f.nullable else list(col))
-        complete = min(len(self._cols[f.name]) for f in self.schema)
-        if complete == 0:
-            self._cols = {f.name: [] for f in self.schema}
-            self._buffered = 0
+            pieces.append(self._from_rows(rows))
+        if not pieces:
+            self._left, self._buffered = None, 0
             return
-        cols = {f.name: np.concatenate([np.asarray(p) for p in self._cols[f.name][:complete]]) for f in self.schema}
-        n = len(cols[self.schema[0].name])
+        table = pieces[0] if len(pieces) == 1 else pa.concat_tables(pieces)
+        n = table.num_rows
         size = self.row_group_rows
         upto = n - n % size if whole else n
         for a in range(0, upto, size):  # each row group's arrays from its own rows only
-            self._write_group({k: v[a: a + size] for k, v in cols.items()})
-        self._cols = {k: ([v[upto:].copy()] if upto < n else []) for k, v in cols.items()}  # not a view of all
+            self._write_group(table.slice(a, size))
+        # the rest copied out (a slice would keep every flushed row's buffers)
+        self._left = table.take(np.arange(upto, n)) if upto < n else None
         self._buffered = n - upto
 
-    def _write_group(self, cols: dict) -> None:
+    def _from_columns(self, cols: dict) -> pa.Table:
         arrays = []
         for f in self.schema:
             vals = cols[f.name]
             if pa.types.is_dictionary(f.type):
-                arrays.append(pa.array(vals.astype(str)).dictionary_encode().cast(f.type))
+                arrays.append(pa.array(vals.astype(str)))
             elif vals.dtype == object:
                 # nullable columns given with None for null
                 mask = np.array([x is None for x in vals], dtype=bool)
@@ -122,6 +139,23 @@ class TableWriter:
                 arrays.append(pa.array(vals, type=f.type, from_pandas=True))  # NaN -> null
             else:
                 arrays.append(pa.array(vals, type=f.type))
+        return pa.Table.from_arrays(arrays, schema=self._plain)
+
+    def _from_rows(self, rows: list[tuple]) -> pa.Table:
+        """Tuples in schema order as a table (None is null, NaN stays NaN): in one call when
+        every value has its column's type, else through the columns' numpy conversion."""
+        try:
+            return pa.Table.from_struct_array(pa.array(rows, type=self._struct))
+        except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError, OverflowError):
+            cols = zip(*rows)
+            return self._from_columns({f.name: np.array(c, dtype=object) if f.nullable else np.asarray(list(c))
+                                       for f, c in zip(self.schema, cols)})
+
+    def _write_group(self, group: pa.Table) -> None:
+        arrays = []
+        for f, col in zip(self.schema, group.columns):
+            a = col.combine_chunks()
+            arrays.append(a.dictionary_encode().cast(f.type) if pa.types.is_dictionary(f.type) else a)
         table = pa.Table.from_arrays(arrays, schema=self.schema)
         self._writer.write_table(table)
         self.rows += table.num_rows
@@ -336,6 +370,13 @@ class Recorder:
         self.counts[kind] = self.counts.get(kind, 0) + 1
         jx, jy = (None, None) if jam is None else jam
         self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s, waypoint)
+
+    def events(self, kind: str, rows: list[tuple]) -> None:
+        """Many events of one kind at once (a beacon's learned points): each row the tuple
+        ``event`` writes, (t, agent, kind, x, y, jam x, jam y, peer, hops, latency_s, waypoint)."""
+        if rows:
+            self.counts[kind] = self.counts.get(kind, 0) + len(rows)
+            self.folder.tables["events"].append_rows(rows)
 
     def estimates(self, t: float, agent: int, points: np.ndarray, detected_s: np.ndarray) -> None:
         """Write agent's estimate of the jamming areas at t from the points it knows (localisation)."""

@@ -268,20 +268,24 @@ class Radio:
         self.counts["reads"] += len(srcs)
         self.counts["early"] += len(srcs)
         kn = self.piggyback.knowledge
-        log, held = kn.event, self._held
+        log, log_rows, held = kn.event, kn.events, self._held
 
         def hold(t, i, *a, **k):
-            held.setdefault(i, []).append((t, i, *a, k))
+            held.setdefault(i, []).append((log, (t, i, *a), k))
 
-        kn.event = hold
+        def hold_rows(kind, rows):
+            for r in rows:  # (one agent's, from learn_many; by agent all the same)
+                held.setdefault(r[1], []).append((log_rows, (kind, [r]), {}))
+
+        kn.event, kn.events = hold, hold_rows
         try:
             self.piggyback.prepare_senders(srcs, ts)
         finally:
-            kn.event = log
+            kn.event, kn.events = log, log_rows
 
     def _log_held(self, i: int) -> None:
-        for *a, k in self._held.pop(i):
-            self.event(*a, **k)
+        for log, a, k in self._held.pop(i):
+            log(*a, **k)
 
     def _deliver(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
         """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""

@@ -67,9 +67,10 @@ class DesEngine:
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
         self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position,
-                                      ttl_s=cfg.detection.jam_point_ttl_s)
+                                      ttl_s=cfg.detection.jam_point_ttl_s, events=rec.events)
         self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
-                                    positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl)
+                                    positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl,
+                                    events=rec.events)
         if sinr:
             self.jammers = Jammers(cfg.jammers, params_from_config(cfg.medium.sinr), jammer_s)
             self.medium = SinrMedium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets,

@@ -29,14 +29,16 @@ class JamPoint:
 
 
 class JamKnowledge:
-    """Who knows which jam point. ``event`` is the recorder's event sink and ``position(i, t)``
+    """Who knows which jam point. ``event`` is the recorder's event sink, ``events(kind, rows)``
+    its sink for many rows at once (by default ``event`` for each), and ``position(i, t)``
     where agent i is (the ``jam_learned`` events carry it)."""
 
     def __init__(self, n: int, config_points, reach_m: float, event: Callable, position: Callable,
-                 ttl_s: float | None = None):
+                 ttl_s: float | None = None, events: Callable | None = None):
         self.n = n
         self.ttl = np.inf if ttl_s is None else float(ttl_s)  # points older than this are ignored
         self.event = event
+        self.events = events or one_by_one(event)
         self.position = position
         self.reach_m = reach_m
         self.config_xy = np.asarray(config_points, dtype=float).reshape(-1, 2)
@@ -130,10 +132,9 @@ class JamKnowledge:
         self.hops[i, idx] = hops
         q = self.position(i, t)
         x, y = float(q[0]), float(q[1])
-        points, event = self.points, self.event
-        for pid, hop in zip(pids, hops):
-            p = points[pid]
-            event(t, i, "jam_learned", x, y, jam=(p.x, p.y), peer=peer, hops=hop, latency_s=t - p.t_detected)
+        points = self.points
+        self.events("jam_learned", [(t, i, "jam_learned", x, y, p.x, p.y, peer, hop, t - p.t_detected, None)
+                                    for p, hop in zip(map(points.__getitem__, pids), hops)])
 
     def nearest(self, q: np.ndarray, t: float = 0.0):
         """Each agent's nearest known jam point not expired by t (first in its list on ties) and
@@ -174,6 +175,18 @@ class JamKnowledge:
         near[ag[first]] = pts[pk[first]]
         d0[ag[first]] = d[first]
         return near, d0
+
+
+def one_by_one(event: Callable) -> Callable:
+    """An ``events(kind, rows)`` sink that gives each row to ``event`` (t, agent, kind, x, y,
+    jam x, jam y, peer, hops, latency_s, waypoint: the recorder's row)."""
+
+    def events(kind: str, rows: list[tuple]) -> None:
+        for t, i, _, x, y, jx, jy, *rest in rows:
+            kw = {k: v for k, v in zip(("peer", "hops", "latency_s", "waypoint"), rest) if v is not None}
+            event(t, i, kind, x, y, **({} if jx is None else {"jam": (jx, jy)}), **kw)
+
+    return events
 
 
 def _grown(a: np.ndarray, cols: int, fill) -> np.ndarray:

@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from .knowledge import JamKnowledge
+from .knowledge import JamKnowledge, one_by_one
 from .scheduling import Priority, at
 from .tables import NeighbourTables
 
@@ -37,10 +37,12 @@ class Sharing:
     #: beacons carry the sender's known-point count (the medium writes it into pending slots)
     carries_jams = False
 
-    def __init__(self, knowledge: JamKnowledge, tables: NeighbourTables, event: Callable):
+    def __init__(self, knowledge: JamKnowledge, tables: NeighbourTables, event: Callable,
+                 events: Callable | None = None):
         self.knowledge = knowledge
         self.tables = tables
         self.event = event
+        self.events = events or one_by_one(event)  # many rows of one kind at once
 
     # -- reading the tables
     def promote(self, rows, t: float, col=None) -> None:
@@ -81,8 +83,8 @@ class Piggyback(Sharing):
     #: a beacon's carried points tested one by one up to this many, with one numpy call above
     FEW = 8
 
-    def __init__(self, knowledge, tables, event):
-        super().__init__(knowledge, tables, event)
+    def __init__(self, knowledge, tables, event, events=None):
+        super().__init__(knowledge, tables, event, events)
         n = knowledge.n
         #: per agent, a lower bound of the arrival of a pending beacon carrying points new to it
         self.pending_info = np.full(n, np.inf)
@@ -153,18 +155,18 @@ class Piggyback(Sharing):
         k0 = int(self.announced[src])
         if k0 < len(kn.known[src]):
             q = position(src, t)
-            for pid in kn.known[src][k0:]:
-                p_ = kn.points[pid]
-                self.event(t, src, "jam_sent", float(q[0]), float(q[1]), jam=(p_.x, p_.y),
-                           hops=int(kn.hops[src, pid]))
+            x, y = float(q[0]), float(q[1])
+            pids = kn.known[src][k0:]
+            self.events("jam_sent", [(t, src, "jam_sent", x, y, p_.x, p_.y, None, hop, None, None) for p_, hop in
+                                     zip(map(kn.points.__getitem__, pids), kn.hops[src].take(pids).tolist())])
             self.announced[src] = len(kn.known[src])
 
 
 class Flood(Sharing):
     mode = "flood"
 
-    def __init__(self, knowledge, tables, event, ttl: int):
-        super().__init__(knowledge, tables, event)
+    def __init__(self, knowledge, tables, event, ttl: int, events=None):
+        super().__init__(knowledge, tables, event, events)
         self.ttl = ttl
         n = knowledge.n
         self.unsent: list[list[int]] = [[] for _ in range(n)]  # own detections not yet reported
@@ -209,8 +211,8 @@ class Oracle(Sharing):
 
     mode = "oracle"
 
-    def __init__(self, knowledge, tables, event, env, positions: Callable):
-        super().__init__(knowledge, tables, event)
+    def __init__(self, knowledge, tables, event, env, positions: Callable, events=None):
+        super().__init__(knowledge, tables, event, events)
         self.env = env
         self.positions = positions
         self.pending: list[int] = []  # detected this instant, not yet in the list
@@ -233,18 +235,17 @@ class Oracle(Sharing):
         self.committed.append(pid)
         kn.add_known(np.arange(kn.n), pid, -1)
         p = kn.points[pid]
-        q = self.positions(t)
-        for i in range(kn.n):
-            if i != p.detector:
-                self.event(t, i, "jam_learned", float(q[i, 0]), float(q[i, 1]), jam=(p.x, p.y),
-                           peer=p.detector, latency_s=0.0)
+        q = self.positions(t).tolist()
+        self.events("jam_learned", [(t, i, "jam_learned", x, y, p.x, p.y, p.detector, None, 0.0, None)
+                                    for i, (x, y) in enumerate(q) if i != p.detector])
 
 
-def make_sharing(mode: str, knowledge, tables, event, *, env, positions, flood_ttl: int) -> Sharing:
+def make_sharing(mode: str, knowledge, tables, event, *, env, positions, flood_ttl: int,
+                 events: Callable | None = None) -> Sharing:
     if mode == "piggyback":
-        return Piggyback(knowledge, tables, event)
+        return Piggyback(knowledge, tables, event, events)
     if mode == "flood":
-        return Flood(knowledge, tables, event, flood_ttl)
+        return Flood(knowledge, tables, event, flood_ttl, events)
     if mode == "oracle":
-        return Oracle(knowledge, tables, event, env, positions)
+        return Oracle(knowledge, tables, event, env, positions, events)
     raise ValueError(f"sharing.mode must be piggyback, flood or oracle, not {mode!r}")

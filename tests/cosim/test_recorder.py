@@ -114,6 +114,71 @@ def test_row_groups_hold_exactly_row_group_rows_whatever_the_appends(tmp_path):
     assert all(b == files[0] for b in files[1:])
 
 
+def _event_rows(n, seed=1):
+    """n event rows as the recorder makes them: nulls, NaN, every kind, numpy and Python numbers."""
+    import numpy as np
+
+    from cosim.schema import EVENT_KINDS
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for k in range(n):
+        kind = EVENT_KINDS[int(rng.integers(len(EVENT_KINDS)))]
+        jam = (float(rng.random()), float(rng.random())) if kind.startswith("jam") else (None, None)
+        rows.append((float(k) / 7, int(rng.integers(-1, 50)), kind, float(rng.random()), np.float64(rng.random()),
+                     *jam, int(rng.integers(50)) if kind == "jam_learned" else None,
+                     np.int64(rng.integers(9)) if kind in ("jam_sent", "jam_learned") else None,
+                     float("nan") if k % 97 == 0 else (float(rng.random()) if kind == "jam_learned" else None),
+                     int(rng.integers(3)) if kind == "waypoint_reached" else None))
+    return rows
+
+
+def test_event_rows_one_at_a_time_in_batches_and_as_columns_give_the_same_file(tmp_path):
+    """Events written a row at a time, in lists of rows (a beacon's learned points) of any sizes,
+    or as columns give the same row groups and rows; a row that Arrow will not take as it is
+    (a bool for an int) goes through the columns' conversion, as a column of it would."""
+    import numpy as np
+    import pyarrow as pa
+
+    from cosim.recorder import TableWriter
+    from cosim.schema import EVENTS
+
+    rows = _event_rows(1000)
+    rows[500] = (rows[500][0], True, *rows[500][2:])  # agent True: numpy reads it as 1
+    expect = [*rows[:500], (rows[500][0], 1, *rows[500][2:]), *rows[501:]]
+    files = []
+    for k, sizes in enumerate(([1] * 1000, [1000], [7] * 142 + [6], [333, 1, 555, 111], [128] * 7 + [104])):
+        w = TableWriter(tmp_path / f"e{k}.parquet", EVENTS, {}, 128)
+        a = 0
+        for m in sizes:
+            if m == 1 and k == 0:
+                w.append_row(*rows[a])
+            else:
+                w.append_rows(rows[a: a + m])
+            a += m
+        w.close()
+        files.append(tmp_path / f"e{k}.parquet")
+    w = TableWriter(tmp_path / "cols.parquet", EVENTS, {}, 128)
+    cols = list(zip(*expect))
+    w.append(**{f.name: np.array(c, dtype=object) if f.nullable else np.asarray(c) for f, c in zip(EVENTS, cols)})
+    w.close()
+    ref = pq.read_table(tmp_path / "cols.parquet")
+    assert ref.num_rows == 1000 and ref.column("jam_x_m").null_count > 0 and ref.column("latency_s").null_count > 0
+    groups = [128] * 7 + [104]
+    for f in files:
+        pf = pq.ParquetFile(f)
+        assert [pf.metadata.row_group(i).num_rows for i in range(pf.metadata.num_row_groups)] == groups
+        t = pq.read_table(f)
+        for c in ref.column_names:  # (Arrow's equals calls NaN unequal to itself)
+            assert t.column(c).null_count == ref.column(c).null_count, (f.name, c)
+            assert t.column(c).to_pandas().equals(ref.column(c).to_pandas()), (f.name, c)
+        assert pa.compute.sum(pa.compute.is_nan(t.column("latency_s"))).as_py() == 11  # NaN is not null
+        assert f.read_bytes() == files[0].read_bytes()
+    assert t.column("agent")[500].as_py() == 1
+    assert [tuple(r.values()) for r in t.slice(1, 3).to_pylist()] == [
+        tuple(None if v is None else (float(v) if isinstance(v, np.floating) else v) for v in r) for r in expect[1:4]]
+
+
 def test_writer_rejects_wrong_columns(tmp_path):
     folder = RunFolder(tmp_path, {}, 0, "lockstep", ("events",), 10)
     with pytest.raises(ValueError, match="bad columns"):

@@ -126,6 +126,7 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
     leaves (points given in the config ahead of the registry, the arrays grown on the way)."""
     rng = np.random.default_rng(2)
     made = []
+    given = {}  # (agent, point) -> (time, hops) learned
     for batch in (False, True):
         log = []
         kn = JamKnowledge(6, [[1.0, 1.0], [2.0, 2.0]], 30.0,
@@ -138,6 +139,7 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
             unknown = [p for p in rng.permutation(40)[: int(rng.integers(0, 9))].tolist() if kn.hops[i, p] < 0]
             hops = rng.integers(1, 5, len(unknown)).tolist()
             t = 5.0 + step
+            given.update({(i, p): (t, h) for p, h in zip(unknown, hops)})
             if batch:
                 kn.learn_many(i, unknown, t, 99, hops)
             else:
@@ -157,5 +159,8 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
         for place, pid in enumerate(lst):
             assert r1[i, 2 + pid] == 2 + place and h1[i, pid] >= 1
     for i, lst in enumerate(k1):  # an agent's events, in order, are its list (point pid at (pid, -pid))
-        mine = [(a[2], dict(k)["jam"], dict(k)["peer"]) for a, k in e1 if a[1] == i]
-        assert mine == [("jam_learned", (float(pid), -float(pid)), 99) for pid in lst]
+        mine = [(*a, dict(k)) for a, k in e1 if a[1] == i]
+        # (at position (i, t) by the test's position function; point pid detected at 0.1 pid)
+        assert mine == [(given[i, pid][0], i, "jam_learned", float(i), given[i, pid][0],
+                         {"jam": (float(pid), -float(pid)), "peer": 99, "hops": given[i, pid][1],
+                          "latency_s": given[i, pid][0] - 0.1 * pid}) for pid in lst]
