@@ -1,7 +1,8 @@
 """Swarm measures: J_n, r_n, links, connectivity, centroid, closest pair.
 
 numpy for the measures, networkx for the graph ones (connected components,
-algebraic connectivity). No I/O, no clock, no state.
+algebraic connectivity; for the recorder's samples the Laplacian's eigenvalues are taken
+without networkx's conversions, the same bits). No I/O, no clock, no state.
 
 J_n and r_n (paper eqs. 22-23) are computed as the published values were:
 the mean of phi_ij and of r_ij over neighbour pairs (sum over neighbour pairs
@@ -15,8 +16,8 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 
-__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges", "centroid",
-           "min_pair_distance"]
+__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges",
+           "algebraic_connectivity", "centroid", "min_pair_distance"]
 
 
 def _upper(mask: np.ndarray) -> np.ndarray:
@@ -53,7 +54,11 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
     """``graph_measures`` from an edge list (i[k] < j[k], distinct pairs) of n agents.
 
     Without the algebraic connectivity, the components come from scipy's sparse graph routines
-    (the same counts as networkx, at a fraction of the cost for large swarms)."""
+    (the same counts as networkx, at a fraction of the cost for large swarms). With it, the
+    components from networkx, and the eigenvalues from the Laplacian built here, the matrix
+    ``networkx.laplacian_spectrum`` builds, through the same LAPACK call: the same bits
+    (tests/models/test_metrics.py), without networkx's sparse conversions (5x less per sample
+    for ten agents)."""
     if not algebraic:
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components
@@ -61,16 +66,33 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
         i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
         m = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
         return len(i), int(connected_components(m, directed=False)[0]) if n else 0, float("nan")
+    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     g = nx.Graph()
     g.add_nodes_from(range(n))
-    g.add_edges_from(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
+    g.add_edges_from(zip(i.tolist(), j.tolist()))
     try:
-        return _measures(g, algebraic)
+        n_comp = nx.number_connected_components(g)
     finally:
         # A networkx graph sits in reference cycles (its cached views), so it is freed only
         # by the cyclic collector; emptied now, its adjacency does not pile up meanwhile
         # (measured: +18 MB per sample second at 1000 agents with about 70,000 links).
         g.clear()
+    if n < 2 or n_comp > 1:
+        return len(i), n_comp, 0.0
+    return len(i), n_comp, algebraic_connectivity(n, i, j)
+
+
+def algebraic_connectivity(n: int, i: np.ndarray, j: np.ndarray) -> float:
+    """The second-smallest eigenvalue of the Laplacian of the graph with edges (i[k], j[k])
+    (distinct pairs, i < j) over n nodes: degree on the diagonal, -1 per edge, as
+    ``networkx.laplacian_matrix`` makes it, and scipy's ``eigvalsh`` as
+    ``networkx.laplacian_spectrum`` calls it."""
+    from scipy.linalg import eigvalsh
+
+    lap = np.zeros((n, n))
+    lap[i, j] = lap[j, i] = -1.0
+    lap[np.arange(n), np.arange(n)] = np.bincount(np.concatenate([i, j]), minlength=n)
+    return float(np.sort(eigvalsh(lap))[1])
 
 
 def link_graph(neighbor) -> nx.Graph:

@@ -5,7 +5,7 @@ import pytest
 
 from cosim.models.channel import ChannelParams
 from cosim.models.links import link_state
-from cosim.models.metrics import graph_measures, jn_rn, jn_rn_literal, min_pair_distance
+from cosim.models.metrics import graph_measures, graph_measures_edges, jn_rn, jn_rn_literal, min_pair_distance
 
 P = ChannelParams()
 
@@ -97,3 +97,24 @@ def test_components_without_the_spectrum_match_networkx(seed):
     links, comps, ac = graph_measures_edges(n, i, j, algebraic=False)
     assert (links, comps) == (g.number_of_edges(), nx.number_connected_components(g)) and np.isnan(ac)
     assert graph_measures_edges(n, i, j, algebraic=True)[:2] == (links, comps)
+
+
+def test_sample_graph_measures_from_edges_are_networkxs_bit_for_bit():
+    """The recorder's measures from an edge list (its own Laplacian, scipy's eigvalsh) against
+    networkx's from the neighbour matrix (laplacian_spectrum): the same links, components and
+    algebraic connectivity, to the last bit, for empty, tiny, sparse, dense, disconnected graphs."""
+    rng = np.random.default_rng(7)
+    seen = {"connected": 0, "disconnected": 0}
+    for n in [0, 1, 2, 3, *rng.integers(4, 80, 120).tolist()]:
+        nb = np.triu(rng.random((n, n)) < rng.uniform(0.0, 0.5) ** 2, 1)
+        nb = nb | nb.T
+        i, j = np.nonzero(np.triu(nb, 1))
+        ref = graph_measures(nb)
+        got = graph_measures_edges(n, i, j)
+        assert got[:2] == ref[:2] and np.float64(got[2]).tobytes() == np.float64(ref[2]).tobytes(), (n, got, ref)
+        assert graph_measures_edges(n, i, j, algebraic=False)[:2] == ref[:2]
+        if ref[1] > 1:
+            seen["disconnected"] += 1
+        elif n > 1:
+            seen["connected"] += 1
+    assert seen["connected"] > 20 and seen["disconnected"] > 20
