@@ -33,14 +33,17 @@ def _bench(workload, n, duration_s, *sets):
     return parse_config(apply_overrides(config_to_dict(workload_config(workload, n, duration_s)), list(sets)))
 
 
+# The fig6 cases end at 120 s, after the jamming area is met and left (about 38-91 s) but before
+# the arrival; the first one runs to the stop rule (170 s). The swarm meets its jamming square
+# 11.4 s in.
 CASES = {
     "fig6_cosim_piggyback": lambda: load_config(PAPER / "fig6_cosim.toml", ["time.duration_s=200.0"]),
     "fig6_cosim_flood": lambda: load_config(PAPER / "fig6_cosim.toml", [
-        "seed=4", 'sharing.mode="flood"', "time.duration_s=200.0", 'logging.packets="sampled"']),
+        "seed=4", 'sharing.mode="flood"', "time.duration_s=120.0", 'logging.packets="sampled"']),
     "fig6_cosim_flood_zero_phase_no_jitter": lambda: load_config(PAPER / "fig6_cosim.toml", [
-        "seed=2", 'sharing.mode="flood"', 'beacon.phase="zero"', 'medium.jitter="none"', "time.duration_s=200.0"]),
+        "seed=2", 'sharing.mode="flood"', 'beacon.phase="zero"', 'medium.jitter="none"', "time.duration_s=120.0"]),
     "fig6_cosim_oracle_jammer_off_at_90s": lambda: load_config(PAPER / "fig6_cosim.toml", [
-        "seed=5", 'sharing.mode="oracle"', "jamming.areas.0.active_s=[0.0, 90.0]", "time.duration_s=200.0"]),
+        "seed=5", 'sharing.mode="oracle"', "jamming.areas.0.active_s=[0.0, 90.0]", "time.duration_s=120.0"]),
     "fig6_ideal_zero_delay": lambda: load_config(PAPER / "fig6.toml", ['engine="des"', *IDEAL]),
     "swarm_100_piggyback_all_packets": lambda: _bench("swarm", 100, 20.0, 'logging.packets="all"'),
     "comm_unit_disk_50_random_waypoint": lambda: _bench("comm-unit-disk", 50, 5.0, 'logging.packets="sampled"'),

@@ -21,9 +21,12 @@ def test_paper_configs_are_shipped():
     assert {"paper/fig2.toml", "paper/fig3.toml", "paper/fig4.toml", "paper/fig6.toml", "paper/fig6_as_written.toml"} <= found
 
 
+STEPS = 12  # control steps each config runs
+
+
 def _param(p):
-    # the 1000-agent scenario takes ~10 s even for 30 steps, the shared channel's aloha and
-    # congestion runs 5-10 s: in the whole suite (CI), not on every edit
+    # the 1000-agent scenario and the shared channel's aloha and congestion runs take 1.5-2.5 s
+    # even for 12 steps: in the whole suite (CI), not on every edit
     marks = [pytest.mark.slow] if "1000" in p.stem or p.stem in ("aloha", "congestion") else []
     return pytest.param(p, marks=marks, id=p.relative_to(ROOT).as_posix())
 
@@ -31,10 +34,10 @@ def _param(p):
 @pytest.mark.parametrize("path", [_param(p) for p in CONFIGS])
 def test_config_runs_briefly(path, tmp_path):
     h = load_config(path).time.control_period_s
-    cfg = load_config(path, [f"time.duration_s={30 * h!r}"])  # 30 control steps
+    cfg = load_config(path, [f"time.duration_s={STEPS * h!r}"])
     info = run_experiment(cfg, tmp_path)
     assert info["status"] == "complete"
-    assert info["sim_time_s"] == pytest.approx(30 * h)
+    assert info["sim_time_s"] == pytest.approx(STEPS * h)
     for name in ("agents", "events", "metrics"):
         df = pd.read_parquet(tmp_path / f"{name}.parquet")
         assert list(df.columns)
