@@ -1,6 +1,7 @@
 """The recorder: buffered columns streamed to Parquet row groups, and run.json.
 
-Rows are appended as columns (numpy arrays or lists) and written in row groups
+Rows are appended as columns (numpy arrays or lists: samples, packets) or as
+tuples (events, one or a list at a time) and written in row groups
 of exactly ``row_group_rows`` rows (the last one shorter), so a long run holds
 little in memory and a file's layout depends on its rows only, not on how many
 rows each append brought (the radio's batching of beacons changes no byte).

@@ -274,7 +274,7 @@ class Radio:
             held.setdefault(i, []).append((log, (t, i, *a), k))
 
         def hold_rows(kind, rows):
-            for r in rows:  # (one agent's, from learn_many; by agent all the same)
+            for r in rows:  # each row held under its own agent (r[1])
                 held.setdefault(r[1], []).append((log_rows, (kind, [r]), {}))
 
         kn.event, kn.events = hold, hold_rows
