@@ -144,6 +144,15 @@ class JamKnowledge:
         change the movement term, so a k-d tree over every point finds those; an agent
         with none gets its own position and d_0 = inf, for which f2 = f3 = 0 exactly as
         for a farther point.
+
+        Most agents are answered by the tree's two nearest points: when the nearest is known,
+        not expired, clearly inside the reach and clearly nearer than the second (by more than
+        a relative 1e-9, far above the rounding by which the tree's distance and ``hypot``
+        can differ), no other point can be nearer or tie, and when the nearest is clearly out
+        of reach no point is within it. Every other agent (a tie, a nearest it does not know,
+        one at the edge of the reach) goes through ``_nearest_in_reach``, which looks at every
+        point within reach; both give the same positions and distances
+        (tests/cosim/des/test_sharing.py).
         """
         n = self.n
         near = q.copy()
@@ -154,17 +163,45 @@ class JamKnowledge:
             self._pts_xy = np.vstack([self.config_xy, self._xy[: len(self.points)]])
             self._tree = cKDTree(self._pts_xy)
         pts = self._pts_xy
-        lists = self._tree.query_ball_point(q, self.reach_m)
-        lens = np.fromiter(map(len, lists), dtype=np.int64, count=n)
+        m = len(pts)
+        if m < 2:
+            return self._nearest_in_reach(np.arange(n), q, t, near, d0)
+        dk, ik = self._tree.query(q, k=2)
+        i1, i2 = ik[:, 0], ik[:, 1]
+        h1 = np.hypot(q[:, 0] - pts[i1, 0], q[:, 1] - pts[i1, 1])  # as _nearest_in_reach computes it
+        h2 = np.hypot(q[:, 0] - pts[i2, 0], q[:, 1] - pts[i2, 1])
+        r, tol = self.reach_m, 1e-9
+        ok = self.rank[np.arange(n), i1] >= 0
+        if self.ttl < np.inf:
+            ok &= t - self._born()[i1] < self.ttl
+        clear = ok & (dk[:, 0] < r * (1 - tol)) & (h2 > h1 * (1 + tol))
+        out = dk[:, 0] > r * (1 + tol)  # nothing within reach: own position, inf (already set)
+        near[clear] = pts[i1[clear]]
+        d0[clear] = h1[clear]
+        rest = np.flatnonzero(~clear & ~out)
+        if len(rest):
+            self._nearest_in_reach(rest, q, t, near, d0)
+        return near, d0
+
+    def _born(self) -> np.ndarray:
+        """Detection times by point column: the config's points at 0, the registry's as detected."""
+        return np.concatenate([np.zeros(self.k0), [p.t_detected for p in self.points]])
+
+    def _nearest_in_reach(self, agents: np.ndarray, q: np.ndarray, t: float, near: np.ndarray,
+                          d0: np.ndarray):
+        """``nearest`` for ``agents`` from every point within reach of each (written into near and
+        d0, which are returned)."""
+        pts = self._pts_xy
+        lists = self._tree.query_ball_point(q[agents], self.reach_m)
+        lens = np.fromiter(map(len, lists), dtype=np.int64, count=len(agents))
         if not lens.sum():
             return near, d0
-        ag = np.repeat(np.arange(n), lens)
+        ag = np.repeat(agents, lens)
         pk = np.fromiter(chain.from_iterable(lists), dtype=np.int64, count=int(lens.sum()))
         rk = self.rank[ag, pk]
         keep = rk >= 0
-        if self.ttl < np.inf:  # detection times: the config's points at 0, the registry's as detected
-            born = np.concatenate([np.zeros(self.k0), [p.t_detected for p in self.points]])
-            keep &= t - born[pk] < self.ttl
+        if self.ttl < np.inf:
+            keep &= t - self._born()[pk] < self.ttl
         ag, pk, rk = ag[keep], pk[keep], rk[keep]
         if not len(ag):
             return near, d0

@@ -164,3 +164,43 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
         assert mine == [(given[i, pid][0], i, "jam_learned", float(i), given[i, pid][0],
                          {"jam": (float(pid), -float(pid)), "peer": 99, "hops": given[i, pid][1],
                           "latency_s": given[i, pid][0] - 0.1 * pid}) for pid in lst]
+
+
+def _all_in_reach(kn, q, t):
+    """The nearest known points from every point within reach (the method for the hard cases)."""
+    return kn._nearest_in_reach(np.arange(kn.n), q, t, q.copy(), np.full(kn.n, np.inf))
+
+
+def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
+    """The tree's two nearest points answer most agents; ties (symmetric points, points at one
+    position), nearest points an agent does not know or that expired, points at the edge of the
+    reach and agents on a point go through every point in reach: both ways give the same
+    positions and distances, to the bit."""
+    rng = np.random.default_rng(11)
+    fast_used = 0
+    for trial in range(60):
+        n = int(rng.integers(1, 40))
+        grid = np.array([[x, y] for x in (0.0, 10.0, 20.0) for y in (0.0, 10.0, 20.0)])  # symmetric
+        config = grid if trial % 3 == 0 else rng.uniform(-30, 30, (int(rng.integers(0, 4)), 2))
+        kn = JamKnowledge(n, config, reach_m=25.0, event=lambda *a, **k: None, position=lambda i, t: np.zeros(2),
+                          ttl_s=None if trial % 2 else 30.0)
+        for _ in range(int(rng.integers(0, 60))):
+            x, y = rng.uniform(-40, 40, 2) if rng.random() < 0.8 else grid[rng.integers(len(grid))]
+            if kn.points and rng.random() < 0.1:  # a second point at the position of an earlier one
+                x, y = kn.points[int(rng.integers(len(kn.points)))].x, kn.points[int(rng.integers(len(kn.points)))].y
+            pid = kn.add_point(float(x), float(y), float(rng.uniform(0, 50)), 0)
+            kn.add_known(np.flatnonzero(rng.random(n) < 0.7), pid, 1)
+        q = rng.uniform(-40, 40, (n, 2))
+        q[: n // 4] = np.array([5.0, 5.0])  # equidistant from four grid points
+        if kn.points:
+            p = kn.points[0]
+            q[n // 4: n // 3] = [p.x, p.y]  # on a point
+            q[n // 3: n // 2] = [p.x + 25.0, p.y]  # at the edge of the reach
+        t = float(rng.uniform(0, 80))
+        near, d0 = kn.nearest(q, t)
+        ref_near, ref_d0 = _all_in_reach(kn, q, t)
+        assert near.tobytes() == ref_near.tobytes() and d0.tobytes() == ref_d0.tobytes(), trial
+        if len(kn._pts_xy) >= 2:
+            _, ik = kn._tree.query(q, k=2)
+            fast_used += int(np.sum(kn.rank[np.arange(n), ik[:, 0]] >= 0))
+    assert fast_used > 300  # (an upper bound of the agents the two nearest answered)
