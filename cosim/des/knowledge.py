@@ -48,6 +48,7 @@ class JamKnowledge:
         self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
         self._ids_at: dict[tuple[float, float], list[int]] = {}  # registry ids by exact position
         self.known: list[list[int]] = [[] for _ in range(n)]
+        self._known_arr: list[np.ndarray | None] = [None] * n  # the same lists as arrays (grown by doubling)
         self.known_len = np.zeros(n, dtype=np.int64)  # len(known[i]), kept as an array
         self.hops = np.full((n, 16), -1, dtype=np.int32)
         self.rank = np.full((n, self.k0 + 16), -1, dtype=np.int32)
@@ -109,6 +110,22 @@ class JamKnowledge:
             self.known_len[i] += 1
             self.rank[i, col] = self.k0 + len(self.known[i]) - 1
             self.hops[i, pid] = hops
+            self._mirror(i, [pid])
+
+    def known_array(self, i: int) -> np.ndarray:
+        """Agent i's list of known registry points as an int32 array (a view: read only)."""
+        a = self._known_arr[i]
+        return a[: len(self.known[i])] if a is not None else np.zeros(0, np.int32)
+
+    def _mirror(self, i: int, pids: list[int]) -> None:
+        """Append pids to agent i's array copy of its list (after the list itself)."""
+        a, end = self._known_arr[i], len(self.known[i])
+        if a is None or len(a) < end:
+            grown = np.empty(max(16, 2 * end), np.int32)
+            if a is not None:
+                grown[: end - len(pids)] = a[: end - len(pids)]
+            self._known_arr[i] = a = grown
+        a[end - len(pids): end] = pids
 
     def learn(self, i: int, pid: int, t: float, peer: int, hops: int) -> bool:
         """Agent i learns point pid at time t from ``peer`` after ``hops`` hops (False: known)."""
@@ -126,6 +143,7 @@ class JamKnowledge:
         known = self.known[i]
         base = self.k0 + len(known)
         known.extend(pids)
+        self._mirror(i, pids)
         self.known_len[i] += len(pids)
         idx = np.asarray(pids, dtype=np.int64)
         self.rank[i, self.k0 + idx] = base + np.arange(len(pids))

@@ -102,18 +102,22 @@ class Piggyback(Sharing):
             new = new[np.lexsort((r[new], c[new], t_rx[new]))]
         for i, j, s, upto, t_k in zip(r[new].tolist(), c[new].tolist(), slots[new].tolist(), carried[new].tolist(),
                                       t_rx[new].tolist()):
-            carried_pids = kn.known[j][int(jams_read[s]): upto]
-            if carried_pids:
+            a = int(jams_read[s])
+            if upto > a:
                 # the ones i does not know, tested at once: learning one of these distinct points
                 # changes no other's entry, so testing each just before learning it is the same
-                # (a few, the usual case, one by one: numpy's call costs more than the test)
+                # (a few, the usual case, one by one: numpy's call costs more than the test;
+                # more, on the array copy of j's list)
                 hops_i, hops_j = kn.hops[i], kn.hops[j]
-                if len(carried_pids) <= self.FEW:
-                    unknown = [pid for pid in carried_pids if hops_i[pid] < 0]
+                if upto - a <= self.FEW:
+                    unknown = [pid for pid in kn.known[j][a:upto] if hops_i[pid] < 0]
+                    if unknown:
+                        kn.learn_many(i, unknown, t_k, j, [int(hops_j[pid]) + 1 for pid in unknown])
                 else:
-                    unknown = np.compress(hops_i.take(carried_pids) < 0, carried_pids).tolist()
-                if unknown:
-                    kn.learn_many(i, unknown, t_k, j, [int(hops_j[pid]) + 1 for pid in unknown])
+                    carried_pids = kn.known_array(j)[a:upto]
+                    unknown = carried_pids[hops_i[carried_pids] < 0]
+                    if len(unknown):
+                        kn.learn_many(i, unknown.tolist(), t_k, j, (hops_j[unknown] + 1).tolist())
             jams_read[s] = upto
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:

@@ -156,6 +156,7 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
     # the agent's list (after the two config points), each event names the agent and the point
     for i, lst in enumerate(k1):
         assert l1[i] == len(lst) and len(set(lst)) == len(lst)
+        assert kn.known_array(i).tolist() == lst  # the array copy that long readings use
         for place, pid in enumerate(lst):
             assert r1[i, 2 + pid] == 2 + place and h1[i, pid] >= 1
     for i, lst in enumerate(k1):  # an agent's events, in order, are its list (point pid at (pid, -pid))
@@ -197,6 +198,7 @@ def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
             q[n // 4: n // 3] = [p.x, p.y]  # on a point
             q[n // 3: n // 2] = [p.x + 25.0, p.y]  # at the edge of the reach
         t = float(rng.uniform(0, 80))
+        assert all(kn.known_array(i).tolist() == kn.known[i] for i in range(n))  # (add_known's copies)
         near, d0 = kn.nearest(q, t)
         ref_near, ref_d0 = _all_in_reach(kn, q, t)
         assert near.tobytes() == ref_near.tobytes() and d0.tobytes() == ref_d0.tobytes(), trial
