@@ -184,11 +184,12 @@ class JamKnowledge:
         m = len(pts)
         if m < 2:
             return self._nearest_in_reach(np.arange(n), q, t, near, d0)
-        dk, ik = self._tree.query(q, k=2)
-        i1, i2 = ik[:, 0], ik[:, 1]
-        h1 = np.hypot(q[:, 0] - pts[i1, 0], q[:, 1] - pts[i1, 1])  # as _nearest_in_reach computes it
-        h2 = np.hypot(q[:, 0] - pts[i2, 0], q[:, 1] - pts[i2, 1])
         r, tol = self.reach_m, 1e-9
+        # (bounded: a point past the bound is not looked for; a missing one has index m, distance inf)
+        dk, ik = self._tree.query(q, k=2, distance_upper_bound=r * (1 + 2 * tol))
+        i1, i2 = np.minimum(ik[:, 0], m - 1), np.minimum(ik[:, 1], m - 1)
+        h1 = np.hypot(q[:, 0] - pts[i1, 0], q[:, 1] - pts[i1, 1])  # as _nearest_in_reach computes it
+        h2 = np.where(ik[:, 1] < m, np.hypot(q[:, 0] - pts[i2, 0], q[:, 1] - pts[i2, 1]), np.inf)
         ok = self.rank[np.arange(n), i1] >= 0
         if self.ttl < np.inf:
             ok &= t - self._born()[i1] < self.ttl
