@@ -178,7 +178,7 @@ def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
     reach and agents on a point go through every point in reach: both ways give the same
     positions and distances, to the bit."""
     rng = np.random.default_rng(11)
-    fast_used = 0
+    fast_used = hard_cases = 0
     for trial in range(60):
         n = int(rng.integers(1, 40))
         grid = np.array([[x, y] for x in (0.0, 10.0, 20.0) for y in (0.0, 10.0, 20.0)])  # symmetric
@@ -188,7 +188,8 @@ def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
         for _ in range(int(rng.integers(0, 60))):
             x, y = rng.uniform(-40, 40, 2) if rng.random() < 0.8 else grid[rng.integers(len(grid))]
             if kn.points and rng.random() < 0.1:  # a second point at the position of an earlier one
-                x, y = kn.points[int(rng.integers(len(kn.points)))].x, kn.points[int(rng.integers(len(kn.points)))].y
+                p = kn.points[int(rng.integers(len(kn.points)))]
+                x, y = p.x, p.y
             pid = kn.add_point(float(x), float(y), float(rng.uniform(0, 50)), 0)
             kn.add_known(np.flatnonzero(rng.random(n) < 0.7), pid, 1)
         q = rng.uniform(-40, 40, (n, 2))
@@ -199,10 +200,17 @@ def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
             q[n // 3: n // 2] = [p.x + 25.0, p.y]  # at the edge of the reach
         t = float(rng.uniform(0, 80))
         assert all(kn.known_array(i).tolist() == kn.known[i] for i in range(n))  # (add_known's copies)
+        full = kn._nearest_in_reach
+        hard = []  # the agents nearest() sends through every point in reach
+        kn._nearest_in_reach = lambda agents, *a: (hard.extend(agents.tolist()), full(agents, *a))[1]
         near, d0 = kn.nearest(q, t)
+        del kn._nearest_in_reach
+        if kn.k0 + len(kn.points) == 0:  # no point at all: own positions, inf
+            assert near.tobytes() == q.tobytes() and np.isinf(d0).all()
+            continue
         ref_near, ref_d0 = _all_in_reach(kn, q, t)
         assert near.tobytes() == ref_near.tobytes() and d0.tobytes() == ref_d0.tobytes(), trial
-        if len(kn._pts_xy) >= 2:
-            _, ik = kn._tree.query(q, k=2)
-            fast_used += int(np.sum(kn.rank[np.arange(n), ik[:, 0]] >= 0))
-    assert fast_used > 300  # (an upper bound of the agents the two nearest answered)
+        if kn.k0 + len(kn.points) >= 2:
+            fast_used += n - len(hard)
+            hard_cases += len(hard)
+    assert fast_used > 300 and hard_cases > 100, (fast_used, hard_cases)  # both ways taken, often
