@@ -59,14 +59,13 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
     ``networkx.laplacian_spectrum`` builds, through the same LAPACK call: the same bits
     (tests/models/test_metrics.py), without networkx's sparse conversions (5x less per sample
     for ten agents)."""
+    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     if not algebraic:
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components
 
-        i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
         m = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
         return len(i), int(connected_components(m, directed=False)[0]) if n else 0, float("nan")
-    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     g = nx.Graph()
     g.add_nodes_from(range(n))
     g.add_edges_from(zip(i.tolist(), j.tolist()))

@@ -179,6 +179,8 @@ class JamKnowledge:
             return near, d0
         if self._tree is None:
             self._pts_xy = np.vstack([self.config_xy, self._xy[: len(self.points)]])
+            # detection times by point column: the config's points at 0, the registry's as detected
+            self._pts_born = np.concatenate([np.zeros(self.k0), [p.t_detected for p in self.points]])
             self._tree = cKDTree(self._pts_xy)
         pts = self._pts_xy
         m = len(pts)
@@ -192,7 +194,7 @@ class JamKnowledge:
         h2 = np.where(ik[:, 1] < m, np.hypot(q[:, 0] - pts[i2, 0], q[:, 1] - pts[i2, 1]), np.inf)
         ok = self.rank[np.arange(n), i1] >= 0
         if self.ttl < np.inf:
-            ok &= t - self._born()[i1] < self.ttl
+            ok &= t - self._pts_born[i1] < self.ttl
         clear = ok & (dk[:, 0] < r * (1 - tol)) & (h2 > h1 * (1 + tol))
         out = dk[:, 0] > r * (1 + tol)  # nothing within reach: own position, inf (already set)
         near[clear] = pts[i1[clear]]
@@ -201,10 +203,6 @@ class JamKnowledge:
         if len(rest):
             self._nearest_in_reach(rest, q, t, near, d0)
         return near, d0
-
-    def _born(self) -> np.ndarray:
-        """Detection times by point column: the config's points at 0, the registry's as detected."""
-        return np.concatenate([np.zeros(self.k0), [p.t_detected for p in self.points]])
 
     def _nearest_in_reach(self, agents: np.ndarray, q: np.ndarray, t: float, near: np.ndarray,
                           d0: np.ndarray):
@@ -220,7 +218,7 @@ class JamKnowledge:
         rk = self.rank[ag, pk]
         keep = rk >= 0
         if self.ttl < np.inf:
-            keep &= t - self._born()[pk] < self.ttl
+            keep &= t - self._pts_born[pk] < self.ttl
         ag, pk, rk = ag[keep], pk[keep], rk[keep]
         if not len(ag):
             return near, d0
