@@ -92,3 +92,31 @@ def test_a_signal_inside_a_command_says_interrupted(monkeypatch, capsys):
         cli._main(["interrupted-here"], False)
     err = capsys.readouterr().err
     assert exc.value.code == 130 and err.strip() == "cosim: error: interrupted", err
+
+
+@pytest.mark.parametrize("command", ["validate", "sweep"])
+def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path, command):
+    """CPython marks a KeyboardInterrupt that leaves code run by exec or eval of a string (the
+    namedtuple and dataclass classes that dask, psutil and others build while they are imported),
+    even when it is caught, and a `python -m` process then kills itself with SIGINT at exit
+    (status -2 to its parent) instead of exiting with the status it asked for. A signal that lands
+    there is what this test makes happen every time: `python -m` as a user runs it."""
+    fig6 = ROOT / "experiments" / "paper" / "fig6.toml"
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'name = "s"\nbase = "{fig6}"\nseeds = 1\n')
+    argv = ["validate", str(fig6)] if command == "validate" else ["sweep", str(sweep), "--out", str(tmp_path / "o"),
+                                                                  "--workers", "1", "--quiet"]
+    target = "cosim.cli.load_config" if command == "validate" else "cosim.sweeps.iter_tasks"
+    mod, name = target.rsplit(".", 1)
+    (tmp_path / "probe.py").write_text(
+        "import importlib, sys\n"
+        f"m = importlib.import_module({mod!r})\n"
+        "def interrupted(*a, **k):\n"
+        "    exec('raise KeyboardInterrupt')\n"
+        f"setattr(m, {name!r}, interrupted)\n"
+        f"sys.argv = ['cosim', *{argv!r}]\n"
+        "from cosim.cli import main\n"
+        "main()\n")
+    r = subprocess.run([sys.executable, "-m", "probe"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 130, (r.returncode, r.stderr)
+    assert len(r.stderr.strip().splitlines()) == 1 and "interrupted" in r.stderr, r.stderr
