@@ -1,8 +1,6 @@
 """Loaders, recomputed metrics, figures, and the plot/compare commands."""
 
 import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -23,6 +21,7 @@ from cosim.analysis.load import find_runs, load_run, load_runs
 from cosim.analysis.metrics import delivery_by_distance, jam_learning, link_delivery, recompute_metrics
 from cosim.config import load_config
 from cosim.runner import run_experiment
+from tests.conftest import cosim_in_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6C = ROOT / "experiments/paper/fig6_cosim.toml"
@@ -179,7 +178,9 @@ def test_plot_run_writes_all(runs, monkeypatch):
 
 
 def cosim(*args):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+    """``cosim ARGS`` through cosim.cli.main in this process (the command's code, without a new
+    interpreter's second of imports)."""
+    return cosim_in_process(*args, cwd=ROOT)
 
 
 @pytest.mark.slow

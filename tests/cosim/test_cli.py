@@ -1,4 +1,6 @@
-"""The cosim CLI as a user runs it: a real subprocess, exit codes, one-line errors."""
+"""The cosim CLI as a user runs it: exit codes, one-line errors, what it prints. The main paths run
+in a real subprocess (``cosim_subprocess``); the rest through ``cosim.cli.main`` in this process,
+which is the same code without the interpreter's start-up (about a second of imports a call)."""
 
 import json
 import pathlib
@@ -7,17 +9,23 @@ import sys
 
 import pytest
 
+from tests.conftest import cosim_in_process
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
 
 
-def cosim(*args, cwd=None):
+def cosim_subprocess(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd or ROOT)
+
+
+def cosim(*args, cwd=None):
+    return cosim_in_process(*args, cwd=cwd or ROOT)
 
 
 def test_run_prints_folder_and_summary(tmp_path):
     out = tmp_path / "run"
-    r = cosim("run", FIG6, "--out", out, "--no-plot")
+    r = cosim_subprocess("run", FIG6, "--out", out, "--no-plot")
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert lines[0] == str(out)
@@ -66,7 +74,7 @@ def test_default_run_folder_under_runs(tmp_path):
     ],
 )
 def test_bad_input_one_line_exit_2(args, needle):
-    r = cosim(*args)
+    r = cosim(*args) if args != ["run", "nope.toml"] else cosim_subprocess(*args)
     assert r.returncode == 2, (r.stdout, r.stderr)
     err = r.stderr.strip().splitlines()
     assert len(err) == 1, r.stderr
@@ -93,7 +101,7 @@ def test_validate_prints_resolved_config():
 
 
 def test_debug_shows_traceback():
-    r = cosim("--debug", "run", "nope.toml")
+    r = cosim_subprocess("--debug", "run", "nope.toml")
     assert r.returncode != 0 and "Traceback" in r.stderr
 
 

@@ -9,13 +9,16 @@ import sys
 
 import pytest
 
+from tests.conftest import cosim_in_process
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
 
 
 def cosim(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or ROOT)
+    """``cosim ARGS`` through cosim.cli.main in this process; what a signal or a killed process does
+    is tried on real processes below."""
+    return cosim_in_process(*args, cwd=cwd or ROOT)
 
 
 def _user_files(folder: pathlib.Path):

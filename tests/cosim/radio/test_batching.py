@@ -20,7 +20,7 @@ JAMMERS = [{"position_m": [5, 5], "power_dbm": -10.0, "behaviour": "random", "me
 
 def busy_config(mac, reception):
     pos = np.random.default_rng(5).uniform(-30, 30, (30, 2))
-    return radio_config(pos, seed=3, duration_s=2.0, beacon={"timing": "poisson", "period_s": 0.02, "size_bytes": 60},
+    return radio_config(pos, seed=3, duration_s=1.0, beacon={"timing": "poisson", "period_s": 0.02, "size_bytes": 60},
                         medium={"mac": mac, "bit_rate_bps": 250e3},
                         sinr={"reception": reception, "fading": "rayleigh", "shadowing_sigma_db": 4.0},
                         jammers=JAMMERS, receiver={"quality": "rssi", "admission": "threshold"},
