@@ -356,14 +356,20 @@ class SinrMedium(Medium):
         l_r = np.concatenate([tx.g.r for tx in due])
         t_rx = np.full(L, np.nan)
         t_rx[delivered] = t1[l_k[delivered]] + (l_r[delivered] / SPEED_OF_LIGHT_MPS if self.propagation else 0.0)
+        admitted_all = np.zeros(L, bool)
+        measured_all = np.full(L, np.nan)
         for k, tx in enumerate(due):
             sl = slice(int(loff[k]), int(loff[k + 1]))
             if sl.start == sl.stop:
                 continue
             measured, admitted = self._measure_sinr(tx, delivered[sl], sinr_min[sl])
-            self._account(tx, cause[sl], p[sl], delivered[sl], admitted, t_rx[sl], measured, sinr_db[sl], ia[sl],
-                          ij[sl])
+            admitted_all[sl] = admitted
+            measured_all[sl][delivered[sl]] = measured
             deliver(tx, delivered[sl], admitted, t_rx[sl], measured)
+        # counted and logged for the whole batch at once: the rows, in the same order, and the
+        # log's sampling draws, in the same sequence, as transmission by transmission
+        self._account_batch(due, dk, l_k, l_dst, l_r, cause, p, delivered, admitted_all, t_rx, measured_all,
+                            sinr_db, ia, ij)
 
     def _measure_sinr(self, tx: Transmission, delivered: np.ndarray, sinr_min: np.ndarray):
         g = tx.g
@@ -379,7 +385,45 @@ class SinrMedium(Medium):
             admitted[delivered] = measured >= self.p_t
         return measured, admitted
 
+    def _account_batch(self, due, dk, l_k, l_dst, l_r, cause, p, delivered, admitted, t_rx, q, sinr_db, ia,
+                       ij) -> None:
+        """Count and log the links of transmissions ``due`` (link arrays over all of them, in order;
+        ``q`` the measured quality, NaN where not delivered)."""
+        L = len(l_dst)
+        c = self.counts
+        in_range = np.concatenate([tx.g.in_range for tx in due])
+        c["candidates"] += L
+        c["delivered"] += int(np.count_nonzero(delivered))
+        c["admitted"] += int(np.count_nonzero(admitted))
+        c["candidates_in_range"] += int(np.count_nonzero(in_range))
+        c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
+        for name in ("below_sensitivity", "sinr", "half_duplex"):
+            c["rx_" + name] += int(np.count_nonzero(cause == name))
+        if self.log_mode == "counters" or self.packets is None or not L:
+            return
+        sl = slice(None)
+        if self.log_mode == "sampled":
+            sl = np.nonzero(self.rng_log.random(L) < self.fraction)[0]
+        lk = l_k[sl]
+        m = len(lk)
+        if not m:
+            return
+        t0 = np.fromiter((tx.t0 for tx in due), float, len(due))[lk]
+        kinds = [tx.kind for tx in due]
+        self.packets.append(
+            t_tx_s=t0, t_rx_s=t_rx[sl], src=np.fromiter((tx.src for tx in due), np.int32, len(due))[lk],
+            dst=l_dst[sl].astype(np.int32), kind=[kinds[k] for k in lk.tolist()],
+            seq=np.fromiter((tx.seq for tx in due), np.int64, len(due))[lk], distance_m=l_r[sl], p_receive=p[sl],
+            jammed=np.concatenate([tx.g.jammed for tx in due])[sl],
+            inside=np.concatenate([tx.g.inside for tx in due])[sl], delivered=delivered[sl], admitted=admitted[sl],
+            delay_s=t_rx[sl] - t0, quality_measured=q[sl],
+            t_gen_s=np.fromiter((tx.t_gen for tx in due), float, len(due))[lk], cause=cause[sl],
+            sinr_db=sinr_db[sl], interferer_agent=ia[sl], interferer_jammer=ij[sl],
+        )
+
     def _account(self, tx, cause, p, delivered, admitted, t_rx, measured, sinr_db, ia, ij) -> None:
+        """Count and log one transmission's links (the per-transmission form of ``_account_batch``, which
+        the one-at-a-time reference engine of the tests uses)."""
         g = tx.g
         nd = len(g.dst)
         c = self.counts
