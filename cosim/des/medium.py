@@ -250,14 +250,23 @@ class Medium:
         sc, mo = self.sc, self.motion
         nb = len(srcs)
         lens = self.cand_len[srcs]
-        off = np.zeros(nb + 1, dtype=np.int64)
-        np.cumsum(lens, out=off[1:])
-        k = int(off[-1])
-        tx = np.repeat(np.arange(nb), lens)
-        at = np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)
-        dst = self.cand_idx[at]
-        slot = self.cand_slot[at] if self.link_store is not None else None
-        t = ts[tx]
+        if nb == 1:  # one sender (every transmission on the shared channel): its candidates are a slice
+            p0 = int(self.cand_ptr[srcs[0]])
+            k = int(lens[0])
+            off = np.array([0, k], dtype=np.int64)
+            tx = np.zeros(k, dtype=np.int64)
+            dst = self.cand_idx[p0: p0 + k].copy()
+            slot = self.cand_slot[p0: p0 + k].copy() if self.link_store is not None else None
+            t = np.full(k, ts[0])
+        else:
+            off = np.zeros(nb + 1, dtype=np.int64)
+            np.cumsum(lens, out=off[1:])
+            k = int(off[-1])
+            tx = np.repeat(np.arange(nb), lens)
+            at = np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)
+            dst = self.cand_idx[at]
+            slot = self.cand_slot[at] if self.link_store is not None else None
+            t = ts[tx]
         xs, ys = mo.positions_at_xy(srcs, ts)
         qs = np.stack([xs, ys], -1)
         xc, yc = mo.positions_at_xy(dst, t)

@@ -154,10 +154,15 @@ class SinrMedium(Medium):
         """The links' shadowing at t (dB): an AR(1) step from each link's last value."""
         a, b = np.minimum(src, dst), np.maximum(src, dst)
         sigma, tau = self.s.shadowing_sigma_db, self.s.shadowing_correlation_s
-        rho = np.exp(-(t - self.shadow_t[a, b]) / tau)  # 0 for a link never drawn
-        x = rho * self.shadow[a, b] + np.sqrt(1.0 - rho * rho) * sigma * self.rng_shadow.standard_normal(len(dst))
-        self.shadow[a, b] = x
-        self.shadow_t[a, b] = t
+        st = self.shadow_store
+        # each link's slot once (a link never drawn gets one holding the defaults: 0 dB, t = -inf),
+        # then the fields read and written there (as ``self.shadow[a, b]`` would, four look-ups fewer)
+        sl = st.slots(a, b, create=True)
+        db, tt = st.array("db"), st.array("t")  # after a possible growth
+        rho = np.exp(-(t - tt[sl]) / tau)  # 0 for a link never drawn
+        x = rho * db[sl] + np.sqrt(1.0 - rho * rho) * sigma * self.rng_shadow.standard_normal(len(dst))
+        db[sl] = x
+        tt[sl] = t
         return x
 
     def power_at(self, tx: Transmission, dst: np.ndarray) -> np.ndarray:
@@ -182,8 +187,11 @@ class SinrMedium(Medium):
         q = None
         total = 0.0
         for tx in self.overlapping(a, b):
-            if tx.src != i:
-                total += float(self.power_at(tx, np.array([i]))[0])
+            if tx.src != i:  # tx's power at i (as ``power_at`` gives it for one agent)
+                cand = tx.g.dst
+                k = int(cand.searchsorted(i))
+                if k < len(cand) and cand[k] == i:
+                    total += float(tx.power[k])
         jm = self.jammers
         if jm is not None:
             for j in range(jm.m):
