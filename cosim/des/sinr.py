@@ -376,7 +376,7 @@ class SinrMedium(Medium):
             deliver(tx, delivered[sl], admitted, t_rx[sl], measured)
         # counted and logged for the whole batch at once: the rows, in the same order, and the
         # log's sampling draws, in the same sequence, as transmission by transmission
-        self._account_batch(due, dk, l_k, l_dst, l_r, cause, p, delivered, admitted_all, t_rx, measured_all,
+        self._account_batch(due, l_k, l_dst, l_r, cause, p, delivered, admitted_all, t_rx, measured_all,
                             sinr_db, ia, ij)
 
     def _measure_sinr(self, tx: Transmission, delivered: np.ndarray, sinr_min: np.ndarray):
@@ -393,7 +393,7 @@ class SinrMedium(Medium):
             admitted[delivered] = measured >= self.p_t
         return measured, admitted
 
-    def _account_batch(self, due, dk, l_k, l_dst, l_r, cause, p, delivered, admitted, t_rx, q, sinr_db, ia,
+    def _account_batch(self, due, l_k, l_dst, l_r, cause, p, delivered, admitted, t_rx, q, sinr_db, ia,
                        ij) -> None:
         """Count and log the links of transmissions ``due`` (link arrays over all of them, in order;
         ``q`` the measured quality, NaN where not delivered)."""

@@ -18,13 +18,14 @@ JAMMERS = [{"position_m": [5, 5], "power_dbm": -10.0, "behaviour": "random", "me
             "burst_s": 1e-3}]
 
 
-def busy_config(mac, reception):
+def busy_config(mac, reception, packets="all"):
     pos = np.random.default_rng(5).uniform(-30, 30, (30, 2))
     return radio_config(pos, seed=3, duration_s=1.0, beacon={"timing": "poisson", "period_s": 0.02, "size_bytes": 60},
                         medium={"mac": mac, "bit_rate_bps": 250e3},
                         sinr={"reception": reception, "fading": "rayleigh", "shadowing_sigma_db": 4.0},
                         jammers=JAMMERS, receiver={"quality": "rssi", "admission": "threshold"},
-                        sharing={"mode": "piggyback"})
+                        sharing={"mode": "piggyback"},
+                        logging={"packets": packets, "packet_sample_fraction": 0.5})
 
 
 def run(cfg, out):
@@ -33,9 +34,12 @@ def run(cfg, out):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("mac,reception", [("csma", "per"), ("aloha", "threshold"), ("none", "per")])
-def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, reception):
-    cfg = busy_config(mac, reception)
+@pytest.mark.parametrize("mac,reception,packets", [("csma", "per", "all"), ("aloha", "threshold", "all"),
+                                                   ("none", "per", "sampled")])
+def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, reception, packets):
+    """A batch is counted and logged at once, the reference one transmission at a time; with a
+    sampled log both keep the same links."""
+    cfg = busy_config(mac, reception, packets)
     batched = run(cfg, tmp_path / "batched")
     use_engine(monkeypatch, OneAtATimeEngine)
     single = run(cfg, tmp_path / "single")
