@@ -14,6 +14,7 @@ import pytest
 
 from cosim.config import ConfigError
 from cosim.sweeps import expand, load_sweep, run_seed, run_sweep
+from tests.conftest import cosim_in_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "experiments/sweeps/smoke.toml"
@@ -171,14 +172,13 @@ def test_cli_sweep_and_plot(tmp_path):
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "4 runs: 4 complete, 0 failed" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "plot", str(out)], capture_output=True, text=True, cwd=ROOT)
+    # the rest through cosim.cli.main in this process (the same code, without a new interpreter)
+    r = cosim_in_process("plot", out, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert (out / "_figures" / "sweep.png").stat().st_size > 15_000
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out)],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cosim_in_process("sweep", SMOKE, "--out", out, cwd=ROOT)
     assert r.returncode == 2 and "--resume" in r.stderr and "Traceback" not in r.stderr
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2",
-                        "--scheduler", "tcp://127.0.0.1:1"], capture_output=True, text=True, cwd=ROOT)
+    r = cosim_in_process("sweep", SMOKE, "--out", out, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1", cwd=ROOT)
     assert r.returncode == 2 and "exclude each other" in r.stderr
 
 
@@ -289,7 +289,7 @@ def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_pat
 
     run0 = out / df.run.iloc[0]
     assert "tables_dropped" in json.loads((run0 / "run.json").read_text())
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(run0)], capture_output=True, text=True)
+    r = cosim_in_process("validate", run0)
     assert r.returncode == 0 and 'keep = "summary"' in r.stdout and "row.json" in r.stdout, r.stdout + r.stderr
     with pytest.raises(TablesDropped, match="no tables to load"):
         load_run(run0)
