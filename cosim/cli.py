@@ -26,7 +26,7 @@ import click  # noqa: E402
 from . import __version__  # noqa: E402
 from .config import ConfigError, config_to_dict, load_config
 from .config_report import config_warnings
-from .signals import CRITICAL
+from .signals import CRITICAL, forget_caught_interrupts
 
 EXIT_USAGE = 2
 
@@ -534,18 +534,6 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
-def _forget_caught_interrupts() -> None:
-    """Let the process exit with the status it asks for after an interrupt it caught.
-
-    CPython (3.11) marks a KeyboardInterrupt that leaves code run by ``exec`` or ``eval`` of a
-    string, caught or not (namedtuple and dataclass classes are built that way while dask, psutil
-    and others are imported, so a Ctrl-C during the imports lands there), and a ``python -m``
-    process then ends by killing itself with SIGINT (status -2 to its parent) instead of exiting
-    130. Each such evaluation clears the mark when it starts: one here, after the signals are
-    ignored, clears it for good."""
-    eval("None")  # noqa: S307 (a constant: the evaluation itself is what is needed)
-
-
 def main(argv: list[str] | None = None) -> None:
     """Entry point: turn every bad-input error into one line and exit status 2, and a signal
     outside a run or sweep (which handle their own) into one line and 130."""
@@ -561,7 +549,7 @@ def main(argv: list[str] | None = None) -> None:
             for s in old:
                 signal.signal(s, signal.SIG_IGN)
             old = {}
-            _forget_caught_interrupts()
+            forget_caught_interrupts()
         raise
     finally:
         for s, h in old.items():

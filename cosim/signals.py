@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 
-__all__ = ["CRITICAL", "critical", "held", "raise_pending", "poll", "seen"]
+__all__ = ["CRITICAL", "critical", "held", "raise_pending", "poll", "seen", "forget_caught_interrupts"]
 
 
 class _Critical:
@@ -77,3 +77,15 @@ def critical():
         yield
     finally:
         _leave()
+
+
+def forget_caught_interrupts() -> None:
+    """Let the process exit with the status it asks for after an interrupt it caught (the CLI
+    calls this on its exit-130 path, once it ignores the signals).
+
+    CPython (3.11) marks a KeyboardInterrupt that leaves code run by ``exec`` or ``eval`` of a
+    string, caught or not (namedtuple and dataclass classes are built that way while dask, psutil
+    and others are imported, so a Ctrl-C during the imports lands there), and a ``python -m``
+    process then ends by killing itself with SIGINT (status -2 to its parent) instead of exiting
+    130. Each such evaluation clears the mark when it starts: one here clears it for good."""
+    eval("None")  # noqa: S307 (a constant: the evaluation itself is what is needed)

@@ -58,7 +58,7 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
     components from networkx, and the eigenvalues from the Laplacian built here, the matrix
     ``networkx.laplacian_spectrum`` builds, through the same LAPACK call: the same bits
     (tests/models/test_metrics.py), without networkx's sparse conversions (5x less per sample
-    for ten agents)."""
+    for seven agents)."""
     i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     if not algebraic:
         from scipy.sparse import coo_matrix

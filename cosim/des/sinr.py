@@ -429,23 +429,6 @@ class SinrMedium(Medium):
             sinr_db=sinr_db[sl], interferer_agent=ia[sl], interferer_jammer=ij[sl],
         )
 
-    def _account(self, tx, cause, p, delivered, admitted, t_rx, measured, sinr_db, ia, ij) -> None:
-        """Count and log one transmission's links (the per-transmission form of ``_account_batch``, which
-        the one-at-a-time reference engine of the tests uses)."""
-        g = tx.g
-        nd = len(g.dst)
-        c = self.counts
-        c["candidates"] += nd
-        c["delivered"] += int(delivered.sum())
-        c["admitted"] += int(admitted.sum())
-        c["candidates_in_range"] += int(g.in_range.sum())
-        c["delivered_in_range"] += int((delivered & g.in_range).sum())
-        for name in ("below_sensitivity", "sinr", "half_duplex"):
-            c["rx_" + name] += int(np.count_nonzero(cause == name))
-        q = np.full(nd, np.nan)
-        q[delivered] = measured
-        self._log(tx, g, cause, p, delivered, admitted, t_rx, q, sinr_db, ia, ij)
-
     def _log(self, tx, g: Links, cause, p, delivered, admitted, t_rx, q, sinr_db, ia, ij) -> None:
         if self.log_mode == "counters" or self.packets is None or not len(g.dst):
             return

@@ -101,6 +101,23 @@ class OneAtATimeMedium(SinrMedium):
         self._account(tx, cause, p, delivered, admitted, t_rx, measured, sinr_db, ia, ij)
         deliver(tx, delivered, admitted, t_rx, measured)
 
+    def _account(self, tx, cause, p, delivered, admitted, t_rx, measured, sinr_db, ia, ij) -> None:
+        """Count and log one transmission's links (the engine counts and logs a whole batch at
+        once, ``SinrMedium._account_batch``; this is the per-transmission form it replaced)."""
+        g = tx.g
+        nd = len(g.dst)
+        c = self.counts
+        c["candidates"] += nd
+        c["delivered"] += int(delivered.sum())
+        c["admitted"] += int(admitted.sum())
+        c["candidates_in_range"] += int(g.in_range.sum())
+        c["delivered_in_range"] += int((delivered & g.in_range).sum())
+        for name in ("below_sensitivity", "sinr", "half_duplex"):
+            c["rx_" + name] += int(np.count_nonzero(cause == name))
+        q = np.full(nd, np.nan)
+        q[delivered] = measured
+        self._log(tx, g, cause, p, delivered, admitted, t_rx, q, sinr_db, ia, ij)
+
 
 
 class OneAtATimeEngine(DesEngine):
