@@ -41,7 +41,7 @@ from .channel import ChannelParams, near_field, rho_printed
 from .controllers import MovementParams, movement_to
 
 __all__ = ["StepParams", "AgentViews", "Step", "paper_step", "gradient_over_links", "isolated_over_links",
-           "link_centroids"]
+           "link_centroids", "link_offsets"]
 
 
 @dataclass(frozen=True)
@@ -129,18 +129,34 @@ class Step:
     f: np.ndarray = field(default_factory=lambda: np.zeros((3, 0)))
 
 
-def gradient_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
-    """G_i (eq. 13) over each agent's neighbours (links of quality >= P_T), shape (m, 2)."""
-    m = views.m
-    ri = views.link_agent
-    pos = views.link_position
-    use = views.link_quality >= p.channel.p_t
-    if not use.all():
-        ri, pos = ri[use], pos[use]
-    q = views.position
+def link_offsets(views: AgentViews) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(dx, dy, r) of every link: the agent's position minus where it believes the peer is, and
+    the distance ``hypot(dx, dy)``. The gradient and the isolation test take the same numbers
+    (elementwise, so the subset a test uses is the same whether taken before or after)."""
+    q, ri, pos = views.position, views.link_agent, views.link_position
     dx = q[:, 0].take(ri) - pos[:, 0]  # q[ri, 0], without numpy's mixed-index path
     dy = q[:, 1].take(ri) - pos[:, 1]
-    r = np.hypot(dx, dy)
+    return dx, dy, np.hypot(dx, dy)
+
+
+def gradient_over_links(views: AgentViews, p: StepParams, offsets=None) -> np.ndarray:
+    """G_i (eq. 13) over each agent's neighbours (links of quality >= P_T), shape (m, 2)
+    (``offsets``: ``link_offsets(views)``, when the caller has them)."""
+    m = views.m
+    ri = views.link_agent
+    use = views.link_quality >= p.channel.p_t
+    if offsets is None:
+        pos = views.link_position
+        if not use.all():
+            ri, pos = ri[use], pos[use]
+        q = views.position
+        dx = q[:, 0].take(ri) - pos[:, 0]  # q[ri, 0], without numpy's mixed-index path
+        dy = q[:, 1].take(ri) - pos[:, 1]
+        r = np.hypot(dx, dy)
+    else:
+        dx, dy, r = offsets
+        if not use.all():
+            ri, dx, dy, r = ri[use], dx[use], dy[use], r[use]
     rho = rho_printed(r, p.channel)
     if p.direction == "paper":
         s_ = np.sqrt(1.0 + r)
@@ -157,9 +173,9 @@ def gradient_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
     return p.gain * z
 
 
-def isolated_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
+def isolated_over_links(views: AgentViews, p: StepParams, offsets=None) -> np.ndarray:
     """The isolation test of each agent over the links it has evidence from (before
-    ``may_isolate``)."""
+    ``may_isolate``; ``offsets``: ``link_offsets(views)``, when the caller has them)."""
     m = views.m
     ri = views.link_agent
     ev = views.link_age_s < p.evidence_window_s
@@ -170,8 +186,7 @@ def isolated_over_links(views: AgentViews, p: StepParams) -> np.ndarray:
         if views.link_phi is not None:
             phi = views.link_phi
         else:
-            q = views.position
-            r = np.hypot(q[:, 0].take(ri) - views.link_position[:, 0], q[:, 1].take(ri) - views.link_position[:, 1])
+            r = (offsets if offsets is not None else link_offsets(views))[2]
             phi = views.link_quality * near_field(r, p.channel)
         ok = phi >= p_t
     else:
@@ -204,7 +219,10 @@ def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None)
     """The paper's controller step for every agent of ``views`` (``turn``: the adaptive turn's
     sign per agent, else the configured direction)."""
     m = views.m
-    z = gradient_over_links(views, p)
+    # the links' distances once, when both the gradient and the phi test need them
+    both = p.detection and p.isolation_test == "phi" and views.link_phi is None
+    offsets = link_offsets(views) if both else None
+    z = gradient_over_links(views, p, offsets)
     f = np.zeros((3, m))
     if views.t_s >= p.movement_start_s - 1e-9 * p.h_s:
         mv, s1, s2, s3 = movement_to(views.position, views.destination, views.nearest_jam,
@@ -212,7 +230,7 @@ def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None)
         z = z + p.repeat * mv
         f[:] = s1, s2, s3
     if p.detection:
-        iso = views.may_isolate & isolated_over_links(views, p)
+        iso = views.may_isolate & isolated_over_links(views, p, offsets)
     else:
         iso = np.zeros(m, bool)
     computed = z * p.h_s

@@ -270,8 +270,9 @@ class Medium:
         xs, ys = mo.positions_at_xy(srcs, ts)
         qs = np.stack([xs, ys], -1)
         xc, yc = mo.positions_at_xy(dst, t)
-        # the receivers' positions as (k, 2): for the areas' tests and the shared channel only
-        qc = np.stack([xc, yc], -1) if (sc.areas or self.channel == "sinr") else None
+        # the receivers' positions as (k, 2): for the shared channel only (the areas' tests take
+        # the rows they test)
+        qc = np.stack([xc, yc], -1) if self.channel == "sinr" else None
         r = np.hypot(xc - xs[tx], yc - ys[tx])
         a = reception_probability(r, sc.channel)
         touch = np.zeros(k, bool)
@@ -294,7 +295,7 @@ class Medium:
                 jam = True
                 m = near[tx]
                 tm = tx[m]
-                ps, pc = take_rows(qo, tm), mask_rows(qc, m)
+                ps, pc = take_rows(qo, tm), (mask_rows(qc, m) if qc is not None else np.stack([xc[m], yc[m]], -1))
                 if shift is not None:
                     pc = pc - take_rows(shift, tm)
                 touch[m] |= area.segments_touch(ps, pc)

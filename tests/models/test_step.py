@@ -9,7 +9,7 @@ from cosim.models.channel import ChannelParams
 from cosim.models.controllers import MovementParams, gradient, movement, nearest_points
 from cosim.models.geometry import Rect
 from cosim.models.links import link_state
-from cosim.models.step import AgentViews, StepParams, gradient_over_links, paper_step
+from cosim.models.step import AgentViews, StepParams, gradient_over_links, isolated_over_links, paper_step
 
 P = ChannelParams()
 MV = MovementParams(a_m=0.1, a_0=0.3, b_0=20.0, a_f=0.2, e_f=5.0)
@@ -102,6 +102,31 @@ def test_without_an_oracle_phi_the_phi_test_uses_the_measured_quality_and_the_kn
     old = AgentViews(**{**views.__dict__, "link_quality": np.array([0.99]), "link_age_s": np.array([1.5])})
     assert paper_step(old, StepParams(channel=P, movement=MV, h_s=1.0, evidence_window_s=1.0)).isolated[0]
     assert not paper_step(old, StepParams(channel=P, movement=MV, h_s=1.0)).isolated[0]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_step_takes_each_links_distance_once_for_gradient_and_isolation_with_the_same_bits(seed):
+    # the engine's views: no oracle phi, measured qualities on both sides of P_T, believed
+    # positions off the true ones; paper_step computes the distances once for both terms
+    rng = np.random.default_rng(seed)
+    m, k = 30, 400
+    ri = np.sort(rng.integers(0, m, k))
+    q = rng.uniform(0, 100, (m, 2))
+    quality = rng.uniform(0.85, 1.0, k)
+    quality[ri < 5] = 0.5  # agents 0-4 hear no one well: isolated
+    assert (quality < P.p_t).any() and (quality >= P.p_t).any()
+    views = AgentViews(
+        t_s=30.0, position=q, velocity=np.zeros((m, 2)), prev_step=rng.normal(size=(m, 2)), link_agent=ri,
+        link_peer=rng.integers(0, m, k), link_position=q[ri] + rng.normal(0, 25, (k, 2)),
+        link_velocity=np.zeros((k, 2)), link_age_s=rng.uniform(0, 0.4, k), link_quality=quality,
+        nearest_jam=np.zeros((m, 2)), nearest_jam_distance_m=np.full(m, np.inf), known_jams=np.zeros(m),
+        destination=np.array([300.0, 300.0]), may_isolate=np.ones(m, bool))
+    p = StepParams(channel=P, movement=MV, h_s=0.1, gain=0.5, movement_start_s=1e9, evidence_window_s=0.3)
+    st = paper_step(views, p)
+    alone = gradient_over_links(views, p)
+    np.testing.assert_array_equal(st.computed, alone * 0.1)
+    np.testing.assert_array_equal(st.isolated, isolated_over_links(views, p))
+    assert st.isolated.any() and not st.isolated.all()
 
 
 def test_unknown_choices_are_refused():
