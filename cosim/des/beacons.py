@@ -166,12 +166,19 @@ class Radio:
             # an arrived pending beacon with new points. Both looked for in growing blocks from
             # b0, so that a window cut many times is not scanned to its end each time.
             b1, early = self._readers(g, b0)
-            pend, read = tb.store.array("pending"), tb.store.array("jams_read")
+            pend, read, info = tb.store.array("pending"), tb.store.array("jams_read"), pig.pending_info
 
             def lands_on_news(a, b):
-                sl = link_slots(tb, g, slice(a, b))
-                prev = take_rows(pend, sl)
-                return (prev[:, 0] <= g.t[a:b]) & (prev[:, N_ENTRY] > read[sl])
+                # only a receiver whose bound on such an arrival (``pending_info``) has passed can
+                # have one: the others' pending rows need not be read
+                t = g.t[a:b]
+                k = np.flatnonzero(info[g.dst[a:b]] <= t)
+                out = np.zeros(b - a, bool)
+                if len(k):
+                    sl = link_slots(tb, g, a + k)
+                    prev = take_rows(pend, sl)
+                    out[k] = (prev[:, 0] <= t[k]) & (prev[:, N_ENTRY] > read[sl])
+                return out
 
             # (evaluated before the early readings below: a reading only ever takes news away, so
             # a link it would have cleared ends the run one beacon early, nothing worse)
