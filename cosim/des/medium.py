@@ -47,7 +47,7 @@ from cosim.models.channel import communication_range, reception_probability
 
 from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario
-from .linkstore import LinkStore
+from .linkstore import LinkStore, split_keys
 from .motion import Motion
 from .rows import mask_rows, take_rows
 
@@ -174,8 +174,8 @@ class Medium:
         pairs = cKDTree(q).query_pairs(radius, output_type="ndarray").astype(np.int64).reshape(-1, 2)
         # as CSR (ptr, idx): agent i's candidates, ascending, are idx[ptr[i]:ptr[i + 1]]
         key = np.sort(np.concatenate([pairs[:, 0] * n + pairs[:, 1], pairs[:, 1] * n + pairs[:, 0]]))
-        self.cand_idx = key % n
-        self.cand_len = np.bincount(key // n, minlength=n)
+        rows, self.cand_idx = split_keys(key, n)
+        self.cand_len = np.bincount(rows, minlength=n)
         self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
         if self.link_store is not None:  # each candidate link's slot in the tables (row: receiver)
             self.cand_slot = self._slots_of(key)
@@ -216,7 +216,8 @@ class Medium:
             miss = ~hit
         if miss.any():
             k = key[miss]
-            slot[miss] = self.link_store.slots(k % n, k // n, create=True)
+            rows, cols = split_keys(k, n)
+            slot[miss] = self.link_store.slots(cols, rows, create=True)
         return slot
 
     def candidates(self, i: int) -> np.ndarray:

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .linkstore import LinkStore
+from .linkstore import LinkStore, split_keys
 from .rows import put_col, put_rows, take_col, take_rows
 
 __all__ = ["NeighbourTables", "table_entries"]
@@ -140,7 +140,7 @@ class NeighbourTables:
         self.store.array("listed_pending")[s[~still]] = False
         s = s[due]
         keys = self.store.keys[s]
-        r, c = keys // self.n, keys % self.n
+        r, c = split_keys(keys, self.n)
         return (r, c, s) if with_slots else (r, c)
 
     def arrived_at(self, rows, t: float, col: int, with_slots: bool = False):
@@ -227,7 +227,7 @@ class NeighbourTables:
             self._kslots[kind] = np.insert(self._kslots[kind], at, add)
             self._unsorted[kind] = []
         keys = self._keys[kind]
-        return keys, keys // self.n, keys % self.n, self._kslots[kind]
+        return keys, *split_keys(keys, self.n), self._kslots[kind]
 
     def _retain(self, kind: str, keys, slots, keep) -> None:
         self._keys[kind] = keys[keep]

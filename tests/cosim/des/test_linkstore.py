@@ -4,7 +4,7 @@ replace, in memory proportional to the links written."""
 import numpy as np
 import pytest
 
-from cosim.des.linkstore import LinkStore
+from cosim.des.linkstore import LinkStore, split_keys
 from cosim.des.tables import N_ENTRY, NeighbourTables
 
 
@@ -147,3 +147,13 @@ def test_tables_renumbered_between_writes_and_reads_read_the_same():
         seen.append(out)
     assert seen[0] == seen[1]
     assert sum(len(x[2]) for x in seen[0]) > 1000
+
+
+@pytest.mark.parametrize("n", [1, 7, 1000, 10_000, 46_341])
+def test_split_keys_gives_numpys_quotient_and_remainder(n):
+    rng = np.random.default_rng(n)
+    keys = np.concatenate([[0, n - 1, n, n * n - 1], rng.integers(0, n * n, 5000)]).astype(np.int64)
+    rows, cols = split_keys(keys, n)
+    np.testing.assert_array_equal(rows, keys // n)
+    np.testing.assert_array_equal(cols, keys % n)
+    assert rows.dtype == cols.dtype == np.int64
