@@ -1,0 +1,44 @@
+"""tools/arithmetic_floor.py: the counters it puts around the model's formulas, and its floor."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def tool():
+    spec = importlib.util.spec_from_file_location("arithmetic_floor", ROOT / "tools" / "arithmetic_floor.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_floor_is_each_terms_count_times_the_cost_of_its_calls(tool):
+    run = {"counts": {"rho": 1000, "a": 2000, "measure": 500}, "sim_s": 10.0, "wall_s": 4.0}
+    costs = {"pow": 20.0, "exp": 5.0, "sqrt": 1.0, "hypot": 10.0}
+    fl = tool.floor(run, costs)
+    # by hand: rho 4 pow + exp + 2 sqrt + hypot = 97 ns; a pow + exp + hypot = 35 ns; measure 2 pow = 40 ns
+    assert fl["terms_s"] == pytest.approx({"rho": 97e-6, "a": 70e-6, "measure": 20e-6})
+    assert fl["total_s"] == pytest.approx(187e-6)
+    assert fl["share_of_4x"] == pytest.approx(187e-6 / 2.5)
+
+
+def test_the_counters_see_every_candidate_link_and_every_delivery_and_leave_the_engine_as_it_was(tool):
+    import cosim.des.medium as med
+    import cosim.models.step as step
+
+    before = (step.rho_printed, med.reception_probability, med.Medium._measure)
+    run = tool.count_run(20, 2.0)
+    assert (step.rho_printed, med.reception_probability, med.Medium._measure) == before
+    c = run["counts"]
+    assert run["quality"] == "rssi" and run["delivered"] > 1000
+    assert c["a"] == run["candidates"]  # a(r) once per candidate link of every window
+    assert c["measure"] >= run["delivered"]  # draws past a window's cut are measured again
+    assert 0 < c["rho"] <= c["a"]  # links in use at the ticks: at most one per entry
+    costs = tool.element_costs(size=1000, calls=3, rounds=2)
+    assert set(costs) == {"pow", "exp", "sqrt", "hypot"} and all(v > 0 for v in costs.values())
