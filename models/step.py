@@ -145,18 +145,9 @@ def gradient_over_links(views: AgentViews, p: StepParams, offsets=None) -> np.nd
     m = views.m
     ri = views.link_agent
     use = views.link_quality >= p.channel.p_t
-    if offsets is None:
-        pos = views.link_position
-        if not use.all():
-            ri, pos = ri[use], pos[use]
-        q = views.position
-        dx = q[:, 0].take(ri) - pos[:, 0]  # q[ri, 0], without numpy's mixed-index path
-        dy = q[:, 1].take(ri) - pos[:, 1]
-        r = np.hypot(dx, dy)
-    else:
-        dx, dy, r = offsets
-        if not use.all():
-            ri, dx, dy, r = ri[use], dx[use], dy[use], r[use]
+    dx, dy, r = offsets if offsets is not None else link_offsets(views)
+    if not use.all():
+        ri, dx, dy, r = ri[use], dx[use], dy[use], r[use]
     rho = rho_printed(r, p.channel)
     if p.direction == "paper":
         s_ = np.sqrt(1.0 + r)
@@ -219,9 +210,7 @@ def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None)
     """The paper's controller step for every agent of ``views`` (``turn``: the adaptive turn's
     sign per agent, else the configured direction)."""
     m = views.m
-    # the links' distances once, when both the gradient and the phi test need them
-    both = p.detection and p.isolation_test == "phi" and views.link_phi is None
-    offsets = link_offsets(views) if both else None
+    offsets = link_offsets(views)  # once, for the gradient and the phi isolation test
     z = gradient_over_links(views, p, offsets)
     f = np.zeros((3, m))
     if views.t_s >= p.movement_start_s - 1e-9 * p.h_s:
