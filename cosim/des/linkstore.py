@@ -19,6 +19,9 @@ import numpy as np
 
 __all__ = ["LinkStore", "LinkField", "split_keys"]
 
+_EMPTY = -1
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
 
 def split_keys(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """(keys // n, keys % n) of non-negative keys (row x n + column), the same integers: the
@@ -26,9 +29,6 @@ def split_keys(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     (measured on 40,000 keys: 400 against 46 us)."""
     rows = keys // n
     return rows, keys - rows * n
-
-_EMPTY = -1
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
 class LinkStore:
