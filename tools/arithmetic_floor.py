@@ -15,7 +15,9 @@ calls each time); the floor of a term is its
 count times the cost of its calls. These are the libm calls whose last bits every fixed-seed
 file depends on: no rewrite into products may replace them without changing every file, so no
 engine with these files can be cheaper than their sum. Prints the counts, the costs and the
-floor, and its share of the time that 1x and 4x real time allow.
+floor, its share of the time that 1x and 4x real time allow, and how many of 200,000 results of
+each numpy function differ from the C library's own (ctypes; 0 here: a compiled loop calling the
+library computes the same bits).
 
 ``--compiled`` (needs the package index once): makes a virtual environment with numba (default
 ``~/.cache/cosim-peer/numba-<version>``; numba is not a dependency of cosim) and times two
@@ -104,6 +106,34 @@ def element_costs(size: int = 35_000, calls: int = 40, rounds: int = 5) -> dict:
                 f()
                 ts.append(time.perf_counter() - t0)
             out[name] = min(out[name], float(np.median(ts)) / size * 1e9)
+    return out
+
+
+def libm_mismatches(values: int = 200_000, seed: int = 0, funcs: dict | None = None) -> dict:
+    """How many of ``values`` results of each numpy function differ from the C library's own
+    (called through ctypes), on arguments like the model's: a(r)'s and rho's ``exp``, ``r ** 5.0``,
+    ``r ** 3.0``, ``10 ** x`` and ``q ** y`` for ``pow``, ``sqrt``, ``hypot``. 0 everywhere: numpy's
+    calls are the library's to the bit, and a compiled loop calling the library keeps the files.
+    ``funcs`` replaces numpy's functions by name (to show that a difference is seen)."""
+    import ctypes
+    import ctypes.util
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    rng = np.random.default_rng(seed)
+    r = np.abs(rng.normal(30.0, 15.0, values))
+    q = rng.uniform(0.0, 1.0, values)
+    y = rng.normal(0.0, 1.0, values)
+    mine = {"exp": np.exp, "pow": np.power, "sqrt": np.sqrt, "hypot": np.hypot, **(funcs or {})}
+    cases = {"exp": ("exp", (-1e-5 * 3.0 * (r / 5.0) ** 3.0,)), "pow r^5": ("pow", (r, np.full(values, 5.0))),
+             "pow r^3": ("pow", (r, np.full(values, 3.0))), "pow 10^x": ("pow", (np.full(values, 10.0), y)),
+             "pow q^y": ("pow", (q, y)), "sqrt": ("sqrt", (r,)), "hypot": ("hypot", (r, y))}
+    out = {}
+    for label, (name, args) in cases.items():
+        f = getattr(libm, name)
+        f.restype = ctypes.c_double
+        f.argtypes = [ctypes.c_double] * len(args)
+        want = np.fromiter((f(*a) for a in zip(*(a.tolist() for a in args))), float, values)
+        out[label] = int(np.count_nonzero(mine[name](*args) != want))
     return out
 
 
@@ -247,15 +277,18 @@ def main(argv=None) -> int:
     costs = {k: min(before[k], after[k]) for k in before}
     fl = floor(run, costs)
     if a.json:
-        print(json.dumps({**run, "ns_per_element": costs, **fl}))
+        print(json.dumps({**run, "ns_per_element": costs, "libm_mismatches": libm_mismatches(), **fl}))
         return 0
     c = run["counts"]
+    mism = libm_mismatches()
     print(f"swarm, N = {run['agents']}, {run['sim_s']:g} s simulated: {run['wall_s']:.1f} s wall (counters on), "
           f"{run['delivered']:,} deliveries, {run['candidates']:,} candidate links, receiver quality {run['quality']}")
     print("ns per element: " + ", ".join(f"{k} {v:.2f}" for k, v in costs.items()))
     for k, calls in TERMS.items():
         print(f"  {k:8s} {c[k]:>13,} evaluations x ({', '.join(f'{m} {f}' for f, m in calls.items())}): "
               f"{fl['terms_s'][k]:.2f} s")
+    print("numpy against the C library, 200,000 values each, results that differ: "
+          + ", ".join(f"{k} {v}" for k, v in mism.items()))
     print(f"floor {fl['total_s']:.2f} s: {fl['share_of_run']:.0%} of this run, {fl['share_of_1x']:.0%} of what 1x real "
           f"time allows, {fl['share_of_4x']:.0%} of 4x")
     return 0

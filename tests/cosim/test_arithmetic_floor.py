@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,3 +43,12 @@ def test_the_counters_see_every_candidate_link_and_every_delivery_and_leave_the_
     assert 0 < c["rho"] <= c["a"]  # links in use at the ticks: at most one per entry
     costs = tool.element_costs(size=1000, calls=3, rounds=2)
     assert set(costs) == {"pow", "exp", "sqrt", "hypot"} and all(v > 0 for v in costs.values())
+
+
+def test_the_libm_check_counts_results_that_differ_from_the_c_librarys(tool):
+    got = tool.libm_mismatches(values=2000)
+    assert set(got) == {"exp", "pow r^5", "pow r^3", "pow 10^x", "pow q^y", "sqrt", "hypot"}
+    assert all(0 <= v <= 2000 for v in got.values())
+    # a numpy function off by one bit in the last place everywhere is seen everywhere
+    off = tool.libm_mismatches(values=2000, funcs={"sqrt": lambda x: np.nextafter(np.sqrt(x), np.inf)})
+    assert off["sqrt"] == 2000 and off["hypot"] == got["hypot"]
