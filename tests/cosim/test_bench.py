@@ -2,8 +2,6 @@
 
 import json
 import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -12,6 +10,7 @@ import pytest
 from cosim.analysis.load import load_run
 from cosim.bench import SPACING_M, workload_config
 from cosim.runner import run_experiment
+from tests.conftest import cosim_in_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 KEYS = {"workload", "agents", "wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "control_ticks",
@@ -21,8 +20,8 @@ KEYS = {"workload", "agents", "wall_s", "sim_s", "transmissions", "deliveries", 
 @pytest.mark.slow
 def test_bench_json_lines_and_parquet(tmp_path):
     out = tmp_path / "b.parquet"
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--agents", "7,12", "--duration-s", "2", "--json",
-                        "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
+    # the command in this process; each of its runs is still a subprocess of its own
+    r = cosim_in_process("bench", "--agents", "7,12", "--duration-s", "2", "--json", "--out", out, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     rows = [json.loads(line) for line in r.stdout.splitlines()]
     assert [(x["workload"], x["agents"]) for x in rows] == [("comm-unit-disk", 7), ("comm-unit-disk", 12),
@@ -37,15 +36,13 @@ def test_bench_json_lines_and_parquet(tmp_path):
 
 @pytest.mark.slow
 def test_bench_table_and_bad_agents(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--workload", "swarm", "--agents", "7",
-                        "--duration-s", "1", "--repeat", "2", "--out", str(tmp_path / "b.parquet")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cosim_in_process("bench", "--workload", "swarm", "--agents", "7", "--duration-s", "1", "--repeat", "2",
+                         "--out", tmp_path / "b.parquet", cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "median of 2 run(s) per point" in r.stdout and "us_per_delivery" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--agents", "7,x"], capture_output=True, text=True, cwd=ROOT)
+    r = cosim_in_process("bench", "--agents", "7,x", cwd=ROOT)
     assert r.returncode == 2 and "--agents" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "bench", "--workload", "swarm,ns3"], capture_output=True,
-                       text=True, cwd=ROOT)
+    r = cosim_in_process("bench", "--workload", "swarm,ns3", cwd=ROOT)
     assert r.returncode == 2 and "--workload 'swarm,ns3'" in r.stderr
 
 
