@@ -439,6 +439,15 @@ def run_sweep(
             clear_sweep_folder(out)  # a sweep's own files only: the user's stay
         except OSError as exc:
             raise SweepProblem(f"--out {out}: cannot remove the old sweep ({exc.strerror or exc})") from None
+    if not (scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")):
+        from .main_guard import unguarded_call
+
+        where = unguarded_call()
+        if where is not None:
+            raise SweepProblem(
+                f"{where[0]}, line {where[1]}: a local sweep's workers are new processes that run this script's "
+                "top level again, so they would each start the sweep; put the call under "
+                'if __name__ == "__main__":')
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / ".cosim-write-test").write_text("")

@@ -296,3 +296,43 @@ def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_pat
     with pytest.warns(UserWarning, match="skipped 3"):
         got = load_runs(out, "metrics")
     assert got.empty and all('keep = "summary"' in why for why in got.attrs["skipped"].values())
+
+
+def _script(tmp_path, body: str) -> pathlib.Path:
+    sweep = write_sweep(tmp_path, 'seeds = 1\n[set]\n"time.duration_s" = 1.0\n"logging.packets" = "counters"\n', "tiny")
+    f = tmp_path / "my_sweep.py"
+    f.write_text("import cosim\nprint('top level ran')\n" + body.replace("SWEEP", repr(str(sweep))).replace(
+        "OUT", repr(str(tmp_path / "out"))))
+    return f
+
+
+def test_a_script_calling_sweep_at_its_top_level_is_refused_before_any_worker_starts(tmp_path):
+    """A local cluster's workers are new interpreters that run the main script's top level again
+    (Python's spawn start method): unguarded, each would start a sweep of its own. The call is
+    refused at once with the line to put under the guard; no worker ran the script."""
+    f = _script(tmp_path, "summary = cosim.sweep(SWEEP, out=OUT, workers=2, quiet=True)\n")
+    r = subprocess.run([sys.executable, str(f)], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert r.returncode != 0
+    last = r.stderr.strip().splitlines()[-1]
+    assert f"{f}, line 3" in last and 'if __name__ == "__main__":' in last, r.stderr
+    assert "Nanny" not in r.stderr and "bootstrapping" not in r.stderr
+    assert r.stdout.count("top level ran") == 1
+    assert not (tmp_path / "out").exists()
+    # a function the top level calls is at the top level too
+    f = _script(tmp_path, "def main():\n    cosim.sweep(SWEEP, out=OUT, workers=1, quiet=True)\n\nmain()\n")
+    r = subprocess.run([sys.executable, str(f)], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert r.returncode != 0 and f"{f}, line 6" in r.stderr.strip().splitlines()[-1], r.stderr
+
+
+@pytest.mark.slow
+def test_a_script_calling_sweep_under_the_main_guard_runs(tmp_path):
+    f = _script(tmp_path, "def main():\n    return cosim.sweep(SWEEP, out=OUT, workers=1, quiet=True)\n\n"
+                          "if '__main__' == __name__:\n    print(len(main()), 'runs')\n")
+    r = subprocess.run([sys.executable, str(f)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("1 runs") == 1  # (the worker ran the unguarded print again: Python's spawn)
+    assert (tmp_path / "out" / "summary.parquet").is_file()
+    # python -m cosim: a package's __main__, which spawned workers do not run again
+    r = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "m"),
+                        "--workers", "1"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0 and "1 runs: 1 complete" in r.stdout, r.stderr
