@@ -33,7 +33,6 @@ on; a run whose worker dies is rescheduled by Dask, and recorded as
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import os
@@ -50,6 +49,7 @@ from pydantic import Field, ValidationError, field_validator
 
 from .config import (ConfigError, _format_error, _Section, config_to_dict, folder_name, parse_config, read_toml,
                      set_dotted)
+from .config_load import copy_data
 from .analysis.load import error_line
 from .folders import clear_run_folder, config_sha256
 from .sweep_summary import SUMMARY_TYPES, SummaryWriter, grid_dtype  # noqa: F401 (SUMMARY_TYPES, grid_dtype re-exported)
@@ -184,14 +184,14 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
     for combo in product(*values) if keys else [()]:
         params = dict(zip(keys, combo))
         for rep in range(sw.seeds):
-            cfg = copy.deepcopy(base)
+            cfg = copy_data(base)
             # deep copies: a [set] value is one object, and a grid key may write into it
             for k, v in sw.set.items():
-                set_dotted(cfg, k, copy.deepcopy(v), source=f"{base_path}: set")
+                set_dotted(cfg, k, copy_data(v), source=f"{base_path}: set")
             if overrides:
                 cfg = _apply(cfg, overrides)
             for k, v in params.items():
-                set_dotted(cfg, k, copy.deepcopy(v), source=f"grid.{k}")
+                set_dotted(cfg, k, copy_data(v), source=f"grid.{k}")
             if sw.engine:
                 cfg["engine"] = sw.engine
             seed = run_seed(sw.seed, rep, params)

@@ -113,3 +113,18 @@ def test_config_doc_is_current():
 
     doc = pathlib.Path(__file__).resolve().parents[2] / "docs" / "config.md"
     assert doc.read_text() == reference_markdown()
+
+
+def test_copy_data_is_a_deep_copy_of_config_data():
+    import copy
+
+    import numpy as np
+
+    from cosim.config_load import copy_data
+
+    data = {"a": [1, 2.5, {"b": [True, None, "x"]}], "c": {"d": {"e": [[1], [2]]}}, "f": np.float64(0.5)}
+    out = copy_data(data)
+    assert out == copy.deepcopy(data) and type(out["f"]) is np.float64
+    out["a"][2]["b"].append(1)
+    out["c"]["d"]["e"][0].append(9)
+    assert data == {"a": [1, 2.5, {"b": [True, None, "x"]}], "c": {"d": {"e": [[1], [2]]}}, "f": np.float64(0.5)}
