@@ -145,20 +145,63 @@ def _warm_imports() -> None:
         importlib.import_module(name)
 
 
-def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = ()) -> dict:
-    """Run one workload in this process (with ``sets``, KEY=VALUE overrides) and return its measurements."""
+def _probe_samples(marks: list):
+    """Record (simulated t, wall clock, deliveries so far, known (agent, jam point) pairs) after
+    each of the engine's samples (every workload samples once per simulated second); returns the
+    function that takes the probe away. It reads counters only: the run is the same."""
+    from .des.engine import DesEngine
+
+    plain = DesEngine.sample
+
+    def sample(self, t):
+        plain(self, t)
+        marks.append((t, time.perf_counter(), self.medium.counts["delivered"], int(self.knowledge.known_counts().sum())))
+
+    DesEngine.sample = sample
+    return lambda: setattr(DesEngine, "sample", plain)
+
+
+def segments(t_start: float, marks: list, every_s: float) -> list[dict]:
+    """The run cut every ``every_s`` simulated seconds (and at its end): wall time, deliveries,
+    us per delivery and real-time factor of each piece, and the known pairs at its end. The first
+    piece, from t = 0 to the first sample at 0 s, is the set-up (the candidates, the processes)."""
+    out, prev = [], (0.0, t_start, 0, 0)
+    for k, m in enumerate(marks):
+        t = m[0]
+        if not (k == 0 or k == len(marks) - 1 or abs(t / every_s - round(t / every_s)) < 1e-9):
+            continue
+        wall, dlv = m[1] - prev[1], m[2] - prev[2]
+        out.append({"t0_s": prev[0], "t1_s": t, "wall_s": round(wall, 4), "deliveries": dlv,
+                    "us_per_delivery": round(wall / dlv * 1e6, 4) if dlv else None,
+                    "realtime_factor": round((t - prev[0]) / wall, 3) if t > prev[0] and wall > 0 else None,
+                    "known_jam_pairs": m[3]})
+        prev = m
+    return out
+
+
+def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = (),
+            segment_s: float | None = None) -> dict:
+    """Run one workload in this process (with ``sets``, KEY=VALUE overrides) and return its
+    measurements (with ``segment_s``, also ``segments``: the run cut every that many simulated
+    seconds)."""
     from .config import apply_overrides, config_to_dict
     from .runner import run_experiment
 
     cfg = workload_config(workload, n, duration_s, seed)
     if sets:
         cfg = parse_config(apply_overrides(config_to_dict(cfg), list(sets)))
+    marks: list = []
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
         _warm_parquet(Path(tmp) / "warm.parquet")
         _warm_imports()
-        t0 = time.perf_counter()
-        info = run_experiment(cfg, Path(tmp))
-        wall = time.perf_counter() - t0
+        unprobe = _probe_samples(marks) if segment_s else None
+        try:
+            t0 = time.perf_counter()
+            info = run_experiment(cfg, Path(tmp))
+            wall = time.perf_counter() - t0
+        finally:
+            if unprobe is not None:
+                unprobe()
     pc = info["packet_counts"]
     ticks = cfg.time.steps * n if cfg.mobility.model == "controller" else 0
     return {
@@ -178,15 +221,18 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
         "control_ticks": ticks,
         "realtime_factor": round(info["sim_time_s"] / wall, 3),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
+        **({"segments": segments(t0, marks, segment_s)} if segment_s else {}),
     }
 
 
-def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int = 0, echo=print, sets: tuple = ()):
+def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int = 0, echo=print, sets: tuple = (),
+              segment_s: float | None = None):
     """Every (workload, N, repetition) in its own subprocess; yields result dicts as they come."""
     for w in workloads:
         for n in agents:
             for rep in range(repeat):
-                cmd = [sys.executable, "-m", "cosim.bench", w, str(n), repr(float(duration_s)), str(seed), *sets]
+                opts = json.dumps({"sets": list(sets), "segment_s": segment_s})
+                cmd = [sys.executable, "-m", "cosim.bench", w, str(n), repr(float(duration_s)), str(seed), opts]
                 r = subprocess.run(cmd, capture_output=True, text=True)
                 if r.returncode != 0:
                     raise RuntimeError(f"bench {w} N={n}: {r.stderr.strip().splitlines()[-1] if r.stderr else r.returncode}")
@@ -197,4 +243,5 @@ def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int =
 
 if __name__ == "__main__":  # one measurement, as a JSON line (used by run_bench)
     w, n, d, s = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-    print(json.dumps(run_one(w, n, d, s, tuple(sys.argv[5:]))))
+    opts = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}
+    print(json.dumps(run_one(w, n, d, s, tuple(opts.get("sets", ())), opts.get("segment_s"))))

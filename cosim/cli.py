@@ -397,7 +397,9 @@ def _int_list(text: str) -> list[int]:
 @click.option("--repeat", type=click.IntRange(min=1), default=1, show_default=True, help="Runs per point; the table shows the median.")
 @click.option("--json", "as_json", is_flag=True, help="One JSON line per run instead of the table.")
 @click.option("--out", "out", default=None, help="Parquet file of the results (default runs/bench/bench-<stamp>.parquet).")
-def bench(workload, agents, duration_s, repeat, as_json, out):
+@click.option("--segments", "segment_s", type=click.IntRange(min=1), default=None, metavar="S",
+              help="Also cut each run every S simulated seconds: wall, deliveries, us per delivery, known jam points.")
+def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
     """Measure the des engine: wall time, deliveries, cost per delivery, peak memory."""
     import pandas as pd
 
@@ -419,7 +421,7 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
                 raise UsageProblem(str(exc).replace("swarm.positions_m: ", "")) from None
     out_path = Path(out) if out else Path("runs") / "bench" / f"bench-{time.strftime('%Y%m%d-%H%M%S')}.parquet"
     rows = []
-    for row in run_bench(wls, ns, duration_s, repeat):
+    for row in run_bench(wls, ns, duration_s, repeat, segment_s=segment_s):
         rows.append(row)
         if as_json:
             click.echo(json.dumps(row))
@@ -439,6 +441,9 @@ def bench(workload, agents, duration_s, repeat, as_json, out):
         med = df.groupby(["workload", "agents"], sort=False)[cols].median().reset_index()
         click.echo(f"median of {repeat} run(s) per point:")
         click.echo(med.to_string(index=False))
+        for row in rows if segment_s else ():
+            click.echo(f"{row['workload']} N={row['agents']} rep {row['repeat']}, every {segment_s} s simulated "
+                       f"(the first piece is the set-up):\n{pd.DataFrame(row['segments']).to_string(index=False)}")
         click.echo(f"results: {out_path}")
 
 

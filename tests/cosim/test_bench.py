@@ -36,14 +36,38 @@ def test_bench_json_lines_and_parquet(tmp_path):
 
 @pytest.mark.slow
 def test_bench_table_and_bad_agents(tmp_path):
-    r = cosim_in_process("bench", "--workload", "swarm", "--agents", "7", "--duration-s", "1", "--repeat", "2",
-                         "--out", tmp_path / "b.parquet", cwd=ROOT)
+    r = cosim_in_process("bench", "--workload", "swarm", "--agents", "7", "--duration-s", "2", "--repeat", "2",
+                         "--segments", "1", "--out", tmp_path / "b.parquet", cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "median of 2 run(s) per point" in r.stdout and "us_per_delivery" in r.stdout
+    assert r.stdout.count("every 1 s simulated") == 2 and "known_jam_pairs" in r.stdout
+    seg = pd.read_parquet(tmp_path / "b.parquet").segments.iloc[0]
+    assert [(x["t0_s"], x["t1_s"]) for x in seg] == [(0.0, 0.0), (0.0, 1.0), (1.0, 2.0)]
+    r = cosim_in_process("bench", "--segments", "0", cwd=ROOT)
+    assert r.returncode == 2 and "--segments" in r.stderr and "Traceback" not in r.stderr
     r = cosim_in_process("bench", "--agents", "7,x", cwd=ROOT)
     assert r.returncode == 2 and "--agents" in r.stderr
     r = cosim_in_process("bench", "--workload", "swarm,ns3", cwd=ROOT)
     assert r.returncode == 2 and "--workload 'swarm,ns3'" in r.stderr
+
+
+def test_segments_cut_the_run_and_change_nothing_in_it():
+    """--segments: the pieces tile the run (their deliveries add up to the run's), and the probe
+    that takes them changes no count, not even how the beacons were grouped."""
+    from cosim.bench import run_one
+    from cosim.des.engine import DesEngine
+
+    plain = DesEngine.sample
+    row = run_one("swarm", 30, 5.0, segment_s=2)
+    assert DesEngine.sample is plain  # the probe is gone after the run
+    seg = row["segments"]
+    assert [(x["t0_s"], x["t1_s"]) for x in seg] == [(0.0, 0.0), (0.0, 2.0), (2.0, 4.0), (4.0, 5.0)]
+    assert sum(x["deliveries"] for x in seg) == row["deliveries"] > 0
+    assert 0 < sum(x["wall_s"] for x in seg) <= row["wall_s"]
+    again = run_one("swarm", 30, 5.0)
+    assert "segments" not in again
+    for k in ("transmissions", "deliveries", "receptions", "admitted", "beacon_groups", "beacons_alone", "beacon_reads"):
+        assert again[k] == row[k], k
 
 
 def test_comm_sinr_workload_costs_per_evaluated_reception(tmp_path):
