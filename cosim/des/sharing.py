@@ -98,6 +98,8 @@ class Piggyback(Sharing):
         # append-only, so a count says which) need the Python loop: earliest arrival first, then
         # by sender, then by receiver.
         new = np.nonzero(carried > jams_read[slots])[0]
+        if len(new) > self.FEW:
+            new = self._may_teach(r, c, carried, slots, new, jams_read)
         if len(new) > 1:
             new = new[np.lexsort((r[new], c[new], t_rx[new]))]
         for i, j, s, upto, t_k in zip(r[new].tolist(), c[new].tolist(), slots[new].tolist(), carried[new].tolist(),
@@ -119,6 +121,25 @@ class Piggyback(Sharing):
                     if len(unknown):
                         kn.learn_many(i, unknown.tolist(), t_k, j, (hops_j[unknown] + 1).tolist())
             jams_read[s] = upto
+
+    def _may_teach(self, r, c, carried, slots, new, jams_read) -> np.ndarray:
+        """Of links ``new`` (carrying points their receiver has not read), those carrying a point
+        their receiver does not know now; the others are marked read here. What a receiver knows
+        only grows while the links are read in order, so a link that teaches nothing now teaches
+        nothing then either, and its reading in the loop would only have marked it read. (Slots
+        are distinct in every caller; if not, all the links go to the loop.)"""
+        s = slots[new]
+        if len(np.unique(s)) != len(s):
+            return new
+        kn = self.knowledge
+        a, upto = jams_read[s], carried[new]
+        arrays = [kn.known_array(j) for j in c[new].tolist()]
+        pids = np.concatenate([x[lo:hi] for x, lo, hi in zip(arrays, a.tolist(), upto.tolist())])
+        owner = np.repeat(np.arange(len(new)), upto - a)
+        unknown = kn.hops[r[new].take(owner), pids] < 0
+        teach = np.bincount(owner, unknown, len(new)) > 0
+        jams_read[s[~teach]] = upto[~teach]
+        return new[teach]
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
         return self.knowledge.known_len[srcs]
