@@ -48,7 +48,9 @@ class JamKnowledge:
         self._xy = np.zeros((16, 2))  # registry positions, first len(points) rows
         self._ids_at: dict[tuple[float, float], list[int]] = {}  # registry ids by exact position
         self.known: list[list[int]] = [[] for _ in range(n)]
-        self._known_arr: list[np.ndarray | None] = [None] * n  # the same lists as arrays (grown by doubling)
+        # the same lists as rows of one array (row i's first len(known[i]) entries; columns grown by
+        # doubling), so that many agents' slices can be gathered in one call
+        self._known_rows = np.zeros((n, 16), dtype=np.int32)
         self.known_len = np.zeros(n, dtype=np.int64)  # len(known[i]), kept as an array
         self.hops = np.full((n, 16), -1, dtype=np.int32)
         self.rank = np.full((n, self.k0 + 16), -1, dtype=np.int32)
@@ -113,19 +115,24 @@ class JamKnowledge:
             self._mirror(i, [pid])
 
     def known_array(self, i: int) -> np.ndarray:
-        """Agent i's list of known registry points as an int32 array (a view: read only)."""
-        a = self._known_arr[i]
-        return a[: len(self.known[i])] if a is not None else np.zeros(0, np.int32)
+        """Agent i's list of known registry points as an int32 array (a view: read only, and only
+        until the agent's next learning)."""
+        return self._known_rows[i, : len(self.known[i])]
+
+    def known_rows(self) -> np.ndarray:
+        """Every agent's list as the first ``known_len[i]`` entries of row i (read only, and only
+        until the next learning)."""
+        return self._known_rows
 
     def _mirror(self, i: int, pids: list[int]) -> None:
         """Append pids to agent i's array copy of its list (after the list itself)."""
-        a, end = self._known_arr[i], len(self.known[i])
-        if a is None or len(a) < end:
-            grown = np.empty(max(16, 2 * end), np.int32)
-            if a is not None:
-                grown[: end - len(pids)] = a[: end - len(pids)]
-            self._known_arr[i] = a = grown
-        a[end - len(pids): end] = pids
+        end = len(self.known[i])
+        rows = self._known_rows
+        if rows.shape[1] < end:
+            grown = np.zeros((rows.shape[0], max(2 * rows.shape[1], end)), np.int32)
+            grown[:, : rows.shape[1]] = rows
+            self._known_rows = rows = grown
+        rows[i, end - len(pids): end] = pids
 
     def learn(self, i: int, pid: int, t: float, peer: int, hops: int) -> bool:
         """Agent i learns point pid at time t from ``peer`` after ``hops`` hops (False: known)."""

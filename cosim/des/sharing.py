@@ -132,10 +132,13 @@ class Piggyback(Sharing):
         if len(np.unique(s)) != len(s):
             return new
         kn = self.knowledge
-        a, upto = jams_read[s], carried[new]
-        arrays = [kn.known_array(j) for j in c[new].tolist()]
-        pids = np.concatenate([x[lo:hi] for x, lo, hi in zip(arrays, a.tolist(), upto.tolist())])
-        owner = np.repeat(np.arange(len(new)), upto - a)
+        a, upto = jams_read[s].astype(np.int64), carried[new]
+        d = upto - a
+        owner = np.repeat(np.arange(len(new)), d)
+        # entry a + k of sender j's list, for k = 0..d-1 of each link
+        at = np.arange(len(owner), dtype=np.int64) + np.repeat(a - (np.cumsum(d) - d), d)
+        rows = kn.known_rows()
+        pids = rows.ravel().take(c[new].take(owner) * rows.shape[1] + at)
         unknown = kn.hops[r[new].take(owner), pids] < 0
         teach = np.bincount(owner, unknown, len(new)) > 0
         jams_read[s[~teach]] = upto[~teach]
