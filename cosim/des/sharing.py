@@ -95,13 +95,14 @@ class Piggyback(Sharing):
         kn = self.knowledge
         jams_read = self.tables.store.array("jams_read")  # by slot (the store does not grow here)
         # Only links carrying points the receiver has not read yet (the sender's list is
-        # append-only, so a count says which) need the Python loop: earliest arrival first, then
-        # by sender, then by receiver.
+        # append-only, so a count says which) are read: earliest arrival first, then by sender,
+        # then by receiver.
         new = np.nonzero(carried > jams_read[slots])[0]
-        if len(new) > self.FEW:
-            new = self._may_teach(r, c, carried, slots, new, jams_read)
         if len(new) > 1:
             new = new[np.lexsort((r[new], c[new], t_rx[new]))]
+        if len(new) > self.FEW and len(np.unique(slots[new])) == len(new):  # (distinct in every caller)
+            self._read_at_once(r[new], c[new], carried[new], t_rx[new], slots[new], jams_read)
+            return
         for i, j, s, upto, t_k in zip(r[new].tolist(), c[new].tolist(), slots[new].tolist(), carried[new].tolist(),
                                       t_rx[new].tolist()):
             a = int(jams_read[s])
@@ -122,27 +123,31 @@ class Piggyback(Sharing):
                         kn.learn_many(i, unknown.tolist(), t_k, j, (hops_j[unknown] + 1).tolist())
             jams_read[s] = upto
 
-    def _may_teach(self, r, c, carried, slots, new, jams_read) -> np.ndarray:
-        """Of links ``new`` (carrying points their receiver has not read), those carrying a point
-        their receiver does not know now; the others are marked read here. What a receiver knows
-        only grows while the links are read in order, so a link that teaches nothing now teaches
-        nothing then either, and its reading in the loop would only have marked it read. (Slots
-        are distinct in every caller; if not, all the links go to the loop.)"""
-        s = slots[new]
-        if len(np.unique(s)) != len(s):
-            return new
+    def _read_at_once(self, r, c, carried, t_rx, slots, jams_read) -> None:
+        """The loop of ``read_carried`` over links (r, c) in their order, on arrays: a point that
+        receiver i does not know is learned from the first of its links that carries it (the
+        loop's later links find it known), with the hops that sender has for it (known when it
+        sent, so unchanged since); one ``learn_many`` per link that teaches, in link order, its
+        points in the order it carried them, as the loop calls it."""
         kn = self.knowledge
-        a, upto = jams_read[s].astype(np.int64), carried[new]
-        d = upto - a
-        owner = np.repeat(np.arange(len(new)), d)
-        # entry a + k of sender j's list, for k = 0..d-1 of each link
-        at = np.arange(len(owner), dtype=np.int64) + np.repeat(a - (np.cumsum(d) - d), d)
+        a = jams_read[slots].astype(np.int64)
+        d = carried - a
+        owner = np.repeat(np.arange(len(r)), d)  # the link of each carried point, in link order
+        at = np.arange(len(owner), dtype=np.int64) + np.repeat(a - (np.cumsum(d) - d), d)  # entry of the sender's list
         rows = kn.known_rows()
-        pids = rows.ravel().take(c[new].take(owner) * rows.shape[1] + at)
-        unknown = kn.hops[r[new].take(owner), pids] < 0
-        teach = np.bincount(owner, unknown, len(new)) > 0
-        jams_read[s[~teach]] = upto[~teach]
-        return new[teach]
+        pids = rows.ravel().take(c.take(owner) * rows.shape[1] + at).astype(np.int64)
+        recv = r.take(owner)
+        unknown = np.flatnonzero(kn.hops[recv, pids] < 0)
+        jams_read[slots] = carried
+        if not len(unknown):
+            return
+        owner, pids, recv = owner[unknown], pids[unknown], recv[unknown]
+        first = np.sort(np.unique(recv * kn.hops.shape[1] + pids, return_index=True)[1])
+        owner, pids = owner[first], pids[first]
+        hops = kn.hops[c.take(owner), pids] + 1
+        cut = np.flatnonzero(np.diff(owner)) + 1
+        for k, p_, h_ in zip(owner[np.concatenate([[0], cut])].tolist(), np.split(pids, cut), np.split(hops, cut)):
+            kn.learn_many(int(r[k]), p_.tolist(), float(t_rx[k]), int(c[k]), h_.tolist())
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
         return self.knowledge.known_len[srcs]
