@@ -161,6 +161,45 @@ class JamKnowledge:
         self.events("jam_learned", [(t, i, "jam_learned", x, y, p.x, p.y, peer, hop, t - p.t_detected, None)
                                     for p, hop in zip(map(points.__getitem__, pids), hops)])
 
+    def learn_batch(self, agents: np.ndarray, cut: np.ndarray, pids: np.ndarray, ts: np.ndarray,
+                    peers: np.ndarray, hops: np.ndarray) -> None:
+        """``learn_many(agents[k], pids[cut[k]:cut[k + 1]], ts[k], peers[k], hops[...])`` for each
+        k in order, at once (``cut``: the start of each call's points, and their total at the end):
+        the same lists, arrays and events, the events in one call to the sink. An agent may come in
+        several calls; each call's points are distinct and unknown to its agent, and no two calls
+        of an agent share one."""
+        if not len(pids):
+            return
+        self._column(int(pids.max()))
+        cnt = np.diff(cut)
+        who = np.repeat(agents, cnt)
+        # each point's place in its agent's list: after the list as it was, in call order
+        o = np.argsort(who, kind="stable")
+        sw = who[o]
+        start = np.concatenate(([0], np.flatnonzero(sw[1:] != sw[:-1]) + 1))
+        within = np.arange(len(sw)) - np.repeat(start, np.diff(np.append(start, len(sw))))
+        place = np.empty(len(who), np.int64)
+        place[o] = self.known_len[sw] + within
+        need = int(place.max()) + 1
+        rows = self._known_rows
+        if rows.shape[1] < need:
+            grown = np.zeros((rows.shape[0], max(2 * rows.shape[1], need)), np.int32)
+            grown[:, : rows.shape[1]] = rows
+            self._known_rows = rows = grown
+        rows[who, place] = pids
+        self.rank[who, self.k0 + pids] = self.k0 + place
+        self.hops[who, pids] = hops
+        np.add.at(self.known_len, agents, cnt)
+        plist, hlist, points = pids.tolist(), hops.tolist(), self.points
+        out = []
+        for i, a, b, t, peer in zip(agents.tolist(), cut[:-1].tolist(), cut[1:].tolist(), ts.tolist(), peers.tolist()):
+            self.known[i].extend(plist[a:b])
+            q = self.position(i, t)
+            x, y = float(q[0]), float(q[1])
+            out.extend((t, i, "jam_learned", x, y, p.x, p.y, peer, hop, t - p.t_detected, None)
+                       for p, hop in zip(map(points.__getitem__, plist[a:b]), hlist[a:b]))
+        self.events("jam_learned", out)
+
     def nearest(self, q: np.ndarray, t: float = 0.0):
         """Each agent's nearest known jam point not expired by t (first in its list on ties) and
         the distance.

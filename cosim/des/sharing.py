@@ -127,8 +127,8 @@ class Piggyback(Sharing):
         """The loop of ``read_carried`` over links (r, c) in their order, on arrays: a point that
         receiver i does not know is learned from the first of its links that carries it (the
         loop's later links find it known), with the hops that sender has for it (known when it
-        sent, so unchanged since); one ``learn_many`` per link that teaches, in link order, its
-        points in the order it carried them, as the loop calls it."""
+        sent, so unchanged since); the ``learn_many`` of each link that teaches, in link order, its
+        points in the order it carried them, as the loop calls it (``learn_batch``: all at once)."""
         kn = self.knowledge
         a = jams_read[slots].astype(np.int64)
         d = carried - a
@@ -145,9 +145,9 @@ class Piggyback(Sharing):
         first = np.sort(np.unique(recv * kn.hops.shape[1] + pids, return_index=True)[1])
         owner, pids = owner[first], pids[first]
         hops = kn.hops[c.take(owner), pids] + 1
-        cut = np.flatnonzero(np.diff(owner)) + 1
-        for k, p_, h_ in zip(owner[np.concatenate([[0], cut])].tolist(), np.split(pids, cut), np.split(hops, cut)):
-            kn.learn_many(int(r[k]), p_.tolist(), float(t_rx[k]), int(c[k]), h_.tolist())
+        cut = np.concatenate(([0], np.flatnonzero(owner[1:] != owner[:-1]) + 1))
+        k = owner[cut]
+        kn.learn_batch(r[k], np.append(cut, len(owner)), pids, t_rx[k], c[k], hops)
 
     def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
         return self.knowledge.known_len[srcs]
