@@ -214,3 +214,36 @@ def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
             fast_used += n - len(hard)
             hard_cases += len(hard)
     assert fast_used > 300 and hard_cases > 100, (fast_used, hard_cases)  # both ways taken, often
+
+
+def _state(kn):
+    return ([list(x) for x in kn.known], kn.known_len.tolist(), kn.rank.tolist(), kn.hops.tolist(),
+            [kn.known_array(i).tolist() for i in range(kn.n)])
+
+
+def test_learn_batch_is_learn_many_call_after_call():
+    """The same lists, arrays and events as the calls one after another, an agent in several
+    calls and lists long enough to grow the array of lists."""
+    rows = []
+
+    def make():
+        rows.clear()
+        kn = JamKnowledge(5, [[0.0, 0.0]], 25.0, event=lambda *a, **k: None,
+                          position=lambda i, t: np.array([10.0 * i + t, -t]), events=lambda kind, r: rows.extend(r))
+        for k in range(40):
+            kn.add_point(float(k), 2.0 * k, 0.1 * k, k % 5)
+        kn.learn_many(2, [3, 1], 0.5, 4, [1, 2])
+        return kn
+
+    calls = [(2, [0, 7, 9], 1.0, 3, [2, 1, 3]), (4, list(range(10, 30)), 1.5, 2, list(range(20))),
+             (2, [5] + list(range(30, 40)), 2.0, 0, [4] * 11), (0, [8], 2.5, 1, [1])]
+    one = make()
+    for i, p, t, peer, h in calls:
+        one.learn_many(i, p, t, peer, h)
+    want, want_rows = _state(one), list(rows)
+    two = make()
+    cut = np.cumsum([0] + [len(c[1]) for c in calls])
+    two.learn_batch(np.array([c[0] for c in calls]), cut, np.concatenate([c[1] for c in calls]),
+                    np.array([c[2] for c in calls]), np.array([c[3] for c in calls]),
+                    np.concatenate([c[4] for c in calls]))
+    assert _state(two) == want and rows == want_rows and len(want_rows) == 2 + 35
