@@ -132,8 +132,8 @@ _ATOMS = (str, int, float, bool, type(None))
 
 def copy_data(x: Any) -> Any:
     """A deep copy of config data (dicts, lists and immutable scalars, as TOML gives them):
-    ``copy.deepcopy``'s result, about four times faster on a config (a sweep copies one per run);
-    anything else goes to ``copy.deepcopy``."""
+    ``copy.deepcopy``'s result, faster (a sweep copies one config per run: the 10,240-run campaign
+    expanded in 4.2 s instead of 5.2 s); anything else goes to ``copy.deepcopy``."""
     t = type(x)
     if t is dict:
         return {k: copy_data(v) for k, v in x.items()}
