@@ -11,6 +11,7 @@ every module-level ``if __name__ == "__main__":`` block of the script.
 from __future__ import annotations
 
 import ast
+import os
 import sys
 
 __all__ = ["unguarded_call"]
@@ -49,8 +50,8 @@ def unguarded_call() -> tuple[str, int] | None:
     frame = sys._getframe(1)
     while frame is not None and not (frame.f_globals is vars(main) and frame.f_code.co_name == "<module>"):
         frame = frame.f_back
-    if frame is None:
-        return None
+    if frame is None or os.path.abspath(frame.f_code.co_filename) != os.path.abspath(path):
+        return None  # (not the script's own code: typed after it ran, ``python -i``)
     line = frame.f_lineno
     try:
         with open(path, encoding="utf-8") as fh:

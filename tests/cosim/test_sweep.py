@@ -336,3 +336,27 @@ def test_a_script_calling_sweep_under_the_main_guard_runs(tmp_path):
     r = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "m"),
                         "--workers", "1"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert r.returncode == 0 and "1 runs: 1 complete" in r.stdout, r.stderr
+
+
+def test_unguarded_call_looks_at_the_scripts_own_top_level(tmp_path, monkeypatch):
+    """Inside the guard (either way round) or in code that is not the script's (typed after it ran,
+    python -i): no refusal; outside it: the script and the line."""
+    import types
+
+    from cosim.main_guard import unguarded_call
+
+    script = tmp_path / "s.py"
+    script.write_text("x = 1\nif __name__ == '__main__':\n    y = 2\n    z = 3\nw = 4\nif '__main__' == __name__: v = 5\n")
+    main = types.ModuleType("__main__")
+    main.__file__ = str(script)
+    monkeypatch.setitem(sys.modules, "__main__", main)
+
+    def at(line: int, filename: str = str(script)):
+        main.found = None
+        exec(compile("\n" * (line - 1) + "found = unguarded_call()", filename, "exec"), vars(main))
+        return main.found
+
+    main.unguarded_call = unguarded_call
+    assert at(1) == (str(script), 1) and at(5) == (str(script), 5)
+    assert at(3) is None and at(4) is None and at(6) is None
+    assert at(1, "<stdin>") is None
