@@ -141,8 +141,9 @@ def test_smoke_sweep_on_a_local_cluster_with_a_failing_run(tmp_path):
 def test_default_executor_and_a_killed_worker(tmp_path):
     """The embedded default; then a worker killed mid-run on a cluster: its run is redone elsewhere."""
     out = tmp_path / "default"
-    df = run_sweep(SMOKE, out, quiet=True)
-    assert (df.status == "complete").all()
+    tiny = write_sweep(tmp_path, 'seeds = 2\n[set]\n"time.duration_s" = 2.0\n"logging.packets" = "counters"\n', "tiny")
+    df = run_sweep(tiny, out, quiet=True)
+    assert len(df) == 2 and (df.status == "complete").all()
     assert json.loads((out / "sweep.json").read_text())["executor"] == f"local:{os.cpu_count()}"
     from distributed import Client, LocalCluster
 
@@ -332,10 +333,6 @@ def test_a_script_calling_sweep_under_the_main_guard_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("1 runs") == 1  # (the worker ran the unguarded print again: Python's spawn)
     assert (tmp_path / "out" / "summary.parquet").is_file()
-    # python -m cosim: a package's __main__, which spawned workers do not run again
-    r = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / "m"),
-                        "--workers", "1"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
-    assert r.returncode == 0 and "1 runs: 1 complete" in r.stdout, r.stderr
 
 
 def test_unguarded_call_looks_at_the_scripts_own_top_level(tmp_path, monkeypatch):
@@ -360,3 +357,9 @@ def test_unguarded_call_looks_at_the_scripts_own_top_level(tmp_path, monkeypatch
     assert at(1) == (str(script), 1) and at(5) == (str(script), 5)
     assert at(3) is None and at(4) is None and at(6) is None
     assert at(1, "<stdin>") is None
+    # python -m of a script module: spawned workers import it again by name, so it is refused;
+    # python -m of a package (python -m cosim: its __main__): they do not, so it is not
+    main.__spec__ = types.SimpleNamespace(name="tools.s")
+    assert at(1) == (str(script), 1)
+    main.__spec__ = types.SimpleNamespace(name="cosim.__main__")
+    assert at(1) is None
