@@ -307,6 +307,7 @@ def _script(tmp_path, body: str) -> pathlib.Path:
     return f
 
 
+@pytest.mark.slow
 def test_a_script_calling_sweep_at_its_top_level_is_refused_before_any_worker_starts(tmp_path):
     """A local cluster's workers are new interpreters that run the main script's top level again
     (Python's spawn start method): unguarded, each would start a sweep of its own. The call is

@@ -27,6 +27,7 @@ def test_every_paper_config_takes_the_sinr_channel(name):
     assert cfg.medium.channel == "sinr"
 
 
+@pytest.mark.slow
 def test_fig6_cosim_on_the_sinr_channel_detects_the_area_and_counts_add_up(tmp_path):
     r = run(tmp_path, "fig6_cosim", 'medium.channel="sinr"', "time.duration_s=120.0")
     info = r.info
@@ -55,6 +56,7 @@ def test_paper_channel_fills_the_radio_columns_from_its_draw(tmp_path):
     assert pk.sinr_db.isna().all() and pk.interferer_agent.isna().all() and pk.interferer_jammer.isna().all()
 
 
+@pytest.mark.slow
 def test_sinr_runs_are_reproducible_from_their_seed(tmp_path):
     sets = ['medium.channel="sinr"', "time.duration_s=40.0", 'medium.sinr.fading="rayleigh"',
             "medium.sinr.shadowing_sigma_db=4.0", 'beacon.timing="poisson"']
