@@ -413,6 +413,16 @@ def run_sweep(
 
     sw, base, base_path = load_sweep(path)
     out = Path(out) if out else Path("runs") / "sweeps" / sw.name
+    scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if not scheduler:  # before anything is written or removed
+        from .main_guard import unguarded_call
+
+        where = unguarded_call()
+        if where is not None:
+            raise SweepProblem(
+                f"{where[0]}, line {where[1]}: a local sweep's workers are new processes that run this script's "
+                "top level again, so they would each start the sweep; put the call under "
+                'if __name__ == "__main__":')
     meta_path = out / "sweep.json"
     if out.exists() and not out.is_dir():
         raise SweepProblem(f"--out {out}: exists and is not a directory")
@@ -439,15 +449,6 @@ def run_sweep(
             clear_sweep_folder(out)  # a sweep's own files only: the user's stay
         except OSError as exc:
             raise SweepProblem(f"--out {out}: cannot remove the old sweep ({exc.strerror or exc})") from None
-    if not (scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")):
-        from .main_guard import unguarded_call
-
-        where = unguarded_call()
-        if where is not None:
-            raise SweepProblem(
-                f"{where[0]}, line {where[1]}: a local sweep's workers are new processes that run this script's "
-                "top level again, so they would each start the sweep; put the call under "
-                'if __name__ == "__main__":')
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / ".cosim-write-test").write_text("")
@@ -456,7 +457,6 @@ def run_sweep(
         raise SweepProblem(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
     params = list(sw.grid)
     grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
-    scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     n_workers = workers or os.cpu_count() or 1
     meta = {"name": sw.name, "sweep_file": str(Path(path).resolve()), "base": str(base_path), "status": "running",
             "grid": grid, "seeds": sw.seeds, "seed": sw.seed, "runs": n_tasks, "spec_sha256": spec,

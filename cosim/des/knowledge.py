@@ -124,15 +124,19 @@ class JamKnowledge:
         until the next learning)."""
         return self._known_rows
 
+    def _rows_for(self, length: int) -> np.ndarray:
+        """The array of lists, with room for a list of ``length`` (columns grown by doubling)."""
+        rows = self._known_rows
+        if rows.shape[1] < length:
+            grown = np.zeros((rows.shape[0], max(2 * rows.shape[1], length)), np.int32)
+            grown[:, : rows.shape[1]] = rows
+            self._known_rows = rows = grown
+        return rows
+
     def _mirror(self, i: int, pids: list[int]) -> None:
         """Append pids to agent i's array copy of its list (after the list itself)."""
         end = len(self.known[i])
-        rows = self._known_rows
-        if rows.shape[1] < end:
-            grown = np.zeros((rows.shape[0], max(2 * rows.shape[1], end)), np.int32)
-            grown[:, : rows.shape[1]] = rows
-            self._known_rows = rows = grown
-        rows[i, end - len(pids): end] = pids
+        self._rows_for(end)[i, end - len(pids): end] = pids
 
     def learn(self, i: int, pid: int, t: float, peer: int, hops: int) -> bool:
         """Agent i learns point pid at time t from ``peer`` after ``hops`` hops (False: known)."""
@@ -180,13 +184,7 @@ class JamKnowledge:
         within = np.arange(len(sw)) - np.repeat(start, np.diff(np.append(start, len(sw))))
         place = np.empty(len(who), np.int64)
         place[o] = self.known_len[sw] + within
-        need = int(place.max()) + 1
-        rows = self._known_rows
-        if rows.shape[1] < need:
-            grown = np.zeros((rows.shape[0], max(2 * rows.shape[1], need)), np.int32)
-            grown[:, : rows.shape[1]] = rows
-            self._known_rows = rows = grown
-        rows[who, place] = pids
+        self._rows_for(int(place.max()) + 1)[who, place] = pids
         self.rank[who, self.k0 + pids] = self.k0 + place
         self.hops[who, pids] = hops
         np.add.at(self.known_len, agents, cnt)
