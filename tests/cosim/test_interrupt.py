@@ -116,7 +116,8 @@ def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path,
         f"setattr(m, {name!r}, interrupted)\n"
         f"sys.argv = ['cosim', *{argv!r}]\n"
         "from cosim.cli import main\n"
-        "main()\n")
+        "if __name__ == '__main__':  # (a local sweep refuses an unguarded top-level call)\n"
+        "    main()\n")
     r = subprocess.run([sys.executable, "-m", "probe"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert r.returncode == 130, (r.returncode, r.stderr)
     assert len(r.stderr.strip().splitlines()) == 1 and "interrupted" in r.stderr, r.stderr
