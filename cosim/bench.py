@@ -49,7 +49,7 @@ import numpy as np
 
 from .config import parse_config
 
-__all__ = ["WORKLOADS", "workload_config", "run_one", "run_bench"]
+__all__ = ["WORKLOADS", "workload_config", "run_one", "measure", "run_bench"]
 
 WORKLOADS = ("comm-unit-disk", "swarm", "comm-sinr")
 SPACING_M = math.sqrt(math.pi * 63.646**2 / 20.0)  # ~20 neighbours within the paper's range R
@@ -146,7 +146,7 @@ def _warm_imports() -> None:
 
 
 def _probe_samples(marks: list):
-    """Record (simulated t, wall clock, deliveries so far, known (agent, jam point) pairs) after
+    """Record (simulated t, wall clock, deliveries and transmissions so far, known (agent, jam point) pairs) after
     each of the engine's samples (every workload samples once per simulated second); returns the
     function that takes the probe away. It reads counters only: the run is the same."""
     from .des.engine import DesEngine
@@ -155,24 +155,26 @@ def _probe_samples(marks: list):
 
     def sample(self, t):
         plain(self, t)
-        marks.append((t, time.perf_counter(), self.medium.counts["delivered"], int(self.knowledge.known_counts().sum())))
+        c = self.medium.counts
+        marks.append((t, time.perf_counter(), c["delivered"], int(self.knowledge.known_counts().sum()), c["transmissions"]))
 
     DesEngine.sample = sample
     return lambda: setattr(DesEngine, "sample", plain)
 
 
 def segments(t_start: float, marks: list, every_s: float) -> list[dict]:
-    """The run cut every ``every_s`` simulated seconds (and at its end): wall time, deliveries,
-    us per delivery and real-time factor of each piece, and the known pairs at its end. The first
-    piece, from t = 0 to the first sample at 0 s, is the set-up (the candidates, the processes)."""
-    out, prev = [], (0.0, t_start, 0, 0)
+    """The run cut every ``every_s`` simulated seconds (and at its end): wall time, transmissions,
+    deliveries, us per delivery and real-time factor of each piece, and the known pairs at its end.
+    The first piece, from t = 0 to the first sample at 0 s, is the set-up (the candidates, the
+    processes)."""
+    out, prev = [], (0.0, t_start, 0, 0, 0)
     for k, m in enumerate(marks):
         t = m[0]
         if not (k == 0 or k == len(marks) - 1 or abs(t / every_s - round(t / every_s)) < 1e-9):
             continue
         wall, dlv = m[1] - prev[1], m[2] - prev[2]
-        out.append({"t0_s": prev[0], "t1_s": t, "wall_s": round(wall, 4), "deliveries": dlv,
-                    "us_per_delivery": round(wall / dlv * 1e6, 4) if dlv else None,
+        out.append({"t0_s": prev[0], "t1_s": t, "wall_s": round(wall, 4), "transmissions": m[4] - prev[4],
+                    "deliveries": dlv, "us_per_delivery": round(wall / dlv * 1e6, 4) if dlv else None,
                     "realtime_factor": round((t - prev[0]) / wall, 3) if t > prev[0] and wall > 0 else None,
                     "known_jam_pairs": m[3]})
         prev = m
@@ -185,11 +187,18 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
     measurements (with ``segment_s``, also ``segments``: the run cut every that many simulated
     seconds)."""
     from .config import apply_overrides, config_to_dict
-    from .runner import run_experiment
 
     cfg = workload_config(workload, n, duration_s, seed)
     if sets:
         cfg = parse_config(apply_overrides(config_to_dict(cfg), list(sets)))
+    return {"workload": workload, **measure(cfg, n, segment_s)}
+
+
+def measure(cfg, n: int, segment_s: float | None = None) -> dict:
+    """Run ``cfg`` (n agents) in this process and return what ``run_one`` reports of it (but the
+    workload's name)."""
+    from .runner import run_experiment
+
     marks: list = []
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as tmp:
         _warm_parquet(Path(tmp) / "warm.parquet")
@@ -205,7 +214,6 @@ def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple
     pc = info["packet_counts"]
     ticks = cfg.time.steps * n if cfg.mobility.model == "controller" else 0
     return {
-        "workload": workload,
         "agents": n,
         "wall_s": round(wall, 6),  # to the microsecond: the per-delivery figures are derived from it
         "sim_s": info["sim_time_s"],

@@ -398,7 +398,7 @@ def _int_list(text: str) -> list[int]:
 @click.option("--json", "as_json", is_flag=True, help="One JSON line per run instead of the table.")
 @click.option("--out", "out", default=None, help="Parquet file of the results (default runs/bench/bench-<stamp>.parquet).")
 @click.option("--segments", "segment_s", type=click.IntRange(min=1), default=None, metavar="S",
-              help="Also cut each run every S simulated seconds: wall, deliveries, us per delivery, known jam points.")
+              help="Also cut each run every S simulated seconds: wall, packets, us per delivery, known jam points.")
 def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
     """Measure the des engine: wall time, deliveries, cost per delivery, peak memory."""
     import pandas as pd

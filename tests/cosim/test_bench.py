@@ -52,7 +52,7 @@ def test_bench_table_and_bad_agents(tmp_path):
 
 
 def test_segments_cut_the_run_and_change_nothing_in_it():
-    """--segments: the pieces tile the run (their deliveries add up to the run's), and the probe
+    """--segments: the pieces tile the run (their deliveries and transmissions add up to the run's), and the probe
     that takes them changes no count, not even how the beacons were grouped."""
     from cosim.bench import run_one
     from cosim.des.engine import DesEngine
@@ -63,6 +63,7 @@ def test_segments_cut_the_run_and_change_nothing_in_it():
     seg = row["segments"]
     assert [(x["t0_s"], x["t1_s"]) for x in seg] == [(0.0, 0.0), (0.0, 2.0), (2.0, 4.0), (4.0, 5.0)]
     assert sum(x["deliveries"] for x in seg) == row["deliveries"] > 0
+    assert sum(x["transmissions"] for x in seg) == row["transmissions"] > 0
     assert 0 < sum(x["wall_s"] for x in seg) <= row["wall_s"]
     again = run_one("swarm", 30, 5.0)
     assert "segments" not in again
