@@ -77,7 +77,6 @@ class Radio:
         #: (reads: senders that read their tables before beaconing; early: of them, those read at
         #: the start of a run, not at its head)
         self.counts = {"windows": 0, "groups": 0, "alone": 0, "reads": 0, "early": 0}
-        self._reached = np.zeros(len(phases), bool)  # scratch of _readers
         self._held: dict[int, list] = {}  # events of early readings, until their beacons go
         if isinstance(sharing, Flood):
             sharing.send = self.send_report
@@ -165,7 +164,7 @@ class Radio:
             # cannot be done now (below), or at the first beacon one of whose links delivers onto
             # an arrived pending beacon with new points. Both looked for in growing blocks from
             # b0, so that a window cut many times is not scanned to its end each time.
-            b1, early = self._readers(g, b0)
+            b1, early = self._readers(g, b0, pos)
             pend, read, info = tb.store.array("pending"), tb.store.array("jams_read"), pig.pending_info
 
             def lands_on_news(a, b):
@@ -218,55 +217,55 @@ class Radio:
         self._deliver(g, b0, b1, l0, l1, d)
         return b1
 
-    def _readers(self, g: Links, b0: int):
+    def _readers(self, g: Links, b0: int, pos: np.ndarray):
         """(b1, early): the first sender after b0 that must read what has arrived before it
-        beacons and cannot read it early (len(window) if none), and those before it that can.
+        beacons and cannot read it early (len(window) if none), and those before it that can
+        (every one that must read; ``pos``: each agent's beacon in the window, -1 if none).
 
         A sender k can read at the start of the run, before the beacons b0..k-1 are delivered,
         when none of those beacons has a link to k: its reading takes k's own table (row k) and
         its knowledge only, which those deliveries do not touch, and they read nothing k's reading
-        writes. Or when those that have a link to k carry nothing new to k (``_nothing_new``). The
-        one thing out of place would be the order of the log's events: k's learning is logged when
-        its beacon is delivered (``_read_early``, ``_deliver``)."""
-        pig, nb = self.piggyback, len(g.srcs)
-        reached, dst, off = self._reached, g.dst, g.off
-        marked = l_start = int(off[b0])
-        early = []
-        a, block, b1 = b0 + 1, 64, nb
-        try:
-            while a < nb and b1 == nb:
-                hi = min(nb, a + block)
-                for k in (a + np.flatnonzero(pig.must_read_first(g.srcs[a:hi], g.ts[a:hi]))).tolist():
-                    e = int(off[k])
-                    if e > marked:
-                        reached[dst[marked:e]] = True
-                        marked = e
-                    if reached[g.srcs[k]] and not self._nothing_new(g, l_start, e, int(g.srcs[k]), early):
-                        b1 = k
-                        break
-                    early.append(k)
-                a, block = hi, 2 * block
-        finally:
-            reached[dst[l_start:marked]] = False
-        return b1, np.array(early, dtype=np.int64)
+        writes. Or when every one of those links is harmless: its beacon's sender reads nothing
+        first (it carries what it knows now; b0 has read already, and the senders before k that
+        must read all read early) and carries no point new to k on that link (``_news``).
 
-    def _nothing_new(self, g: Links, l0: int, l1: int, i: int, early: list) -> bool:
-        """Whether every beacon among links l0..l1-1 with a link to agent i carries no point new
-        to i, and its sender does not read first (so it carries what it knows now).
-
-        Then i may read before those beacons are delivered: each one's link to i delivers a
-        beacon i will not learn from, and the earlier beacon on that link has nothing new either
-        (else the run ends at it: ``lands_on_news``). Read early, i takes that earlier beacon into
+        Then k may read before those beacons are delivered: each one's link to k delivers a
+        beacon k will not learn from, and the earlier beacon on that link has nothing new either
+        (else the run ends at it: ``lands_on_news``). Read early, k takes that earlier beacon into
         its entry; the delivery then leaves the entry as it is and the new beacon pending, where
-        one event per beacon would have made the new one the entry if it had arrived by i's
+        one event per beacon would have made the new one the entry if it had arrived by k's
         beacon. Every reader of an entry reads the arrived pending beacons first, so no one can
-        tell the two apart; and neither beacon changes what i knows."""
-        idx = l0 + np.flatnonzero(g.dst[l0:l1] == i)
-        js = g.tx[idx]
-        if early and np.isin(js, early).any():
-            return False
-        read = self.tables.store.array("jams_read")[link_slots(self.tables, g, idx)]
-        return bool(np.all(self.piggyback.carried_counts(g.srcs[js]) <= read))
+        tell the two apart; and neither beacon changes what k knows. The one thing out of place
+        would be the order of the log's events: k's learning is logged when its beacon is
+        delivered (``_read_early``, ``_deliver``).
+
+        Looked for in blocks of senders doubling from 64: in each, every link of the beacons
+        before the block's last sender into a sender of the block that beacons later and must read
+        is tested at once; the first such sender with a harmful link ends the search."""
+        pig, nb, off = self.piggyback, len(g.srcs), g.off
+        l_start = int(off[b0])
+        must = np.zeros(nb, bool)  # the senders after b0 that must read first
+        a, block, b1 = b0 + 1, 64, nb
+        while a < nb:
+            hi = min(nb, a + block)
+            must[a:hi] = pig.must_read_first(g.srcs[a:hi], g.ts[a:hi])
+            if must[a:hi].any():
+                l1 = int(off[hi - 1])
+                tx, k = g.tx[l_start:l1], pos[g.dst[l_start:l1]]  # each link's beacon and its receiver's
+                into = np.flatnonzero((k >= a) & (k > tx))
+                into = into[must[k[into]]]  # (none into a sender from hi on: not looked at yet)
+                if len(into):
+                    harm = ((tx[into] > b0) & must[tx[into]]) | self._news(g, l_start + into)
+                    if harm.any():
+                        b1 = int(k[into[harm]].min())
+                        break
+            a, block = hi, 2 * block
+        return b1, b0 + 1 + np.flatnonzero(must[b0 + 1: b1])
+
+    def _news(self, g: Links, links: np.ndarray) -> np.ndarray:
+        """Which of ``links`` carry points their receiver has not read from that sender."""
+        read = self.tables.store.array("jams_read")[link_slots(self.tables, g, links)]
+        return self.piggyback.carried_counts(g.srcs[g.tx[links]]) > read
 
     def _read_early(self, srcs: np.ndarray, ts: np.ndarray) -> None:
         """The readings of senders ``srcs`` before their beacons at ``ts`` (``_readers``), done

@@ -140,13 +140,13 @@ def test_piggyback_windows_do_send_beacons_on_their_own(windows):
     assert 0 < rc["early"] < rc["reads"]
 
 
-def _careless(self, g, b0):  # every later sender that must read, reads early
+def _careless(self, g, b0, pos):  # every later sender that must read, reads early
     k = b0 + 1 + np.flatnonzero(self.piggyback.must_read_first(g.srcs[b0 + 1:], g.ts[b0 + 1:]))
     return len(g.srcs), k
 
 
-def _news_unseen(self, g, l0, l1, i, early):  # links into the reader checked, but not for news
-    return not (early and np.isin(g.tx[l0 + np.flatnonzero(g.dst[l0:l1] == i)], early).any())
+def _news_unseen(self, g, links):  # links into the reader checked, but not for news
+    return np.zeros(len(links), bool)
 
 
 @pytest.mark.slow
@@ -160,7 +160,7 @@ def test_reading_early_by_a_wrong_rule_breaks_the_files(wrong, per_beacon, tmp_p
     if wrong == "careless":
         monkeypatch.setattr(Radio, "_readers", _careless)
     else:
-        monkeypatch.setattr(Radio, "_nothing_new", _news_unseen)
+        monkeypatch.setattr(Radio, "_news", _news_unseen)
     new = _run(cfg, tmp_path / "careless", True, monkeypatch, [])
     assert new["radio_counts"]["early"] > 0
     differ = [name for name in ("agents", "events", "packets")
