@@ -31,6 +31,16 @@ def paper_run(tmp_path_factory):
     return get
 
 
+def tool_module(name: str):
+    """The script tools/<name>.py of the repository, imported as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def tiny_config(**sections) -> dict:
     """A small valid config dict (3 agents, 10 steps); sections override keys."""
     cfg = {
