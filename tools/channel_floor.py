@@ -78,12 +78,33 @@ def bound(pieces: list[dict], still: list[dict]) -> dict:
     return {"channel_s": total, "outside": outside}
 
 
+def _list_of(kind, low):
+    """An argparse type: a comma-separated list of numbers of ``kind``, each at least ``low``."""
+    def parse(text: str):
+        try:
+            out = [kind(x) for x in text.split(",")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of {kind.__name__}s") from None
+        if any(x < low for x in out):
+            raise argparse.ArgumentTypeError(f"{text!r}: every value must be at least {low}")
+        return out
+    return parse
+
+
+def _positive(text: str) -> float:
+    v = _list_of(float, 0.1)(text)
+    if len(v) != 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not one number")
+    return v[0]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--agents", default="1000,10000")
-    ap.add_argument("--duration", type=float, default=60.0, help="the swarm run's simulated seconds")
-    ap.add_argument("--still-duration", type=float, default=10.0, help="each still-channel run's")
-    ap.add_argument("--shrink", default="1.0,1.25,1.5,1.8")
+    ap.add_argument("--agents", type=_list_of(int, 2), default="1000,10000")
+    ap.add_argument("--duration", type=_positive, default=60.0, help="the swarm run's simulated seconds (>= 0.1)")
+    ap.add_argument("--still-duration", type=_positive, default=10.0, help="each still-channel run's (>= 0.1)")
+    ap.add_argument("--shrink", type=_list_of(float, 0.1), default="1.0,1.25,1.5,1.8",
+                    help="spacings of the still runs, as divisors of the workload's (>= 0.1)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--one", nargs=3, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -95,8 +116,8 @@ def main(argv=None) -> int:
         return 0
     from cosim.bench import run_bench
 
-    for n in (int(x) for x in a.agents.split(",")):
-        still = [one_still(n, a.still_duration, float(s)) for s in a.shrink.split(",")]
+    for n in a.agents:
+        still = [one_still(n, a.still_duration, s) for s in a.shrink]
         swarm = next(run_bench(["swarm"], [n], a.duration, segment_s=PIECE_S))
         b = bound(swarm["segments"], still)
         out = {"agents": n, "still": [{k: s[k] for k in ("shrink", "wall_s", "sim_s", "transmissions", "deliveries",

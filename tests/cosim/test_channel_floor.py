@@ -44,3 +44,11 @@ def test_the_still_channel_is_the_swarm_workloads_radio_with_nothing_else(tool):
     assert row["deliveries"] > 0
     # shrunk, the same agents have more links
     assert measure(tool.still_config(n, 2.0, 2.0), n)["deliveries"] > row["deliveries"]
+
+
+@pytest.mark.parametrize("args", [["--agents", "10,x"], ["--agents", "1"], ["--shrink", "1.0,0"],
+                                  ["--duration", "-1"], ["--still-duration", "1,2"]])
+def test_bad_arguments_exit_2_naming_the_option(tool, args, capsys):
+    with pytest.raises(SystemExit) as exc:
+        tool.main(args)
+    assert exc.value.code == 2 and f"argument {args[0]}" in capsys.readouterr().err
