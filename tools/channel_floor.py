@@ -16,8 +16,10 @@ to over the swarm's own deliveries:
    at spacings shrunk by each ``--shrink`` factor, because the swarm contracts as it flies (more
    deliveries per transmission, and a delivery costs less when a window carries more of them).
    Each run in a fresh process, ``--still-duration`` simulated seconds.
-2. **The swarm workload itself**, cut into 5 s pieces (``cosim bench --segments 5``), each with its
-   deliveries per transmission.
+2. **The swarm workload itself**, cut into 5 s pieces (as ``cosim bench --segments 5`` cuts it),
+   each with its deliveries per transmission, and with a timer around each of the engine's parts
+   (``PARTS``: the beacon windows and what they do, the control ticks, the candidate rebuilds, the
+   samples), so that the rest of the run is accounted for by part.
 3. **The bound.** Each piece's deliveries times the still channel's cost per delivery at that many
    deliveries per transmission (linear between the two measured densities around it): the time
    the channel alone takes for the swarm's deliveries. Printed beside the swarm's own wall time and
@@ -57,6 +59,52 @@ def still_config(n: int, duration: float, shrink: float, seed: int = 0):
 def one_still(n: int, duration: float, shrink: float) -> dict:
     """One still-channel run in a fresh process (its peak memory its own)."""
     cmd = [sys.executable, __file__, "--one", str(n), repr(duration), repr(shrink)]
+    r = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+#: the engine's parts timed in the swarm run: (module, class, method, label); a label starting
+#: with two spaces is a part of the one above it
+PARTS = (
+    ("cosim.des.beacons", "Radio", "send_window", "beacon windows"),
+    ("cosim.des.medium", "Medium", "links", "  links: geometry, a(r), jamming"),
+    ("cosim.des.medium", "Medium", "draw", "  draws and the receiver's measurement"),
+    ("cosim.des.beacons", "Radio", "_deliver", "  delivery: accounting, table writes, jam_sent"),
+    ("cosim.des.sharing", "Piggyback", "prepare_senders", "  senders reading their tables before they beacon"),
+    ("cosim.des.beacons", "Radio", "_readers", "  finding the senders that may read early"),
+    ("cosim.des.control", "Control", "tick", "control ticks"),
+    ("cosim.des.control", "Control", "views", "  reading the tables: what each agent knows"),
+    ("cosim.des.medium", "Medium", "rebuild", "candidate rebuilds"),
+    ("cosim.des.engine", "DesEngine", "sample", "samples (1 Hz)"),
+)
+
+
+def timed_parts():
+    """Put a timer around each of ``PARTS`` (no other change); returns (totals by label, the
+    function that takes the timers away)."""
+    import importlib
+    import time
+
+    totals, undo = {}, []
+    for mod, cls, name, label in PARTS:
+        owner = getattr(importlib.import_module(mod), cls)
+        plain = owner.__dict__[name]
+
+        def timed(*a, _plain=plain, _label=label, **k):
+            t0 = time.perf_counter()
+            try:
+                return _plain(*a, **k)
+            finally:
+                totals[_label] = totals.get(_label, 0.0) + time.perf_counter() - t0
+
+        setattr(owner, name, timed)
+        undo.append((owner, name, plain))
+    return totals, lambda: [setattr(o, m, f) for o, m, f in reversed(undo)]
+
+
+def one_swarm(n: int, duration: float) -> dict:
+    """The swarm workload in a fresh process, cut into pieces, with its parts timed."""
+    cmd = [sys.executable, __file__, "--one-swarm", str(n), repr(duration)]
     r = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
 
@@ -107,18 +155,26 @@ def main(argv=None) -> int:
                     help="spacings of the still runs, as divisors of the workload's (>= 0.1)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--one", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--one-swarm", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
-    if a.one:
-        from cosim.bench import measure
+    if a.one or a.one_swarm:
+        from cosim.bench import measure, workload_config
 
-        n, d, s = int(a.one[0]), float(a.one[1]), float(a.one[2])
-        print(json.dumps({"shrink": s, **measure(still_config(n, d, s), n)}))
+        if a.one:
+            n, d, s = int(a.one[0]), float(a.one[1]), float(a.one[2])
+            print(json.dumps({"shrink": s, **measure(still_config(n, d, s), n)}))
+            return 0
+        n, d = int(a.one_swarm[0]), float(a.one_swarm[1])
+        totals, untime = timed_parts()
+        try:
+            row = measure(workload_config("swarm", n, d), n, segment_s=PIECE_S)
+        finally:
+            untime()
+        print(json.dumps({**row, "parts": {label: round(totals.get(label, 0.0), 3) for *_, label in PARTS}}))
         return 0
-    from cosim.bench import run_bench
-
     for n in a.agents:
         still = [one_still(n, a.still_duration, s) for s in a.shrink]
-        swarm = next(run_bench(["swarm"], [n], a.duration, segment_s=PIECE_S))
+        swarm = one_swarm(n, a.duration)
         b = bound(swarm["segments"], still)
         out = {"agents": n, "still": [{k: s[k] for k in ("shrink", "wall_s", "sim_s", "transmissions", "deliveries",
                                                          "us_per_delivery", "realtime_factor", "peak_rss_mb")}
@@ -128,7 +184,7 @@ def main(argv=None) -> int:
                "channel_realtime_factor": round(a.duration / b["channel_s"], 3),
                "rest_s": round(swarm["wall_s"] - b["channel_s"], 2),
                "pieces": [{k: p[k] for k in ("t0_s", "t1_s", "wall_s", "transmissions", "deliveries")}
-                          for p in swarm["segments"]]}
+                          for p in swarm["segments"]], "parts": swarm["parts"]}
         if a.json:
             print(json.dumps(out))
             continue
@@ -142,6 +198,9 @@ def main(argv=None) -> int:
         print(f"the channel alone for those deliveries: {b['channel_s']:.1f} s ({out['channel_realtime_factor']:.2f}x "
               f"real time); the rest of the run: {out['rest_s']:.1f} s")
         print(f"1x real time allows {a.duration:g} s, 4x {a.duration / 4:g} s")
+        print("the swarm run's parts (s; indented: inside the part above):")
+        for label, sec in swarm["parts"].items():
+            print(f"  {label:<52} {sec:>8.2f}")
         if b["outside"]:
             print(f"pieces outside the measured densities (t0, t1, deliveries/tx): {b['outside']}")
     return 0

@@ -52,3 +52,31 @@ def test_bad_arguments_exit_2_naming_the_option(tool, args, capsys):
     with pytest.raises(SystemExit) as exc:
         tool.main(args)
     assert exc.value.code == 2 and f"argument {args[0]}" in capsys.readouterr().err
+
+
+def test_the_parts_timers_change_no_count_and_nest_as_printed(tool):
+    from cosim.bench import measure, workload_config
+    from cosim.des.beacons import Radio
+    from cosim.des.engine import DesEngine
+
+    plain_window, plain_sample = Radio.__dict__["send_window"], DesEngine.__dict__["sample"]
+    totals, untime = tool.timed_parts()
+    try:
+        timed = measure(workload_config("swarm", 30, 3.0), 30, segment_s=1)
+    finally:
+        untime()
+    assert Radio.__dict__["send_window"] is plain_window and DesEngine.__dict__["sample"] is plain_sample
+    plain = measure(workload_config("swarm", 30, 3.0), 30)
+    for k in ("transmissions", "deliveries", "receptions", "admitted", "beacon_groups", "beacons_alone", "beacon_reads"):
+        assert timed[k] == plain[k], k
+    assert [(p["t0_s"], p["t1_s"]) for p in timed["segments"]] == [(0.0, 0.0), (0.0, 1.0), (1.0, 2.0), (2.0, 3.0)]
+    tops = [label for *_, label in tool.PARTS if not label.startswith("  ")]
+    assert all(totals[t] > 0 for t in tops) and sum(totals[t] for t in tops) <= timed["wall_s"]
+    # each indented part is inside the part above it, so their times add up to at most its time
+    parent, inside = None, {}
+    for *_, label in tool.PARTS:
+        if label.startswith("  "):
+            inside[parent] = inside.get(parent, 0.0) + totals.get(label, 0.0)
+        else:
+            parent = label
+    assert inside and all(inside[p] <= totals[p] for p in inside)
