@@ -239,6 +239,7 @@ def _mount_tmpfs(where: pathlib.Path, size: str) -> bool:
     return r.returncode == 0
 
 
+@pytest.mark.slow
 def test_a_full_disk_for_real_leaves_a_failed_run_whose_files_read(tmp_path):
     """A 2 MiB file system (tmpfs; root can make one here and in CI); where none can be made, the
     simulated test above stands alone."""
@@ -505,6 +506,7 @@ def test_warnings_are_summarised_and_vectorised(capsys):
         "swarm.positions_m[77]: agents 12 and 77 start at the same point"]
 
 
+@pytest.mark.slow
 def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys, tmp_path):
     from cosim.capacity import DES_BYTES_PER_LINK, DES_LINK_SLACK, check_fits, memory_estimate
     from cosim.config import ConfigError, parse_config

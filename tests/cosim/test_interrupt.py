@@ -51,6 +51,7 @@ def test_signal_mid_run(tmp_path, sig):
     assert info["packet_counts"]["candidates"] >= len(frames["packets"])
 
 
+@pytest.mark.slow
 def test_exception_inside_a_run_marks_failed_and_exits_nonzero(tmp_path):
     out = tmp_path / "run"
     code = (

@@ -6,6 +6,7 @@ link budget) plus the link's shadowing in dB, times its fading draw."""
 import math
 
 import numpy as np
+import pytest
 
 from .helpers import Z, mw, noise_dbm, packets_of, radio_config, rx_dbm
 
@@ -20,6 +21,7 @@ def one_link(tmp_path, sinr, duration=200.0, period=0.05, name="run", **kw):
     return pk[pk.cause.isin(["received", "sinr"])].sort_values("t_tx_s")
 
 
+@pytest.mark.slow
 def test_shadowing_is_log_normal_symmetric_and_correlated_in_time(tmp_path):
     tau, sigma = 0.5, 6.0
     pk = one_link(tmp_path, {"shadowing_sigma_db": sigma, "shadowing_correlation_s": tau})

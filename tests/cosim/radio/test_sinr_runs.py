@@ -90,6 +90,7 @@ def test_memory_estimate_counts_the_shared_channel():
     assert sinr > BASE_BYTES
 
 
+@pytest.mark.slow
 def test_flooded_reports_travel_as_packets_on_the_shared_channel(tmp_path):
     cfg = load_config(ROOT_RADIO / "fig6_sinr.toml", ['sharing.mode="flood"', "time.duration_s=150.0"])
     run_experiment(cfg, tmp_path / "run")
