@@ -34,7 +34,7 @@ from .knowledge import JamKnowledge
 from .medium import Medium
 from .motion import Motion
 from .sharing import Sharing
-from .tables import NeighbourTables, table_entries
+from .tables import NeighbourTables, table_links
 
 __all__ = ["Control"]
 
@@ -70,14 +70,14 @@ class Control:
         """What every agent knows at t (its table is brought up to date first)."""
         self.sharing.promote(None, t)
         q = self.motion.positions(t)
-        ri, cj, x, y, vx, vy, quality, age = table_entries(self.tables, t, self.timeout, self.extrapolate)
+        ri, cj, pos, vel, quality, age = table_links(self.tables, t, self.timeout, self.extrapolate)
         near, d0 = self.knowledge.nearest(q, t)
         return AgentViews(
             t_s=t, position=q, velocity=self.motion.velocities(), prev_step=self.prev_step,
             last_linked_step=self.last_linked_step, last_linked_peers=self.last_linked_peers,
-            link_agent=ri, link_peer=cj, link_position=np.stack([x, y], -1), link_velocity=np.stack([vx, vy], -1),
+            link_agent=ri, link_peer=cj, link_position=pos, link_velocity=vel,
             link_age_s=age, link_quality=quality, nearest_jam=near, nearest_jam_distance_m=d0,
-            known_jams=self.knowledge.known_counts(), destination=self.destinations(t, q, ri, x, y),
+            known_jams=self.knowledge.known_counts(), destination=self.destinations(t, q, ri, pos[:, 0], pos[:, 1]),
             may_isolate=np.full(self.n, self.n >= 2 and t >= self.warmup_s), jam_reach_m=self.knowledge.reach_m,
         )
 

@@ -41,7 +41,7 @@ import numpy as np
 from .linkstore import LinkStore, split_keys
 from .rows import put_col, put_rows, take_col, take_rows
 
-__all__ = ["NeighbourTables", "table_entries"]
+__all__ = ["NeighbourTables", "table_entries", "table_links"]
 
 #: fields of an entry, in slot order; a pending beacon has one more, ``carried``
 FIELDS = ("t_rx", "t_tx", "x", "y", "vx", "vy", "quality")
@@ -235,15 +235,20 @@ class NeighbourTables:
         self.store.array(f"listed_{kind}")[slots[~keep]] = False
 
 
-def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):
-    """Valid entries of every table at t, row-major:
-    (rows, cols, x, y, vx, vy, measured quality, ages); positions moved on with the sent velocity when
-    ``extrapolate``."""
+def table_links(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):
+    """Valid entries of every table at t, row-major: (rows, cols, positions (k, 2), velocities
+    (k, 2), measured quality, ages); positions moved on with the sent velocity when
+    ``extrapolate``. The arrays are views of one gather of the entries' rows (no copy per field)."""
     ri, cj, s = tables.valid(t, timeout_s, with_slots=True)
     e = take_rows(tables.store.array("entry"), s)
-    x, y, vx, vy = e[:, 2], e[:, 3], e[:, 4], e[:, 5]
+    pos, vel = e[:, 2:4], e[:, 4:6]
     if extrapolate:
-        dt = t - e[:, 1]
-        x = x + vx * dt
-        y = y + vy * dt
-    return ri, cj, x, y, vx, vy, e[:, 6], t - e[:, 0]
+        pos = pos + vel * (t - e[:, 1])[:, None]
+    return ri, cj, pos, vel, e[:, 6], t - e[:, 0]
+
+
+def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):
+    """``table_links`` with each coordinate apart: (rows, cols, x, y, vx, vy, measured quality,
+    ages)."""
+    ri, cj, pos, vel, quality, age = table_links(tables, t, timeout_s, extrapolate)
+    return ri, cj, pos[:, 0], pos[:, 1], vel[:, 0], vel[:, 1], quality, age
