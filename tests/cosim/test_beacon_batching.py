@@ -34,8 +34,10 @@ def _bench(workload, n, duration_s, *sets):
 
 
 # The fig6 cases end at 120 s, after the jamming area is met and left (about 38-91 s) but before
-# the arrival; the first one runs to the stop rule (170 s). The swarm meets its jamming square
-# 11.4 s in.
+# the arrival; the first one runs to the stop rule (170 s). The swarm, sent on at 6 m/s (the
+# workload's 2 m/s would meet its jamming square 11.4 s in), meets it 4 s in: by 12 s 273 agents
+# were isolated and 19,417 points learned, 116 beacons went on their own and 2581 of 4430
+# senders read early (at 10 s the news_unseen rule below went unnoticed).
 CASES = {
     "fig6_cosim_piggyback": lambda: load_config(PAPER / "fig6_cosim.toml", ["time.duration_s=200.0"]),
     "fig6_cosim_flood": lambda: load_config(PAPER / "fig6_cosim.toml", [
@@ -45,7 +47,8 @@ CASES = {
     "fig6_cosim_oracle_jammer_off_at_90s": lambda: load_config(PAPER / "fig6_cosim.toml", [
         "seed=5", 'sharing.mode="oracle"', "jamming.areas.0.active_s=[0.0, 90.0]", "time.duration_s=120.0"]),
     "fig6_ideal_zero_delay": lambda: load_config(PAPER / "fig6.toml", ['engine="des"', *IDEAL]),
-    "swarm_100_piggyback_all_packets": lambda: _bench("swarm", 100, 20.0, 'logging.packets="all"'),
+    "swarm_100_piggyback_all_packets": lambda: _bench("swarm", 100, 12.0, 'logging.packets="all"',
+                                                      "controller.movement.destination_speed_mps=6.0"),
     "comm_unit_disk_50_random_waypoint": lambda: _bench("comm-unit-disk", 50, 5.0, 'logging.packets="sampled"'),
     # beacons at the instants of candidate-graph rebuilds (which go first)
     "comm_unit_disk_50_zero_phase": lambda: _bench("comm-unit-disk", 50, 5.0, 'beacon.phase="zero"'),
