@@ -1,6 +1,8 @@
 """The run viewer in a real browser (headless Chromium): the page opens from disk, the slider is
 moved (through the page's address, which sets the slider and fires its input event as a drag
-does), and what the page shows is checked against the run's Parquet files."""
+does), and what the page shows is checked against the run's Parquet files. One Chromium serves
+the module (tests/analysis/browser.py); each test opens its page afresh, then moves it on by its
+address's fragment, as a user editing the address does."""
 
 from __future__ import annotations
 
@@ -29,18 +31,43 @@ def _chromium() -> str:
     pytest.skip("no Chromium here (apt-get install chromium); CI installs it and runs this test")
 
 
-def _page(browser: str, page: pathlib.Path, fragment: str) -> str:
-    r = subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--dump-dom",
-                        f"{page.resolve().as_uri()}#{fragment}"], capture_output=True, text=True, timeout=120)
-    return r.stdout
+@pytest.fixture(scope="module")
+def chromium():
+    """The module's Chromium (started when a test first needs it)."""
+    from tests.analysis.browser import Browser
+
+    b = None
+
+    def get() -> Browser:
+        nonlocal b
+        if b is None:
+            b = Browser(_chromium())
+        return b
+
+    yield get
+    if b is not None:
+        b.close()
+
+
+@pytest.fixture
+def browser(chromium):
+    """show(page, fragment) -> the document; the test's first look opens the page afresh."""
+    b, seen = chromium(), set()
+
+    def show(page: pathlib.Path, fragment: str) -> str:
+        out = b.show(page, fragment, fresh=page not in seen)
+        seen.add(page)
+        return out
+
+    return show
 
 
 def _unescape(text: str) -> str:
     return text.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", '"').replace("&amp;", "&")
 
 
-def _dom(browser: str, page: pathlib.Path, fragment: str) -> dict:
-    out = _page(browser, page, fragment)
+def _dom(show, page: pathlib.Path, fragment: str) -> dict:
+    out = show(page, fragment)
     m = re.search(r'<pre id="state">(.*?)</pre>', out, re.S)
     assert m, out[-500:]
     return json.loads(_unescape(m.group(1)))
@@ -66,10 +93,9 @@ def des_page(runs, tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_positions_shown_at_a_time_are_the_runs(runs, tmp_path):
+def test_positions_shown_at_a_time_are_the_runs(runs, tmp_path, browser):
     from cosim.analysis.view import render
 
-    browser = _chromium()
     for name, run in runs.items():
         page, info = render(run, tmp_path / f"{name}.html")
         agents = pd.read_parquet(run / "agents.parquet")
@@ -83,8 +109,7 @@ def test_positions_shown_at_a_time_are_the_runs(runs, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_perceived_table_and_known_jams_of_a_chosen_agent(runs, des_page):
-    browser = _chromium()
+def test_the_perceived_table_and_known_jams_of_a_chosen_agent(runs, des_page, browser):
     run, page = runs["des"], des_page
     pk = pd.read_parquet(run / "packets.parquet")
     ev = pd.read_parquet(run / "events.parquet")
@@ -158,12 +183,11 @@ def test_decimation_keeps_large_runs_small(tmp_path):
 
 
 @pytest.mark.slow
-def test_hovering_an_agent_shows_its_state(runs, des_page):
-    browser = _chromium()
+def test_hovering_an_agent_shows_its_state(runs, des_page, browser):
     run, page = runs["des"], des_page
     agents = pd.read_parquet(run / "agents.parquet")
     for who, t in ((3, 40.0), (6, 95.0)):
-        out = _page(browser, page, f"t={t:g}&hover={who}")
+        out = browser(page, f"t={t:g}&hover={who}")
         m = re.search(r'<div id="tip"[^>]*>(.*?)</div>', out, re.S)
         assert m and "display: block" in out[m.start():m.start() + 200], out[-800:]
         tip = _unescape(m.group(1))
@@ -175,12 +199,11 @@ def test_hovering_an_agent_shows_its_state(runs, des_page):
 
 
 @pytest.mark.slow
-def test_a_moving_jammer_is_drawn_where_it_is(tmp_path):
+def test_a_moving_jammer_is_drawn_where_it_is(tmp_path, browser):
     import cosim
     from cosim.analysis.view import render
     from cosim.models.radio import JammerPath
 
-    browser = _chromium()
     r = cosim.run(ROOT / "experiments" / "radio" / "jammer_moving.toml", out=tmp_path / "run",
                   overrides={"time.duration_s": 60})
     page, _ = render(r.path, tmp_path / "page.html")
@@ -191,11 +214,10 @@ def test_a_moving_jammer_is_drawn_where_it_is(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_moving_area_is_drawn_where_it_is(tmp_path):
+def test_a_moving_area_is_drawn_where_it_is(tmp_path, browser):
     import cosim
     from cosim.analysis.view import render
 
-    browser = _chromium()
     r = cosim.run(PAPER / "fig6.toml", out=tmp_path / "run",
                   overrides={"time.duration_s": 60, "jamming.areas.0.velocity_mps": [0.5, -0.25]})
     page, _ = render(r.path, tmp_path / "page.html")
