@@ -26,7 +26,7 @@ import click  # noqa: E402
 from . import __version__  # noqa: E402
 from .config import ConfigError, config_to_dict, load_config
 from .config_report import config_warnings
-from .signals import CRITICAL, forget_caught_interrupts
+from .signals import CRITICAL, forget_caught_interrupts, on_interrupt
 
 EXIT_USAGE = 2
 
@@ -127,7 +127,7 @@ def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
 
     path, created = prepare_run_folder(out, cfg, overwrite)
     # Explicit handlers: a run started in the background by a shell inherits SIGINT ignored.
-    old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    old = on_interrupt(_raise_interrupt)
     _STOPPING.update(once=True, now=False)
     from .folders import FolderBusy
 
@@ -349,7 +349,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
         raise UsageProblem("--workers and --scheduler exclude each other (a cluster has its own workers)")
     sw, _, _ = load_sweep(sweep_file)
     folder = Path(out) if out else Path("runs") / "sweeps" / sw.name
-    old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    old = on_interrupt(_raise_interrupt)
     try:
         df = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler, resume=resume,
                        overwrite=overwrite, quiet=quiet, overrides=list(overrides))

@@ -9,13 +9,23 @@ weakref callback, the garbage collector) is printed and dropped by Python, and `
 ignores the signals after the first (they must not cut the closing of the files short). So the
 first signal is also remembered (``CRITICAL.requested``) until the interrupt reaches the runner,
 and the recorder calls ``poll()`` after every sample: an interrupt that was lost is raised there.
+And ``on_interrupt``, which arms the CLI's handler, also keeps Python from printing such a dropped
+interrupt ("Exception ignored in ... Traceback"): it delivers the signal again instead, and the
+handler raises at the next point where an exception can propagate (or, in ``cosim run`` after
+the first signal, ignores it and leaves it to ``poll``).
 """
 
 from __future__ import annotations
 
+import os
+import signal
+import sys
+import threading
+import time
 from contextlib import contextmanager
 
-__all__ = ["CRITICAL", "critical", "held", "raise_pending", "poll", "seen", "forget_caught_interrupts"]
+__all__ = ["CRITICAL", "critical", "held", "raise_pending", "poll", "seen", "forget_caught_interrupts",
+           "on_interrupt"]
 
 
 class _Critical:
@@ -89,3 +99,35 @@ def forget_caught_interrupts() -> None:
     process then ends by killing itself with SIGINT (status -2 to its parent) instead of exiting
     130. Each such evaluation clears the mark when it starts: one here clears it for good."""
     eval("None")  # noqa: S307 (a constant: the evaluation itself is what is needed)
+
+
+def on_interrupt(handler) -> dict:
+    """Install ``handler`` for SIGINT and SIGTERM and return the handlers it replaced; from then on
+    a KeyboardInterrupt of a signal ("signal N") that a finalizer dropped is delivered again, not
+    printed (see the module docstring)."""
+    if sys.unraisablehook is not _again:
+        global _previous_hook
+        _previous_hook = sys.unraisablehook
+        sys.unraisablehook = _again
+    return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+_previous_hook = sys.unraisablehook
+
+
+def _again(u) -> None:
+    e = u.exc_value
+    words = str(e).split() if isinstance(e, KeyboardInterrupt) else []
+    if words[:1] != ["signal"]:
+        _previous_hook(u)
+        return
+    # dropped where it was raised (a finalizer): the same signal once more, sent from another
+    # thread a moment later, when the main thread has left the finalizer (sent from here, its
+    # handler would run in this hook, which drops it as well); dropped again, it is sent again
+    signum = int(words[1]) if len(words) > 1 and words[1].isdigit() else signal.SIGINT
+    threading.Thread(target=_send, args=(signum,), name="cosim-interrupt-again", daemon=True).start()
+
+
+def _send(signum: int) -> None:
+    time.sleep(0.01)
+    os.kill(os.getpid(), signum)

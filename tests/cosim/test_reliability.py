@@ -234,6 +234,33 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
             assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err
 
 
+def test_an_interrupt_a_finalizer_dropped_is_raised_again_without_a_traceback():
+    """A signal whose KeyboardInterrupt lands in a finalizer (an object's __del__; in a sweep,
+    importlib's module-lock callback while dask is imported) was printed by Python as "Exception
+    ignored in ... Traceback ... KeyboardInterrupt: signal 2" and dropped: the sweep went on, a
+    traceback on the screen (seen once in 5 Ctrl-C at random moments of a sweep's start). The
+    CLI's handlers now deliver it again, to land where it propagates, and print nothing."""
+    code = (
+        "import signal\n"
+        "from cosim import cli\n"
+        "from cosim.signals import on_interrupt\n"
+        "on_interrupt(cli._raise_interrupt)  # as `cosim sweep` arms it\n"
+        "class Finalised:\n"
+        "    def __del__(self):  # the signal lands while this runs\n"
+        "        cli._raise_interrupt(signal.SIGINT, None)\n"
+        "try:\n"
+        "    Finalised()\n"
+        "    for _ in range(10_000_000):\n"
+        "        pass\n"
+        "    print('went on')\n"
+        "except KeyboardInterrupt as exc:\n"
+        "    print('interrupted:', exc)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "interrupted: signal 2", (r.stdout, r.stderr)
+    assert r.stderr == "", r.stderr
+
+
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the dropped interrupt
 def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkeypatch):
     """The handler's KeyboardInterrupt raised while a finalizer runs is printed and dropped by
