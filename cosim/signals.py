@@ -105,29 +105,37 @@ def on_interrupt(handler) -> dict:
     """Install ``handler`` for SIGINT and SIGTERM and return the handlers it replaced; from then on
     a KeyboardInterrupt of a signal ("signal N") that a finalizer dropped is delivered again, not
     printed (see the module docstring)."""
+    global _previous_hook, _armed
     if sys.unraisablehook is not _again:
-        global _previous_hook
         _previous_hook = sys.unraisablehook
         sys.unraisablehook = _again
+    _armed = handler
     return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
 
 _previous_hook = sys.unraisablehook
+_armed = None  # the handler on_interrupt installed (only its interrupts are delivered again)
 
 
 def _again(u) -> None:
     e = u.exc_value
     words = str(e).split() if isinstance(e, KeyboardInterrupt) else []
-    if words[:1] != ["signal"]:
+    signum = int(words[1]) if len(words) > 1 and words[1].isdigit() else signal.SIGINT
+    if words[:1] != ["signal"] or not _still_armed(signum):
         _previous_hook(u)
         return
     # dropped where it was raised (a finalizer): the same signal once more, sent from another
     # thread a moment later, when the main thread has left the finalizer (sent from here, its
     # handler would run in this hook, which drops it as well); dropped again, it is sent again
-    signum = int(words[1]) if len(words) > 1 and words[1].isdigit() else signal.SIGINT
     threading.Thread(target=_send, args=(signum,), name="cosim-interrupt-again", daemon=True).start()
+
+
+def _still_armed(signum: int) -> bool:
+    """The CLI's handler is still the one for ``signum`` (a command done has put the old one back)."""
+    return _armed is not None and signal.getsignal(signum) is _armed
 
 
 def _send(signum: int) -> None:
     time.sleep(0.01)
-    os.kill(os.getpid(), signum)
+    if _still_armed(signum):
+        os.kill(os.getpid(), signum)
