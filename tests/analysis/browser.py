@@ -12,6 +12,7 @@ The protocol: JSON messages ending in a NUL byte, commands in on fd 3 and answer
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import pathlib
@@ -24,16 +25,15 @@ class Browser:
     def __init__(self, exe: str):
         cmd_r, self._cmd_w = os.pipe()
         self._resp_r, resp_w = os.pipe()
-
-        def child():  # the pipes' ends at fds 3 (commands in) and 4 (answers out), kept across exec
-            a, b = os.dup(cmd_r), os.dup(resp_w)
-            os.dup2(a, 3, inheritable=True)
-            os.dup2(b, 4, inheritable=True)
-
+        # The child's ends go to fds 3 (commands in) and 4 (answers out) by bash's exec, from
+        # above fd 9 (clear of 3 and 4; dash takes one-digit descriptors only). No preexec_fn: it
+        # is unsafe in a process with threads, as a pytest-xdist worker is.
+        cmd_r, resp_w = (_above_9(fd) for fd in (cmd_r, resp_w))
         self.proc = subprocess.Popen(
-            [exe, "--headless=new", "--no-sandbox", "--disable-gpu", "--remote-debugging-pipe", "about:blank"],
+            ["/bin/bash", "-c", f'exec "$0" "$@" 3<&{cmd_r} 4>&{resp_w} {cmd_r}<&- {resp_w}>&-', exe,
+             "--headless=new", "--no-sandbox", "--disable-gpu", "--remote-debugging-pipe", "about:blank"],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            preexec_fn=child, close_fds=False)
+            pass_fds=(cmd_r, resp_w))
         os.close(cmd_r)
         os.close(resp_w)
         self._buf = b""
@@ -123,3 +123,10 @@ class Browser:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+
+
+def _above_9(fd: int) -> int:
+    """``fd`` moved to a descriptor number of 10 or more (the old one closed)."""
+    new = fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10)
+    os.close(fd)
+    return new
