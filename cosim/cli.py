@@ -26,7 +26,7 @@ import click  # noqa: E402
 from . import __version__  # noqa: E402
 from .config import ConfigError, config_to_dict, load_config
 from .config_report import config_warnings
-from .signals import CRITICAL, forget_caught_interrupts, on_interrupt
+from .signals import CRITICAL, SignalInterrupt, forget_caught_interrupts, on_interrupt
 
 EXIT_USAGE = 2
 
@@ -89,7 +89,7 @@ def _raise_interrupt(signum, frame):  # SIGTERM ends a run like Ctrl-C: files cl
     if CRITICAL.depth:  # the recorder is writing one sample into two tables: let it finish
         CRITICAL.pending = True
         return
-    raise KeyboardInterrupt(f"signal {signum}")
+    raise SignalInterrupt(signum)
 
 
 def _comm_range(info: dict) -> float:
@@ -536,7 +536,7 @@ def _say_oracles(source: str, oracles: list[str]) -> None:
 
 
 def _interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
+    raise SignalInterrupt(signum)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -24,8 +24,20 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["CRITICAL", "critical", "held", "raise_pending", "poll", "seen", "forget_caught_interrupts",
+__all__ = ["SignalInterrupt", "CRITICAL", "critical", "held", "raise_pending", "poll", "seen", "forget_caught_interrupts",
            "on_interrupt"]
+
+
+class SignalInterrupt(KeyboardInterrupt):
+    """The KeyboardInterrupt of a signal the CLI handles (``signum``: which one, None when it was
+    held back and raised later)."""
+
+    def __init__(self, signum: int | None = None):
+        super().__init__("signal" if signum is None else f"signal {signum}")
+        self.signum = signum
+
+    def __reduce__(self):  # pickled (to a sweep's client): rebuilt from the signal, not the text
+        return SignalInterrupt, (self.signum,)
 
 
 class _Critical:
@@ -44,7 +56,7 @@ def _leave() -> None:
     CRITICAL.depth -= 1
     if CRITICAL.depth == 0 and CRITICAL.pending:
         CRITICAL.pending = False
-        raise KeyboardInterrupt("signal")
+        raise SignalInterrupt()
 
 
 @contextmanager
@@ -63,7 +75,7 @@ def raise_pending() -> None:
     """Raise the KeyboardInterrupt a ``held`` block kept back, if any."""
     if CRITICAL.depth == 0 and CRITICAL.pending:
         CRITICAL.pending = False
-        raise KeyboardInterrupt("signal")
+        raise SignalInterrupt()
 
 
 def poll() -> None:
@@ -71,7 +83,7 @@ def poll() -> None:
     the module docstring); outside ``critical`` and ``held`` blocks only."""
     if CRITICAL.depth == 0 and (CRITICAL.pending or CRITICAL.requested):
         CRITICAL.pending = CRITICAL.requested = False
-        raise KeyboardInterrupt("signal")
+        raise SignalInterrupt()
 
 
 def seen() -> None:
@@ -103,8 +115,8 @@ def forget_caught_interrupts() -> None:
 
 def on_interrupt(handler) -> dict:
     """Install ``handler`` for SIGINT and SIGTERM and return the handlers it replaced; from then on
-    a KeyboardInterrupt of a signal ("signal N") that a finalizer dropped is delivered again, not
-    printed (see the module docstring)."""
+    a ``SignalInterrupt`` that a finalizer dropped is delivered again, not printed (see the module
+    docstring)."""
     global _previous_hook, _armed
     if sys.unraisablehook is not _again:
         _previous_hook = sys.unraisablehook
@@ -119,9 +131,8 @@ _armed = None  # the handler on_interrupt installed (only its interrupts are del
 
 def _again(u) -> None:
     e = u.exc_value
-    words = str(e).split() if isinstance(e, KeyboardInterrupt) else []
-    signum = int(words[1]) if len(words) > 1 and words[1].isdigit() else signal.SIGINT
-    if words[:1] != ["signal"] or not _still_armed(signum):
+    signum = (e.signum or signal.SIGINT) if isinstance(e, SignalInterrupt) else None
+    if signum is None or not _still_armed(signum):
         _previous_hook(u)
         return
     # dropped where it was raised (a finalizer): the same signal once more, sent from another
