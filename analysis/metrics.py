@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy.special import betaincinv
 
 from cosim.models.channel import ChannelParams, communication_range, reception_probability
 from cosim.config import ChannelConfig, JammingConfig
@@ -23,7 +23,19 @@ __all__ = [
     "delivery_by_distance",
     "jam_learning",
     "summary",
+    "clopper_pearson",
 ]
+
+
+def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The exact (Clopper-Pearson) interval of a proportion, k successes of n trials: the
+    alpha/2 and 1 - alpha/2 quantiles of Beta(k, n - k + 1) and Beta(k + 1, n - k) (0 and 1 at
+    the ends), as ``scipy.stats.binomtest(k, n).proportion_ci(method="exact")`` gives it, but
+    from ``scipy.special`` (scipy.stats takes longer to import than the rest of a run)."""
+    alpha = (1.0 - confidence) / 2.0
+    lo = 0.0 if k == 0 else float(betaincinv(k, n - k + 1, alpha))
+    hi = 1.0 if k == n else float(betaincinv(k + 1, n - k, 1.0 - alpha))
+    return lo, hi
 
 
 def channel_params(cfg: dict) -> ChannelParams:
@@ -85,10 +97,10 @@ def delivery_by_distance(run: Run, bin_m: float = 10.0, confidence: float = 0.95
     rows = []
     for (cls, b), g in pk.groupby(["link", "bin"], sort=True):
         n, k = len(g), int(g.delivered.sum())
-        ci = stats.binomtest(k, n).proportion_ci(confidence, method="exact")
+        lo, hi = clopper_pearson(k, n, confidence)
         model = reception_probability(g.distance_m.to_numpy(), p) * factor[cls]
         rows.append(dict(link=cls, distance_lo_m=b * bin_m, distance_mid_m=(b + 0.5) * bin_m,
-                         n=n, delivered=k, ratio=k / n, ci_low=ci.low, ci_high=ci.high,
+                         n=n, delivered=k, ratio=k / n, ci_low=lo, ci_high=hi,
                          model_mean=float(model.mean()), p_receive_mean=float(g.p_receive.mean())))
     return pd.DataFrame(rows)
 

@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from scipy import stats  # noqa: E402
+
+from .metrics import clopper_pearson  # noqa: E402
 
 __all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep", "sweep_dataset", "FIGURES"]
 
@@ -84,6 +85,8 @@ def _mean_ci(x: pd.Series, confidence: float) -> tuple[float, float, float]:
     m = float(x.mean())
     if len(x) < 2:
         return (m, np.nan, np.nan)
+    from scipy import stats  # here: scipy.stats takes longer to import than all of cosim's run
+
     lo, hi = stats.t.interval(confidence, len(x) - 1, loc=m, scale=stats.sem(x)) if x.std() > 0 else (m, m)
     return (m, float(lo), float(hi))
 
@@ -98,8 +101,7 @@ def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.D
         done = g[g.status == "complete"]
         n, k = len(done), int(done.reached.sum())
         if n:
-            ci = stats.binomtest(k, n).proportion_ci(confidence, method="exact")
-            rate, lo, hi = k / n, ci.low, ci.high
+            rate, (lo, hi) = k / n, clopper_pearson(k, n, confidence)
         else:
             rate = lo = hi = np.nan
         t_m, t_lo, t_hi = _mean_ci(done.loc[done.reached, "stop_rule_s"], confidence)

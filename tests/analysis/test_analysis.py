@@ -102,6 +102,30 @@ def _synthetic_run(rows, a_factor=0.5):
     return Run(pathlib.Path("."), {"config": cfg}, {"packets": pk})
 
 
+def test_clopper_pearson_is_scipys_exact_interval_and_a_run_does_not_import_scipy_stats():
+    import subprocess
+    import sys
+
+    from scipy import stats
+
+    from cosim.analysis.metrics import clopper_pearson
+
+    for n in (1, 2, 7, 20, 100, 20_000):
+        for k in sorted({0, 1, n // 3, n - 1, n}):
+            for c in (0.9, 0.95, 0.99):
+                lo, hi = clopper_pearson(k, n, c)
+                ci = stats.binomtest(k, n).proportion_ci(c, method="exact")  # root-finding: to ~1e-7
+                assert lo == pytest.approx(ci.low, rel=1e-6, abs=1e-12) and hi == pytest.approx(ci.high, rel=1e-6)
+                a = (1 - c) / 2  # the beta quantiles, written out
+                assert lo == (0.0 if k == 0 else pytest.approx(stats.beta.ppf(a, k, n - k + 1), rel=1e-12))
+                assert hi == (1.0 if k == n else pytest.approx(stats.beta.ppf(1 - a, k + 1, n - k), rel=1e-12))
+    # what a run and its figures import leaves scipy.stats out (it took about a second to import)
+    code = ("import sys, cosim.cli, cosim.runner, cosim.des.engine, cosim.analysis.figures, cosim.analysis.sweep;"
+            "print('scipy.stats' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.stdout.strip() == "False", r.stderr
+
+
 def test_delivery_by_distance_against_counts_and_formulas_the_test_sets():
     from scipy.stats import beta
 
