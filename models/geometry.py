@@ -80,6 +80,35 @@ class Rect:
                 t1 = np.minimum(t1, np.where(flat, np.inf, np.maximum(ta, tb)))
         return ok & (t0 <= t1)
 
+    def touch_and_inside(self, px, py, qx, qy) -> tuple[np.ndarray, np.ndarray]:
+        """(``segments_touch``, an end inside) of the segments (px, py) -> (qx, qy), given as 1-D
+        coordinate arrays of one length: the same comparisons and the same clipping arithmetic
+        as ``segments_touch`` and ``contains``, so the same booleans, with both axes in one
+        (2, k) array (half the numpy calls: the medium tests every beacon window's links)."""
+        lo = np.array([[self.xmin], [self.ymin]])
+        hi = np.array([[self.xmax], [self.ymax]])
+        s = np.stack([px, py])
+        e = np.stack([qx, qy])
+        d = e - s
+        flat = d == 0.0
+        s_in = (s >= lo) & (s <= hi)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ta = (lo - s) / d
+            tb = (hi - s) / d
+        enter = np.minimum(ta, tb)
+        leave = np.maximum(ta, tb)
+        enter[flat] = -np.inf  # a segment parallel to a slab: within it for all t (``ok``) or never
+        leave[flat] = np.inf
+        ok = (~flat | s_in).all(axis=0)
+        touch = ok & (np.maximum(enter.max(axis=0), 0.0) <= np.minimum(leave.min(axis=0), 1.0))
+        return touch, s_in.all(axis=0) | ((e >= lo) & (e <= hi)).all(axis=0)
+
+
+def _touch_and_inside(area, px, py, qx, qy) -> tuple[np.ndarray, np.ndarray]:
+    """``touch_and_inside`` of an area without a faster one of its own."""
+    p, q = np.stack([px, py], -1), np.stack([qx, qy], -1)
+    return area.segments_touch(p, q), area.contains(q) | area.contains(p)
+
 
 @dataclass(frozen=True)
 class Disc:
@@ -113,6 +142,8 @@ class Disc:
         ex = px + t * dx - self.cx
         ey = py + t * dy - self.cy
         return ex * ex + ey * ey <= self.radius**2
+
+    touch_and_inside = _touch_and_inside
 
 
 def _orient(ax, ay, bx, by, cx, cy):
@@ -190,6 +221,8 @@ class Polygon:
         qq = np.stack([qx, qy], -1)
         # No edge crossed: the segment is wholly inside or wholly outside.
         return hit | self.contains(pp) | self.contains(qq)
+
+    touch_and_inside = _touch_and_inside
 
 
 Area = Rect | Disc | Polygon

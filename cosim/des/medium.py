@@ -49,7 +49,6 @@ from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario
 from .linkstore import LinkStore, split_keys
 from .motion import Motion
-from .rows import mask_rows, take_rows
 
 __all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
 
@@ -287,20 +286,27 @@ class Medium:
                 # a moving area: the link's ends taken relative to where the area is at each
                 # transmission's time (the same as moving the area there)
                 shift = mv.offsets(ts).reshape(-1, 2) if mv is not None else None
-                qo = qs if shift is None else qs - shift
+                ox, oy = (xs, ys) if shift is None else (xs - shift[:, 0], ys - shift[:, 1])
                 # transmissions whose longest link could reach the area's box while it is on
-                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= qo[:, 0]) & (qo[:, 0] <= x1 + rmax)
-                        & (y0 - rmax <= qo[:, 1]) & (qo[:, 1] <= y1 + rmax))
+                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= ox) & (ox <= x1 + rmax)
+                        & (y0 - rmax <= oy) & (oy <= y1 + rmax))
                 if not near.any():
                     continue
                 jam = True
+                if near.all():  # every link (as in small swarms): no masks
+                    cx, cy = (xc, yc) if shift is None else (xc - shift[tx, 0], yc - shift[tx, 1])
+                    hit, ends_in = area.touch_and_inside(ox[tx], oy[tx], cx, cy)
+                    touch |= hit
+                    inside |= ends_in
+                    continue
                 m = near[tx]
                 tm = tx[m]
-                ps, pc = take_rows(qo, tm), (mask_rows(qc, m) if qc is not None else np.stack([xc[m], yc[m]], -1))
+                cx, cy = xc[m], yc[m]
                 if shift is not None:
-                    pc = pc - take_rows(shift, tm)
-                touch[m] |= area.segments_touch(ps, pc)
-                inside[m] |= area.contains(pc) | area.contains(ps)
+                    cx, cy = cx - shift[tm, 0], cy - shift[tm, 1]
+                hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy)
+                touch[m] |= hit
+                inside[m] |= ends_in
         if jam:
             factor = np.where(touch, sc.a_factor, 1.0)
             factor[inside] = 0.0

@@ -59,6 +59,33 @@ def test_link_touches_area_agrees_with_point_sampler(area, p, q):
         assert sampled_touch(grown(area, 0.1), p, q)
 
 
+def _on_the_rect(area, data):
+    """Coordinates that hit the degenerate cases: a corner's or an edge's value, or any."""
+    xs = [area.xmin, area.xmax] if isinstance(area, Rect) else []
+    ys = [area.ymin, area.ymax] if isinstance(area, Rect) else []
+    x = st.one_of(coord, st.sampled_from(xs)) if xs else coord
+    y = st.one_of(coord, st.sampled_from(ys)) if ys else coord
+    return data.draw(st.lists(st.tuples(x, y, x, y), min_size=1, max_size=12))
+
+
+@settings(max_examples=400, deadline=None)
+@given(area_strategy(), st.data())
+def test_touch_and_inside_is_segments_touch_and_contains(area, data):
+    """The medium's one call per area and window gives the booleans of the two tests it replaces,
+    element by element, flat segments, points on edges and corners included (drawn often)."""
+    seg = np.array(_on_the_rect(area, data), dtype=float)
+    if data.draw(st.booleans()):  # segments parallel to an axis, and single points
+        k = data.draw(st.sampled_from([0, 1]))
+        seg[:, 2 + k] = seg[:, k] if data.draw(st.booleans()) else seg[:, 2 + k]
+        if data.draw(st.booleans()):
+            seg[:, 2:] = seg[:, :2]
+    px, py, qx, qy = seg.T.copy()
+    p, q = seg[:, :2], seg[:, 2:]
+    touch, inside = area.touch_and_inside(px, py, qx, qy)
+    np.testing.assert_array_equal(touch, area.segments_touch(p, q))
+    np.testing.assert_array_equal(inside, area.contains(p) | area.contains(q))
+
+
 @given(st.floats(0.01, 50), st.floats(0.0, 30), st.floats(0.05, 30))
 def test_f2_continuous_on_its_interval(a0, bf, width):
     b0 = bf + width
