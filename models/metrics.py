@@ -1,8 +1,10 @@
 """Swarm measures: J_n, r_n, links, connectivity, centroid, closest pair.
 
-numpy for the measures, networkx for the graph ones (connected components,
-algebraic connectivity; for the recorder's samples the Laplacian's eigenvalues are taken
-without networkx's conversions, the same bits). No I/O, no clock, no state.
+numpy for the measures, networkx for the graph ones of a neighbour matrix (``graph_measures``:
+connected components, algebraic connectivity); the recorder's samples (``graph_measures_edges``)
+take the same counts from scipy's sparse graph routines and the Laplacian's eigenvalues without
+networkx, the same bits (networkx is imported only when its functions are called). No I/O, no
+clock, no state.
 
 J_n and r_n (paper eqs. 22-23) are computed as the published values were:
 the mean of phi_ij and of r_ij over neighbour pairs (sum over neighbour pairs
@@ -13,7 +15,6 @@ available as ``jn_rn_literal``; it does NOT reproduce the published numbers
 
 from __future__ import annotations
 
-import networkx as nx
 import numpy as np
 
 __all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges",
@@ -53,29 +54,19 @@ def jn_rn_literal(phi, r, neighbor) -> tuple[float, float]:
 def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int, float]:
     """``graph_measures`` from an edge list (i[k] < j[k], distinct pairs) of n agents.
 
-    Without the algebraic connectivity, the components come from scipy's sparse graph routines
-    (the same counts as networkx, at a fraction of the cost for large swarms). With it, the
-    components from networkx, and the eigenvalues from the Laplacian built here, the matrix
-    ``networkx.laplacian_spectrum`` builds, through the same LAPACK call: the same bits
-    (tests/models/test_metrics.py), without networkx's sparse conversions (5x less per sample
-    for seven agents)."""
-    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
-    if not algebraic:
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
+    The components come from scipy's sparse graph routines (a count: the same as networkx's,
+    at a fraction of the cost: the recorder takes one per sample); the algebraic connectivity
+    from the Laplacian built here, the matrix ``networkx.laplacian_spectrum`` builds, through
+    the same LAPACK call: the same bits (tests/models/test_metrics.py), without networkx's
+    graph and its sparse conversions."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
-        m = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
-        return len(i), int(connected_components(m, directed=False)[0]) if n else 0, float("nan")
-    g = nx.Graph()
-    g.add_nodes_from(range(n))
-    g.add_edges_from(zip(i.tolist(), j.tolist()))
-    try:
-        n_comp = nx.number_connected_components(g)
-    finally:
-        # A networkx graph sits in reference cycles (its cached views), so it is freed only
-        # by the cyclic collector; emptied now, its adjacency does not pile up meanwhile
-        # (measured: +18 MB per sample second at 1000 agents with about 70,000 links).
-        g.clear()
+    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
+    m = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
+    n_comp = int(connected_components(m, directed=False)[0]) if n else 0
+    if not algebraic:
+        return len(i), n_comp, float("nan")
     if n < 2 or n_comp > 1:
         return len(i), n_comp, 0.0
     return len(i), n_comp, algebraic_connectivity(n, i, j)
@@ -96,6 +87,8 @@ def algebraic_connectivity(n: int, i: np.ndarray, j: np.ndarray) -> float:
 
 def link_graph(neighbor) -> nx.Graph:
     """Undirected networkx graph of the agents with an edge per neighbour pair."""
+    import networkx as nx
+
     nb = np.asarray(neighbor, dtype=bool)
     g = nx.Graph()
     g.add_nodes_from(range(nb.shape[0]))
@@ -115,6 +108,8 @@ def graph_measures(neighbor, algebraic: bool = True) -> tuple[int, int, float]:
 
 
 def _measures(g: nx.Graph, algebraic: bool) -> tuple[int, int, float]:
+    import networkx as nx
+
     n_comp = nx.number_connected_components(g)
     if not algebraic:
         ac = float("nan")

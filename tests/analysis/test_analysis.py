@@ -102,7 +102,7 @@ def _synthetic_run(rows, a_factor=0.5):
     return Run(pathlib.Path("."), {"config": cfg}, {"packets": pk})
 
 
-def test_clopper_pearson_is_scipys_exact_interval_and_a_run_does_not_import_scipy_stats():
+def test_clopper_pearson_is_scipys_exact_interval_and_a_run_imports_neither_scipy_stats_nor_networkx():
     import subprocess
     import sys
 
@@ -119,11 +119,12 @@ def test_clopper_pearson_is_scipys_exact_interval_and_a_run_does_not_import_scip
                 a = (1 - c) / 2  # the beta quantiles, written out
                 assert lo == (0.0 if k == 0 else pytest.approx(stats.beta.ppf(a, k, n - k + 1), rel=1e-12))
                 assert hi == (1.0 if k == n else pytest.approx(stats.beta.ppf(1 - a, k + 1, n - k), rel=1e-12))
-    # what a run and its figures import leaves scipy.stats out (it took about a second to import)
-    code = ("import sys, cosim.cli, cosim.runner, cosim.des.engine, cosim.analysis.figures, cosim.analysis.sweep;"
-            "print('scipy.stats' in sys.modules)")
+    # what a run, its figures and a sweep import leaves scipy.stats and networkx out (about a second
+    # and a third of one of every cosim process's start)
+    code = ("import sys, cosim.cli, cosim.runner, cosim.des.engine, cosim.analysis.figures, cosim.analysis.sweep,"
+            " cosim.sweeps; print([m for m in ('scipy.stats', 'networkx') if m in sys.modules])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert r.stdout.strip() == "False", r.stderr
+    assert r.stdout.strip() == "[]", r.stderr
 
 
 def test_delivery_by_distance_against_counts_and_formulas_the_test_sets():
