@@ -2,7 +2,7 @@
 
 numpy for the measures, networkx for the graph ones of a neighbour matrix (``graph_measures``:
 connected components, algebraic connectivity); the recorder's samples (``graph_measures_edges``)
-take the same counts from scipy's sparse graph routines and the Laplacian's eigenvalues without
+count the components themselves (``count_components``) and take the Laplacian's eigenvalues without
 networkx, the same bits (networkx is imported only when its functions are called). No I/O, no
 clock, no state.
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges",
+__all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges", "count_components",
            "algebraic_connectivity", "centroid", "min_pair_distance"]
 
 
@@ -51,20 +51,46 @@ def jn_rn_literal(phi, r, neighbor) -> tuple[float, float]:
     return jn, rn
 
 
-def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int, float]:
-    """``graph_measures`` from an edge list (i[k] < j[k], distinct pairs) of n agents.
+#: edge lists up to this long have their components counted by a union-find in Python (for a
+#: seven-agent swarm's 10-20 links, 10 us against 500 us for scipy's sparse-matrix routines,
+#: whose set-up dominates); longer ones by scipy (faster per edge)
+UNION_FIND_MAX_EDGES = 2000
 
-    The components come from scipy's sparse graph routines (a count: the same as networkx's,
-    at a fraction of the cost: the recorder takes one per sample); the algebraic connectivity
-    from the Laplacian built here, the matrix ``networkx.laplacian_spectrum`` builds, through
-    the same LAPACK call: the same bits (tests/models/test_metrics.py), without networkx's
-    graph and its sparse conversions."""
+
+def count_components(n: int, i, j) -> int:
+    """The number of connected components of the graph of n nodes with edges (i[k], j[k])."""
+    if len(i) <= UNION_FIND_MAX_EDGES:
+        parent = list(range(n))
+
+        def root(x: int) -> int:
+            while parent[x] != x:
+                parent[x] = x = parent[parent[x]]  # path halving
+            return x
+
+        count = n
+        for a, b in zip(np.asarray(i).tolist(), np.asarray(j).tolist()):
+            ra, rb = root(a), root(b)
+            if ra != rb:
+                parent[ra] = rb
+                count -= 1
+        return count
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     m = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n, n))
-    n_comp = int(connected_components(m, directed=False)[0]) if n else 0
+    return int(connected_components(m, directed=False)[0])
+
+
+def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int, float]:
+    """``graph_measures`` from an edge list (i[k] < j[k], distinct pairs) of n agents.
+
+    The components are counted here (``count_components``: a count, the same as networkx's,
+    at a fraction of the cost; the recorder takes one per sample); the algebraic connectivity
+    comes from the Laplacian built here, the matrix ``networkx.laplacian_spectrum`` builds,
+    through the same LAPACK call: the same bits (tests/models/test_metrics.py), without
+    networkx's graph and its sparse conversions."""
+    i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
+    n_comp = count_components(n, i, j) if n else 0
     if not algebraic:
         return len(i), n_comp, float("nan")
     if n < 2 or n_comp > 1:

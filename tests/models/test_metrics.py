@@ -99,6 +99,28 @@ def test_components_without_the_spectrum_match_networkx(seed):
     assert graph_measures_edges(n, i, j, algebraic=True)[:2] == (links, comps)
 
 
+@pytest.mark.parametrize("limit", [0, 10**9])  # scipy's routines for every list, or the union-find
+def test_components_counted_either_way_are_networkxs(limit, monkeypatch):
+    import networkx as nx
+
+    import cosim.models.metrics as metrics
+
+    monkeypatch.setattr(metrics, "UNION_FIND_MAX_EDGES", limit)
+    rng = np.random.default_rng(11)
+    counts = set()
+    for n in [1, 2, 3, *rng.integers(4, 400, 60).tolist()]:
+        k = int(rng.integers(0, 2 * n))  # sparse to dense enough to join everything
+        pairs = {tuple(sorted(p)) for p in rng.integers(0, n, (k, 2)).tolist() if p[0] != p[1]}
+        g = nx.Graph()
+        g.add_nodes_from(range(n))
+        g.add_edges_from(pairs)
+        i, j = np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2).T
+        got = metrics.count_components(n, i, j)
+        assert got == nx.number_connected_components(g), (n, len(pairs))
+        counts.add(min(got, 3))
+    assert counts == {1, 2, 3}  # connected, split in two, and in many pieces all came up
+
+
 def test_sample_graph_measures_from_edges_are_networkxs_bit_for_bit():
     """The recorder's measures from an edge list (its own Laplacian, scipy's eigvalsh) against
     networkx's from the neighbour matrix (laplacian_spectrum): the same links, components and
