@@ -11,6 +11,11 @@ schema's and fields' key-value metadata removed (they hold the config,
 provenance and column descriptions, which a refactor may legitimately change); run.json contributes
 its counters, final metrics and row counts. Run it on the commit before and
 after a change: identical digests mean identical files, bit for bit.
+
+The commit before can be a ``git worktree`` beside this one: the tool imports cosim, cosim.models
+and cosim.analysis from the checkout it lies in (an editable install's import hook would map
+the last two to the folder it was installed from, so the earlier commit would run the new
+models), and stops, naming the module, if any cosim module of the runs came from elsewhere.
 """
 
 from __future__ import annotations
@@ -27,6 +32,38 @@ import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+
+def _this_checkout() -> None:
+    """Import cosim, cosim.models and cosim.analysis from this checkout, not from an installed
+    (or editable) cosim: the repository's models/ and analysis/ folders are installed inside the
+    cosim namespace, and an editable install's import hook maps them to the folder it was
+    installed from, so a worktree of the commit before a change would otherwise run that change's
+    models. Checked again after the runs (``_check_checkout``)."""
+    import importlib.util
+
+    import cosim
+
+    if Path(cosim.__file__).resolve().parent != ROOT / "cosim":
+        sys.exit(f"fixed_seed_digest: cosim imported from {cosim.__file__}, not from {ROOT}")
+    for sub in ("models", "analysis"):
+        spec = importlib.util.spec_from_file_location(f"cosim.{sub}", ROOT / sub / "__init__.py",
+                                                      submodule_search_locations=[str(ROOT / sub)])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[f"cosim.{sub}"] = mod
+        spec.loader.exec_module(mod)
+        setattr(cosim, sub, mod)
+
+
+def _check_checkout() -> None:
+    """Every cosim module the runs used came from this checkout."""
+    for name, mod in list(sys.modules.items()):
+        f = getattr(mod, "__file__", None)
+        if (name == "cosim" or name.startswith("cosim.")) and f and ROOT not in Path(f).resolve().parents:
+            sys.exit(f"fixed_seed_digest: {name} was imported from {f}, not from {ROOT}")
+
+
+_this_checkout()
 
 from cosim.bench import workload_config  # noqa: E402
 from cosim.config import apply_overrides, config_to_dict, load_config, parse_config  # noqa: E402
@@ -121,6 +158,7 @@ def main(argv):
             result[name] = d
             same = "" if ref is None else (" same" if ref.get(name) == d else " DIFFERENT")
             print(f"{name}: {time.perf_counter() - t0:.1f} s{same}", flush=True)
+    _check_checkout()
     out.write_text(json.dumps(result, indent=1, sort_keys=True, default=str))
     if ref is not None:
         bad = [k for k in result if ref.get(k) != result[k]]
