@@ -102,6 +102,7 @@ def _synthetic_run(rows, a_factor=0.5):
     return Run(pathlib.Path("."), {"config": cfg}, {"packets": pk})
 
 
+@pytest.mark.slow  # a new interpreter's imports
 def test_clopper_pearson_is_scipys_exact_interval_and_a_run_imports_neither_scipy_stats_nor_networkx():
     import subprocess
     import sys

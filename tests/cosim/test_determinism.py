@@ -6,6 +6,7 @@ import random
 import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
+import pytest
 
 from cosim.config import load_config
 from cosim.runner import run_experiment
@@ -52,6 +53,7 @@ def test_global_random_state_neither_read_nor_changed(tmp_path):
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "a/packets.parquet"), pd.read_parquet(tmp_path / "b/packets.parquet"))
 
 
+@pytest.mark.slow
 def test_the_digest_tool_runs_the_models_of_its_own_checkout(tmp_path):
     """tools/fixed_seed_digest.py in a second checkout (a worktree of the commit before a change)
     must import cosim.models and cosim.analysis from there, not from the folder cosim was
