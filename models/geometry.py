@@ -84,7 +84,13 @@ class Rect:
         """(``segments_touch``, an end inside) of the segments (px, py) -> (qx, qy), given as 1-D
         coordinate arrays of one length: the same comparisons and the same clipping arithmetic
         as ``segments_touch`` and ``contains``, so the same booleans, with both axes in one
-        (2, k) array (half the numpy calls: the medium tests every beacon window's links)."""
+        (2, k) array (half the numpy calls: the medium tests every beacon window's links). Above
+        ``FUSED_MAX`` segments the two tests apart (the (2, k) copies then cost more than the
+        calls they save: 14,000 segments took 1.3-2.1 ms fused against 0.8-1.8 ms apart, 42 took
+        46 us against 60; the 1000-agent swarm's batches near its area are 700 links at the
+        median, 2011 at most)."""
+        if len(px) > FUSED_MAX:
+            return _touch_and_inside(self, px, py, qx, qy)
         lo = np.array([[self.xmin], [self.ymin]])
         hi = np.array([[self.xmax], [self.ymax]])
         s = np.stack([px, py])
@@ -102,6 +108,10 @@ class Rect:
         ok = (~flat | s_in).all(axis=0)
         touch = ok & (np.maximum(enter.max(axis=0), 0.0) <= np.minimum(leave.min(axis=0), 1.0))
         return touch, s_in.all(axis=0) | ((e >= lo) & (e <= hi)).all(axis=0)
+
+
+#: the most segments ``Rect.touch_and_inside`` tests in one (2, k) array
+FUSED_MAX = 4096
 
 
 def _touch_and_inside(area, px, py, qx, qy) -> tuple[np.ndarray, np.ndarray]:

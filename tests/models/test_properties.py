@@ -81,9 +81,19 @@ def test_touch_and_inside_is_segments_touch_and_contains(area, data):
             seg[:, 2:] = seg[:, :2]
     px, py, qx, qy = seg.T.copy()
     p, q = seg[:, :2], seg[:, 2:]
+    import cosim.models.geometry as geometry
+
     touch, inside = area.touch_and_inside(px, py, qx, qy)
     np.testing.assert_array_equal(touch, area.segments_touch(p, q))
     np.testing.assert_array_equal(inside, area.contains(p) | area.contains(q))
+    fused_max = geometry.FUSED_MAX
+    geometry.FUSED_MAX = 0  # a rectangle's large batches: the two tests apart
+    try:
+        apart = area.touch_and_inside(px, py, qx, qy)
+    finally:
+        geometry.FUSED_MAX = fused_max
+    np.testing.assert_array_equal(apart[0], touch)
+    np.testing.assert_array_equal(apart[1], inside)
 
 
 @given(st.floats(0.01, 50), st.floats(0.0, 30), st.floats(0.05, 30))
