@@ -85,7 +85,7 @@ def _mean_ci(x: pd.Series, confidence: float) -> tuple[float, float, float]:
     m = float(x.mean())
     if len(x) < 2:
         return (m, np.nan, np.nan)
-    from scipy import stats  # here: scipy.stats takes longer to import than all of cosim's run
+    from scipy import stats  # here, when a t interval is asked for: it takes over a second to import
 
     lo, hi = stats.t.interval(confidence, len(x) - 1, loc=m, scale=stats.sem(x)) if x.std() > 0 else (m, m)
     return (m, float(lo), float(hi))

@@ -90,7 +90,7 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
     through the same LAPACK call: the same bits (tests/models/test_metrics.py), without
     networkx's graph and its sparse conversions."""
     i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
-    n_comp = count_components(n, i, j) if n else 0
+    n_comp = count_components(n, i, j)
     if not algebraic:
         return len(i), n_comp, float("nan")
     if n < 2 or n_comp > 1:

@@ -293,13 +293,7 @@ class Medium:
                 if not near.any():
                     continue
                 jam = True
-                if near.all():  # every link (as in small swarms): no masks
-                    cx, cy = (xc, yc) if shift is None else (xc - shift[tx, 0], yc - shift[tx, 1])
-                    hit, ends_in = area.touch_and_inside(ox[tx], oy[tx], cx, cy)
-                    touch |= hit
-                    inside |= ends_in
-                    continue
-                m = near[tx]
+                m = slice(None) if near.all() else near[tx]  # every link (as in small swarms): no masks
                 tm = tx[m]
                 cx, cy = xc[m], yc[m]
                 if shift is not None:

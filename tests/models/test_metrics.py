@@ -59,27 +59,6 @@ def test_jammed_links_are_never_neighbours():
     assert ls.phi[0, 1] == pytest.approx(0.25 * ls.a[0, 1] / 0.5 * ls.g[0, 1] / 0.5)
 
 
-def test_graph_measures_leave_no_graph_full_of_edges_for_the_cyclic_collector():
-    """networkx graphs sit in reference cycles; the samples' graphs must not pile up
-    (with 1000 agents each holds ~70,000 links: +18 MB per sample until a full collection)."""
-    import gc
-
-    import networkx as nx
-
-    from cosim.models.metrics import graph_measures_edges
-
-    i, j = np.triu_indices(60, 1)
-    gc.collect()
-    gc.disable()
-    try:
-        for _ in range(3):
-            assert graph_measures_edges(60, i, j, algebraic=False)[:2] == (len(i), 1)
-        left = [o for o in gc.get_objects() if isinstance(o, nx.Graph) and o.number_of_edges() > 0]
-    finally:
-        gc.enable()
-    assert left == []
-
-
 @pytest.mark.parametrize("seed", range(5))
 def test_components_without_the_spectrum_match_networkx(seed):
     import networkx as nx
