@@ -391,6 +391,27 @@ def _write_json(path: Path, data: dict) -> None:
         raise
 
 
+def _prepare_folder(out: Path, meta_path: Path, overwrite: bool) -> None:
+    """``out`` made ready for a sweep: with ``overwrite``, its old sweep's own files removed (the
+    user's stay); then made and tested writable."""
+    if overwrite and out.exists():
+        from .folders import clear_sweep_folder
+
+        if not meta_path.exists() and any(out.iterdir()):
+            raise SweepProblem(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
+                               "a sweep's own files, so choose another --out")
+        try:
+            clear_sweep_folder(out)  # a sweep's own files only: the user's stay
+        except OSError as exc:
+            raise SweepProblem(f"--out {out}: cannot remove the old sweep ({exc.strerror or exc})") from None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / ".cosim-write-test").write_text("")
+        (out / ".cosim-write-test").unlink()
+    except OSError as exc:
+        raise SweepProblem(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+
+
 def run_sweep(
     path: str | Path,
     out: str | Path | None = None,
@@ -439,22 +460,12 @@ def run_sweep(
                 f"--resume: {path} is not the sweep {out} holds (its grid, [set], seeds, engine or base config "
                 "changed since it started, so its runs would mix configurations); pass --overwrite to start "
                 "over, or choose another --out")
-    if overwrite and out.exists():
-        from .folders import clear_sweep_folder
-
-        if not meta_path.exists() and any(out.iterdir()):
-            raise SweepProblem(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
-                               "a sweep's own files, so choose another --out")
+    client = None
+    if scheduler:  # before anything is written or removed: a mistyped address costs no folder
         try:
-            clear_sweep_folder(out)  # a sweep's own files only: the user's stay
-        except OSError as exc:
-            raise SweepProblem(f"--out {out}: cannot remove the old sweep ({exc.strerror or exc})") from None
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / ".cosim-write-test").write_text("")
-        (out / ".cosim-write-test").unlink()
-    except OSError as exc:
-        raise SweepProblem(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+            client = Client(scheduler, timeout=f"{connect_timeout_s}s")
+        except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
+            raise SweepProblem(f"--scheduler {scheduler}: cannot connect ({error_line(exc)})") from None
     params = list(sw.grid)
     grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
     n_workers = workers or os.cpu_count() or 1
@@ -464,10 +475,16 @@ def run_sweep(
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     from .signals import held, raise_pending
 
-    with held():  # sweep.json says running only inside the try below, which always updates it
-        _write_json(meta_path, meta)
-        summary = SummaryWriter(out, params, SUMMARY_COLUMNS, grid)
-        summary.merge()
+    try:
+        _prepare_folder(out, meta_path, overwrite)
+        with held():  # sweep.json says running only inside the try below, which always updates it
+            _write_json(meta_path, meta)
+            summary = SummaryWriter(out, params, SUMMARY_COLUMNS, grid)
+            summary.merge()
+    except BaseException:
+        if client is not None:  # closed by the run below otherwise
+            client.close()
+        raise
     skipped, rerun = 0, {}
 
     def todo():
@@ -491,13 +508,7 @@ def run_sweep(
     with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
         try:
             raise_pending()
-            if scheduler:
-                try:
-                    client = Client(scheduler, timeout=f"{connect_timeout_s}s")
-                except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
-                    status, error = "failed", f"--scheduler {scheduler}: cannot connect ({error_line(exc)})"
-                    raise SweepProblem(error) from None
-            else:
+            if client is None:
                 from .signals import critical
 
                 # a Ctrl-C waits until the cluster is up (a second or two): a cluster stopped half
@@ -547,6 +558,8 @@ def run_sweep(
         finally:
             if cluster is not None:
                 cluster.close()
+            if client is not None:  # a scheduler's client, if a Ctrl-C came before its with-block
+                client.close()
             summary_path = summary.merge()
             meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=summary.rows,
                         failed=summary.failed, skipped_complete=skipped, rerun_not_whole=len(rerun),

@@ -301,11 +301,25 @@ def test_sweep_out_onto_a_file_and_an_unreachable_scheduler(tmp_path, capsys):
     one_line_error(code, err, "exists and is not a directory")
     code, _, err = cosim(capsys, "sweep", f, "--out", tmp_path / "a", "--scheduler", "notaurl:::", "--quiet")
     one_line_error(code, err, "--scheduler notaurl:::", "cannot connect")
+    assert not (tmp_path / "a").exists()  # a mistyped address costs no folder: the next try needs no --resume
     out = tmp_path / "b"
     with pytest.raises(SweepProblem, match="cannot connect"):
         run_sweep(f, out, scheduler="tcp://127.0.0.1:1", quiet=True, connect_timeout_s=0.5)
-    meta = json.loads((out / "sweep.json").read_text())
-    assert meta["status"] == "failed" and "cannot connect" in meta["error"] and meta["finished"] == 0
+    assert not out.exists()
+
+
+def test_an_unreachable_scheduler_removes_no_old_sweep(tmp_path, capsys):
+    f = _sweep_file(tmp_path).read_text().replace("seeds = 3", "seeds = 1")
+    (tmp_path / "s.toml").write_text(f)
+    out = tmp_path / "old"
+    code, _, _ = cosim(capsys, "sweep", tmp_path / "s.toml", "--out", out, "--workers", "1", "--quiet")
+    assert code == 0
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    code, _, err = cosim(capsys, "sweep", tmp_path / "s.toml", "--out", out, "--overwrite",
+                         "--scheduler", "notaurl:::", "--quiet")
+    one_line_error(code, err, "--scheduler notaurl:::", "cannot connect")
+    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert after == before and json.loads((out / "sweep.json").read_text())["status"] == "complete"
 
 
 def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
