@@ -16,7 +16,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from .config import ConfigError, RunConfig, apply_overrides, config_to_dict, parse_config, read_toml, set_dotted
+from .config import (ConfigError, RunConfig, apply_overrides, config_to_dict, given_keys, parse_config, read_toml,
+                     set_dotted)
 
 __all__ = ["load_config", "run", "load", "sweep", "prepare_run_folder", "RunFolderProblem"]
 
@@ -44,11 +45,12 @@ def load_config(source: str | Path | Mapping | RunConfig,
                 overrides: Mapping[str, Any] | Sequence[str] | None = None) -> RunConfig:
     """A validated, frozen config from a TOML file, a dict or a config, with overrides given as
     {"dotted.key": value} or ["dotted.key=value", ...] (as ``--set``)."""
+    given = given_keys(overrides)
     if isinstance(source, RunConfig):
-        return parse_config(_apply(config_to_dict(source), overrides), source="<config>") if overrides else source
+        return parse_config(_apply(config_to_dict(source), overrides), "<config>", given) if overrides else source
     if isinstance(source, Mapping):
-        return parse_config(_apply(dict(source), overrides), source="<dict>")
-    return parse_config(_apply(read_toml(source), overrides), source=str(source))
+        return parse_config(_apply(dict(source), overrides), "<dict>", given)
+    return parse_config(_apply(read_toml(source), overrides), str(source), given)
 
 
 def _ancestor_with(path: Path, name: str) -> Path | None:

@@ -498,7 +498,7 @@ def _sinr_checks(cfg: "RunConfig") -> None:
 # Reading TOML, --set overrides and turning validation errors into one line per problem live in
 # cosim/config_load.py; their names are reachable from here as before (imported on first use,
 # so that config_load can import this module's schema).
-_LOADING = ("load_config", "parse_config", "apply_overrides", "set_dotted", "read_toml", "config_to_dict",
+_LOADING = ("load_config", "parse_config", "given_keys", "apply_overrides", "set_dotted", "read_toml", "config_to_dict",
             "_format_error", "MAX_NESTING")
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import difflib
 import re
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ from pydantic import BaseModel, ValidationError
 
 from .config import ConfigError, RunConfig
 
-__all__ = ["load_config", "parse_config", "apply_overrides", "set_dotted", "read_toml", "config_to_dict",
+__all__ = ["load_config", "parse_config", "given_keys", "apply_overrides", "set_dotted", "read_toml", "config_to_dict",
            "MAX_NESTING"]
 
 #: Deepest nesting of arrays or tables a config may have (the schema needs 4).
@@ -44,13 +45,28 @@ def _section_model(loc: tuple) -> type[BaseModel] | None:
     return model
 
 
-def _format_error(source: str, err: dict) -> str:
+def _dotted(parts) -> str:
+    """"a.b[0].c" for the parts a, b, 0, c (numbers, or strings of digits, index lists)."""
+    out = [f"[{p}]" if isinstance(p, int) or str(p).isdigit() else str(p) for p in parts]
+    return ".".join(out).replace(".[", "[")
+
+
+def _given_by(key: str, given: dict[str, str]) -> str | None:
+    """How the value at ``key`` (or a key inside it, or the section holding it) was given, if it was
+    an override."""
+    for k, label in given.items():
+        if key == k or key.startswith((k + ".", k + "[")) or k.startswith((key + ".", key + "[")):
+            return label
+    return None
+
+
+def _format_error(source: str, err: dict, given: dict[str, str] | None = None) -> str:
     loc = tuple(err.get("loc", ()))
     # Discriminated unions add the tag to the location; drop it from the key.
-    parts = [str(p) if not isinstance(p, int) else f"[{p}]" for p in loc if p not in ("rect", "disc", "polygon")]
-    key = ".".join(parts).replace(".[", "[") or "(top level)"
+    key = _dotted(p for p in loc if p not in ("rect", "disc", "polygon")) or "(top level)"
     kind = err.get("type", "")
     if kind == "extra_forbidden":
+        source = _with_override(source, key, given)
         model = _section_model(loc)
         hint = ""
         if model is not None:
@@ -70,16 +86,40 @@ def _format_error(source: str, err: dict) -> str:
             msg = m.group(2)
     got = err.get("input")
     got_txt = "" if kind == "missing" or isinstance(got, dict) else f" (got {got!r})"
-    return f"{source}: {key}: {msg}{got_txt}"
+    return f"{_with_override(source, key, given)}: {key}: {msg}{got_txt}"
 
 
-def parse_config(data: dict, source: str = "<config>") -> RunConfig:
-    """Validate a dict into a RunConfig; ConfigError lists every problem."""
+def _with_override(source: str, key: str, given: dict[str, str] | None) -> str:
+    """``source``, and the override that gave the value at ``key`` if one did: the file does not
+    hold that value."""
+    label = _given_by(key, given) if given else None
+    return source if label is None else f"{source}, {label}"
+
+
+def parse_config(data: dict, source: str = "<config>", given: dict[str, str] | None = None) -> RunConfig:
+    """Validate a dict into a RunConfig; ConfigError lists every problem. ``given`` maps the
+    dotted keys that overrides set to how each was given (``given_keys``), so that a problem in an
+    overridden value names the override beside the file."""
     try:
         return RunConfig.model_validate(data)
     except ValidationError as exc:
-        lines = [_format_error(source, e) for e in exc.errors()]
+        given = {_dotted(k.split(".")): v for k, v in (given or {}).items()}
+        lines = [_format_error(source, e, given) for e in exc.errors()]
         raise ConfigError("\n".join(lines)) from None
+
+
+def given_keys(overrides) -> dict[str, str]:
+    """Each dotted key of ``overrides`` ({"dotted.key": value} or ["dotted.key=value", ...]) and
+    how it was given: ``--set dotted.key=value`` or ``overrides['dotted.key']``."""
+    if not overrides:
+        return {}
+    if isinstance(overrides, Mapping):
+        return {str(k): f"overrides[{str(k)!r}]" for k in overrides}
+    out = {}
+    for item in overrides:
+        key, _, _ = str(item).partition("=")
+        out[key.strip()] = f"--set {item}"
+    return out
 
 
 def _depth(text: str) -> int:
@@ -197,7 +237,7 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> RunConf
     data = read_toml(path)
     if overrides:
         data = apply_overrides(data, overrides)
-    return parse_config(data, source=str(path))
+    return parse_config(data, source=str(path), given=given_keys(overrides))
 
 
 def config_to_dict(cfg: RunConfig) -> dict:

@@ -95,7 +95,9 @@ def reference_markdown() -> str:
         "Generated from `cosim/config.py` by `python -m cosim.config > docs/config.md`; a test "
         "checks the two agree. Unknown keys are errors; NaN and infinity are rejected everywhere. "
         "Override any key from the command line with `--set dotted.key=value` (the value is read "
-        "as TOML; a bare word is a string).",
+        "as TOML; a bare word is a string). A bad value is one line naming the file and the key, and "
+        "the `--set` too when it gave the value (`fig6.toml, --set time.duration_s=-1: "
+        "time.duration_s: Input should be greater than 0 (got -1)`).",
         "",
         "| key | type | default | meaning |",
         "|---|---|---|---|",

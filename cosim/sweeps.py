@@ -49,7 +49,7 @@ from pydantic import Field, ValidationError, field_validator
 
 from .config import (ConfigError, _format_error, _Section, config_to_dict, folder_name, parse_config, read_toml,
                      set_dotted)
-from .config_load import copy_data
+from .config_load import copy_data, given_keys
 from .analysis.load import error_line
 from .folders import clear_run_folder, config_sha256
 from .sweep_summary import SUMMARY_TYPES, SummaryWriter, grid_dtype  # noqa: F401 (SUMMARY_TYPES, grid_dtype re-exported)
@@ -181,6 +181,8 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
                 raise ConfigError(f"--set {k}: is a grid key of this sweep; change the grid instead")
     keys = list(sw.grid)
     values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
+    # a problem in a value the base file does not hold names what gave it (the later wins)
+    given = {**{k: f"the sweep's [set] {k}" for k in sw.set}, **given_keys(overrides)}
     for combo in product(*values) if keys else [()]:
         params = dict(zip(keys, combo))
         for rep in range(sw.seeds):
@@ -196,7 +198,7 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
                 cfg["engine"] = sw.engine
             seed = run_seed(sw.seed, rep, params)
             cfg["seed"] = seed
-            resolved = config_to_dict(parse_config(cfg, source=f"{base_path} with grid point {params}"))
+            resolved = config_to_dict(parse_config(cfg, f"{base_path} with grid point {params}", given))
             rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
             yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep)
 

@@ -5,6 +5,7 @@ import pathlib
 import pydantic
 import pytest
 
+import cosim
 from cosim.config import ConfigError, apply_overrides, load_config, parse_config
 from tests.conftest import tiny_config
 
@@ -63,6 +64,28 @@ def test_bad_values_name_file_and_key(overrides, needle):
     msg = str(exc.value)
     assert str(PAPER / "fig6.toml") in msg
     assert needle in msg
+
+
+def test_a_bad_overridden_value_names_the_override_not_only_the_file(tmp_path):
+    """The file holds 500 s; a user told only the file's name would look there for the -1."""
+    fig6 = str(PAPER / "fig6.toml")
+    cases = [
+        (["time.duration_s=-1"], f"{fig6}, --set time.duration_s=-1: time.duration_s: Input should be greater"),
+        ({"time.duration_s": -1}, f"{fig6}, overrides['time.duration_s']: time.duration_s: Input should be"),
+        (["sim.duration_s=3"], f"{fig6}, --set sim.duration_s=3: unknown key 'sim'"),
+        (["jamming.areas.0.min_m=[5, 5]", "jamming.areas.0.max_m=[5, 9]"],
+         f"{fig6}, --set jamming.areas.0.max_m=[5, 9]: jamming.areas[0].max_m: must exceed min_m"),
+    ]
+    for overrides, needle in cases:
+        with pytest.raises(ConfigError) as exc:
+            cosim.load_config(fig6, overrides)
+        assert needle in str(exc.value), (overrides, str(exc.value))
+    # a problem the override did not make names the file alone
+    bad = tmp_path / "bad.toml"
+    bad.write_text((PAPER / "fig6.toml").read_text().replace("duration_s = 500.0", "duration_s = -500.0"))
+    with pytest.raises(ConfigError) as exc:
+        load_config(bad, ["seed=3", "time.stop_at_rule=true"])
+    assert str(exc.value) == f"{bad}: time.duration_s: Input should be greater than 0 (got -500.0)"
 
 
 def test_missing_required_section():

@@ -72,6 +72,21 @@ def test_bad_sweep_files(tmp_path, body, needle):
         expand(sw, base, bp, tmp_path / "out")
 
 
+def test_a_bad_value_the_base_file_does_not_hold_names_what_gave_it(tmp_path):
+    f = write_sweep(tmp_path, '[set]\n"time.duration_s" = -2.0\n[grid]\n"beacon.period_s" = [0.1]\n')
+    sw, base, bp = load_sweep(f)
+    with pytest.raises(ConfigError, match=r"with grid point \{'beacon.period_s': 0.1\}, the sweep's \[set\] "
+                                          r"time.duration_s: time.duration_s: Input should be greater than 0"):
+        expand(sw, base, bp, tmp_path / "out")
+    with pytest.raises(ConfigError, match=r", --set time.duration_s=-1: time.duration_s: Input should be greater"):
+        expand(sw, base, bp, tmp_path / "out", ["time.duration_s=-1"])
+    sw, base, bp = load_sweep(write_sweep(tmp_path, '[grid]\n"beacon.period_s" = [-0.1]\n', name="g"))
+    with pytest.raises(ConfigError) as exc:  # a grid value: the grid point is named, not the --set
+        expand(sw, base, bp, tmp_path / "out2", ["time.duration_s=2.0"])
+    assert "[set]" not in str(exc.value) and "--set" not in str(exc.value), str(exc.value)
+    assert "with grid point {'beacon.period_s': -0.1}: beacon.period_s:" in str(exc.value)
+
+
 def check_summary_against_runs(out: pathlib.Path, df: pd.DataFrame, params=("beacon.period_s",)):
     from cosim.analysis.load import config_value
 
