@@ -308,20 +308,6 @@ def test_sweep_out_onto_a_file_and_an_unreachable_scheduler(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_an_unreachable_scheduler_removes_no_old_sweep(tmp_path, capsys):
-    f = _sweep_file(tmp_path).read_text().replace("seeds = 3", "seeds = 1")
-    (tmp_path / "s.toml").write_text(f)
-    out = tmp_path / "old"
-    code, _, _ = cosim(capsys, "sweep", tmp_path / "s.toml", "--out", out, "--workers", "1", "--quiet")
-    assert code == 0
-    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
-    code, _, err = cosim(capsys, "sweep", tmp_path / "s.toml", "--out", out, "--overwrite",
-                         "--scheduler", "notaurl:::", "--quiet")
-    one_line_error(code, err, "--scheduler notaurl:::", "cannot connect")
-    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
-    assert after == before and json.loads((out / "sweep.json").read_text())["status"] == "complete"
-
-
 def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
     for extra, needle in (('[grid]\n"medium.latency_s" = { start = 0.0, stop = 1.0, step = 1e-10 }\n',
                            "10,000,000,001 x 3 seeds is more than 1,000,000 runs"),
@@ -398,6 +384,11 @@ def test_resume_reruns_damaged_runs_and_refuses_a_changed_sweep(tmp_path, capsys
     one_line_error(code, err, "changed since it started", "--overwrite")
     summary = pd.read_parquet(out / "summary.parquet")
     assert (summary.sim_time_s == 2.0).all()  # nothing mixed in
+    # an overwrite onto a scheduler that cannot be reached removes nothing: it connects first
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    code, _, err = cosim(capsys, "sweep", f, "--out", out, "--overwrite", "--scheduler", "notaurl:::", "--quiet")
+    one_line_error(code, err, "--scheduler notaurl:::", "cannot connect")
+    assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
     code, _, err = cosim(capsys, "sweep", f, "--out", out, "--workers", "1", "--overwrite", "--quiet")
     assert code == 0, err
     assert (pd.read_parquet(out / "summary.parquet").sim_time_s == 3.0).all()
