@@ -558,10 +558,10 @@ def run_sweep(
             status, error = "failed", f"{type(exc).__name__}: {error_line(exc)}"
             raise
         finally:
+            if client is not None:  # closed already, unless a Ctrl-C came before its with-block
+                client.close()
             if cluster is not None:
                 cluster.close()
-            if client is not None:  # a scheduler's client, if a Ctrl-C came before its with-block
-                client.close()
             summary_path = summary.merge()
             meta.update(status=status, wall_time_s=round(time.time() - t0, 3), finished=summary.rows,
                         failed=summary.failed, skipped_complete=skipped, rerun_not_whole=len(rerun),
