@@ -59,7 +59,8 @@ def _candidate_reach_m(cfg: RunConfig) -> float:
     md = cfg.medium
     p = cfg.channel.params()
     if md.channel == "paper":
-        return float(p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v))
+        with np.errstate(over="ignore"):  # inf for a tiny exponent: every pair is a candidate
+            return float(p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v))
     if md.channel == "unit_disk":
         return float(md.unit_disk_range_m)
     if md.channel == "sinr":

@@ -136,6 +136,30 @@ class ChannelConfig(_Section):
     reference_distance_m: float = Field(5.0, gt=0, description="near-field reference distance r0 (m)")
     reception_threshold: float = Field(0.94, gt=0, le=1, description="neighbour threshold P_T on a_ij")
 
+    @model_validator(mode="after")
+    def _finite(self):
+        # beta, the range R and rho(r) are powers of these: refused here where they overflow or
+        # vanish, not as an OverflowError, or a range of 0 or infinity, inside a run
+        try:
+            beta = self.alpha * (2.0**self.delta - 1.0)
+        except OverflowError:
+            raise ValueError(f"delta: 2^delta overflows a float (got {self.delta:g}; the paper's is 2)") from None
+        if not (0 < beta < float("inf")):
+            raise ValueError(f"alpha: beta = alpha (2^delta - 1) is {beta:g} (alpha {self.alpha:g}, delta "
+                             f"{self.delta:g}); it must be positive and finite")
+        try:
+            self.reference_distance_m ** (self.path_loss_exponent + 2)
+        except OverflowError:
+            raise ValueError(f"path_loss_exponent: r0^(v + 2) overflows a float in eq. (10) (v = "
+                             f"{self.path_loss_exponent:g}, r0 = {self.reference_distance_m:g} m)") from None
+        with np.errstate(all="ignore"):
+            r = float(self.reference_distance_m * (-np.log(self.reception_threshold) / beta)
+                      ** (1.0 / self.path_loss_exponent))
+        if not (0 < r < float("inf")):
+            raise ValueError(f"reception_threshold: the communication range R = r0 (-ln P_T / beta)^(1/v) is {r:g} m "
+                             "for this channel; it must be positive and finite (P_T below 1)")
+        return self
+
     def params(self):
         """The channel as ``cosim.models.channel.ChannelParams``."""
         from cosim.models.channel import ChannelParams

@@ -129,7 +129,8 @@ class Medium:
         p = sc.channel
         self.comm_range = communication_range(p)
         if md.channel == "paper":  # a(r) >= p_min: farther receivers cannot matter
-            self.reach = p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v)
+            with np.errstate(over="ignore"):  # inf for a tiny exponent: every pair is a candidate
+                self.reach = p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v)
         elif md.channel == "ideal":
             self.reach = self.comm_range
         else:

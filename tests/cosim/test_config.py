@@ -1,6 +1,7 @@
 """Config loading: defaults, validation messages, --set overrides, frozen objects."""
 
 import pathlib
+import re
 
 import pydantic
 import pytest
@@ -86,6 +87,24 @@ def test_a_bad_overridden_value_names_the_override_not_only_the_file(tmp_path):
     with pytest.raises(ConfigError) as exc:
         load_config(bad, ["seed=3", "time.stop_at_rule=true"])
     assert str(exc.value) == f"{bad}: time.duration_s: Input should be greater than 0 (got -500.0)"
+
+
+@pytest.mark.parametrize("overrides,needle", [
+    (["channel.delta=1e9"], "channel.delta: 2^delta overflows"),  # was an OverflowError's traceback
+    (["channel.delta=1e-300"], "channel.alpha: beta = alpha (2^delta - 1) is 0"),  # 2^delta rounds to 1
+    (["channel.alpha=1e300", "channel.delta=1000"], "channel.alpha: beta = alpha (2^delta - 1) is inf"),
+    (["channel.path_loss_exponent=1e9"], "channel.path_loss_exponent: r0^(v + 2) overflows"),  # was a failed run
+    (["channel.reception_threshold=1"], "channel.reception_threshold: the communication range"),
+    (["channel.path_loss_exponent=1e-300"], "channel.reception_threshold: the communication range"),
+])
+def test_a_channel_whose_formulas_overflow_is_refused_before_the_run(overrides, needle):
+    """beta, the range R and rho(r) are powers of these parameters: values for which they overflow
+    or vanish are one line naming the key, not an OverflowError or an empty or infinite range."""
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        load_config(PAPER / "fig6_cosim.toml", overrides)
+    # the same parameters at values the formulas carry are accepted
+    load_config(PAPER / "fig6_cosim.toml", ["channel.delta=1000", "channel.path_loss_exponent=50",
+                                            "channel.reception_threshold=0.999999"])
 
 
 def test_missing_required_section():

@@ -178,3 +178,20 @@ def test_candidate_graph_holds_every_pair_within_reach(tmp_path):
             if d[i, j] <= reach:
                 assert g.has_edge(i, j), (i, j, d[i, j])
     assert g.number_of_nodes() == eng.n
+
+
+def test_a_path_loss_exponent_so_small_that_every_pair_is_a_candidate_runs_without_warnings(tmp_path):
+    """v = 0.0125: a(r) stays above medium.candidate_p_min at any distance a float holds, so the
+    candidate reach is infinite: every pair is a candidate, said without numpy's overflow warnings."""
+    import warnings
+
+    from cosim.config import load_config
+
+    cfg = load_config(ROOT / "experiments/paper/fig6_cosim.toml",
+                      ["time.duration_s=2.0", "channel.path_loss_exponent=0.0125"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        info = run_experiment(cfg, tmp_path / "run")
+    pc = info["packet_counts"]
+    n = cfg.n_agents
+    assert pc["candidates"] == pc["transmissions"] * (n - 1)  # every other agent, every beacon
