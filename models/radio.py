@@ -67,7 +67,10 @@ def mean_rx_dbm(d_m, p: RadioParams, tx_dbm: float | None = None):
 def distance_at_dbm(level_dbm: float, p: RadioParams, tx_dbm: float | None = None) -> float:
     """The distance at which the mean received power falls to level_dbm."""
     tx = p.tx_power_dbm if tx_dbm is None else tx_dbm
-    return float(p.d0_m * 10.0 ** (max(tx - p.pl0_db - level_dbm, 0.0) / (10.0 * p.exponent)))
+    try:
+        return float(p.d0_m * 10.0 ** (max(tx - p.pl0_db - level_dbm, 0.0) / (10.0 * p.exponent)))
+    except OverflowError:  # an exponent near 0: no distance a float holds attenuates it that much
+        return float("inf")
 
 
 def reach_m(p: RadioParams) -> float:

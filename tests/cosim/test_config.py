@@ -96,6 +96,8 @@ def test_a_bad_overridden_value_names_the_override_not_only_the_file(tmp_path):
     (["channel.path_loss_exponent=1e9"], "channel.path_loss_exponent: r0^(v + 2) overflows"),  # was a failed run
     (["channel.reception_threshold=1"], "channel.reception_threshold: the communication range"),
     (["channel.path_loss_exponent=1e-300"], "channel.reception_threshold: the communication range"),
+    # the shared channel's reach at a path-loss exponent near 0 (was an OverflowError's traceback)
+    (['medium.channel="sinr"', "medium.sinr.path_loss_exponent=1e-9"], "medium.sinr: the interference reach (inf m)"),
 ])
 def test_a_channel_whose_formulas_overflow_is_refused_before_the_run(overrides, needle):
     """beta, the range R and rho(r) are powers of these parameters: values for which they overflow
