@@ -176,4 +176,10 @@ def config_warnings(cfg: RunConfig) -> list[str]:
         out.append(f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
                    f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "
                    "are not evaluated, so packets they could decode are never logged")
+    ctl = cfg.controller
+    if ctl.behaviour_options:
+        from .behaviour import BUILTIN
+    if ctl.behaviour_options and ctl.behaviour in BUILTIN:
+        out.append(f"controller.behaviour_options: set, but the built-in \"{ctl.behaviour}\" behaviour takes no "
+                   f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}")
     return out

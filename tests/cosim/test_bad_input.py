@@ -174,6 +174,10 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
               "--set", "medium.csma.min_be=2")
     assert r.returncode == 0 and "medium.csma: set, but only the des engine's sinr channel uses it" in r.stderr
     assert "ignored: medium.csma, medium.mac" in r.stderr
+    # options for your own behaviour, given to the built-in one, are ignored, and it says so
+    r = cosim("validate", ROOT / "experiments/paper/fig6_cosim.toml", "--set", "controller.behaviour_options={gain=2}")
+    assert r.returncode == 0 and ('controller.behaviour_options: set, but the built-in "paper" behaviour takes no '
+                                  "options (they are for your own behaviour); ignored: gain") in r.stderr
     r = cosim("validate", ROOT / "experiments/radio/fig6_sinr.toml", "--set", "engine=lockstep")
     assert r.returncode == 0 and "jammers: 1 jammer(s) that emit power, but the lockstep engine has no radio" in r.stderr
     from cosim.config import load_config
