@@ -185,3 +185,48 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
 
     for path in sorted((ROOT / "experiments" / "radio").glob("*.toml")):  # no radio warning on a shipped config
         assert not [w for w in config_warnings(load_config(path)) if "medium." in w or "jammers" in w], path
+
+
+def _numeric_keys(model, prefix=""):
+    """Every float or int key of a config section, dotted (optional sections included)."""
+    import types
+    import typing
+
+    from pydantic import BaseModel
+
+    for name, f in model.model_fields.items():
+        ann, key = f.annotation, f"{prefix}{name}"
+        args = typing.get_args(ann) if typing.get_origin(ann) in (typing.Union, types.UnionType) else (ann,)
+        inner = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
+        if inner:
+            yield from _numeric_keys(inner[0], key + ".")
+        elif int in args and bool not in args:
+            yield key, int
+        elif float in args:
+            yield key, float
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("base", ["paper/fig6_cosim.toml", "radio/fig6_sinr.toml"])
+def test_every_numeric_key_at_extreme_values_is_a_config_or_a_config_error(base):
+    """0, tiny, huge, negative and ordinary values of every number in the schema: each config is
+    refused with one ConfigError or gets through everything before the run (its memory estimate
+    and its scenario). Such a pass found channel.delta = 1e9 an OverflowError's traceback and
+    channel.path_loss_exponent = 1e9 a run that failed at its first tick."""
+    from cosim.capacity import check_fits
+    from cosim.config import ConfigError, RunConfig, load_config
+    from cosim.scenario import build_scenario
+
+    keys = list(_numeric_keys(RunConfig))
+    assert len(keys) > 60 and ("channel.delta", float) in keys and ("medium.csma.min_be", int) in keys
+    refused = accepted = 0
+    for key, kind in keys:
+        for v in (["0", "1e-9", "1e9", "-1", "0.5", "2", "1e5"] if kind is float else ["0", "-1", "2", "100000"]):
+            try:
+                cfg = load_config(ROOT / "experiments" / base, ["time.duration_s=2.0", f"{key}={v}"])
+                check_fits(cfg)
+                build_scenario(cfg)
+                accepted += 1
+            except ConfigError:
+                refused += 1
+    assert refused > 100 and accepted > 200, (refused, accepted)  # both kinds of outcome are exercised
