@@ -52,15 +52,12 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
 
 def _candidate_reach_m(cfg: RunConfig) -> float:
     """How far a beacon can be delivered (the des medium's candidate reach)."""
-    import numpy as np
-
-    from cosim.models.channel import communication_range
+    from cosim.models.channel import communication_range, distance_at
 
     md = cfg.medium
     p = cfg.channel.params()
     if md.channel == "paper":
-        with np.errstate(over="ignore"):  # inf for a tiny exponent: every pair is a candidate
-            return float(p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v))
+        return float(distance_at(md.candidate_p_min, p))  # inf for a tiny exponent: every pair
     if md.channel == "unit_disk":
         return float(md.unit_disk_range_m)
     if md.channel == "sinr":

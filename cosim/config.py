@@ -152,9 +152,9 @@ class ChannelConfig(_Section):
         except OverflowError:
             raise ValueError(f"path_loss_exponent: r0^(v + 2) overflows a float in eq. (10) (v = "
                              f"{self.path_loss_exponent:g}, r0 = {self.reference_distance_m:g} m)") from None
-        with np.errstate(all="ignore"):
-            r = float(self.reference_distance_m * (-np.log(self.reception_threshold) / beta)
-                      ** (1.0 / self.path_loss_exponent))
+        from cosim.models.channel import communication_range
+
+        r = float(communication_range(self.params()))
         if not (0 < r < float("inf")):
             raise ValueError(f"reception_threshold: the communication range R = r0 (-ln P_T / beta)^(1/v) is {r:g} m "
                              "for this channel; it must be positive and finite (P_T below 1)")

@@ -179,7 +179,8 @@ def config_warnings(cfg: RunConfig) -> list[str]:
     ctl = cfg.controller
     if ctl.behaviour_options:
         from .behaviour import BUILTIN
-    if ctl.behaviour_options and ctl.behaviour in BUILTIN:
-        out.append(f"controller.behaviour_options: set, but the built-in \"{ctl.behaviour}\" behaviour takes no "
-                   f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}")
+
+        if ctl.behaviour in BUILTIN:
+            out.append(f"controller.behaviour_options: set, but the built-in \"{ctl.behaviour}\" behaviour takes no "
+                       f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}")
     return out

@@ -110,9 +110,16 @@ def optimal_distance(p: ChannelParams) -> float:
     return _bisect(lambda r: float(rho_printed(r, p)), 1e-9, hi)
 
 
+def distance_at(a: float, p: ChannelParams) -> float:
+    """The distance at which a(r) falls to ``a``: r0 (-ln a / beta)^(1/v); inf where that is beyond
+    what a float holds (a tiny path-loss exponent)."""
+    with np.errstate(over="ignore"):
+        return p.r0_m * (-np.log(a) / p.beta) ** (1.0 / p.v)
+
+
 def communication_range(p: ChannelParams) -> float:
     """R, where a(R) = P_T: r0 (-ln P_T / beta)^(1/v) (63.646 m for the paper)."""
-    return p.r0_m * (-np.log(p.p_t) / p.beta) ** (1.0 / p.v)
+    return distance_at(p.p_t, p)
 
 
 def quality_interval(p: ChannelParams) -> tuple[float, float] | None:

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cosim.models.channel import communication_range, reception_probability
+from cosim.models.channel import communication_range, distance_at, reception_probability
 
 from ..config import SPEED_OF_LIGHT_MPS, RunConfig
 from ..scenario import Scenario
@@ -129,8 +129,7 @@ class Medium:
         p = sc.channel
         self.comm_range = communication_range(p)
         if md.channel == "paper":  # a(r) >= p_min: farther receivers cannot matter
-            with np.errstate(over="ignore"):  # inf for a tiny exponent: every pair is a candidate
-                self.reach = p.r0_m * (-np.log(md.candidate_p_min) / p.beta) ** (1.0 / p.v)
+            self.reach = distance_at(md.candidate_p_min, p)  # inf for a tiny exponent: every pair
         elif md.channel == "ideal":
             self.reach = self.comm_range
         else:
