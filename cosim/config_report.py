@@ -17,22 +17,30 @@ from .config import RunConfig
 __all__ = ["reference_markdown", "config_warnings"]
 
 
+def config_fields(model: type[BaseModel], prefix: str = ""):
+    """Every key of a config section, dotted, with its pydantic field: (key, FieldInfo), in schema
+    order, the keys of sections (optional ones too) in place of the section."""
+    for name, f in model.model_fields.items():
+        ann = f.annotation
+        key = f"{prefix}{name}"
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            yield from config_fields(ann, key + ".")
+            continue
+        args = typing.get_args(ann) if typing.get_origin(ann) in (typing.Union, types.UnionType) else ()
+        inner = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
+        if inner:  # an optional section (absent by default): its keys
+            yield from config_fields(inner[0], key + ".")
+            continue
+        yield key, f
+
+
 def reference_markdown() -> str:
     """Every config key with its type, default and meaning (docs/config.md)."""
     rows: list[str] = []
 
     def walk(model: type[BaseModel], prefix: str) -> None:
-        for name, f in model.model_fields.items():
+        for key, f in config_fields(model, prefix):
             ann = f.annotation
-            key = f"{prefix}{name}"
-            if isinstance(ann, type) and issubclass(ann, BaseModel):
-                walk(ann, key + ".")
-                continue
-            args = typing.get_args(ann) if typing.get_origin(ann) in (typing.Union, types.UnionType) else ()
-            inner = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
-            if inner:  # an optional section (absent by default): its keys
-                walk(inner[0], key + ".")
-                continue
             if f.is_required():
                 default = "required"
             elif f.default_factory is not None:

@@ -173,16 +173,17 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
 
     Order: the base config, the sweep's ``[set]``, ``overrides`` (``--set`` on the command line:
     a list of "dotted.key=value" or a dict), then the grid point, then engine and seed."""
+    overridden = given_keys(overrides)
     if overrides:
         from .api import _apply
 
-        for k in (overrides if not isinstance(overrides, (list, tuple)) else [o.partition("=")[0].strip() for o in overrides]):
+        for k in overridden:
             if k in sw.grid:
                 raise ConfigError(f"--set {k}: is a grid key of this sweep; change the grid instead")
     keys = list(sw.grid)
     values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
     # a problem in a value the base file does not hold names what gave it (the later wins)
-    given = {**{k: f"the sweep's [set] {k}" for k in sw.set}, **given_keys(overrides)}
+    given = {**{k: f"the sweep's [set] {k}" for k in sw.set}, **overridden}
     for combo in product(*values) if keys else [()]:
         params = dict(zip(keys, combo))
         for rep in range(sw.seeds):

@@ -187,20 +187,17 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
         assert not [w for w in config_warnings(load_config(path)) if "medium." in w or "jammers" in w], path
 
 
-def _numeric_keys(model, prefix=""):
-    """Every float or int key of a config section, dotted (optional sections included)."""
+def _numeric_keys(model):
+    """Every float or int key of the schema, dotted (the keys of optional sections included)."""
     import types
     import typing
 
-    from pydantic import BaseModel
+    from cosim.config_report import config_fields
 
-    for name, f in model.model_fields.items():
-        ann, key = f.annotation, f"{prefix}{name}"
+    for key, f in config_fields(model):
+        ann = f.annotation
         args = typing.get_args(ann) if typing.get_origin(ann) in (typing.Union, types.UnionType) else (ann,)
-        inner = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
-        if inner:
-            yield from _numeric_keys(inner[0], key + ".")
-        elif int in args and bool not in args:
+        if int in args and bool not in args:
             yield key, int
         elif float in args:
             yield key, float
