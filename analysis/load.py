@@ -133,7 +133,7 @@ def check_run(path: str | Path, info: dict | None = None, tables: Iterable[str] 
     """
     import pyarrow.parquet as pq
 
-    from cosim.folders import run_state
+    from cosim.recording.folders import run_state
 
     p = Path(path)
     try:

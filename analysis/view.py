@@ -108,7 +108,7 @@ def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 
 
     # true links, within a budget of rows
     from cosim.config import RunConfig
-    from cosim.scenario import build_scenario
+    from cosim.engines.scenario import build_scenario
 
     sc = build_scenario(RunConfig.model_validate(cfg))
     probe = {k: _true_links(sc, xy[k], float(frames[k])) for k in sorted({0, len(frames) // 2, len(frames) - 1})}

@@ -1,5 +1,5 @@
 """``python -m cosim``: the ``cosim`` command."""
 
-from .entry import main
+from cosim.cli.entry import main
 
 main()

@@ -15,7 +15,12 @@ available as ``jn_rn_literal``; it does NOT reproduce the published numbers
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:  # annotations only: networkx is imported when its functions are called
+    import networkx as nx
 
 __all__ = ["jn_rn", "jn_rn_literal", "link_graph", "graph_measures", "graph_measures_edges", "count_components",
            "algebraic_connectivity", "centroid", "min_pair_distance"]

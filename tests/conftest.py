@@ -15,7 +15,7 @@ def paper_run(tmp_path_factory):
     """paper_run(name, *overrides) -> loaded Run of experiments/paper/<name>.toml (cached)."""
     from cosim.analysis.load import load_run
     from cosim.config import load_config
-    from cosim.runner import run_experiment
+    from cosim.runs.runner import run_experiment
 
     cache = {}
 
@@ -68,7 +68,7 @@ def cosim_in_process(*args, cwd=None):
     import subprocess
     import traceback
 
-    from cosim.cli import main
+    from cosim.cli.commands import main
 
     out, err = io.StringIO(), io.StringIO()
     here = os.getcwd()

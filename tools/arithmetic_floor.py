@@ -52,10 +52,10 @@ TERMS = {
 
 def count_run(n: int, duration: float, seed: int = 0) -> dict:
     """Run the swarm workload with counters on rho(r), a(r) and the measured quality."""
-    import cosim.des.medium as med
+    import cosim.engines.des.radio.medium as med
     import cosim.models.step as step
-    from cosim.bench import workload_config
-    from cosim.runner import run_experiment
+    from cosim.runs.bench import workload_config
+    from cosim.runs.runner import run_experiment
 
     counts = {"rho": 0, "a": 0, "measure": 0}
     rho0, a0, measure0 = step.rho_printed, med.reception_probability, med.Medium._measure

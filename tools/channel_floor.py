@@ -48,7 +48,7 @@ STILL = ("mobility.model=random_waypoint", "mobility.speed_mps=1e-6", "mobility.
 def still_config(n: int, duration: float, shrink: float, seed: int = 0):
     """The swarm workload's config with its agents held still and nothing but the channel at work,
     its grid shrunk by ``shrink`` about the origin."""
-    from cosim.bench import workload_config
+    from cosim.runs.bench import workload_config
     from cosim.config import apply_overrides, config_to_dict, parse_config
 
     data = config_to_dict(workload_config("swarm", n, duration, seed))
@@ -66,16 +66,16 @@ def one_still(n: int, duration: float, shrink: float) -> dict:
 #: the engine's parts timed in the swarm run: (module, class, method, label); a label starting
 #: with two spaces is a part of the one above it
 PARTS = (
-    ("cosim.des.beacons", "Radio", "send_window", "beacon windows"),
-    ("cosim.des.medium", "Medium", "links", "  links: geometry, a(r), jamming"),
-    ("cosim.des.medium", "Medium", "draw", "  draws and the receiver's measurement"),
-    ("cosim.des.beacons", "Radio", "_deliver", "  delivery: accounting, table writes, jam_sent"),
-    ("cosim.des.sharing", "Piggyback", "prepare_senders", "  senders reading their tables before they beacon"),
-    ("cosim.des.beacons", "Radio", "_readers", "  finding the senders that may read early"),
-    ("cosim.des.control", "Control", "tick", "control ticks"),
-    ("cosim.des.control", "Control", "views", "  reading the tables: what each agent knows"),
-    ("cosim.des.medium", "Medium", "rebuild", "candidate rebuilds"),
-    ("cosim.des.engine", "DesEngine", "sample", "samples (1 Hz)"),
+    ("cosim.engines.des.radio.beacons", "Radio", "send_window", "beacon windows"),
+    ("cosim.engines.des.radio.medium", "Medium", "links", "  links: geometry, a(r), jamming"),
+    ("cosim.engines.des.radio.medium", "Medium", "draw", "  draws and the receiver's measurement"),
+    ("cosim.engines.des.radio.beacons", "Radio", "_deliver", "  delivery: accounting, table writes, jam_sent"),
+    ("cosim.engines.des.sharing", "Piggyback", "prepare_senders", "  senders reading their tables before they beacon"),
+    ("cosim.engines.des.radio.beacons", "Radio", "_readers", "  finding the senders that may read early"),
+    ("cosim.engines.des.control", "Control", "tick", "control ticks"),
+    ("cosim.engines.des.control", "Control", "views", "  reading the tables: what each agent knows"),
+    ("cosim.engines.des.radio.medium", "Medium", "rebuild", "candidate rebuilds"),
+    ("cosim.engines.des.engine", "DesEngine", "sample", "samples (1 Hz)"),
 )
 
 
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
     ap.add_argument("--one-swarm", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.one or a.one_swarm:
-        from cosim.bench import measure, workload_config
+        from cosim.runs.bench import measure, workload_config
 
         if a.one:
             n, d, s = int(a.one[0]), float(a.one[1]), float(a.one[2])

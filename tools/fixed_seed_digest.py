@@ -65,9 +65,9 @@ def _check_checkout() -> None:
 
 _this_checkout()
 
-from cosim.bench import workload_config  # noqa: E402
+from cosim.runs.bench import workload_config  # noqa: E402
 from cosim.config import apply_overrides, config_to_dict, load_config, parse_config  # noqa: E402
-from cosim.runner import run_experiment  # noqa: E402
+from cosim.runs.runner import run_experiment  # noqa: E402
 
 PAPER = ROOT / "experiments" / "paper"
 IDEAL = ['engine="des"', 'medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',

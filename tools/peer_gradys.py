@@ -111,7 +111,7 @@ def run_gradys(py: Path, n: int, duration: float, seed: int, update_s: float) ->
 
 
 def run_cosim(n: int, duration: float, seed: int, spectrum: bool) -> dict:
-    from cosim.bench import run_bench
+    from cosim.runs.bench import run_bench
 
     sets = () if spectrum else ("output.algebraic_connectivity=false",)
     (r,) = list(run_bench(["comm-unit-disk"], [n], duration, repeat=1, seed=seed, echo=lambda *_: None, sets=sets))

@@ -35,8 +35,8 @@ def _one(args) -> dict:
     name, variant, engine, out = args
     from cosim.analysis.load import load_run
     from cosim.config import load_config
-    from cosim.runner import run_experiment
-    from cosim.sweeps import run_outcomes
+    from cosim.runs.runner import run_experiment
+    from cosim.runs.sweep import run_outcomes
 
     cfg = load_config(SCEN / f"{name}.toml", VARIANTS[variant] + [f'engine="{engine}"'])
     folder = Path(out) / name / variant / engine
@@ -61,7 +61,7 @@ def _turn(args) -> dict:
     turn, engine, out = args
     from cosim.analysis.load import load_run
     from cosim.config import load_config
-    from cosim.runner import run_experiment
+    from cosim.runs.runner import run_experiment
 
     folder = Path(out) / "u_trap_turn" / turn / engine
     if not ((folder / "run.json").exists() and load_run(folder).info.get("status") == "complete"):

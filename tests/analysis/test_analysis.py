@@ -20,7 +20,7 @@ from cosim.analysis.figures import (
 from cosim.analysis.load import find_runs, load_run, load_runs
 from cosim.analysis.metrics import delivery_by_distance, jam_learning, link_delivery, recompute_metrics
 from cosim.config import load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from tests.conftest import cosim_in_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -122,8 +122,8 @@ def test_clopper_pearson_is_scipys_exact_interval_and_a_run_imports_neither_scip
                 assert hi == (1.0 if k == n else pytest.approx(stats.beta.ppf(1 - a, k + 1, n - k), rel=1e-12))
     # what a run, its figures and a sweep import leaves scipy.stats and networkx out (about a second
     # and a third of one of every cosim process's start)
-    code = ("import sys, cosim.cli, cosim.runner, cosim.des.engine, cosim.analysis.figures, cosim.analysis.sweep,"
-            " cosim.sweeps; print([m for m in ('scipy.stats', 'networkx') if m in sys.modules])")
+    code = ("import sys, cosim.cli.commands, cosim.runs.runner, cosim.engines.des.engine, cosim.analysis.figures, cosim.analysis.sweep,"
+            " cosim.runs.sweep; print([m for m in ('scipy.stats', 'networkx') if m in sys.modules])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.stdout.strip() == "[]", r.stderr
 

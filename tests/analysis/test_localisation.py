@@ -10,7 +10,7 @@ from cosim.analysis.load import load_run
 from cosim.config import load_config
 from cosim.models.geometry import Disc, Rect
 from cosim.models.localise import clusters, disc_iou, estimate
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from tests.conftest import PAPER
 
 

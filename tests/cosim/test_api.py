@@ -50,7 +50,7 @@ def test_run_and_load_return_a_run_with_lazy_tables(tmp_path):
     # a folder holding a run is refused without overwrite (it once was written over silently)
     with pytest.raises(cosim.ConfigError, match="already holds a run"):
         cosim.run(FIG6, out=tmp_path / "a", overrides={"time.duration_s": 3})
-    from cosim.runner import run_experiment
+    from cosim.runs.runner import run_experiment
 
     with pytest.raises(cosim.ConfigError, match="already holds a run"):
         run_experiment(cosim.load_config(FIG6, {"time.duration_s": 3}), tmp_path / "a")
@@ -117,7 +117,7 @@ def test_run_json_and_parquet_metadata_record_provenance(good_run_dir):
         head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
         assert prov["git_commit"] == head.strip() and isinstance(prov["git_dirty"], bool)
     meta = pq.read_schema(good_run_dir / "metrics.parquet").metadata
-    assert json.loads(meta[b"cosim.provenance"]) == prov
+    assert json.loads(meta[b"cosim.recording.provenance"]) == prov
 
 
 def test_load_runs_reads_list_index_keys_and_refuses_unknown_ones_with_a_hint(tmp_path, good_run_dir):
@@ -167,7 +167,7 @@ def test_validate_checks_a_sweep_file_and_sweep_refuses_a_run_config(tmp_path, c
 
 
 def test_sweep_set_applies_to_every_run_and_refuses_a_grid_key(tmp_path):
-    from cosim.sweeps import expand, load_sweep
+    from cosim.runs.sweep import expand, load_sweep
 
     f = tmp_path / "s.toml"
     f.write_text(f'name = "s"\nbase = "{FIG6}"\nseeds = 2\n[set]\n"time.duration_s" = 3.0\n'

@@ -24,7 +24,7 @@ def test_the_floor_is_each_terms_count_times_the_cost_of_its_calls(tool):
 
 
 def test_the_counters_see_every_candidate_link_and_every_delivery_and_leave_the_engine_as_it_was(tool):
-    import cosim.des.medium as med
+    import cosim.engines.des.radio.medium as med
     import cosim.models.step as step
 
     before = (step.rho_printed, med.reception_probability, med.Medium._measure)

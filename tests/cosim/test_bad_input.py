@@ -181,7 +181,7 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
     r = cosim("validate", ROOT / "experiments/radio/fig6_sinr.toml", "--set", "engine=lockstep")
     assert r.returncode == 0 and "jammers: 1 jammer(s) that emit power, but the lockstep engine has no radio" in r.stderr
     from cosim.config import load_config
-    from cosim.config_report import config_warnings
+    from cosim.config.warnings import config_warnings
 
     for path in sorted((ROOT / "experiments" / "radio").glob("*.toml")):  # no radio warning on a shipped config
         assert not [w for w in config_warnings(load_config(path)) if "medium." in w or "jammers" in w], path
@@ -192,7 +192,7 @@ def _numeric_keys(model):
     import types
     import typing
 
-    from cosim.config_report import config_fields
+    from cosim.config.reference import config_fields
 
     for key, f in config_fields(model):
         ann = f.annotation
@@ -210,9 +210,9 @@ def test_every_numeric_key_at_extreme_values_is_a_config_or_a_config_error(base)
     refused with one ConfigError or gets through everything before the run (its memory estimate
     and its scenario). Such a pass found channel.delta = 1e9 an OverflowError's traceback and
     channel.path_loss_exponent = 1e9 a run that failed at its first tick."""
-    from cosim.capacity import check_fits
+    from cosim.runs.capacity import check_fits
     from cosim.config import ConfigError, RunConfig, load_config
-    from cosim.scenario import build_scenario
+    from cosim.engines.scenario import build_scenario
 
     keys = list(_numeric_keys(RunConfig))
     assert len(keys) > 60 and ("channel.delta", float) in keys and ("medium.csma.min_be", int) in keys

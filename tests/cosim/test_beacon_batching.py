@@ -17,11 +17,11 @@ import pytest
 
 import numpy as np
 
-from cosim.bench import workload_config
+from cosim.runs.bench import workload_config
 from cosim.config import apply_overrides, config_to_dict, load_config, parse_config
-from cosim.runner import run_experiment
-from cosim.des.beacons import Radio
-from cosim.des.engine import DesEngine
+from cosim.runs.runner import run_experiment
+from cosim.engines.des.radio.beacons import Radio
+from cosim.engines.des.engine import DesEngine
 from tests.conftest import PAPER
 from tests.cosim.des.reference import PerBeaconEngine, use_engine
 
@@ -204,8 +204,8 @@ def test_a_beacon_at_the_instant_of_a_rebuild_goes_after_it(tmp_path, monkeypatc
 
 
 def _engine(tmp_path, cfg):
-    from cosim.recorder import Recorder, RunFolder
-    from cosim.scenario import build_scenario
+    from cosim.recording.recorder import Recorder, RunFolder
+    from cosim.engines.scenario import build_scenario
 
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, config_to_dict(cfg), cfg.seed, "des", ("agents", "events", "metrics"), 1000)

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from cosim.config import ConfigError, load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from tests.conftest import PAPER, ROOT
 
 

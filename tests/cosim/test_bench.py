@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 
 from cosim.analysis.load import load_run
-from cosim.bench import SPACING_M, workload_config
-from cosim.runner import run_experiment
+from cosim.runs.bench import SPACING_M, workload_config
+from cosim.runs.runner import run_experiment
 from tests.conftest import cosim_in_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -54,8 +54,8 @@ def test_bench_table_and_bad_agents(tmp_path):
 def test_segments_cut_the_run_and_change_nothing_in_it():
     """--segments: the pieces tile the run (their deliveries and transmissions add up to the run's), and the probe
     that takes them changes no count, not even how the beacons were grouped."""
-    from cosim.bench import run_one
-    from cosim.des.engine import DesEngine
+    from cosim.runs.bench import run_one
+    from cosim.engines.des.engine import DesEngine
 
     plain = DesEngine.sample
     row = run_one("swarm", 30, 5.0, segment_s=2)
@@ -72,7 +72,7 @@ def test_segments_cut_the_run_and_change_nothing_in_it():
 
 
 def test_comm_sinr_workload_costs_per_evaluated_reception(tmp_path):
-    from cosim.bench import run_one
+    from cosim.runs.bench import run_one
 
     row = run_one("comm-sinr", 20, 2.0)
     assert row["receptions"] >= row["deliveries"] > 0

@@ -28,7 +28,7 @@ def test_the_bound_is_each_pieces_deliveries_at_the_still_cost_of_its_density(to
 
 
 def test_the_still_channel_is_the_swarm_workloads_radio_with_nothing_else(tool):
-    from cosim.bench import measure, workload_config
+    from cosim.runs.bench import measure, workload_config
 
     n = 30
     base = workload_config("swarm", n, 2.0)
@@ -55,9 +55,9 @@ def test_bad_arguments_exit_2_naming_the_option(tool, args, capsys):
 
 
 def test_the_parts_timers_change_no_count_and_nest_as_printed(tool):
-    from cosim.bench import measure, workload_config
-    from cosim.des.beacons import Radio
-    from cosim.des.engine import DesEngine
+    from cosim.runs.bench import measure, workload_config
+    from cosim.engines.des.radio.beacons import Radio
+    from cosim.engines.des.engine import DesEngine
 
     plain_window, plain_sample = Radio.__dict__["send_window"], DesEngine.__dict__["sample"]
     totals, untime = tool.timed_parts()

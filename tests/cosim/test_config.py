@@ -153,7 +153,7 @@ def test_missing_file_and_directory(tmp_path):
 
 
 def test_config_doc_is_current():
-    from cosim.config_report import reference_markdown
+    from cosim.config.reference import reference_markdown
 
     doc = pathlib.Path(__file__).resolve().parents[2] / "docs" / "config.md"
     assert doc.read_text() == reference_markdown()
@@ -164,7 +164,7 @@ def test_copy_data_is_a_deep_copy_of_config_data():
 
     import numpy as np
 
-    from cosim.config_load import copy_data
+    from cosim.config.raw import copy_data
 
     data = {"a": [1, 2.5, {"b": [True, None, "x"]}], "c": {"d": {"e": [[1], [2]]}}, "f": np.float64(0.5)}
     out = copy_data(data)

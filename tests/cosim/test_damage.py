@@ -42,7 +42,7 @@ def one_line_error(code, err, *needles):
 def good_run(tmp_path_factory):
     """A short, complete lockstep run of fig6 (3 s)."""
     from cosim.config import load_config
-    from cosim.runner import run_experiment
+    from cosim.runs.runner import run_experiment
 
     out = tmp_path_factory.mktemp("good") / "run"
     run_experiment(load_config(FIG6, ["time.duration_s=3"]), out)
@@ -113,7 +113,7 @@ def test_plot_and_compare_on_damaged_runs_say_one_line_naming_the_file(good_run,
 
 
 def test_plot_of_a_run_that_never_sampled_and_of_paths_that_are_not_runs(good_run, tmp_path, capsys):
-    from cosim.recorder import RunFolder
+    from cosim.recording.recorder import RunFolder
 
     empty = tmp_path / "interrupted_at_once"
     f = RunFolder(empty, {"name": "x"}, 0, "lockstep", ("agents", "events", "metrics"), 100)
@@ -151,7 +151,7 @@ def test_load_runs_skips_unreadable_runs_and_says_which(good_run, tmp_path):
 
 
 def test_run_state_tells_a_live_writer_from_a_dead_one(tmp_path):
-    from cosim import folders
+    from cosim.recording import folders
 
     me = socket.gethostname()
     folders.acquire(tmp_path)
@@ -175,9 +175,9 @@ def test_run_state_tells_a_live_writer_from_a_dead_one(tmp_path):
 
 
 def test_a_running_run_rewrites_its_heartbeat(tmp_path, monkeypatch):
-    from cosim import folders, recorder
+    from cosim.recording import folders, recorder
     from cosim.config import load_config
-    from cosim.runner import run_experiment
+    from cosim.runs.runner import run_experiment
 
     monkeypatch.setattr(folders, "HEARTBEAT_S", 0.0)
     seen = []
@@ -212,8 +212,8 @@ def test_a_full_disk_simulated_leaves_a_failed_run_whose_files_read(tmp_path, mo
     """An ENOSPC writer: after the 5th row group every write fails, as on a full disk, until the
     run frees the space it set aside (its reserve file) to close its files."""
     from cosim.config import load_config
-    from cosim.recorder import TableWriter
-    from cosim.runner import run_experiment
+    from cosim.recording.recorder import TableWriter
+    from cosim.runs.runner import run_experiment
 
     calls = {"n": 0}
     real = TableWriter._write_group
@@ -294,7 +294,7 @@ def _sweep_file(tmp_path, extra=""):
 
 
 def test_sweep_out_onto_a_file_and_an_unreachable_scheduler(tmp_path, capsys):
-    from cosim.sweeps import SweepProblem, run_sweep
+    from cosim.runs.sweep import SweepProblem, run_sweep
 
     f = _sweep_file(tmp_path)
     code, _, err = cosim(capsys, "sweep", f, "--out", f, "--quiet")
@@ -321,8 +321,8 @@ def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
 
 
 def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
-    from cosim.sweep_summary import SummaryWriter
-    from cosim.sweeps import SUMMARY_COLUMNS
+    from cosim.recording.sweep_summary import SummaryWriter
+    from cosim.runs.sweep import SUMMARY_COLUMNS
 
     (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "status": "interrupted", "grid": {}}))
     SummaryWriter(tmp_path, [], SUMMARY_COLUMNS, {}).merge()
@@ -336,8 +336,8 @@ def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
 def test_resume_checks_each_finished_run_before_keeping_it(tmp_path, good_run):
     """A finished run is kept only when its files are whole and its config is the point's."""
     from cosim.config import config_to_dict, load_config
-    from cosim.folders import config_sha256
-    from cosim.sweeps import RunTask, _finished_row
+    from cosim.recording.folders import config_sha256
+    from cosim.runs.sweep import RunTask, _finished_row
 
     cfg = load_config(FIG6, ["time.duration_s=3"])
     h = config_sha256(config_to_dict(cfg))
@@ -399,8 +399,8 @@ def test_ctrl_c_while_the_local_cluster_starts_waits_for_it_and_closes_it(tmp_pa
     pending, as it does inside a critical block): the sweep ends interrupted, the cluster closed."""
     import distributed
 
-    from cosim.signals import CRITICAL
-    from cosim.sweeps import run_sweep
+    from cosim.recording.signals import CRITICAL
+    from cosim.runs.sweep import run_sweep
 
     made = []
 
@@ -422,9 +422,9 @@ def test_ctrl_c_while_the_local_cluster_starts_waits_for_it_and_closes_it(tmp_pa
 # ---------------------------------------------------------------- a signal before the folder is whole
 def test_a_signal_while_the_run_folder_opens_ends_in_a_true_interrupted_folder(tmp_path, monkeypatch):
     from cosim.config import load_config
-    from cosim.recorder import TableWriter
-    from cosim.runner import run_experiment
-    from cosim.signals import CRITICAL
+    from cosim.recording.recorder import TableWriter
+    from cosim.runs.runner import run_experiment
+    from cosim.recording.signals import CRITICAL
 
     real = TableWriter.__init__
 
@@ -446,7 +446,7 @@ def test_a_signal_while_the_run_folder_opens_ends_in_a_true_interrupted_folder(t
 
 
 def test_a_signal_before_the_run_folder_exists_leaves_nothing_and_says_so(tmp_path, monkeypatch, capsys):
-    from cosim import runner
+    from cosim.runs import runner
 
     def interrupted(cfg):
         raise KeyboardInterrupt("signal")
@@ -463,9 +463,9 @@ def test_memory_before_the_first_sample_does_not_grow_with_the_run_length():
     import tracemalloc
 
     from cosim.config import load_config
-    from cosim.des.engine import DesEngine
-    from cosim.recorder import Recorder
-    from cosim.scenario import build_scenario
+    from cosim.engines.des.engine import DesEngine
+    from cosim.recording.recorder import Recorder
+    from cosim.engines.scenario import build_scenario
 
     class Sink:  # a recorder that keeps nothing
         def __getattr__(self, name):
@@ -491,7 +491,7 @@ def test_memory_before_the_first_sample_does_not_grow_with_the_run_length():
 
 def test_warnings_are_summarised_and_vectorised(capsys):
     from cosim.config import parse_config
-    from cosim.config_report import coincident_pairs, config_warnings
+    from cosim.config.warnings import coincident_pairs, config_warnings
     from tests.conftest import tiny_config
 
     cfg = parse_config(tiny_config(swarm={"positions_m": [[5.0, 5.0]] * 500}))
@@ -513,7 +513,7 @@ def test_warnings_are_summarised_and_vectorised(capsys):
 
 @pytest.mark.slow
 def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys, tmp_path):
-    from cosim.capacity import DES_BYTES_PER_LINK, DES_LINK_SLACK, check_fits, memory_estimate
+    from cosim.runs.capacity import DES_BYTES_PER_LINK, DES_LINK_SLACK, check_fits, memory_estimate
     from cosim.config import ConfigError, parse_config
     from tests.conftest import tiny_config
 

@@ -12,9 +12,9 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.recorder import Recorder, RunFolder
-from cosim.runner import TABLES, run_experiment
-from cosim.scenario import build_scenario
+from cosim.recording.recorder import Recorder, RunFolder
+from cosim.runs.runner import TABLES, run_experiment
+from cosim.engines.scenario import build_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -106,7 +106,7 @@ def engine_after_run(tmp_path, cfg):
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, {}, cfg.seed, "des", TABLES["des"], 65536)
     rec = Recorder(folder, sc, False)
-    from cosim.des import DesEngine
+    from cosim.engines.des import DesEngine
 
     eng = DesEngine(cfg, sc, rec)
     eng.run()

@@ -9,7 +9,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from cosim.config import load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 
 FIG6C = pathlib.Path(__file__).resolve().parents[2] / "experiments" / "paper" / "fig6_cosim.toml"
 SHORT = ["time.duration_s=60"]

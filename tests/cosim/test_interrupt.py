@@ -55,7 +55,7 @@ def test_signal_mid_run(tmp_path, sig):
 def test_exception_inside_a_run_marks_failed_and_exits_nonzero(tmp_path):
     out = tmp_path / "run"
     code = (
-        "import sys, cosim.lockstep as l\n"
+        "import sys, cosim.engines.lockstep as l\n"
         "n = {'k': 0}\n"
         "real = l.oracle_views\n"
         "def boom(*a, **k):\n"
@@ -63,7 +63,7 @@ def test_exception_inside_a_run_marks_failed_and_exits_nonzero(tmp_path):
         "    if n['k'] > 700: raise FloatingPointError('injected in step 101')\n"
         "    return real(*a, **k)\n"
         "l.oracle_views = boom\n"
-        "from cosim.cli import main\n"
+        "from cosim.cli.commands import main\n"
         f"main(['run', {str(ROOT / 'experiments/paper/fig6.toml')!r}, '--out', {str(out)!r}, '--no-plot'])\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -82,7 +82,7 @@ def test_a_signal_inside_a_command_says_interrupted(monkeypatch, capsys):
     "aborted" for a Ctrl-C that landed there (seen when SIGINT came during `cosim validate`)."""
     import click
 
-    from cosim import cli
+    from cosim.cli import commands as cli
 
     @click.command("interrupted-here")
     def command():
@@ -107,7 +107,7 @@ def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path,
     sweep.write_text(f'name = "s"\nbase = "{fig6}"\nseeds = 1\n')
     argv = ["validate", str(fig6)] if command == "validate" else ["sweep", str(sweep), "--out", str(tmp_path / "o"),
                                                                   "--workers", "1", "--quiet"]
-    target = "cosim.cli.load_config" if command == "validate" else "cosim.sweeps.iter_tasks"
+    target = "cosim.cli.commands.load_config" if command == "validate" else "cosim.runs.sweep.iter_tasks"
     mod, name = target.rsplit(".", 1)
     (tmp_path / "probe.py").write_text(
         "import importlib, sys\n"
@@ -116,7 +116,7 @@ def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path,
         "    exec('raise KeyboardInterrupt')\n"
         f"setattr(m, {name!r}, interrupted)\n"
         f"sys.argv = ['cosim', *{argv!r}]\n"
-        "from cosim.cli import main\n"
+        "from cosim.cli.commands import main\n"
         "if __name__ == '__main__':  # (a local sweep refuses an unguarded top-level call)\n"
         "    main()\n")
     r = subprocess.run([sys.executable, "-m", "probe"], cwd=tmp_path, capture_output=True, text=True, timeout=120)

@@ -6,7 +6,7 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from tests.conftest import PAPER
 
 # the square switches off at 120 s: the swarm detected it, and may later pass where it was
@@ -41,7 +41,7 @@ def test_expired_points_no_longer_steer_anyone(tmp_path, name):
 
 
 def test_knowledge_forgets_by_detection_time_not_learning_time():
-    from cosim.des.knowledge import JamKnowledge
+    from cosim.engines.des.knowledge import JamKnowledge
 
     events = []
     kn = JamKnowledge(3, [(0.0, 0.0)], 50.0, lambda *a, **k: events.append(a), lambda i, t: np.zeros(2), ttl_s=10.0)

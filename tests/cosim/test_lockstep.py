@@ -5,7 +5,7 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from cosim.models.channel import ChannelParams, rho_printed
 from tests.conftest import tiny_config
 

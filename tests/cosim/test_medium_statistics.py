@@ -21,8 +21,8 @@ from scipy import stats
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.des.medium import Medium
-from cosim.runner import run_experiment
+from cosim.engines.des.radio.medium import Medium
+from cosim.runs.runner import run_experiment
 from cosim.models.channel import ChannelParams, reception_probability
 
 P = ChannelParams()

@@ -8,7 +8,7 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 
 XS = [-30.0, -5.0, 20.0, 45.0, 70.0, 95.0]
 R = 10.0

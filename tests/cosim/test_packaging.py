@@ -32,7 +32,7 @@ def test_a_user_folder_with_models_py_and_analysis_py_breaks_nothing(tmp_path):
         "for n in names: importlib.import_module(n)\n"
         "assert 'cosim.models.step' in names and 'cosim.analysis.load' in names, names\n"
         "import sys; assert 'models' not in sys.modules and 'analysis' not in sys.modules\n"
-        "from cosim.runner import run_experiment\n"
+        "from cosim.runs.runner import run_experiment\n"
         "print(len(names))\n"
     )
     r = subprocess.run([sys.executable, "-c", code], cwd=d, capture_output=True, text=True)

@@ -5,7 +5,7 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 
 CHAIN = [[40.0 * k, 0.0] for k in range(6)]  # neighbours only of the next one (80 m: a < P_T)
 FAR = [[450.0, 0.0], [490.0, 0.0]]  # another component: 250 m on, delivered sometimes, never admitted

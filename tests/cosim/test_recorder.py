@@ -6,10 +6,10 @@ import pathlib
 import pyarrow.parquet as pq
 import pytest
 
-from cosim import schema
+from cosim.recording import schema
 from cosim.config import parse_config
-from cosim.recorder import RunFolder
-from cosim.runner import run_experiment
+from cosim.recording.recorder import RunFolder
+from cosim.runs.runner import run_experiment
 from tests.conftest import tiny_config
 
 DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs"
@@ -45,7 +45,7 @@ def test_rows_are_written_in_row_groups(tmp_path):
 
 
 def test_failed_run_leaves_readable_files_marked_failed(tmp_path, monkeypatch):
-    import cosim.lockstep as ls
+    import cosim.engines.lockstep as ls
 
     calls = {"n": 0}
     real = ls.oracle_views
@@ -67,7 +67,7 @@ def test_failed_run_leaves_readable_files_marked_failed(tmp_path, monkeypatch):
 
 
 def test_interrupted_run_is_marked(tmp_path, monkeypatch):
-    import cosim.lockstep as ls
+    import cosim.engines.lockstep as ls
 
     def stop(*a, **k):
         raise KeyboardInterrupt
@@ -86,8 +86,8 @@ def test_row_groups_hold_exactly_row_group_rows_whatever_the_appends(tmp_path):
     radio's windows of beacons bring them) give the same file, byte for byte."""
     import numpy as np
 
-    from cosim.recorder import TableWriter
-    from cosim.schema import PACKETS
+    from cosim.recording.recorder import TableWriter
+    from cosim.recording.schema import PACKETS
 
     rng = np.random.default_rng(0)
     n = 1000
@@ -118,7 +118,7 @@ def _event_rows(n, seed=1):
     """n event rows as the recorder makes them: nulls, NaN, every kind, numpy and Python numbers."""
     import numpy as np
 
-    from cosim.schema import EVENT_KINDS
+    from cosim.recording.schema import EVENT_KINDS
 
     rng = np.random.default_rng(seed)
     rows = []
@@ -140,8 +140,8 @@ def test_event_rows_one_at_a_time_in_batches_and_as_columns_give_the_same_file(t
     import numpy as np
     import pyarrow as pa
 
-    from cosim.recorder import TableWriter
-    from cosim.schema import EVENTS
+    from cosim.recording.recorder import TableWriter
+    from cosim.recording.schema import EVENTS
 
     rows = _event_rows(1000)
     rows[500] = (rows[500][0], True, *rows[500][2:])  # agent True: numpy reads it as 1
@@ -192,8 +192,8 @@ def test_schema_doc_is_current():
 
 def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
     """Regression: a signal between the column appends and the row count made run.json disagree with the file."""
-    from cosim.schema import PACKETS
-    from cosim.recorder import TableWriter
+    from cosim.recording.schema import PACKETS
+    from cosim.recording.recorder import TableWriter
 
     w = TableWriter(tmp_path / "p.parquet", PACKETS, {}, 1000)
     row = dict(t_tx_s=[0.0], t_rx_s=[0.1], src=[0], dst=[1], kind=["beacon"], seq=[0], distance_m=[10.0],
@@ -210,8 +210,8 @@ def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
 
 
 def test_signal_inside_a_sample_waits_for_both_tables():
-    from cosim.cli import _raise_interrupt
-    from cosim.signals import CRITICAL, critical
+    from cosim.cli.commands import _raise_interrupt
+    from cosim.recording.signals import CRITICAL, critical
 
     done = []
     with pytest.raises(KeyboardInterrupt):

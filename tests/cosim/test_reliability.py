@@ -242,8 +242,8 @@ def test_an_interrupt_a_finalizer_dropped_is_raised_again_without_a_traceback():
     CLI's handlers now deliver it again, to land where it propagates, and print nothing."""
     code = (
         "import signal\n"
-        "from cosim import cli\n"
-        "from cosim.signals import on_interrupt\n"
+        "from cosim.cli import commands as cli\n"
+        "from cosim.recording.signals import on_interrupt\n"
         "on_interrupt(cli._raise_interrupt)  # as `cosim sweep` arms it\n"
         "class Finalised:\n"
         "    def __del__(self):  # the signal lands while this runs\n"
@@ -272,10 +272,10 @@ def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkey
 
     import pandas as pd
 
-    from cosim import cli
+    from cosim.cli import commands as cli
     from cosim.config import load_config
-    from cosim.runner import run_experiment
-    from cosim.signals import CRITICAL
+    from cosim.runs.runner import run_experiment
+    from cosim.recording.signals import CRITICAL
 
     # the handler as `cosim run` arms it (the first signal raises, the later ones are ignored)
     monkeypatch.setitem(cli._STOPPING, "once", True)

@@ -11,7 +11,7 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from tests.conftest import PAPER
 
 WAYPOINTS = ["destination.waypoints_m=[[60.0, -40.0], [100.0, 20.0]]", "destination.waypoint_square_side_m=10.0",
@@ -51,11 +51,11 @@ def test_the_swarm_visits_every_waypoint_in_order_then_stops_at_the_destination(
 
 
 def test_a_des_agent_goes_on_by_its_own_estimate_only(tmp_path):
-    from cosim.des.engine import DesEngine
-    from cosim.recorder import Recorder, RunFolder
-    from cosim.scenario import build_scenario
+    from cosim.engines.des.engine import DesEngine
+    from cosim.recording.recorder import Recorder, RunFolder
+    from cosim.engines.scenario import build_scenario
     from cosim.config import config_to_dict
-    from cosim.schema import SCHEMAS
+    from cosim.recording.schema import SCHEMAS
 
     cfg = load_config(PAPER / "fig6_cosim.toml", WAYPOINTS)
     sc = build_scenario(cfg)

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from cosim.config import load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 
 ROOT = pathlib.Path(__file__).resolve().parents[2] / "experiments"
 CONFIGS = sorted(p for p in ROOT.rglob("*.toml") if "sweeps" not in p.parts)

@@ -59,7 +59,7 @@ def test_fixed_directions_are_unchanged():
 @pytest.mark.slow
 def test_fig4_with_the_adaptive_turn_follows_the_edge_and_arrives(tmp_path):
     from cosim.config import load_config
-    from cosim.runner import run_experiment
+    from cosim.runs.runner import run_experiment
     from tests.conftest import PAPER
 
     runs = {}

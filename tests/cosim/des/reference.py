@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import functools
 
-from cosim.des import engine as des_engine
-from cosim.des.engine import DesEngine
-from cosim.des.scheduling import Priority, at
+from cosim.engines.des import engine as des_engine
+from cosim.engines.des.engine import DesEngine
+from cosim.engines.des.scheduling import Priority, at
 
 
 class PerBeaconEngine(DesEngine):
@@ -34,6 +34,6 @@ class PerBeaconEngine(DesEngine):
 
 def use_engine(monkeypatch, engine_class) -> None:
     """Make run_experiment run des runs on ``engine_class``."""
-    import cosim.des
+    import cosim.engines.des
 
-    monkeypatch.setattr(cosim.des, "run_des", functools.partial(des_engine.run_des, engine_class=engine_class))
+    monkeypatch.setattr(cosim.engines.des, "run_des", functools.partial(des_engine.run_des, engine_class=engine_class))

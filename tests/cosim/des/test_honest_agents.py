@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from cosim.config import config_to_dict, load_config
-from cosim.des.engine import DesEngine
-from cosim.recorder import Recorder, RunFolder
-from cosim.scenario import build_scenario
+from cosim.engines.des.engine import DesEngine
+from cosim.recording.recorder import Recorder, RunFolder
+from cosim.engines.scenario import build_scenario
 from cosim.models.geometry import Rect
 from tests.conftest import PAPER
 

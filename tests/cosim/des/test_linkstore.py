@@ -1,11 +1,11 @@
-"""cosim.des.linkstore: per-link fields read and written exactly like the dense (n, n) arrays they
+"""cosim.engines.des.linkstore: per-link fields read and written exactly like the dense (n, n) arrays they
 replace, in memory proportional to the links written."""
 
 import numpy as np
 import pytest
 
-from cosim.des.linkstore import LinkStore, split_keys
-from cosim.des.tables import N_ENTRY, NeighbourTables
+from cosim.engines.des.linkstore import LinkStore, split_keys
+from cosim.engines.des.tables import N_ENTRY, NeighbourTables
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from cosim.config import parse_config
-from cosim.des.medium import Medium
-from cosim.des.motion import Motion
-from cosim.scenario import build_scenario
+from cosim.engines.des.radio.medium import Medium
+from cosim.engines.des.motion import Motion
+from cosim.engines.scenario import build_scenario
 
 Q = np.array([[0.0, 0.0], [30.0, 0.0], [0.0, 40.0], [60.0, 0.0], [200.0, 200.0], [0.0, -25.0]])
 AREA = {"kind": "rect", "min_m": [10.0, -5.0], "max_m": [20.0, 5.0]}  # between agent 0 and 1 (and 3)

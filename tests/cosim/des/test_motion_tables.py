@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.des.motion import Motion
-from cosim.des.tables import N_ENTRY, NeighbourTables, table_entries
+from cosim.engines.des.motion import Motion
+from cosim.engines.des.tables import N_ENTRY, NeighbourTables, table_entries
 
 
 def test_a_held_step_is_flown_over_one_period_and_is_continuous_at_a_new_hold():

@@ -21,9 +21,9 @@ import pytest
 from scipy import stats
 
 from cosim.config import parse_config
-from cosim.des.medium import Medium
-from cosim.des.motion import Motion
-from cosim.scenario import build_scenario
+from cosim.engines.des.radio.medium import Medium
+from cosim.engines.des.motion import Motion
+from cosim.engines.scenario import build_scenario
 
 Z = 4.5
 Q = np.array([[0.0, 0.0], [20.0, 0.0], [55.0, 0.0], [0.0, -66.0], [30.0, 30.0]])  # a: 0.998, 0.961, 0.933

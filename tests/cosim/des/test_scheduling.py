@@ -7,8 +7,8 @@ import heapq
 import pytest
 import simpy
 
-from cosim.des import scheduling
-from cosim.des.scheduling import Priority, at, at_exact, check_simpy_layout, next_event
+from cosim.engines.des import scheduling
+from cosim.engines.des.scheduling import Priority, at, at_exact, check_simpy_layout, next_event
 
 
 def test_priorities_keep_their_order_against_simpys_own_events():

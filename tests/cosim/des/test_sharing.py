@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from cosim.des.knowledge import JamKnowledge
-from cosim.des.scheduling import Priority, at
-from cosim.des.sharing import Flood, Oracle, Piggyback
-from cosim.des.tables import N_ENTRY, NeighbourTables
+from cosim.engines.des.knowledge import JamKnowledge
+from cosim.engines.des.scheduling import Priority, at
+from cosim.engines.des.sharing import Flood, Oracle, Piggyback
+from cosim.engines.des.tables import N_ENTRY, NeighbourTables
 
 
 class Events(list):

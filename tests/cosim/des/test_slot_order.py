@@ -8,12 +8,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.bench import workload_config
+from cosim.runs.bench import workload_config
 from cosim.config import apply_overrides, config_to_dict, parse_config
-from cosim.des.linkstore import LinkStore
-from cosim.des.medium import Medium
-from cosim.des.tables import NeighbourTables
-from cosim.runner import run_experiment
+from cosim.engines.des.linkstore import LinkStore
+from cosim.engines.des.radio.medium import Medium
+from cosim.engines.des.tables import NeighbourTables
+from cosim.runs.runner import run_experiment
 
 FILES = ("agents", "events", "packets")
 
@@ -105,7 +105,7 @@ def test_the_default_keeps_a_senders_links_in_consecutive_slots(never, tmp_path,
 def test_carried_points_tested_one_by_one_or_at_once_give_the_same_files(few, never, tmp_path, monkeypatch):
     """The piggyback reader tests a beacon's carried points against what the receiver knows one
     by one (a few) or in one numpy call (more): either way for every beacon, the same files."""
-    from cosim.des.sharing import Piggyback
+    from cosim.engines.des.sharing import Piggyback
 
     monkeypatch.setattr(Piggyback, "FEW", few)
     info, _, _ = _run(tmp_path, "few", monkeypatch, 2.0)

@@ -14,7 +14,7 @@ import numpy as np
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 
 Z = 4.5  # every statistical check: 4.5 sigma
 

@@ -5,8 +5,8 @@ runs both on congested channels and compares every packet's SINR, cause and inte
 import numpy as np
 
 from cosim.config import SPEED_OF_LIGHT_MPS
-from cosim.des.engine import DesEngine
-from cosim.des.sinr import SinrMedium, Transmission
+from cosim.engines.des.engine import DesEngine
+from cosim.engines.des.radio.sinr import SinrMedium, Transmission
 from cosim.models.radio import success_probability
 
 

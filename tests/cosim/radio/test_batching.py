@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from cosim.analysis.load import load_run
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 from tests.cosim.des.reference import use_engine
 
 from .helpers import radio_config
@@ -55,7 +55,7 @@ def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, rec
 
 @pytest.mark.slow
 def test_resolution_does_not_depend_on_when_the_engine_resolves(tmp_path, monkeypatch):
-    import cosim.des.mac as mac
+    import cosim.engines.des.radio.mac as mac
 
     cfg = busy_config("csma", "per")
     a = run(cfg, tmp_path / "at_reads")

@@ -1,7 +1,6 @@
 """Medium access on the shared channel: CSMA/CA with and without hidden terminals, jammers and
 carrier sense, the transmit queue, and a reactive jammer that hits only what it could sense."""
 
-import math
 
 import numpy as np
 import pytest

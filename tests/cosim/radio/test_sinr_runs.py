@@ -7,7 +7,7 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import load_config
-from cosim.runner import run_experiment
+from cosim.runs.runner import run_experiment
 
 from ...conftest import PAPER, ROOT
 
@@ -70,10 +70,10 @@ def test_sinr_runs_are_reproducible_from_their_seed(tmp_path):
 
 
 def test_memory_estimate_counts_the_shared_channel():
-    from cosim.bench import workload_config
-    from cosim.capacity import BASE_BYTES, SINR_BYTES_PER_LINK, SINR_HELD_TRANSMISSIONS, memory_estimate
+    from cosim.runs.bench import workload_config
+    from cosim.runs.capacity import BASE_BYTES, SINR_BYTES_PER_LINK, SINR_HELD_TRANSMISSIONS, memory_estimate
 
-    from cosim.capacity import _sinr_bytes
+    from cosim.runs.capacity import _sinr_bytes
 
     cfg = workload_config("comm-sinr", 200, 10.0)
     sinr = memory_estimate(cfg)[0]
@@ -81,7 +81,7 @@ def test_memory_estimate_counts_the_shared_channel():
     held = _sinr_bytes(cfg)
     assert 150 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK < held < 200 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK
     shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
-    from cosim.capacity import DES_LINK_SLACK, _start_links
+    from cosim.runs.capacity import DES_LINK_SLACK, _start_links
     from cosim.models.radio import params_from_config, reach_m
 
     links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))

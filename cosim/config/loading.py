@@ -1,0 +1,41 @@
+"""Loading an experiment config: a TOML file, a dict or a config, with overrides, to the
+validated, frozen ``RunConfig``. The one ``load_config`` of cosim: the CLI, the Python API and
+sweeps all call it."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from cosim.config.messages import config_error
+from cosim.config.raw import apply_any_overrides, config_to_dict, given_keys, read_toml
+from cosim.config.run import RunConfig
+
+__all__ = ["load_config", "parse_config"]
+
+
+def parse_config(data: dict, source: str = "<config>", given: dict[str, str] | None = None) -> RunConfig:
+    """Validate a dict into a RunConfig; ConfigError lists every problem. ``given`` maps the
+    dotted keys that overrides set to how each was given (``given_keys``), so that a problem in an
+    overridden value names the override beside the file."""
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise config_error(exc, RunConfig, source, given) from None
+
+
+def load_config(source: str | Path | Mapping | RunConfig,
+                overrides: Mapping[str, Any] | Sequence[str] | None = None) -> RunConfig:
+    """A validated, frozen config from a TOML file, a dict or a config, with overrides given as
+    {"dotted.key": value} or ["dotted.key=value", ...] (as ``--set``)."""
+    given = given_keys(overrides)
+    if isinstance(source, RunConfig):
+        if not overrides:
+            return source
+        return parse_config(apply_any_overrides(config_to_dict(source), overrides), "<config>", given)
+    if isinstance(source, Mapping):
+        return parse_config(apply_any_overrides(dict(source), overrides), "<dict>", given)
+    return parse_config(apply_any_overrides(read_toml(source), overrides), str(source), given)

@@ -1,0 +1,149 @@
+"""The whole experiment config, ``RunConfig``: its sections (cosim/config/sections.py), the
+oracles it gives agents, the delays it allows and the checks that span sections.
+``cosim.config.loading`` reads one from a file, a dict or overrides."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from cosim.config.areas import JammingConfig
+from cosim.config.base import _Section
+from cosim.config.messages import config_error
+from cosim.config.radio import JammerConfig
+from cosim.config.raw import config_to_dict, copy_data, set_dotted
+from cosim.config.sections import (TimeConfig, SwarmConfig, DestinationConfig, ChannelConfig, ControllerConfig, DetectionConfig, LockstepConfig, MediumConfig, BeaconConfig, ReceiverConfig, SharingConfig, LoggingConfig, MobilityConfig, OutputConfig, LocalisationConfig, SPEED_OF_LIGHT_MPS, folder_name)
+
+__all__ = ["RunConfig"]
+
+
+class RunConfig(_Section):
+    """A whole experiment."""
+
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$", description="experiment name")
+    description: str = Field("", description="free text, kept in run.json")
+
+    _name_is_a_folder = field_validator("name")(lambda cls, v: folder_name(v))
+    seed: int = Field(0, ge=0, description="root of the run's numpy SeedSequence")
+    engine: Literal["lockstep", "des"] = Field(
+        "des", description="discrete-time oracle loop (lockstep) or event-driven co-simulation (des)"
+    )
+    time: TimeConfig = TimeConfig()
+    swarm: SwarmConfig
+    destination: DestinationConfig
+    channel: ChannelConfig = ChannelConfig()
+    controller: ControllerConfig = ControllerConfig()
+    jamming: JammingConfig = JammingConfig()
+    detection: DetectionConfig = DetectionConfig()
+    lockstep: LockstepConfig = LockstepConfig()
+    medium: MediumConfig = MediumConfig()
+    beacon: BeaconConfig = BeaconConfig()
+    receiver: ReceiverConfig = ReceiverConfig()
+    sharing: SharingConfig = SharingConfig()
+    logging: LoggingConfig = LoggingConfig()
+    mobility: MobilityConfig = MobilityConfig()
+    output: OutputConfig = OutputConfig()
+    localisation: LocalisationConfig = LocalisationConfig()
+    jammers: list[JammerConfig] = Field([], description="jammers that emit power (medium.channel = \"sinr\")")
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.swarm.positions_m)
+
+    def oracles(self) -> list[str]:
+        """Where this run gives agents knowledge no radio could give them (one line each)."""
+        if self.engine == "lockstep":
+            return ["engine = \"lockstep\": every agent knows every true position and the one global jam list"]
+        out = []
+        if self.receiver.quality == "exact":
+            out.append("receiver.quality = \"exact\": the receiver knows each packet's true link quality "
+                       "(a x jamming factor), not a measurement")
+        if self.sharing.mode == "oracle":
+            out.append("sharing.mode = \"oracle\": every agent knows every detection at the end of its instant "
+                       "(the authors' global list), no packet carries it")
+        return out
+
+    @property
+    def isolation_warmup_s(self) -> float:
+        """The time from which a des agent may be declared isolated (detection.warmup_s)."""
+        if self.detection.warmup_s is not None:
+            return self.detection.warmup_s
+        from cosim.models.channel import communication_range
+
+        first = self.beacon.period_s if self.beacon.phase == "random" else 0.0
+        return first + self.max_delay_s(communication_range(self.channel.params()))
+
+    @property
+    def movement_repeat(self) -> int:
+        """How many times M_i is applied per step (controller.movement.repeat)."""
+        return (self.n_agents - 1) if self.controller.movement.repeat == "per_other_agent" else 1
+
+    def max_delay_s(self, max_distance_m: float) -> float:
+        """Largest delay a delivery over max_distance_m can have under this config (s)."""
+        md = self.medium
+        if md.channel == "ideal":
+            return 0.0
+        size = max(self.beacon.size_bytes, self.sharing.report_bytes)
+        d = md.latency_s + (size * 8 / md.bit_rate_bps if md.airtime else 0.0)
+        if md.propagation_delay:
+            d += max_distance_m / SPEED_OF_LIGHT_MPS
+        if md.jitter == "uniform":
+            d += md.jitter_max_s
+        if md.channel == "sinr" and md.mac == "csma":  # the longest channel access before a first beacon
+            c = md.csma
+            d += sum((2 ** min(c.min_be + k, c.max_be) - 1) * c.backoff_unit_s + c.cca_s
+                     for k in range(c.max_backoffs + 1)) + c.turnaround_s
+        return d
+
+    def with_values(self, values: dict[str, Any]) -> "RunConfig":
+        """A new validated config with ``values`` ({"dotted.key": value}, list indexes as
+        numbers: "jamming.areas.0.radius_m") set; ConfigError names a bad key or value."""
+        data = config_to_dict(self)
+        for k, v in values.items():
+            set_dotted(data, k, copy_data(v), source="with_values")
+        try:
+            return RunConfig.model_validate(data)
+        except ValidationError as exc:
+            raise config_error(exc, RunConfig, "with_values") from None
+
+    @model_validator(mode="after")
+    def _delays_shorter_than_beacon_period(self):
+        # The des engine keeps one in-flight beacon per link (cosim/engines/des/tables.py): a beacon
+        # must arrive before the same sender's next one is sent.
+        if self.medium.channel != "sinr":
+            if self.jammers:
+                raise ValueError("jammers: emitters need medium.channel = \"sinr\" (the other channels know "
+                                 "only the jamming areas)")
+            if self.beacon.timing == "poisson":
+                raise ValueError("beacon.timing: \"poisson\" needs medium.channel = \"sinr\" (its transmitter "
+                                 "sends one packet at a time; the other channels keep one beacon in flight per link)")
+        else:
+            if self.engine != "des":
+                return self
+            _sinr_checks(self)
+            return self
+        worst = self.max_delay_s(100_000.0)
+        if self.engine == "des" and worst >= self.beacon.period_s:
+            raise ValueError(
+                f"beacon.period_s: must be longer than the largest medium delay ({worst:g} s: latency + "
+                f"airtime + jitter + propagation), got {self.beacon.period_s:g} s"
+            )
+        return self
+
+
+def _sinr_checks(cfg: "RunConfig") -> None:
+    """The sinr channel's own consistency: a beacon arrives before its sender's next one can end."""
+    from cosim.models.radio import params_from_config, reach_m
+
+    md = cfg.medium
+    p = params_from_config(md.sinr)
+    if not md.airtime:
+        raise ValueError("medium.airtime: a shared channel carries every packet for its airtime; "
+                         "false is allowed only on the paper, ideal and unit_disk channels")
+    airtime = min(cfg.beacon.size_bytes, cfg.sharing.report_bytes) * 8.0 / md.bit_rate_bps
+    if md.propagation_delay and reach_m(p) / SPEED_OF_LIGHT_MPS >= airtime:
+        raise ValueError(
+            f"medium.sinr: the interference reach ({reach_m(p):.4g} m) takes longer to cross at the speed of "
+            f"light than the shortest packet's airtime ({airtime:g} s); lower tx_power_dbm or raise "
+            "reference_loss_db (or the packet sizes)")

@@ -1,0 +1,376 @@
+"""The sections of an experiment config: one frozen pydantic model per concern, units in every
+name, unknown keys rejected (the whole config, ``RunConfig``, is cosim/config/run.py; the
+jamming areas and the shared channel's sections have files of their own).
+docs/config.md is the reference of every key."""
+
+from __future__ import annotations
+
+from typing import Literal, Union
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from cosim.config.base import Point, _Section
+from cosim.config.radio import CsmaConfig, SinrConfig
+
+
+SPEED_OF_LIGHT_MPS = 299_792_458.0
+
+
+def folder_name(v: str) -> str:
+    """A name that becomes a folder: letters, digits, _ . -, and not only dots (".." would leave
+    its parent)."""
+    if set(v) <= {"."}:
+        raise ValueError(f"'{v}' is only dots: a run or sweep folder of that name would not stay inside its parent")
+    return v
+
+
+class TimeConfig(_Section):
+    """Simulated time. One controller step lasts control_period_s (the paper's h)."""
+
+    duration_s: float = Field(500.0, gt=0, description="simulated time to run (s)")
+    control_period_s: float = Field(1.0, gt=0, description="controller step h (s)")
+    stop_at_rule: bool = Field(
+        False,
+        description="stop the run the first time the paper's stop rule holds "
+        "(else record the time and go on to duration_s)",
+    )
+
+    @property
+    def steps(self) -> int:
+        """Number of controller steps in the run."""
+        return int(round(self.duration_s / self.control_period_s))
+
+    @model_validator(mode="after")
+    def _whole_steps(self):
+        k = self.duration_s / self.control_period_s
+        if k < 1 - 1e-9:
+            raise ValueError(f"duration_s: must be at least one control period ({self.control_period_s:g} s), "
+                             f"got {self.duration_s:g} s")
+        if abs(k - round(k)) > 1e-9 * max(1.0, k):
+            raise ValueError(
+                "duration_s: must be a whole number of control periods "
+                f"({self.duration_s} / {self.control_period_s} = {k})"
+            )
+        return self
+
+
+class FormationConfig(_Section):
+    """A seeded start formation (``cosim.models.formation``) instead of listing positions_m."""
+
+    kind: Literal["hex", "disc", "line"] = Field(..., description="hexagonal lattice, random in a disc, or a line")
+    n: int = Field(..., ge=1, le=1_000_000, description="number of agents")
+    spacing_m: float = Field(32.0, gt=0, description="lattice side / line spacing (m; 32.07 m is the paper's r*)")
+    center_m: Point = Field((0.0, 0.0), description="centre of the formation (m)")
+    radius_m: float | None = Field(None, gt=0, description="disc: its radius (default: the hex formation's)")
+    heading_deg: float = Field(0.0, description="line: its direction (degrees from the x axis)")
+    jitter_m: float = Field(0.0, ge=0, description="uniform jitter of +- this in x and y (m)")
+    seed: int = Field(0, ge=0, description="the formation's own seed (disc and jitter)")
+
+    def positions(self) -> list:
+        from cosim.models.formation import formation
+
+        return formation(self.kind, self.n, self.spacing_m, self.center_m, self.radius_m, self.seed,
+                         self.jitter_m, self.heading_deg).tolist()
+
+
+class SwarmConfig(_Section):
+    positions_m: list[Point] = Field(..., min_length=1, description="start position of each agent (m)")
+    formation: FormationConfig | None = Field(
+        None, description="a seeded formation that gives positions_m (give one of the two)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_formation(cls, data):
+        if isinstance(data, dict) and data.get("formation") is not None:
+            from pydantic import ValidationError
+
+            try:
+                f = FormationConfig.model_validate(data["formation"])
+            except ValidationError:  # reported with its key by the field's own validation
+                return {**data, "positions_m": data.get("positions_m") or [[0.0, 0.0]]}
+            pos = f.positions()
+            if "positions_m" in data and data["positions_m"] is not None:
+                given = np.asarray(data["positions_m"], float)
+                if given.shape != np.shape(pos) or not np.allclose(given, pos, rtol=0, atol=1e-9):
+                    raise ValueError("positions_m: give formation or positions_m, not both")
+            return {**data, "positions_m": pos}
+        return data
+
+
+class DestinationConfig(_Section):
+    position_m: Point = Field(..., description="destination (m): the last waypoint of a mission")
+    square_side_m: float = Field(4.0, gt=0, description="side of the destination square of the stop rule (m)")
+    waypoints_m: list[Point] = Field(
+        [], description="waypoints visited in order before position_m; the swarm goes on to the next when its "
+        "centroid is in the current one's square (lockstep: the true centroid; des: each agent's estimate from "
+        "its table); the stop rule is the last")
+    waypoint_square_side_m: float | None = Field(
+        None, gt=0, description="side of every waypoint's square (m); default square_side_m")
+
+    def mission(self):
+        """(points (k, 2), square sides (k,)): the waypoints, then position_m."""
+        import numpy as np
+
+        pts = np.array(list(self.waypoints_m) + [self.position_m], dtype=float).reshape(-1, 2)
+        side = self.square_side_m if self.waypoint_square_side_m is None else self.waypoint_square_side_m
+        return pts, np.array([side] * len(self.waypoints_m) + [self.square_side_m], dtype=float)
+
+
+class ChannelConfig(_Section):
+    """The paper's channel (eqs. 4-10)."""
+
+    alpha: float = Field(1e-5, gt=0, description="antenna system parameter alpha")
+    delta: float = Field(2.0, gt=0, description="required data rate delta")
+    path_loss_exponent: float = Field(3.0, gt=0, description="path-loss exponent v")
+    reference_distance_m: float = Field(5.0, gt=0, description="near-field reference distance r0 (m)")
+    reception_threshold: float = Field(0.94, gt=0, le=1, description="neighbour threshold P_T on a_ij")
+
+    @model_validator(mode="after")
+    def _finite(self):
+        # beta, the range R and rho(r) are powers of these: refused here where they overflow or
+        # vanish, not as an OverflowError, or a range of 0 or infinity, inside a run
+        try:
+            beta = self.alpha * (2.0**self.delta - 1.0)
+        except OverflowError:
+            raise ValueError(f"delta: 2^delta overflows a float (got {self.delta:g}; the paper's is 2)") from None
+        if not (0 < beta < float("inf")):
+            raise ValueError(f"alpha: beta = alpha (2^delta - 1) is {beta:g} (alpha {self.alpha:g}, delta "
+                             f"{self.delta:g}); it must be positive and finite")
+        try:
+            self.reference_distance_m ** (self.path_loss_exponent + 2)
+        except OverflowError:
+            raise ValueError(f"path_loss_exponent: r0^(v + 2) overflows a float in eq. (10) (v = "
+                             f"{self.path_loss_exponent:g}, r0 = {self.reference_distance_m:g} m)") from None
+        from cosim.models.channel import communication_range
+
+        r = float(communication_range(self.params()))
+        if not (0 < r < float("inf")):
+            raise ValueError(f"reception_threshold: the communication range R = r0 (-ln P_T / beta)^(1/v) is {r:g} m "
+                             "for this channel; it must be positive and finite (P_T below 1)")
+        return self
+
+    def params(self):
+        """The channel as ``cosim.models.channel.ChannelParams``."""
+        from cosim.models.channel import ChannelParams
+
+        return ChannelParams(self.alpha, self.delta, self.path_loss_exponent, self.reference_distance_m,
+                             self.reception_threshold)
+
+
+class GradientConfig(_Section):
+    gain: float = Field(1.0, ge=0, description="gradient gain (authors' code: 1 for Fig 2, 0.5 otherwise)")
+    direction: Literal["paper", "unit"] = Field(
+        "paper", description="e_ij = (q_i - q_j)/sqrt(1 + r) (paper) or a unit vector"
+    )
+
+
+class MovementConfig(_Section):
+    """Movement controller (eqs. 14-20); paper symbols in brackets."""
+
+    destination_speed_mps: float = Field(0.1, ge=0, description="[a_m] speed towards the destination")
+    slowdown_radius_m: float = Field(1.0, gt=0, description="[b_m] f1 falls linearly inside this radius")
+    avoid_speed_mps: float = Field(0.0, ge=0, description="[a_0] jam-avoidance speed")
+    avoid_outer_m: float = Field(20.0, ge=0, description="[b_0] avoidance acts for d_0 <= b_0")
+    avoid_inner_m: float = Field(0.0, ge=0, description="[b_f] avoidance acts for d_0 >= b_f")
+    edge_speed_mps: float = Field(0.0, ge=0, description="[a_f] edge-following speed")
+    edge_radius_m: float = Field(5.0, ge=0, description="[e_f] edge following acts for d_0 <= e_f")
+    turn: Literal["clockwise", "counterclockwise", "adaptive"] = Field(
+        "clockwise", description="sign of eqs. (16)/(18); the authors' code turns clockwise; adaptive: per agent "
+        "and encounter, the way round the known jam point towards the destination, kept until the encounter ends"
+    )
+    start_s: float = Field(
+        0.0, ge=0, description="movement acts in controller steps that start at t >= start_s "
+        "(authors' code for Figs 3, 4, 6: iteration 25, i.e. 24 s)"
+    )
+    repeat: Literal["once", "per_other_agent"] = Field(
+        "once",
+        description="M_i added once per step (paper) or once per other agent, n-1 times (authors' code)",
+    )
+
+    @model_validator(mode="after")
+    def _radii(self):
+        if self.avoid_speed_mps > 0 and not self.avoid_inner_m < self.avoid_outer_m:
+            raise ValueError(
+                "avoid_inner_m: must be smaller than avoid_outer_m "
+                f"(got {self.avoid_inner_m} >= {self.avoid_outer_m})"
+            )
+        return self
+
+
+class ControllerConfig(_Section):
+    gradient: GradientConfig = GradientConfig()
+    movement: MovementConfig = MovementConfig()
+    behaviour: str = Field(
+        "paper",
+        description="the controller: 'paper' (the paper's gradient + movement controller) or your own "
+        "class as 'package.module:Name' (docs/behaviours.md)",
+    )
+    behaviour_options: dict[str, Union[bool, int, float, str]] = Field(
+        default_factory=dict, description="free parameters for your own behaviour (its config.controller.behaviour_options)"
+    )
+
+    @model_validator(mode="after")
+    def _behaviour_importable(self):
+        from cosim.behaviour import load_behaviour
+
+        try:
+            load_behaviour(self.behaviour)
+        except ValueError as exc:
+            raise ValueError(f"behaviour: {exc}") from None
+        return self
+
+
+class DetectionConfig(_Section):
+    """Jam detection by isolation (paper section V)."""
+
+    enabled: bool = Field(True, description="an isolated agent records a jam point and backs off")
+    isolation_test: Literal["phi", "a"] = Field(
+        "phi", description="isolated when every phi_ij (authors' code) or every a_ij is below P_T"
+    )
+    reverse_factor: float = Field(
+        1.2, ge=0, description="back off by this times the previous step (paper 1.1, authors' code 1.2)"
+    )
+    jam_point_ttl_s: float | None = Field(
+        None, gt=0, description="forget a jam point this long after its detection (its detection time travels "
+        "with it; points of jamming.known_points_m count from t = 0); none: never")
+    backoff: Literal["computed", "retrace", "rejoin"] = Field(
+        "computed",
+        description="an isolated agent moves by -reverse_factor x its previous computed step (the paper: "
+        "'computed'; once isolated, that step holds no gradient and points wherever the movement term does), "
+        "or x the last step it took while linked, the way it came in, until it is linked again ('retrace'), "
+        "or straight towards where its neighbours were at its last linked tick (the mean of the positions its "
+        "links held), by steps as long as retrace's (at least the destination speed x h), and waits there "
+        "('rejoin')",
+    )
+    warmup_s: float | None = Field(
+        None, ge=0,
+        description="des: no isolation test before this time (s); omitted: until every agent has sent its "
+        "first beacon and it could have arrived (a beacon period with random phases, plus the largest delay "
+        "within the range R; 0 with zero phases on the ideal channel). lockstep tests from t = 0",
+    )
+    evidence: Literal["table", "last_tick"] = Field(
+        "table",
+        description="des: the isolation test looks at every valid table entry ('table': isolated once the "
+        "table has emptied, up to receiver.entry_timeout_s after the last link went), or only at beacons "
+        "that arrived since the agent's last tick ('last_tick': no detection lag beyond one control period)",
+    )
+
+
+class LockstepConfig(_Section):
+    update: Literal["gauss_seidel", "synchronous"] = Field(
+        "synchronous",
+        description="agents updated one after another seeing moved ones (authors' code) or all at once",
+    )
+
+
+class MediumConfig(_Section):
+    """The radio medium of the ``des`` engine: loss and delay of every packet."""
+
+    channel: Literal["paper", "ideal", "unit_disk", "sinr"] = Field(
+        "paper",
+        description="paper: Bernoulli(a(r) x jamming factor); ideal: no loss, no delay, delivered exactly "
+        "when a x factor >= P_T; unit_disk: p = 1 within unit_disk_range_m (x jamming factor); sinr: a shared "
+        "channel with interference, collisions, half duplex, a MAC and jammers that emit (docs/radio.md)",
+    )
+    unit_disk_range_m: float = Field(100.0, gt=0, description="range of the unit_disk channel (m)")
+    latency_s: float = Field(0.0, ge=0, description="fixed latency added to every delivery (s)")
+    bit_rate_bps: float = Field(1e6, gt=0, description="bit rate; airtime = packet bytes x 8 / bit rate")
+    airtime: bool = Field(True, description="add the airtime to every delay (off: no transmission time)")
+    propagation_delay: bool = Field(True, description="add distance / c to every delay")
+    jitter: Literal["none", "uniform"] = Field("none", description="random extra delay")
+    jitter_max_s: float = Field(0.0, ge=0, description="uniform jitter is drawn in [0, jitter_max_s)")
+    candidate_p_min: float = Field(
+        1e-9, gt=0, lt=1, description="receivers whose reception probability is below this are not candidates"
+    )
+    topology_period_s: float = Field(1.0, gt=0, description="how often the candidate graph is rebuilt (s)")
+    sinr: SinrConfig = SinrConfig()
+    mac: Literal["none", "aloha", "csma"] = Field(
+        "csma", description="sinr: none (on air when generated, dropped if the radio is busy), aloha (pure ALOHA "
+        "with the transmit queue) or csma (unslotted CSMA/CA, IEEE 802.15.4)")
+    csma: CsmaConfig = CsmaConfig()
+    queue_packets: int = Field(8, ge=1, le=100000, description="sinr, aloha and csma: transmit queue per agent "
+                               "(the packet on air not counted); a packet arriving at a full queue is dropped")
+
+
+class BeaconConfig(_Section):
+    period_s: float = Field(1.0, gt=0, description="beacon period per agent (s)")
+    phase: Literal["random", "zero"] = Field(
+        "random", description="first beacon at a uniform random time in [0, period_s) or at t = 0"
+    )
+    size_bytes: int = Field(30, ge=1, description="beacon size (for airtime)")
+    timing: Literal["periodic", "poisson"] = Field(
+        "periodic", description="periodic (every period_s from the phase) or poisson (exponential gaps of mean "
+        "period_s; needs medium.channel = \"sinr\")")
+
+
+class ReceiverConfig(_Section):
+    admission: Literal["threshold", "all"] = Field(
+        "threshold",
+        description="a packet enters the neighbour table only if its link quality a x factor >= P_T "
+        "(the paper's discard rule), or any delivered packet does",
+    )
+    entry_timeout_s: float = Field(3.0, gt=0, description="a table entry older than this is dropped (s)")
+    extrapolate: bool = Field(False, description="move table positions on with the sent velocity")
+    quality: Literal["exact", "rssi", "prr"] = Field(
+        "rssi",
+        description="what the receiver measures as a packet's link quality (used for admission, the "
+        "neighbour rule and the phi test): 'exact' the true a x jamming factor (an oracle), 'rssi' the "
+        "quality of an SNR measured with log-normal noise of rssi_sigma_db, 'prr' the fraction of the "
+        "sender's last prr_window beacons received",
+    )
+    rssi_sigma_db: float = Field(1.0, ge=0, description="rssi: standard deviation of the SNR measurement error (dB)")
+    prr_window: int = Field(
+        20, ge=1, le=64, description="prr: beacons over which the reception ratio is estimated (sequence numbers)"
+    )
+
+
+class SharingConfig(_Section):
+    mode: Literal["piggyback", "flood", "oracle"] = Field(
+        "piggyback",
+        description="jam points ride on every beacon; are flooded in reports relayed once per agent; "
+        "or are known to all at once (the authors' global list)",
+    )
+    flood_ttl: int = Field(16, ge=1, description="hops a flooded jam report may travel")
+    report_bytes: int = Field(40, ge=1, description="size of a flooded jam report (for airtime)")
+
+
+class LoggingConfig(_Section):
+    packets: Literal["all", "sampled", "counters"] = Field(
+        "all", description="packets.parquet: every transmission x candidate, a sampled fraction, or none"
+    )
+    packet_sample_fraction: float = Field(0.01, gt=0, le=1, description="fraction kept when packets = sampled")
+
+
+class MobilityConfig(_Section):
+    """How agents move: the paper's controller, or random waypoint (communication-only workloads)."""
+
+    model: Literal["controller", "random_waypoint"] = Field(
+        "controller", description="the paper's controller (G_i + M_i), or random waypoint inside arena_m"
+    )
+    speed_mps: float = Field(10.0, gt=0, description="random waypoint speed")
+    arena_m: Point = Field((300.0, 300.0), description="random waypoint arena [0, x] x [0, y] (m)")
+
+    @model_validator(mode="after")
+    def _arena(self):
+        if not (self.arena_m[0] > 0 and self.arena_m[1] > 0):
+            raise ValueError(f"arena_m: both sides must be > 0 (got {list(self.arena_m)})")
+        return self
+
+
+class OutputConfig(_Section):
+    sample_every_steps: int = Field(1, ge=1, description="write agents/metrics rows every k controller steps")
+    algebraic_connectivity: bool = Field(
+        True, description="compute the Laplacian's second eigenvalue at each sample (dense; off for large swarms: NaN)"
+    )
+    row_group_rows: int = Field(65536, ge=1, description="rows buffered per Parquet row group")
+
+
+class LocalisationConfig(_Section):
+    """Each agent's estimate of the jamming areas from its known jam points (estimates.parquet)."""
+
+    enabled: bool = Field(False, description="write estimates.parquet at every sample")
+    cluster_distance_m: float = Field(
+        20.0, gt=0, description="two jam points within this distance belong to one cluster (single linkage)")
+    half_life_s: float | None = Field(
+        None, gt=0, description="weight a point by 2^(-age / half_life_s) in its cluster's centre; none: equally")

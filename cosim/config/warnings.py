@@ -1,0 +1,92 @@
+"""Warnings of suspicious but legal set-ups: what cosim says about a config beyond accepting it
+(agents that start jammed or on one point, a destination out of reach in time, an entry timeout
+shorter than a beacon period, keys that the chosen channel or engine ignores)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.config.run import RunConfig
+
+__all__ = ["config_warnings", "coincident_pairs"]
+
+
+def _listed(idx: np.ndarray, shown: int = 5) -> str:
+    head = ", ".join(str(int(i)) for i in idx[:shown])
+    return head + (f", ... ({len(idx) - shown} more)" if len(idx) > shown else "")
+
+
+def coincident_pairs(q: np.ndarray) -> tuple[int, tuple[int, int] | None]:
+    """How many pairs of rows of ``q`` are the same point, and the first such pair (i < j, in
+    row-major order); O(n log n) by sorting, so 100,000 agents take milliseconds."""
+    if len(q) < 2:
+        return 0, None
+    # + 0.0 makes -0.0 into 0.0: np.unique(axis=0) compares rows by their bytes
+    _, inverse, counts = np.unique(np.asarray(q, float) + 0.0, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    total = int((counts * (counts - 1) // 2).sum())
+    if total == 0:
+        return 0, None
+    rows = np.nonzero(counts[inverse] > 1)[0]  # rows that share their point with another
+    i = int(rows[0])  # the smallest such row; its twins all come after it
+    j = int(rows[(inverse[rows] == inverse[i]) & (rows > i)][0])
+    return total, (i, j)
+
+
+def config_warnings(cfg: RunConfig) -> list[str]:
+    """Suspicious but legal set-ups, one line each (not errors); many of a kind are summarised in one
+    line. Every check is vectorised: 100,000 agents are checked in well under a second."""
+    out: list[str] = []
+    q = np.asarray(cfg.swarm.positions_m, dtype=float)
+    for k, a in enumerate(cfg.jamming.areas):
+        if a.active_s is not None and not (a.active_s[0] <= 0.0 < a.active_s[1]):
+            continue
+        inside = np.nonzero(a.shape().contains(q))[0]
+        if len(inside) == 1:
+            i = int(inside[0])
+            out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start")
+        elif len(inside) > 1:
+            out.append(f"swarm.positions_m: {len(inside)} agents start inside jamming.areas[{k}] (agents "
+                       f"{_listed(inside)}); they have no link from the start")
+    total, first = coincident_pairs(q)
+    if total == 1:
+        out.append(f"swarm.positions_m[{first[1]}]: agents {first[0]} and {first[1]} start at the same point")
+    elif total > 1:
+        out.append(f"swarm.positions_m: {total:,} pairs of agents start at the same point (first: "
+                   f"{first[0]}-{first[1]})")
+    mv = cfg.controller.movement
+    speed = mv.destination_speed_mps * cfg.movement_repeat
+    moving_s = max(0.0, cfg.time.duration_s - mv.start_s)
+    dist = float(np.hypot(*(q.mean(axis=0) - np.asarray(cfg.destination.position_m))))
+    if dist > speed * moving_s + cfg.destination.square_side_m / 2:
+        out.append(
+            f"controller.movement.destination_speed_mps: the destination is {dist:.1f} m from the swarm's centroid, "
+            f"but at {speed:g} m/s for {moving_s:g} s the swarm covers at most {speed * moving_s:.1f} m; "
+            "it cannot arrive before time.duration_s"
+        )
+    if cfg.engine == "des" and cfg.receiver.entry_timeout_s <= cfg.beacon.period_s:
+        out.append(
+            f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is not longer than beacon.period_s "
+            f"({cfg.beacon.period_s:g} s): one lost beacon empties a table entry"
+        )
+    md = cfg.medium
+    radio_keys = sorted({"sinr", "mac", "csma", "queue_packets"} & md.model_fields_set)
+    if radio_keys and (md.channel != "sinr" or cfg.engine != "des"):
+        where = f'medium.channel = "{md.channel}"' if md.channel != "sinr" else 'engine = "lockstep"'
+        out.append(f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
+                   f"ignored: {', '.join('medium.' + k for k in radio_keys)}")
+    if cfg.jammers and cfg.engine != "des":
+        out.append(f"jammers: {len(cfg.jammers)} jammer(s) that emit power, but the lockstep engine has no radio: "
+                   "ignored (only jamming.areas act on lockstep)")
+    if md.channel == "sinr" and cfg.engine == "des" and md.sinr.sensitivity_dbm < md.sinr.noise_dbm - md.sinr.interference_floor_db:
+        out.append(f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
+                   f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "
+                   "are not evaluated, so packets they could decode are never logged")
+    ctl = cfg.controller
+    if ctl.behaviour_options:
+        from cosim.behaviour import BUILTIN
+
+        if ctl.behaviour in BUILTIN:
+            out.append(f"controller.behaviour_options: set, but the built-in \"{ctl.behaviour}\" behaviour takes no "
+                       f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}")
+    return out

@@ -1,0 +1,218 @@
+"""The co-simulation engine: builds the parts and runs their SimPy processes.
+
+Parts (each in its own module, given narrow collaborators):
+``Motion`` (where everyone is), ``NeighbourTables`` (what each receiver
+knows of each sender), ``JamKnowledge`` and a ``Sharing`` rule (who knows
+which jam point), ``Medium`` (candidates, loss, delay, counters, packet log),
+``Radio`` (beacon windows, flooded reports), ``Control`` (the agents' ticks,
+calling the configured behaviour).
+
+Processes: the sampler, the topology process (candidate rebuilds), the
+control loop (or one random-waypoint process per agent), the radio. Their
+order of simultaneous events is ``scheduling.Priority``.
+
+Randomness: six children of ``SeedSequence(seed)``, in this order: beacon
+phases, channel draws, delay jitter, packet-log sampling, random-waypoint
+mobility, the receiver's measurement noise (``receiver.quality = "rssi"``);
+the sinr channel takes five more: fading, shadowing, CSMA backoffs, Poisson
+beacon gaps, jammers (``Radio``/``Medium`` become ``SinrRadio``/``SinrMedium``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import simpy
+
+from cosim.models.channel import near_field
+from cosim.models.radio import params_from_config
+
+from cosim.behaviour import make_behaviour
+from cosim.config import RunConfig
+from cosim.recording.recorder import Recorder
+from cosim.engines.scenario import Scenario
+from cosim.engines.des.radio.beacons import Radio
+from cosim.engines.des.control import Control
+from cosim.engines.des.radio.jammers import Jammers
+from cosim.engines.des.knowledge import JamKnowledge
+from cosim.engines.des.radio.mac import SinrRadio
+from cosim.engines.des.radio.medium import Medium
+from cosim.engines.des.motion import Motion
+from cosim.engines.des.scheduling import Priority, at, check_simpy_layout
+from cosim.engines.des.radio.sinr import SinrMedium
+from cosim.engines.des.sharing import make_sharing
+from cosim.engines.des.tables import NeighbourTables, table_entries
+
+__all__ = ["DesEngine", "run_des"]
+
+
+class DesEngine:
+    """One co-simulation run. ``run()`` returns the simulated time reached."""
+
+    def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder):
+        check_simpy_layout()
+        self.cfg, self.sc, self.rec = cfg, sc, rec
+        self.n = n = cfg.n_agents
+        self.h = cfg.time.control_period_s
+        self.end = cfg.time.steps * self.h
+        self.env = simpy.Environment()
+        root = np.random.SeedSequence(cfg.seed)
+        streams = root.spawn(6)
+        rng_phase, rng_channel, rng_delay, rng_log, self.rng_mobility, rng_measure = (
+            np.random.default_rng(s) for s in streams)
+        sinr = cfg.medium.channel == "sinr"
+        if sinr:  # five more children: fading, shadowing, MAC backoffs, Poisson beacon gaps, jammers
+            fading_s, shadow_s, mac_s, timing_s, jammer_s = root.spawn(5)
+        self.motion = Motion(sc.start_positions, self.h)
+        self.tables = NeighbourTables(n)
+        mp = sc.movement
+        reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
+        self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position,
+                                      ttl_s=cfg.detection.jam_point_ttl_s, events=rec.events)
+        self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
+                                    positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl,
+                                    events=rec.events)
+        if sinr:
+            self.jammers = Jammers(cfg.jammers, params_from_config(cfg.medium.sinr), jammer_s)
+            self.medium = SinrMedium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets,
+                                     rng_fading=np.random.default_rng(fading_s),
+                                     rng_shadow=np.random.default_rng(shadow_s), jammers=self.jammers)
+        else:
+            self.jammers = None
+            self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
+        self.medium.link_store = self.tables.store  # candidate links carry their table slots
+        rec.packet_counts = self.medium.counts
+        if self.jammers is not None and self.jammers.m:
+            rec.jammer_summary = lambda: self.jammers.summary(self.env.now)
+        phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
+        if cfg.beacon.phase == "zero":
+            phases = np.zeros(n)
+        if sinr:
+            self.radio = SinrRadio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event, cfg,
+                                   phases, self.end, np.random.default_rng(mac_s), timing_s)
+        else:
+            self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
+                               cfg.beacon.period_s, phases, self.end)
+            rec.radio_counts = self.radio.counts
+        self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
+                               self.medium, rec.event, destination=sc.destination,
+                               entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
+                               warmup_s=cfg.isolation_warmup_s,
+                               waypoints=sc.mission() if cfg.destination.waypoints_m else None,
+                               track_peers=cfg.detection.backoff == "rejoin")
+        self.stop = self.env.event()
+        self.t_reached = 0.0
+
+    # ------------------------------------------------------------ processes
+    def control_loop(self):
+        for k in range(self.cfg.time.steps):
+            t = k * self.h
+            yield at(self.env, t, Priority.CONTROL)
+            self.control.tick(t)
+
+    def waypoints(self, i: int):
+        """Random waypoint mobility for agent i (communication-only workloads)."""
+        mob = self.cfg.mobility
+        arena = np.asarray(mob.arena_m, float)
+        t = 0.0
+        while t < self.end:
+            q = self.motion.position(i, t)
+            target = self.rng_mobility.uniform(0.0, 1.0, 2) * arena
+            dist = float(np.hypot(*(target - q)))
+            dt = dist / mob.speed_mps
+            v = (target - q) / dt if dt > 0 else np.zeros(2)
+            self.motion.hold(i, t, v * self.h)
+            t = t + dt
+            yield at(self.env, t, Priority.CONTROL)
+
+    def sampler(self):
+        every = self.cfg.output.sample_every_steps
+        steps = self.cfg.time.steps
+        k = 0
+        while True:  # k = 0, every, 2 every, ..., and always the last step
+            t = k * self.h
+            yield at(self.env, t, Priority.SAMPLE)
+            self.sample(t)
+            self.t_reached = t
+            if self.rec.stop_requested or k == steps:
+                self.stop.succeed()
+                return
+            k = min(k + every, steps)
+
+    def sample(self, t: float) -> None:
+        n = self.n
+        self.sharing.promote(None, t)
+        q = self.motion.positions(t)
+        ri, cj, x, y, _vx, _vy, quality, age = table_entries(
+            self.tables, t, self.cfg.receiver.entry_timeout_s, self.cfg.receiver.extrapolate)
+        n_table = np.bincount(ri, minlength=n).astype(np.int32)
+        if len(ri):
+            # as the agents perceive it: measured quality x the near-field factor of the distance
+            # between the agent and where its table says the peer is
+            r = np.hypot(q[ri, 0] - x, q[ri, 1] - y)
+            phi = quality * near_field(r, self.sc.channel)
+            jn, rn, mean_age = float(phi.mean()), float(r.mean()), float(age.mean())
+        else:
+            jn = rn = mean_age = float("nan")
+        perceived = dict(n_table=n_table, J_n_perceived=jn, r_n_perceived=rn,
+                         n_table_entries=int(n_table.sum()), mean_entry_age_s=mean_age)
+        ctl = self.control
+        self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.f_terms.copy(),
+                        self.knowledge.known_counts(), perceived)
+        if self.rec.localisation is not None:
+            self.write_estimates(t)
+
+    def write_estimates(self, t: float) -> None:
+        """Each agent's estimate of the jamming areas from the points it knows (not expired)."""
+        kn = self.knowledge
+        xy = np.vstack([kn.config_xy, np.array([(p.x, p.y) for p in kn.points]).reshape(-1, 2)])
+        born = np.concatenate([np.zeros(kn.k0), [p.t_detected for p in kn.points]])
+        for i in range(self.n):
+            ids = np.concatenate([np.arange(kn.k0), kn.k0 + np.asarray(kn.known[i], dtype=np.int64)]).astype(np.int64)
+            ids = ids[t - born[ids] < kn.ttl]
+            self.rec.estimates(t, i, xy[ids], born[ids])
+
+    def topology(self):
+        period = self.cfg.medium.topology_period_s
+        k = 1
+        while k * period < self.end:
+            yield at(self.env, k * period, Priority.TOPOLOGY)
+            self.medium.rebuild(k * period)
+            k += 1
+
+    def beacon_processes(self) -> list:
+        """Processes that send beacons one SimPy event each, started before the control
+        process: none here (the radio sends windows); tests/cosim/des/reference.py overrides it
+        to check the windows against one event per beacon."""
+        return []
+
+    # ------------------------------------------------------------ run
+    def run(self) -> float:
+        self.start()
+        self.env.run(until=self.stop)
+        return self.t_reached
+
+    def start(self) -> None:
+        """Build the candidates and start the processes (``run`` then runs the environment; a
+        test may run it to any instant instead)."""
+        env = self.env
+        self.medium.rebuild(0.0)
+        env.process(self.sampler())
+        env.process(self.topology())
+        per_beacon = self.beacon_processes()
+        for p in per_beacon:
+            env.process(p)
+        if self.cfg.mobility.model == "controller":
+            env.process(self.control_loop())
+        else:
+            for i in range(self.n):
+                env.process(self.waypoints(i))
+        if not per_beacon:
+            env.process(self.radio.process())
+
+
+def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder, engine_class: type = DesEngine) -> float:
+    """Run the co-simulation, recording into ``rec``; returns the simulated time reached (s).
+
+    The packet counters are ``rec.packet_counts`` (kept also when the run fails or is
+    interrupted)."""
+    return engine_class(cfg, sc, rec).run()

@@ -1,0 +1,268 @@
+"""The shared-channel radio: beacon generation, medium access, and what a received packet does.
+
+Each agent generates beacons (``beacon.timing``: every ``period_s`` from its
+phase, or with exponential gaps of mean ``period_s``, each agent's from its
+own seeded stream) and, with flooding, jam reports. A packet reaches the MAC
+``medium.latency_s`` (+ jitter) after it is generated (processing) and goes
+on air by ``medium.mac``:
+
+- ``none``: at once; if the agent is still transmitting, it is dropped
+  (``dropped_busy``);
+- ``aloha``: at once if the radio is idle, else it waits in the transmit
+  queue (``queue_packets``; a packet arriving at a full queue is
+  ``dropped_queue``) and goes on air when the one before it ends;
+- ``csma``: unslotted CSMA/CA as in IEEE 802.15.4: NB = 0, BE = macMinBE;
+  wait a random number in [0, 2^BE - 1] of backoff units, assess the channel
+  for ``cca_s`` (busy when the energy of every transmission and jammer
+  emission present reaches ``cca_threshold_dbm``); idle: on air after the
+  turnaround; busy: NB + 1, BE = min(BE + 1, macMaxBE), and after
+  macMaxCSMABackoffs busy assessments the packet is dropped (``dropped_busy``).
+  The same transmit queue.
+
+A beacon carries its sender's position, velocity and known jam points as
+they are when it goes on air. One SimPy event per generated packet, per
+backoff and per transmission's end; receptions are resolved in batches by
+``SinrMedium.resolve`` (before any table is read, at the end of a flooded
+report, and when many wait). A received, admitted beacon is written into the
+receiver's pending slot as on the other channels.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from cosim.engines.des.radio.beacons import link_slots
+from cosim.engines.des.rows import take_rows
+from cosim.engines.des.scheduling import Priority, at, at_exact
+from cosim.engines.des.sharing import Flood, Piggyback
+from cosim.engines.des.radio.sinr import SinrMedium
+from cosim.engines.des.tables import N_ENTRY
+
+__all__ = ["SinrRadio"]
+
+#: waiting transmissions that trigger a resolution on their own (bounds memory between reads)
+MAX_WAITING = 512
+
+
+class _PoissonGaps:
+    """Exponential gaps per agent, each agent's from its own children of one SeedSequence (so the
+    gaps do not depend on the order in which agents ask)."""
+
+    def __init__(self, seq: np.random.SeedSequence, n: int, mean: float, chunk: int = 256):
+        self.seq, self.mean, self.chunk = seq, mean, chunk
+        self.buf = [np.zeros(0)] * n
+        self.pos = np.zeros(n, dtype=np.int64)
+        self.block = np.zeros(n, dtype=np.int64)
+
+    def next(self, i: int) -> float:
+        if self.pos[i] >= len(self.buf[i]):
+            child = np.random.SeedSequence(self.seq.entropy, spawn_key=self.seq.spawn_key + (i, int(self.block[i])))
+            self.buf[i] = np.random.default_rng(child).exponential(self.mean, self.chunk)
+            self.block[i] += 1
+            self.pos[i] = 0
+        v = float(self.buf[i][self.pos[i]])
+        self.pos[i] += 1
+        return v
+
+
+class SinrRadio:
+    """Beacons and reports through a MAC onto the shared channel, and into the tables."""
+
+    def __init__(self, env, medium: SinrMedium, tables, sharing, motion, event, cfg, phases: np.ndarray,
+                 end_s: float, rng_mac, timing_seq):
+        self.env, self.medium, self.tables, self.sharing, self.motion = env, medium, tables, sharing, motion
+        self.event = event
+        md, bc = cfg.medium, cfg.beacon
+        self.mac = md.mac
+        self.csma = md.csma
+        self.queue_len = md.queue_packets
+        self.latency = md.latency_s
+        self.jitter = md.jitter_max_s if md.jitter == "uniform" and md.jitter_max_s > 0 else 0.0
+        self.rng_delay = medium.rng_delay
+        self.rng_mac = rng_mac
+        self.size = {"beacon": bc.size_bytes, "jam": cfg.sharing.report_bytes}
+        self.period = bc.period_s
+        self.phases = phases
+        self.end = end_s
+        self.poisson = _PoissonGaps(timing_seq, len(phases), bc.period_s) if bc.timing == "poisson" else None
+        n = len(phases)
+        self.queue: list[deque] = [deque() for _ in range(n)]
+        self.busy = np.zeros(n, bool)  # contending or on air (aloha / csma)
+        self.on_air_until = np.full(n, -np.inf)
+        self.piggyback = sharing if isinstance(sharing, Piggyback) else None
+        if isinstance(sharing, Flood):
+            sharing.send = self.send_report
+        self.cca_thr = 10.0 ** (self.csma.cca_threshold_dbm / 10.0)
+        tables.before_read = self.flush
+        self._flushing = False
+
+    # ------------------------------------------------------------ generation
+    def process(self):
+        """Every agent's beacon generations, one event each (time order, ties in agent order)."""
+        n = len(self.phases)
+        nxt = self.phases.astype(float).copy()
+        if self.poisson is not None:
+            nxt = np.array([self.poisson.next(i) for i in range(n)])
+        m = np.zeros(n, dtype=np.int64)
+        while True:
+            live = nxt <= self.end
+            if not live.any():
+                return
+            t = float(nxt[live].min())
+            yield at_exact(self.env, t, Priority.BEACONS)
+            for i in np.nonzero(live & (nxt == t))[0].tolist():
+                self.generate(i, t, "beacon")
+                m[i] += 1
+                nxt[i] = (nxt[i] + self.poisson.next(i)) if self.poisson is not None else self.phases[i] + m[i] * self.period
+
+    def send_report(self, src: int, t: float, report) -> None:
+        """A flooded jam report (pid, hops, ttl) generated by src at t."""
+        kn = self.sharing.knowledge
+        p_ = kn.points[report[0]]
+        qs = self.motion.position(src, t)
+        self.event(t, src, "jam_sent", float(qs[0]), float(qs[1]), jam=(p_.x, p_.y), hops=report[1])
+        self.generate(src, t, "jam", report)
+
+    def generate(self, i: int, t: float, kind: str, report=None) -> None:
+        delay = self.latency + (self.rng_delay.uniform(0.0, self.jitter) if self.jitter else 0.0)
+        self.medium.counts["generated"] += 1
+        pkt = (kind, t, report)
+        if delay <= 0:
+            self.enqueue(i, t, pkt)
+        else:
+            ev = at(self.env, t + delay, Priority.RADIO)
+            ev.callbacks.append(lambda _e: self.enqueue(i, self.env.now, pkt))
+
+    # ------------------------------------------------------------ medium access
+    def enqueue(self, i: int, t: float, pkt) -> None:
+        md = self.medium
+        if self.mac == "none":
+            if self.on_air_until[i] > t:
+                md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_busy")
+                return
+            self.start_tx(i, t, pkt)
+            return
+        if len(self.queue[i]) >= self.queue_len:
+            md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_queue")
+            return
+        self.queue[i].append(pkt)
+        if not self.busy[i]:
+            self.access(i, t)
+
+    def access(self, i: int, t: float) -> None:
+        """Agent i contends for the channel for the packet at the head of its queue."""
+        self.busy[i] = True
+        if self.mac == "aloha":
+            self.start_tx(i, t, self.queue[i].popleft())
+            return
+        self._backoff(i, t, 0, self.csma.min_be)
+
+    def _backoff(self, i: int, t: float, nb: int, be: int) -> None:
+        c = self.csma
+        wait = int(self.rng_mac.integers(0, 2 ** be)) * c.backoff_unit_s
+        ev = at(self.env, t + wait + c.cca_s, Priority.RADIO)
+        ev.callbacks.append(lambda _e: self._cca(i, self.env.now, nb, be))
+
+    def _cca(self, i: int, t: float, nb: int, be: int) -> None:
+        c = self.csma
+        if self.medium.sensed_mw(i, t - c.cca_s, t) < self.cca_thr:
+            pkt = self.queue[i].popleft()
+            if c.turnaround_s > 0:
+                ev = at(self.env, t + c.turnaround_s, Priority.RADIO)
+                ev.callbacks.append(lambda _e: self.start_tx(i, self.env.now, pkt))
+            else:
+                self.start_tx(i, t, pkt)
+            return
+        nb, be = nb + 1, min(be + 1, c.max_be)
+        if nb > c.max_backoffs:
+            kind, t_gen, _r = self.queue[i].popleft()
+            md = self.medium
+            md.dropped(i, t, kind, t_gen, md.take_seq(i), "dropped_busy")
+            self._next(i, t)
+            return
+        self._backoff(i, t, nb, be)
+
+    def _next(self, i: int, t: float) -> None:
+        if self.queue[i]:
+            self.access(i, t)
+        else:
+            self.busy[i] = False
+
+    # ------------------------------------------------------------ on air
+    def start_tx(self, i: int, t: float, pkt) -> None:
+        kind, t_gen, report = pkt
+        md = self.medium
+        pig = self.piggyback
+        carried = 0
+        if kind == "beacon":
+            if pig is not None:
+                if md.waiting_carried > 0:  # a beacon that ended by now may carry points to read first
+                    self.flush(t)
+                pig.prepare_sender(i, t)
+                carried = int(pig.carried_counts(np.array([i]))[0])
+                if pig.announced[i] < carried:
+                    pig.announce(i, t, self.motion.position)
+        seq = md.take_seq(i)
+        tx = md.register(i, t, kind, self.size[kind], t_gen, seq, carried, report)
+        if kind == "beacon":
+            md.beacon_no[i] += 1
+        self.on_air_until[i] = tx.t1
+        ev = at_exact(self.env, tx.t1, Priority.RADIO)
+        ev.callbacks.append(lambda _e: self._ended(i, tx))
+        if len(md.waiting) > MAX_WAITING:
+            self.flush(t)
+
+    def _ended(self, i: int, tx) -> None:
+        t = self.env.now
+        if tx.kind == "jam":
+            self.flush(t)
+        if self.mac != "none":
+            self._next(i, t)
+
+    # ------------------------------------------------------------ receptions
+    def flush(self, t: float) -> None:
+        """Resolve every transmission that ended by t (re-entrant calls do nothing)."""
+        if self._flushing:
+            return
+        self._flushing = True
+        try:
+            self.medium.resolve(t, self._deliver)
+        finally:
+            self._flushing = False
+
+    def _deliver(self, tx, delivered, admitted, t_rx, measured) -> None:
+        """The effects of tx's admitted copies: table slots (beacons) or report arrivals."""
+        g = tx.g
+        if not admitted.any():
+            return
+        dsts = g.dst[admitted]
+        if tx.kind == "jam":
+            on_report = self.sharing.on_report
+            src, report = tx.src, tx.report
+            for dst, tr in zip(dsts.tolist(), t_rx[admitted].tolist()):
+                ev = at(self.env, tr, Priority.RADIO)
+                ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
+            return
+        tb, pig = self.tables, self.piggyback
+        na = len(dsts)
+        src = np.full(na, tx.src)
+        block = np.empty((na, N_ENTRY + 1))  # t_rx, t_tx, x, y, vx, vy, quality, carried
+        block[:, 0] = t_rx[admitted]
+        block[:, 1] = tx.t0
+        block[:, 2:4] = g.q_src[0]
+        block[:, 4:6] = g.v_src[0]
+        block[:, 6] = measured[admitted[delivered]]
+        block[:, 7] = tx.carried
+        # the sender's previous beacon on these links has arrived (it ended an airtime earlier)
+        sl = link_slots(tb, g, admitted)
+        prev = take_rows(tb.store.array("pending"), sl)
+        if pig is not None and (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]).any():
+            self.sharing.promote(dsts, tx.t1, col=tx.src)
+        else:
+            arrived = prev[:, 0] < np.inf
+            tb.move_pending(dsts[arrived], src[arrived], slots=sl[arrived])
+        tb.write_pending(dsts, src, block, slots=sl)
+        if pig is not None:
+            pig.noted_pending(dsts, block[:, 7], src, block[:, 0], slots=sl)

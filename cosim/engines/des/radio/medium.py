@@ -1,0 +1,436 @@
+"""The medium: who can hear whom, and what happens to each packet on each link.
+
+For a batch of transmissions (a window of beacons, or one flooded report) it
+computes, for every (transmission, candidate receiver) link at once:
+distance, a(r), the jamming factor (a_factor when the link touches an active
+area, 0 when either end is inside one), the reception probability of the
+configured channel (``paper``: a x factor, one Bernoulli draw each;
+``ideal``: delivered exactly when a x factor >= P_T, zero delay;
+``unit_disk``: the factor within the range), then draws delivery, the delay
+of each delivered packet (latency + airtime + distance / c + jitter), the
+packet-log sample, what the receiver measures of each delivered packet
+(``receiver.quality``), and admission (``receiver.admission = "threshold"``:
+only packets whose *measured* quality is >= P_T). It counts every candidate
+and writes the packet log into the sink it was given.
+
+The receiver's measurement (the only link quality an agent ever knows):
+
+- ``exact``: the true a x jamming factor at the transmission instant (an
+  oracle: no radio reports this; kept for the equivalence with lockstep);
+- ``rssi``: the quality the receiver's measured signal-to-noise ratio gives.
+  The paper's a(r) = exp(-beta (r/r0)^v) is exp(-c / SNR) for a mean SNR
+  falling as r^-v, and a jammer's factor lowers it the same way; an SNR (an
+  RSSI/LQI report) measured with a log-normal error X ~ N(0, rssi_sigma_db)
+  dB gives q^(10^(-X/10)) for a true quality q (0 and 1 stay 0 and 1);
+- ``prr``: the fraction of the sender's beacons the receiver heard among the
+  last ``prr_window`` beacon numbers (the sender numbers its beacons; the
+  receiver keeps a bit per number), counted from the first one it heard.
+
+The draws of a batch are taken link by link in the batch's order from the
+run's named streams (channel, delay, log), so splitting a batch changes no
+draw.
+
+Candidates (``rebuild``): every agent that can come within reach before the
+next rebuild (a k-d tree over all positions, margin 2 x speed bound x
+topology period); the reach is where a(r) falls to ``candidate_p_min``
+(paper), the range R (ideal) or the unit-disk range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from cosim.models.channel import communication_range, distance_at, reception_probability
+
+from cosim.config import SPEED_OF_LIGHT_MPS, RunConfig
+from cosim.engines.scenario import Scenario
+from cosim.engines.des.linkstore import LinkStore, split_keys
+from cosim.engines.des.motion import Motion
+
+__all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
+
+PACKET_COUNTERS = ("transmissions", "candidates", "delivered", "admitted", "candidates_in_range",
+                   "delivered_in_range")
+
+
+@dataclass
+class Links:
+    """Every (transmission, candidate) link of a batch, transmission by transmission, candidates
+    ascending. Per transmission b: ``srcs[b]``, ``ts[b]``, sender position ``q_src[b]`` and
+    velocity ``v_src[b]``, its links ``off[b]:off[b+1]``. Per link: ``tx`` (transmission index),
+    ``src``, ``dst``, ``t``, ``r`` (m), ``jammed``, ``inside``, ``quality`` (a x factor),
+    ``p`` (reception probability), ``in_range`` (r <= R)."""
+
+    srcs: np.ndarray
+    ts: np.ndarray
+    q_src: np.ndarray
+    v_src: np.ndarray
+    off: np.ndarray
+    tx: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    t: np.ndarray
+    r: np.ndarray
+    jammed: np.ndarray
+    inside: np.ndarray
+    quality: np.ndarray
+    p: np.ndarray
+    in_range: np.ndarray
+    beacon_no: np.ndarray | None = None  # per transmission: the sender's beacon number (beacons)
+    q_dst: np.ndarray | None = None  # per link: the receiver's position at the transmission's time
+    slot: np.ndarray | None = None  # per link: its slot in the neighbour tables (``Medium.link_store``)
+
+
+@dataclass
+class Draws:
+    """The outcome of links l0..l1-1: ``delivered``, ``delay`` (s, delivered links only, in
+    order), ``measured`` (the receiver's measured quality, delivered links only),
+    ``logged`` (sampled packet log: which links are kept; None: all), ``admitted``, and the
+    reception-ratio state the links leave behind (applied when they are committed)."""
+
+    delivered: np.ndarray
+    delay: np.ndarray
+    measured: np.ndarray
+    logged: np.ndarray | None
+    admitted: np.ndarray
+    prr_update: tuple | None = None
+
+
+class Medium:
+    """Loss, jamming and delay of every packet; candidates; counters and the packet log."""
+
+    def __init__(self, cfg: RunConfig, sc: Scenario, motion: Motion, rng_channel, rng_delay, rng_log,
+                 rng_measure, packets=None):
+        self.md = md = cfg.medium
+        self.sc = sc
+        self.motion = motion
+        self.n = cfg.n_agents
+        self.rng_channel, self.rng_delay, self.rng_log = rng_channel, rng_delay, rng_log
+        self.rng_measure = rng_measure
+        self._streams = (rng_channel, rng_delay, rng_log, rng_measure)
+        rx = cfg.receiver
+        self.quality_model = rx.quality
+        self.sigma_db = rx.rssi_sigma_db
+        self.prr_window = rx.prr_window
+        if rx.quality == "prr":  # per (receiver, sender): first and last beacon number heard, a bit per number
+            # kept per link heard (cosim.engines.des.linkstore), read like (n, n) arrays
+            self.prr_store = LinkStore(self.n)
+            self.prr_first = self.prr_store.field("first", (), np.int64, 0)
+            self.prr_last = self.prr_store.field("last", (), np.int64, -1)
+            self.prr_bits = self.prr_store.field("bits", (), np.uint64, 0)
+        self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
+        #: the neighbour tables' link store (set by the engine): candidate links carry their slots
+        self.link_store = None
+        self.cand_key = self.cand_slot = None
+        self.packets = packets  # the packet log's writer (append(**columns)), or None
+        p = sc.channel
+        self.comm_range = communication_range(p)
+        if md.channel == "paper":  # a(r) >= p_min: farther receivers cannot matter
+            self.reach = distance_at(md.candidate_p_min, p)  # inf for a tiny exponent: every pair
+        elif md.channel == "ideal":
+            self.reach = self.comm_range
+        else:
+            self.reach = md.unit_disk_range_m
+        self.channel = md.channel
+        self.p_t = p.p_t
+        self.threshold = cfg.receiver.admission == "threshold"
+        self.jitter = md.jitter == "uniform" and md.jitter_max_s > 0
+        self.log_mode = cfg.logging.packets
+        self.fraction = cfg.logging.packet_sample_fraction
+        self.fixed_delay = {"beacon": self._fixed(cfg.beacon.size_bytes), "jam": self._fixed(cfg.sharing.report_bytes)}
+        #: every delay is exactly 0 (ideal channel, or no latency, airtime, propagation, jitter)
+        self.no_delay = self.channel == "ideal" or (
+            self.fixed_delay["beacon"] == 0.0 and not md.propagation_delay and not self.jitter)
+        self.boxes = [area.bbox() for area in sc.areas]
+        self.windows = sc.windows or [(-np.inf, np.inf)] * len(sc.areas)
+        self.motions = sc.motions or (None,) * len(sc.areas)
+        self.counts = dict.fromkeys(PACKET_COUNTERS, 0)
+        self.seq = np.zeros(self.n, dtype=np.int64)  # each sender's next packet sequence number
+        self.speed_bound = np.inf
+        self.cand_len = np.zeros(self.n, dtype=np.int64)
+
+    def _fixed(self, size: int) -> float:
+        if not self.md.airtime:
+            return self.md.latency_s
+        return self.md.latency_s + size * 8.0 / self.md.bit_rate_bps
+
+    # ------------------------------------------------------------ candidates
+    def rebuild(self, t: float) -> None:
+        """Candidate lists at t: every agent that can come within reach before the next rebuild.
+
+        Built with a margin of 2 x speed bound x topology period; a tick that sets a
+        speed above the bound triggers an immediate rebuild.
+        """
+        n = self.n
+        q = self.motion.positions(t)
+        vmax = float(self.motion.speeds().max()) if n else 0.0
+        self.speed_bound = max(2.0 * vmax, 1.0)
+        radius = self.reach + 2.0 * self.speed_bound * self.md.topology_period_s
+        # every pair within radius (the same squared-distance test as a ball query per agent)
+        pairs = cKDTree(q).query_pairs(radius, output_type="ndarray").astype(np.int64).reshape(-1, 2)
+        # as CSR (ptr, idx): agent i's candidates, ascending, are idx[ptr[i]:ptr[i + 1]]
+        key = np.sort(np.concatenate([pairs[:, 0] * n + pairs[:, 1], pairs[:, 1] * n + pairs[:, 0]]))
+        rows, self.cand_idx = split_keys(key, n)
+        self.cand_len = np.bincount(rows, minlength=n)
+        self.cand_ptr = np.concatenate([[0], np.cumsum(self.cand_len)])
+        if self.link_store is not None:  # each candidate link's slot in the tables (row: receiver)
+            self.cand_slot = self._slots_of(key)
+            self._keep_slots_in_order()
+        self.cand_key = key
+
+    #: renumber the tables' slots once more than this fraction of candidate links is out of order
+    REORDER_AT = 0.25
+
+    def _keep_slots_in_order(self) -> None:
+        """Keep the tables' slots of the candidate links in candidate order (sender, receiver).
+
+        A beacon's links are read and written together, so their table rows are best side by side;
+        new links take new slots at the end, and as the swarm moves the candidates' slots scatter
+        (20 s into the 1000-agent swarm, 61% of a sender's consecutive links were no longer in
+        consecutive slots, and gathering its rows cost 15-42 ns a row instead of 6-7). Once the
+        fraction out of order passes ``REORDER_AT`` the store renumbers its slots (which changes
+        nothing a link reads or writes). Not on the sinr channel: a transmission still in the air
+        holds its links' slots."""
+        cs = self.cand_slot
+        if self.channel == "sinr" or len(cs) < 2:
+            return
+        if np.count_nonzero(np.diff(cs) != 1) <= self.REORDER_AT * (len(cs) - 1):
+            return
+        self.cand_slot = self.link_store.reorder(cs)[cs]
+
+    def _slots_of(self, key: np.ndarray) -> np.ndarray:
+        """Slots of candidate links ``key`` (sender x n + receiver, sorted): those of the last
+        rebuild's candidates by a sorted search, the others from the link store."""
+        n = self.n
+        old, old_slot = self.cand_key, self.cand_slot
+        slot = np.zeros(len(key), dtype=np.int64)
+        miss = np.ones(len(key), bool)
+        if old is not None and len(old) and len(key):
+            at = np.minimum(np.searchsorted(old, key), len(old) - 1)
+            hit = old[at] == key
+            slot[hit] = old_slot[at[hit]]
+            miss = ~hit
+        if miss.any():
+            k = key[miss]
+            rows, cols = split_keys(k, n)
+            slot[miss] = self.link_store.slots(cols, rows, create=True)
+        return slot
+
+    def candidates(self, i: int) -> np.ndarray:
+        return self.cand_idx[self.cand_ptr[i]: self.cand_ptr[i + 1]]
+
+    def candidate_graph(self):
+        """The candidate graph as networkx (for inspection and tests)."""
+        import networkx as nx
+
+        g = nx.Graph()
+        g.add_nodes_from(range(self.n))
+        for i in range(self.n):
+            g.add_edges_from((i, int(j)) for j in self.candidates(i) if j > i)
+        return g
+
+    # ------------------------------------------------------------ a batch of transmissions
+    def next_seqs(self, srcs: np.ndarray, beacon: bool = False) -> np.ndarray:
+        """Sequence numbers of one packet from each of ``srcs`` (distinct senders); a beacon
+        also takes the sender's next beacon number."""
+        seqs = self.seq[srcs].copy()
+        self.seq[srcs] += 1
+        if beacon:
+            self.beacon_no[srcs] += 1
+        self.counts["transmissions"] += len(srcs)
+        return seqs
+
+    def links(self, srcs: np.ndarray, ts: np.ndarray) -> Links:
+        """Every (transmission, candidate) link of transmissions from ``srcs`` at times ``ts``
+        (time order, each sender at most once): geometry, jamming and probabilities at each
+        transmission's own time."""
+        sc, mo = self.sc, self.motion
+        nb = len(srcs)
+        lens = self.cand_len[srcs]
+        if nb == 1:  # one sender (every transmission on the shared channel): its candidates are a slice
+            p0 = int(self.cand_ptr[srcs[0]])
+            k = int(lens[0])
+            off = np.array([0, k], dtype=np.int64)
+            tx = np.zeros(k, dtype=np.int64)
+            dst = self.cand_idx[p0: p0 + k].copy()
+            slot = self.cand_slot[p0: p0 + k].copy() if self.link_store is not None else None
+            t = np.full(k, ts[0])
+        else:
+            off = np.zeros(nb + 1, dtype=np.int64)
+            np.cumsum(lens, out=off[1:])
+            k = int(off[-1])
+            tx = np.repeat(np.arange(nb), lens)
+            at = np.repeat(self.cand_ptr[srcs] - off[:-1], lens) + np.arange(k)
+            dst = self.cand_idx[at]
+            slot = self.cand_slot[at] if self.link_store is not None else None
+            t = ts[tx]
+        xs, ys = mo.positions_at_xy(srcs, ts)
+        qs = np.stack([xs, ys], -1)
+        xc, yc = mo.positions_at_xy(dst, t)
+        # the receivers' positions as (k, 2): for the shared channel only (the areas' tests take
+        # the rows they test)
+        qc = np.stack([xc, yc], -1) if self.channel == "sinr" else None
+        r = np.hypot(xc - xs[tx], yc - ys[tx])
+        a = reception_probability(r, sc.channel)
+        touch = np.zeros(k, bool)
+        inside = np.zeros(k, bool)
+        jam = False  # some link of the batch may touch an area (else every factor is 1)
+        if sc.areas and k:
+            full = lens > 0
+            rmax = np.full(nb, -np.inf)
+            rmax[full] = np.maximum.reduceat(r, off[:-1][full])
+            for area, (x0, y0, x1, y1), (w0, w1), mv in zip(sc.areas, self.boxes, self.windows, self.motions):
+                # a moving area: the link's ends taken relative to where the area is at each
+                # transmission's time (the same as moving the area there)
+                shift = mv.offsets(ts).reshape(-1, 2) if mv is not None else None
+                ox, oy = (xs, ys) if shift is None else (xs - shift[:, 0], ys - shift[:, 1])
+                # transmissions whose longest link could reach the area's box while it is on
+                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= ox) & (ox <= x1 + rmax)
+                        & (y0 - rmax <= oy) & (oy <= y1 + rmax))
+                if not near.any():
+                    continue
+                jam = True
+                m = slice(None) if near.all() else near[tx]  # every link (as in small swarms): no masks
+                tm = tx[m]
+                cx, cy = xc[m], yc[m]
+                if shift is not None:
+                    cx, cy = cx - shift[tm, 0], cy - shift[tm, 1]
+                hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy)
+                touch[m] |= hit
+                inside[m] |= ends_in
+        if jam:
+            factor = np.where(touch, sc.a_factor, 1.0)
+            factor[inside] = 0.0
+            lq = a * factor
+        else:  # a factor of 1 everywhere: the same numbers without the products
+            factor, lq = None, a
+        if self.channel == "paper":
+            p = lq
+        elif self.channel == "ideal":
+            p = (lq >= self.p_t).astype(float)
+        elif self.channel == "unit_disk":
+            p = (r <= self.md.unit_disk_range_m).astype(float)
+            if factor is not None:
+                p = p * factor
+        else:  # sinr: decided by the shared channel when the airtime is over (cosim/engines/des/radio/sinr.py)
+            p = np.full(k, np.nan)
+        return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
+                     dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
+                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc, slot=slot)
+
+    def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
+        """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""
+        md = self.md
+        p = g.p[l0:l1]
+        if self.channel == "ideal":
+            delivered = p > 0.0
+        else:
+            delivered = self.rng_channel.random(l1 - l0) < p
+        nd = int(np.count_nonzero(delivered))
+        dl = np.zeros(nd)
+        if nd and self.channel != "ideal":
+            dl = np.full(nd, self.fixed_delay[kind])
+            if md.propagation_delay:
+                dl = dl + g.r[l0:l1][delivered] / SPEED_OF_LIGHT_MPS
+            if self.jitter:
+                dl = dl + self.rng_delay.uniform(0.0, md.jitter_max_s, nd)
+        logged = None
+        if self.log_mode == "sampled":
+            logged = self.rng_log.random(l1 - l0) < self.fraction
+        measured, prr_update = self._measure(g, l0, l1, delivered, kind)
+        if self.threshold:
+            admitted = delivered.copy()
+            admitted[delivered] = measured >= self.p_t
+        else:
+            admitted = delivered
+        return Draws(delivered, dl, measured, logged, admitted, prr_update)
+
+    def _measure(self, g: Links, l0: int, l1: int, delivered: np.ndarray, kind: str):
+        """The receiver's measured quality of each delivered link (and, for prr, the state after)."""
+        true_q = g.quality[l0:l1][delivered]
+        if self.quality_model == "exact":
+            return true_q, None
+        if self.quality_model == "rssi":
+            # q = exp(-c / SNR): an SNR measured with a log-normal error of sigma dB gives q^(10^(-X/10))
+            noise = self.rng_measure.standard_normal(len(true_q))
+            return true_q ** (10.0 ** (-self.sigma_db * noise / 10.0)), None
+        d_, s_ = g.dst[l0:l1][delivered], g.src[l0:l1][delivered]
+        last = self.prr_last[d_, s_]
+        first = self.prr_first[d_, s_]
+        bits = self.prr_bits[d_, s_]
+        w = self.prr_window
+        keep = np.uint64((1 << w) - 1)
+        if kind != "beacon":  # a report is not numbered: the estimate as it stands
+            heard = np.minimum(w, last - first + 1)
+            return np.where(last >= 0, np.bitwise_count(bits & keep) / np.maximum(heard, 1), 0.0), None
+        b = g.beacon_no[g.tx[l0:l1][delivered]]
+        gap = b - last
+        fresh = (last < 0) | (gap >= w)
+        shifted = np.left_shift(bits, np.minimum(gap, 63).astype(np.uint64)) | np.uint64(1)
+        bits = np.where(fresh, np.uint64(1), shifted) & keep
+        first = np.where(last < 0, b, first)
+        heard = np.minimum(w, b - first + 1)
+        return np.bitwise_count(bits) / heard, (d_, s_, b, first, bits)
+
+    def commit_prr(self, update) -> None:
+        """Keep the reception-ratio state that measured links leave behind (``_measure``)."""
+        if update is not None:
+            d_, s_, b, first, bits = update
+            self.prr_last[d_, s_] = b
+            self.prr_first[d_, s_] = first
+            self.prr_bits[d_, s_] = bits
+
+    def streams_state(self):
+        return [r.bit_generator.state for r in self._streams]
+
+    def restore_streams(self, states) -> None:
+        """Take back draws (a window cut short gives its draws past the cut back)."""
+        for r, st in zip(self._streams, states):
+            r.bit_generator.state = st
+
+    def account(self, g: Links, b0: int, l0: int, l1: int, d: Draws, kind: str, seqs: np.ndarray):
+        """Count links l0..l1-1 and write their packet log (transmissions from b0 on, with
+        sequence numbers ``seqs``); commit the reception-ratio state. Returns the arrival time
+        and the measured quality of each admitted link."""
+        c = self.counts
+        delivered, dl, admitted = d.delivered, d.delay, d.admitted
+        self.commit_prr(d.prr_update)
+        nd = len(dl)
+        na = int(np.count_nonzero(admitted))
+        in_range = g.in_range[l0:l1]
+        c["candidates"] += l1 - l0
+        c["delivered"] += nd
+        c["admitted"] += na
+        c["candidates_in_range"] += int(np.count_nonzero(in_range))
+        c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
+        full = None
+        if self.log_mode != "counters" or na != nd:
+            full = np.full(l1 - l0, np.nan)
+            full[delivered] = dl
+        if self.log_mode != "counters" and self.packets is not None:
+            measured = np.full(l1 - l0, np.nan)
+            measured[delivered] = d.measured
+            keep = d.logged
+            sl = slice(l0, l1) if keep is None else np.nonzero(keep)[0] + l0
+            dk = full if keep is None else full[keep]
+            t = g.t[sl]
+            m = len(dk)
+            if m:
+                self.packets.append(
+                    t_tx_s=t, t_rx_s=np.where(np.isnan(dk), np.nan, t + dk), src=g.src[sl].astype(np.int32),
+                    dst=g.dst[sl].astype(np.int32), kind=[kind] * m, seq=seqs[g.tx[sl] - b0],
+                    distance_m=g.r[sl], p_receive=g.p[sl], jammed=g.jammed[sl], inside=g.inside[sl],
+                    delivered=delivered if keep is None else delivered[keep],
+                    admitted=admitted if keep is None else admitted[keep], delay_s=dk,
+                    quality_measured=measured if keep is None else measured[keep],
+                    t_gen_s=t, cause=np.where(delivered if keep is None else delivered[keep], "received", "lost"),
+                    sinr_db=np.full(m, np.nan), interferer_agent=np.full(m, np.nan),
+                    interferer_jammer=np.full(m, np.nan),
+                )
+        if not na:
+            return np.zeros(0), np.zeros(0)
+        sel = np.nonzero(admitted)[0] + l0
+        return g.t[sel] + (dl if na == nd else full[admitted]), d.measured[admitted[delivered]]

@@ -1,0 +1,460 @@
+"""The shared channel (``medium.channel = "sinr"``): every transmission on air, and what each receiver got.
+
+A transmission is **registered** when it goes on air (``register``): its
+links to every candidate receiver (the k-d tree candidates out to the
+interference reach: where an agent's mean power falls ``interference_floor_db``
+below the noise floor), and the power each candidate receives:
+transmit power - log-distance path loss, + the link's log-normal shadowing
+(symmetric, an AR(1) in time with correlation exp(-dt / tau), updated when the
+link is used), x a per-packet fading draw (Rayleigh: Exp(1); Nakagami-m:
+Gamma(m, 1/m)), x the paper's jamming factor when the link touches an area
+(0 when an end is inside one). The same received power is this transmission's
+signal at a receiver and its interference there for every packet it overlaps.
+
+A transmission is **resolved** once its airtime is over and every
+transmission that overlaps it is known (``resolve(t)``: all those that ended
+by t, in order of their end; the engine resolves before any table is read, at
+every flooded report's end, and whenever many are waiting). For each candidate
+receiver, the airtime [t0, t1) is cut at every start and end of an
+overlapping transmission and jammer emission into pieces of constant
+interference; on each piece SINR = signal / (noise + the *sum* of the
+overlapping powers). The cause, in this order:
+
+- ``half_duplex``: the receiver transmitted during the airtime;
+- ``below_sensitivity``: the signal is below ``sensitivity_dbm``;
+- ``sinr``: ``reception = "threshold"``: the lowest SINR is below
+  ``sinr_threshold_db``; ``"per"``: a draw fails against
+  prod_s (1 - BER(SINR_s))^(bits_s) (``cosim.models.radio``); the strongest
+  interferer where the SINR was lowest (an agent or a jammer, none when the
+  noise alone was too much) is logged;
+- ``received`` otherwise; the packet arrives at t1 + distance / c.
+
+Overlap is judged on the senders' clock (a receiver's propagation delays,
+microseconds, are not shifted in). What the receiver measures of a received
+packet (``receiver.quality``): ``rssi``: q = exp(-c / SINR) with the lowest
+SINR and a log-normal error of ``rssi_sigma_db`` (c = beta x this radio's
+mean SNR at the paper's r0, so that a noise-limited link measures the
+paper's a(r) when the path-loss exponents agree); ``prr`` and ``exact`` as
+on the other channels.
+"""
+
+from __future__ import annotations
+
+import bisect
+
+import numpy as np
+
+from cosim.models.radio import ber, dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant, reach_m
+
+from cosim.config import SPEED_OF_LIGHT_MPS
+from cosim.engines.des.linkstore import LinkStore
+from cosim.engines.des.radio.medium import Links, Medium
+
+__all__ = ["SinrMedium", "Transmission", "SINR_COUNTERS"]
+
+#: run.json packet counters of the sinr channel beyond the others': packets, then candidate links by cause
+SINR_COUNTERS = ("generated", "dropped_busy", "dropped_queue", "rx_below_sensitivity", "rx_sinr", "rx_half_duplex")
+
+
+def _ragged(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """concatenate(arange(s, s + c) for s, c in zip(starts, counts)), without a loop."""
+    counts = np.asarray(counts, np.int64)
+    total = int(counts.sum())
+    if not total:
+        return np.zeros(0, np.int64)
+    ends = np.cumsum(counts)
+    base = np.repeat(np.asarray(starts, np.int64) - (ends - counts), counts)
+    return base + np.arange(total)
+
+
+class Transmission:
+    """One packet on air: who, when, what it carries, its links and received powers."""
+
+    __slots__ = ("id", "src", "kind", "t_gen", "t0", "t1", "seq", "carried", "report", "g", "power", "on_done")
+
+    def __init__(self, id_, src, kind, t_gen, t0, t1, seq, carried, report, g, power):
+        self.id, self.src, self.kind, self.t_gen, self.t0, self.t1 = id_, src, kind, t_gen, t0, t1
+        self.seq, self.carried, self.report, self.g, self.power = seq, carried, report, g, power
+        self.on_done = None
+
+
+class SinrMedium(Medium):
+    """Candidates, the transmissions on air, their resolution, counters and the packet log."""
+
+    #: transmissions resolved in one set of arrays (memory: about links x overlaps x pieces)
+    BATCH = 128
+
+    def __init__(self, cfg, sc, motion, rng_channel, rng_delay, rng_log, rng_measure, packets, *, rng_fading,
+                 rng_shadow, jammers):
+        super().__init__(cfg, sc, motion, rng_channel, rng_delay, rng_log, rng_measure, packets)
+        s = cfg.medium.sinr
+        self.s = s
+        self.params = params_from_config(s)
+        self.reach = reach_m(self.params)
+        self.noise_mw = float(dbm_to_mw(s.noise_dbm))
+        self.sens_mw = float(dbm_to_mw(s.sensitivity_dbm))
+        self.thr = float(10.0 ** (s.sinr_threshold_db / 10.0))
+        self.bit_rate = cfg.medium.bit_rate_bps
+        self.c_quality = quality_constant(sc.channel.beta, self.params, sc.channel.r0_m)
+        self.rng_fading, self.rng_shadow = rng_fading, rng_shadow
+        self.jammers = jammers
+        self.propagation = cfg.medium.propagation_delay
+        self.counts.update(dict.fromkeys(SINR_COUNTERS, 0))
+        if s.shadowing_sigma_db > 0:  # per link (upper triangle): value (dB) and time of the last draw
+            self.shadow_store = LinkStore(self.n)  # per link drawn (cosim.engines.des.linkstore)
+            self.shadow = self.shadow_store.field("db", (), float, 0.0)
+            self.shadow_t = self.shadow_store.field("t", (), float, -np.inf)
+        self.on_air: list[Transmission] = []  # registered, in start order; kept while they can matter
+        self.on_air_t0: list[float] = []  # their starts (nondecreasing: a transmission registers at its start)
+        self.max_air = self.airtime(max(cfg.beacon.size_bytes, cfg.sharing.report_bytes))
+        self.cca_s = cfg.medium.csma.cca_s  # how far back a channel assessment looks
+        self.waiting: list[Transmission] = []  # registered, not resolved
+        self.next_id = 0
+        self.waiting_carried = 0  # largest jam-point count a waiting beacon carries
+
+    # ------------------------------------------------------------ on air
+    def airtime(self, size_bytes: int) -> float:
+        return size_bytes * 8.0 / self.bit_rate
+
+    def take_seq(self, i: int) -> int:
+        """Agent i's next packet sequence number (every packet it generates has one)."""
+        seq = int(self.seq[i])
+        self.seq[i] += 1
+        return seq
+
+    def register(self, src: int, t0: float, kind: str, size_bytes: int, t_gen: float, seq: int, carried: int = 0,
+                 report=None) -> Transmission:
+        """Transmission from src on air from t0: its links and received powers."""
+        g = self.links(np.array([src]), np.array([t0]))
+        r = g.r
+        p_dbm = mean_rx_dbm(r, self.params)
+        if self.s.shadowing_sigma_db > 0 and len(r):
+            p_dbm = p_dbm + self._shadowing(src, g.dst, t0)
+        power = dbm_to_mw(p_dbm)
+        if self.s.fading == "rayleigh":
+            power = power * self.rng_fading.exponential(1.0, len(r))
+        elif self.s.fading == "nakagami":
+            m = self.s.nakagami_m
+            power = power * self.rng_fading.gamma(m, 1.0 / m, len(r))
+        power = power * np.where(g.jammed, self.sc.a_factor, 1.0)
+        power[g.inside] = 0.0
+        tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + self.airtime(size_bytes), seq, carried, report,
+                          g, power)
+        self.next_id += 1
+        self.on_air.append(tx)
+        self.on_air_t0.append(t0)
+        self.waiting.append(tx)
+        self.waiting_carried = max(self.waiting_carried, carried)
+        self.counts["transmissions"] += 1
+        if self.jammers is not None and self.jammers.reactive:
+            self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm)
+        return tx
+
+    def _shadowing(self, src: int, dst: np.ndarray, t: float) -> np.ndarray:
+        """The links' shadowing at t (dB): an AR(1) step from each link's last value."""
+        a, b = np.minimum(src, dst), np.maximum(src, dst)
+        sigma, tau = self.s.shadowing_sigma_db, self.s.shadowing_correlation_s
+        st = self.shadow_store
+        # each link's slot once (a link never drawn gets one holding the defaults: 0 dB, t = -inf),
+        # then the fields read and written there (as ``self.shadow[a, b]`` would, four look-ups fewer)
+        sl = st.slots(a, b, create=True)
+        db, tt = st.array("db"), st.array("t")  # after a possible growth
+        rho = np.exp(-(t - tt[sl]) / tau)  # 0 for a link never drawn
+        x = rho * db[sl] + np.sqrt(1.0 - rho * rho) * sigma * self.rng_shadow.standard_normal(len(dst))
+        db[sl] = x
+        tt[sl] = t
+        return x
+
+    def power_at(self, tx: Transmission, dst: np.ndarray) -> np.ndarray:
+        """tx's received power (mW) at agents dst (0 beyond its candidates, and at its sender)."""
+        cand = tx.g.dst
+        k = np.searchsorted(cand, dst)
+        k = np.minimum(k, max(len(cand) - 1, 0))
+        out = np.zeros(len(dst))
+        if len(cand):
+            hit = cand[k] == dst
+            out[hit] = tx.power[k[hit]]
+        return out
+
+    def overlapping(self, a: float, b: float) -> list:
+        """Registered transmissions on air at some time in [a, b)."""
+        lo = bisect.bisect_right(self.on_air_t0, a - self.max_air)
+        hi = bisect.bisect_left(self.on_air_t0, b)
+        return [tx for tx in self.on_air[lo:hi] if tx.t1 > a]
+
+    def sensed_mw(self, i: int, a: float, b: float) -> float:
+        """Energy agent i senses over [a, b): every transmission and emission present in it."""
+        q = None
+        total = 0.0
+        for tx in self.overlapping(a, b):
+            if tx.src != i:  # tx's power at i (as ``power_at`` gives it for one agent)
+                cand = tx.g.dst
+                k = int(cand.searchsorted(i))
+                if k < len(cand) and cand[k] == i:
+                    total += float(tx.power[k])
+        jm = self.jammers
+        if jm is not None:
+            for j in range(jm.m):
+                if jm.intervals(j, a, b):
+                    if q is None:
+                        q = self.motion.positions_at(np.array([i]), np.array([a]))
+                    total += float(jm.power_at(j, q, a)[0])
+        return total
+
+    # ------------------------------------------------------------ resolution
+    def resolve(self, t: float, deliver) -> None:
+        """Resolve every waiting transmission that ended by t, in order of end; ``deliver(tx,
+        cause, sinr_db, t_rx, measured, admitted)`` takes each outcome."""
+        due = [tx for tx in self.waiting if tx.t1 <= t]
+        if not due:
+            return
+        self.waiting = [tx for tx in self.waiting if tx.t1 > t]
+        self.waiting_carried = max((tx.carried for tx in self.waiting), default=0)
+        due.sort(key=lambda tx: (tx.t1, tx.id))
+        for b in range(0, len(due), self.BATCH):  # bounded arrays (the result does not depend on it)
+            self._resolve_batch(due[b: b + self.BATCH], deliver)
+        # keep what a waiting transmission or a channel assessment from now on can still overlap
+        horizon = min([t - self.cca_s] + [w.t0 for w in self.waiting]) - self.max_air
+        k = bisect.bisect_left(self.on_air_t0, horizon)  # every one starting before ended before horizon
+        if k > 64:
+            del self.on_air[:k], self.on_air_t0[:k]
+
+    def _resolve_batch(self, due: list, deliver) -> None:
+        """Resolve transmissions ``due`` (in order of end) at once: the links of all of them as
+        one set of arrays (see the module docstring for what is computed). Every sum runs in
+        the same order whichever batch a transmission is resolved in, so the result does not
+        depend on when the engine resolves (tests/cosim/radio/test_batching.py)."""
+        n = self.n
+        K = len(due)
+        first = self.on_air[0].id if self.on_air else 0
+        a_t0 = np.asarray(self.on_air_t0)
+        a_t1 = np.fromiter((m.t1 for m in self.on_air), float, len(self.on_air))
+        a_src = np.fromiter((m.src for m in self.on_air), np.int64, len(self.on_air))
+        t0 = np.fromiter((tx.t0 for tx in due), float, K)
+        t1 = np.fromiter((tx.t1 for tx in due), float, K)
+        slot = np.fromiter((tx.id - first for tx in due), np.int64, K)
+        dk = np.fromiter((len(tx.g.dst) for tx in due), np.int64, K)
+        loff = np.concatenate([[0], np.cumsum(dk)])
+        L = int(loff[-1])
+        if not L:
+            return
+        l_k = np.repeat(np.arange(K), dk)
+        l_dst = np.concatenate([tx.g.dst for tx in due])
+        l_sig = np.concatenate([tx.power for tx in due])
+        # overlapping pairs (k, m): m on air at some time in k's airtime, m != k
+        lo = np.searchsorted(a_t0, t0 - self.max_air, side="right")
+        hi = np.searchsorted(a_t0, t1, side="left")
+        cnt = np.maximum(hi - lo, 0)
+        p_k = np.repeat(np.arange(K), cnt)
+        p_m = _ragged(lo, cnt)
+        keep = (a_t1[p_m] > t0[p_k]) & (p_m != slot[p_k])
+        p_k, p_m = p_k[keep], p_m[keep]
+        hd = np.isin(l_k * n + l_dst, p_k * n + a_src[p_m])
+        # jammer emissions overlapping each airtime: (k, jammer, start, end)
+        jm = self.jammers
+        j_k, j_j, j_a, j_b = [], [], [], []
+        if jm is not None and jm.m:
+            for k in range(K):
+                for j in range(jm.m):
+                    for a, b in jm.intervals(j, float(t0[k]), float(t1[k])):
+                        j_k.append(k), j_j.append(j), j_a.append(a), j_b.append(b)
+        j_k = np.asarray(j_k, np.int64)
+        j_j = np.asarray(j_j, np.int64)
+        # pieces of constant interference: each airtime cut at every overlapping start and end
+        e_k = np.concatenate([np.arange(K), np.arange(K), p_k, p_k, j_k, j_k])
+        e_t = np.concatenate([t0, t1, np.clip(a_t0[p_m], t0[p_k], t1[p_k]), np.clip(a_t1[p_m], t0[p_k], t1[p_k]),
+                              np.clip(np.asarray(j_a, float), t0[j_k], t1[j_k]),
+                              np.clip(np.asarray(j_b, float), t0[j_k], t1[j_k])])
+        order = np.lexsort((e_t, e_k))
+        sk, st = e_k[order], e_t[order]
+        new = np.concatenate([[True], (sk[1:] != sk[:-1]) | (st[1:] != st[:-1])])
+        cut_of = np.empty(len(e_k), np.int64)
+        cut_of[order] = np.cumsum(new) - 1  # each entry's cut index
+        ck, ct = sk[new], st[new]
+        piece = np.nonzero(ck[1:] == ck[:-1])[0]  # piece i runs from cut i to cut i + 1
+        s_k = ck[piece]
+        dur = ct[piece + 1] - ct[piece]
+        n_pieces = np.bincount(s_k, minlength=K)
+        poff = np.concatenate([[0], np.cumsum(n_pieces)])
+        # the (link, piece) grid: link l's pieces are lp_off[l] .. lp_off[l + 1]
+        l_np = n_pieces[l_k]
+        lp_off = np.concatenate([[0], np.cumsum(l_np)])
+        LP = int(lp_off[-1])
+        lp_link = np.repeat(np.arange(L), l_np)
+        lp_piece = _ragged(poff[l_k], l_np)
+        # interference: every (pair, link of its k) contributes over the pair's pieces
+        np_ = len(p_k)
+        e0 = len(e_k) - 2 * len(j_k) - 2 * np_  # where the pairs' entries start
+        pair_s0 = cut_of[2 * K + np.arange(np_)] - p_k  # first active piece (global index)
+        pair_s1 = cut_of[2 * K + np_ + np.arange(np_)] - p_k
+        jam_s0 = cut_of[e0 + 2 * np_ + np.arange(len(j_k))] - j_k if len(j_k) else np.zeros(0, np.int64)
+        jam_s1 = cut_of[e0 + 2 * np_ + len(j_k) + np.arange(len(j_k))] - j_k if len(j_k) else np.zeros(0, np.int64)
+        # power of m at each receiver of k: one sorted lookup over the involved transmissions
+        inv = np.unique(p_m)
+        if len(inv):
+            keys = np.concatenate([self.on_air[m].g.dst + i * n for i, m in enumerate(inv.tolist())])
+            pows = np.concatenate([self.on_air[m].power for m in inv.tolist()])
+        else:
+            keys, pows = np.zeros(0, np.int64), np.zeros(0)
+        m_rank = np.searchsorted(inv, p_m)
+        tl_pair = np.repeat(np.arange(np_), dk[p_k])  # (pair, link) entries
+        tl_link = _ragged(loff[p_k], dk[p_k])
+        q = m_rank[tl_pair] * n + l_dst[tl_link]
+        at = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
+        tl_v = np.where(keys[at] == q, pows[at], 0.0) if len(keys) else np.zeros(len(q))
+        tl_src = a_src[p_m][tl_pair].astype(float)
+        tl_jam = np.full(len(q), np.nan)
+        tl_s0, tl_s1 = pair_s0[tl_pair], pair_s1[tl_pair]
+        if len(j_k):  # jammers after the agents (the same order in every batch)
+            qd = np.concatenate([tx.g.q_dst for tx in due])
+            jl_pair = np.repeat(np.arange(len(j_k)), dk[j_k])
+            jl_link = _ragged(loff[j_k], dk[j_k])
+            jv = np.empty(len(jl_link))
+            for i in range(len(j_k)):
+                sl = slice(int(np.searchsorted(jl_pair, i)), int(np.searchsorted(jl_pair, i, side="right")))
+                jv[sl] = jm.power_at(int(j_j[i]), qd[jl_link[sl]], float(t0[j_k[i]]))
+            tl_link = np.concatenate([tl_link, jl_link])
+            tl_v = np.concatenate([tl_v, jv])
+            tl_src = np.concatenate([tl_src, np.full(len(jl_link), np.nan)])
+            tl_jam = np.concatenate([tl_jam, j_j[jl_pair].astype(float)])
+            tl_s0 = np.concatenate([tl_s0, jam_s0[jl_pair]])
+            tl_s1 = np.concatenate([tl_s1, jam_s1[jl_pair]])
+        # expand over the active pieces and sum per (link, piece)
+        span = tl_s1 - tl_s0
+        x_tl = np.repeat(np.arange(len(tl_link)), span)
+        x_lp = lp_off[tl_link][x_tl] + (_ragged(tl_s0, span) - poff[l_k[tl_link]][x_tl])
+        interference = self.noise_mw + np.bincount(x_lp, weights=tl_v[x_tl], minlength=LP)
+        sinr = l_sig[lp_link] / interference
+        sinr_min = np.minimum.reduceat(sinr, lp_off[:-1])
+        is_min = sinr == sinr_min[lp_link]
+        worst = lp_off[:-1].copy()  # first piece where the SINR is lowest
+        hits = np.nonzero(is_min)[0]
+        firsts = np.unique(lp_link[hits], return_index=True)[1]
+        worst[lp_link[hits[firsts]]] = hits[firsts]
+        weak = l_sig < self.sens_mw
+        live = ~hd & ~weak
+        p = np.zeros(L)
+        delivered = np.zeros(L, bool)
+        if self.s.reception == "threshold":
+            p[live] = (sinr_min[live] >= self.thr).astype(float)
+            delivered = p > 0
+        elif live.any():
+            lpl = live[lp_link]
+            bits = dur[lp_piece[lpl]] * self.bit_rate
+            logs = bits * np.log1p(-ber(sinr[lpl], self.s.modulation))
+            p[live] = np.exp(np.bincount(lp_link[lpl], weights=logs, minlength=L)[live])
+            delivered[live] = self.rng_channel.random(int(live.sum())) < p[live]
+        cause = np.where(hd, "half_duplex", np.where(weak, "below_sensitivity",
+                                                      np.where(delivered, "received", "sinr")))
+        # the strongest interferer where the SINR was lowest, for the links the SINR failed
+        ia = np.full(L, np.nan)
+        ij = np.full(L, np.nan)
+        failed = live & ~delivered
+        if failed.any() and len(x_tl):
+            sel = failed[tl_link[x_tl]] & (x_lp == worst[tl_link[x_tl]]) & (tl_v[x_tl] > 0)
+            cand, vals = x_tl[sel], tl_v[x_tl[sel]]
+            o = np.lexsort((-vals, tl_link[cand]))
+            cand = cand[o]
+            lk, fi = np.unique(tl_link[cand], return_index=True)
+            best = cand[fi]
+            ia[lk] = tl_src[best]
+            ij[lk] = tl_jam[best]
+        with np.errstate(divide="ignore"):
+            sinr_db = 10.0 * np.log10(sinr_min)
+        l_r = np.concatenate([tx.g.r for tx in due])
+        t_rx = np.full(L, np.nan)
+        t_rx[delivered] = t1[l_k[delivered]] + (l_r[delivered] / SPEED_OF_LIGHT_MPS if self.propagation else 0.0)
+        admitted_all = np.zeros(L, bool)
+        measured_all = np.full(L, np.nan)
+        for k, tx in enumerate(due):
+            sl = slice(int(loff[k]), int(loff[k + 1]))
+            if sl.start == sl.stop:
+                continue
+            measured, admitted = self._measure_sinr(tx, delivered[sl], sinr_min[sl])
+            admitted_all[sl] = admitted
+            measured_all[sl][delivered[sl]] = measured
+            deliver(tx, delivered[sl], admitted, t_rx[sl], measured)
+        # counted and logged for the whole batch at once: the rows, in the same order, and the
+        # log's sampling draws, in the same sequence, as transmission by transmission
+        self._account_batch(due, l_k, l_dst, l_r, cause, p, delivered, admitted_all, t_rx, measured_all,
+                            sinr_db, ia, ij)
+
+    def _measure_sinr(self, tx: Transmission, delivered: np.ndarray, sinr_min: np.ndarray):
+        g = tx.g
+        if self.quality_model == "rssi":
+            true_q = np.exp(-self.c_quality / sinr_min[delivered])
+            noise = self.rng_measure.standard_normal(len(true_q))
+            measured = true_q ** (10.0 ** (-self.sigma_db * noise / 10.0))
+        else:
+            measured, upd = self._measure(g, 0, len(g.dst), delivered, tx.kind)
+            self.commit_prr(upd)
+        admitted = delivered.copy()
+        if self.threshold:
+            admitted[delivered] = measured >= self.p_t
+        return measured, admitted
+
+    def _account_batch(self, due, l_k, l_dst, l_r, cause, p, delivered, admitted, t_rx, q, sinr_db, ia,
+                       ij) -> None:
+        """Count and log the links of transmissions ``due`` (link arrays over all of them, in order;
+        ``q`` the measured quality, NaN where not delivered)."""
+        L = len(l_dst)
+        c = self.counts
+        in_range = np.concatenate([tx.g.in_range for tx in due])
+        c["candidates"] += L
+        c["delivered"] += int(np.count_nonzero(delivered))
+        c["admitted"] += int(np.count_nonzero(admitted))
+        c["candidates_in_range"] += int(np.count_nonzero(in_range))
+        c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
+        for name in ("below_sensitivity", "sinr", "half_duplex"):
+            c["rx_" + name] += int(np.count_nonzero(cause == name))
+        if self.log_mode == "counters" or self.packets is None or not L:
+            return
+        sl = slice(None)
+        if self.log_mode == "sampled":
+            sl = np.nonzero(self.rng_log.random(L) < self.fraction)[0]
+        lk = l_k[sl]
+        m = len(lk)
+        if not m:
+            return
+        t0 = np.fromiter((tx.t0 for tx in due), float, len(due))[lk]
+        kinds = [tx.kind for tx in due]
+        self.packets.append(
+            t_tx_s=t0, t_rx_s=t_rx[sl], src=np.fromiter((tx.src for tx in due), np.int32, len(due))[lk],
+            dst=l_dst[sl].astype(np.int32), kind=[kinds[k] for k in lk.tolist()],
+            seq=np.fromiter((tx.seq for tx in due), np.int64, len(due))[lk], distance_m=l_r[sl], p_receive=p[sl],
+            jammed=np.concatenate([tx.g.jammed for tx in due])[sl],
+            inside=np.concatenate([tx.g.inside for tx in due])[sl], delivered=delivered[sl], admitted=admitted[sl],
+            delay_s=t_rx[sl] - t0, quality_measured=q[sl],
+            t_gen_s=np.fromiter((tx.t_gen for tx in due), float, len(due))[lk], cause=cause[sl],
+            sinr_db=sinr_db[sl], interferer_agent=ia[sl], interferer_jammer=ij[sl],
+        )
+
+    def _log(self, tx, g: Links, cause, p, delivered, admitted, t_rx, q, sinr_db, ia, ij) -> None:
+        if self.log_mode == "counters" or self.packets is None or not len(g.dst):
+            return
+        sl = slice(None)
+        if self.log_mode == "sampled":
+            sl = np.nonzero(self.rng_log.random(len(g.dst)) < self.fraction)[0]
+        m = len(g.dst[sl])
+        if not m:
+            return
+        t0 = np.full(m, tx.t0)
+        self.packets.append(
+            t_tx_s=t0, t_rx_s=t_rx[sl], src=np.full(m, tx.src, np.int32), dst=g.dst[sl].astype(np.int32),
+            kind=[tx.kind] * m, seq=np.full(m, tx.seq, np.int64), distance_m=g.r[sl], p_receive=p[sl],
+            jammed=g.jammed[sl], inside=g.inside[sl], delivered=delivered[sl], admitted=admitted[sl],
+            delay_s=t_rx[sl] - tx.t0, quality_measured=q[sl], t_gen_s=np.full(m, tx.t_gen), cause=cause[sl],
+            sinr_db=sinr_db[sl], interferer_agent=ia[sl], interferer_jammer=ij[sl],
+        )
+
+    def dropped(self, src: int, t: float, kind: str, t_gen: float, seq: int, cause: str) -> None:
+        """A packet that never went on air: counted, and logged once per candidate receiver."""
+        self.counts[cause] += 1
+        g = self.links(np.array([src]), np.array([t]))
+        nd = len(g.dst)
+        self.counts["candidates"] += nd
+        self.counts["candidates_in_range"] += int(g.in_range.sum())
+        nan = np.full(nd, np.nan)
+        no = np.zeros(nd, bool)
+        tx = Transmission(-1, src, kind, t_gen, t, t, seq, 0, None, g, None)
+        self._log(tx, g, np.full(nd, cause), np.zeros(nd), no, no, nan, nan, nan, nan, nan)

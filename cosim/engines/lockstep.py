@@ -1,0 +1,158 @@
+"""The ``lockstep`` engine: the paper's discrete-time loop with oracle knowledge.
+
+Every agent knows every true position at once and the swarm shares one global
+list of jam points, as in the authors' MATLAB code. Every choice of that code
+is a config option (docs/config.md):
+
+- ``lockstep.update``: "gauss_seidel" (agents one after another, each seeing
+  the already-moved earlier ones: the authors' code) or "synchronous";
+- ``controller.movement.repeat``: M_i once per step, or once per other agent
+  (n - 1 times: the authors' code);
+- ``controller.movement.start_s``: movement acts in steps starting at or after
+  this time (iteration 25 = 24 s in the authors' code for Figs 3, 4, 6);
+- ``detection.reverse_factor`` and ``detection.isolation_test``.
+
+With ``destination.waypoints_m`` every agent steers to the first waypoint the
+swarm's true centroid has not reached yet (the recorder's progression).
+
+Iteration k (k = 1..K) moves time from (k - 1) h to k h. An agent whose
+isolation test fires does not take the step it computed: it moves back by
+reverse_factor times the step it took in the previous iteration, and the step
+it computed but did not take becomes "the previous step".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.models.controllers import nearest_points
+from cosim.models.links import link_state
+from cosim.models.step import AgentViews, link_centroids
+
+from cosim.behaviour import make_behaviour
+from cosim.config import RunConfig
+from cosim.recording.recorder import Recorder
+from cosim.engines.scenario import Scenario
+
+__all__ = ["run_lockstep"]
+
+
+def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
+    """Run the discrete-time loop, recording into ``rec``; returns the simulated time reached (s).
+
+    The loop ends after time.steps iterations, or as soon as the stop rule
+    holds when time.stop_at_rule is set.
+    """
+    n = cfg.n_agents
+    h = cfg.time.control_period_s
+    gauss_seidel = cfg.lockstep.update == "gauss_seidel"
+    behaviour = make_behaviour(cfg, sc)
+
+    q = sc.start_positions.copy()
+    prev_step = np.zeros_like(q)
+    last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
+    # where its neighbours were at that tick (kept for the rejoin back-off only), from the views
+    # of the last step_rows call
+    last_peers = np.full_like(q, np.nan) if cfg.detection.backoff == "rejoin" else None
+    seen: dict = {}
+    jams: list[tuple[float, float]] = list(sc.known_jams)
+    born: list[float] = [0.0] * len(jams)  # each point's detection time (the config's: 0)
+    ttl = cfg.detection.jam_point_ttl_s
+
+    def live_jams(t: float) -> list:
+        """The global list, without the points older than detection.jam_point_ttl_s at t."""
+        if ttl is None:
+            return jams
+        return [p for p, b in zip(jams, born) if t - b < ttl]
+
+    waypoints, _ = sc.mission()
+
+    def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
+        # the current waypoint: the next one the true centroid has not reached (an oracle, like the rest)
+        target = waypoints[len(rec.waypoints_reached_s)]
+        views = oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], live_jams(t), sc,
+                             last_linked[rows], target, None if last_peers is None else last_peers[rows])
+        seen["views"] = views
+        return behaviour.step(views)
+
+    t = 0.0
+    rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
+    if rec.localisation is not None:
+        rec.estimates(t, -1, np.array(jams, float).reshape(-1, 2), np.array(born, float))
+    if rec.stop_requested:
+        return t
+    v = np.zeros_like(q)  # the step each agent flew last, per second
+    for k in range(1, cfg.time.steps + 1):
+        t_start = (k - 1) * h
+        areas = sc.areas_at(t_start)
+        q_old = q.copy()
+        iso_all = np.zeros(n, dtype=bool)
+        fs = np.zeros((3, n))
+        if gauss_seidel:
+            for i in range(n):
+                st = step_rows(np.array([i]), q, t_start, areas, v)
+                fs[:, i] = st.f[:, 0]
+                if st.isolated[0]:
+                    iso_all[i] = True
+                    _detect(i, q[i], jams, rec, t_start, born, live_jams(t_start))
+                else:
+                    last_linked[i] = st.taken[0]
+                    if last_peers is not None:
+                        last_peers[i] = link_centroids(seen["views"])[0]
+                q[i] = q[i] + st.taken[0]
+                prev_step[i] = st.computed[0]
+        else:
+            st = step_rows(np.arange(n), q, t_start, areas, v)
+            fs[:] = st.f
+            for i in np.nonzero(st.isolated)[0]:
+                _detect(int(i), q[i], jams, rec, t_start, born, live_jams(t_start))
+            last_linked = np.where(st.isolated[:, None], last_linked, st.taken)
+            if last_peers is not None:
+                last_peers = np.where(st.isolated[:, None], last_peers, link_centroids(seen["views"]))
+            q = q + st.taken
+            prev_step = st.computed
+            iso_all = st.isolated
+        v = (q - q_old) / h
+        t = k * h
+        if k % cfg.output.sample_every_steps == 0 or k == cfg.time.steps:
+            rec.sample(t, q, (q - q_old) / h, iso_all, fs, np.full(n, len(jams)))
+            if rec.localisation is not None:  # the one global list: agent -1
+                live = [(p, b) for p, b in zip(jams, born) if ttl is None or t - b < ttl]
+                rec.estimates(t, -1, np.array([p for p, _ in live]).reshape(-1, 2), np.array([b for _, b in live]))
+        else:
+            rec.check_stop_rule(t, q)
+        if rec.stop_requested:
+            break
+    return t
+
+
+def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
+                 jams: list, sc: Scenario, last_linked: np.ndarray | None = None,
+                 destination: np.ndarray | None = None, last_peers: np.ndarray | None = None) -> AgentViews:
+    """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
+    after jamming) at its true position with its true a_ij and phi_ij, the one global jam
+    list."""
+    ls = link_state(q[rows], q, rows, sc.channel, areas, sc.a_factor, sc.g_factor)
+    ri, cj = np.nonzero(ls.neighbor)
+    near, d0 = nearest_points(q[rows], jams)
+    m = len(rows)
+    return AgentViews(
+        t_s=t, position=q[rows], velocity=v[rows], prev_step=prev_step, link_agent=ri, link_peer=cj,
+        link_position=q[cj], link_velocity=v[cj], link_age_s=np.zeros(len(ri)), link_quality=ls.a[ri, cj],
+        link_phi=ls.phi[ri, cj],
+        nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
+        destination=sc.destination if destination is None else destination,
+        may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked, agent=np.asarray(rows),
+        last_linked_peers=last_peers,
+    )
+
+
+def _detect(i: int, pos: np.ndarray, jams: list, rec: Recorder, t: float, born: list, live: list) -> None:
+    """An isolated agent: log it, and add its position to the jam list if new (or known only as
+    an expired point)."""
+    x, y = float(pos[0]), float(pos[1])
+    rec.event(t, i, "isolated", x, y, jam=(x, y))
+    if (x, y) not in live:
+        jams.append((x, y))
+        born.append(t)
+        rec.event(t, i, "jam_detected", x, y, jam=(x, y))

@@ -1,0 +1,195 @@
+"""What cosim wrote in a folder, and removing only that (``--overwrite``).
+
+A run folder holds run.json (and its .tmp while it is rewritten), the Parquet
+tables, figures/ and, in a sweep, row.json; a sweep folder holds sweep.json,
+summary.parquet, figures/ and one ``key=value/.../seed=N/`` run folder per run.
+Overwriting removes those and nothing else: a user's own files in the same
+folder stay where they are.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import time
+from pathlib import Path
+
+__all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer",
+           "run_state", "HEARTBEAT_S", "config_sha256"]
+
+_TABLES = ("agents", "events", "metrics", "packets", "estimates")
+RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
+             *(f"{t}.parquet" for t in _TABLES))
+RUN_TABLE_FILES = tuple(f"{t}.parquet" for t in _TABLES)
+SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts")
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p)
+    elif p.exists() or p.is_symlink():
+        p.unlink()
+
+
+#: run.json's note on a run whose tables its sweep dropped (``keep = "summary"``)
+TABLES_DROPPED = ('its sweep kept counters only (keep = "summary"): the Parquet tables and figures were '
+                  'removed; row.json and the sweep\'s summary.parquet hold its counters and outcome')
+
+
+def drop_run_tables(path: Path) -> None:
+    """Remove a finished run's tables and figures, and say so in its run.json (``tables_dropped``),
+    so that reading it tells why they are not there."""
+    import json
+
+    from cosim.recording.recorder import _write_json_atomic
+
+    info = json.loads((path / "run.json").read_text())
+    info["tables_dropped"] = TABLES_DROPPED
+    _write_json_atomic(path / "run.json", info)
+    for name in (*RUN_TABLE_FILES, "figures"):
+        _remove(path / name)
+
+
+def clear_run_folder(path: Path) -> list[Path]:
+    """Remove the files cosim writes into a run folder; returns what is left (the user's)."""
+    path = Path(path)
+    for name in (*RUN_FILES, "figures"):
+        _remove(path / name)
+    return sorted(path.iterdir()) if path.is_dir() else []
+
+
+def clear_sweep_folder(path: Path) -> list[Path]:
+    """Remove a sweep's own files and its run folders; returns what is left (the user's)."""
+    path = Path(path)
+    for name in (*SWEEP_FILES, "figures", "_figures"):
+        _remove(path / name)
+    for child in list(path.iterdir()):
+        if child.is_dir() and not child.is_symlink() and "=" in child.name:
+            _clear_run_tree(child)
+    return sorted(path.iterdir())
+
+
+def _clear_run_tree(d: Path) -> None:
+    """A ``key=value`` folder of a sweep: clear the run folders in it, then drop what is empty."""
+    if (d / "run.json").exists() or (d / "row.json").exists():
+        clear_run_folder(d)
+    for child in list(d.iterdir()):
+        if child.is_dir() and not child.is_symlink() and "=" in child.name:
+            _clear_run_tree(child)
+    if not any(d.iterdir()):
+        d.rmdir()
+
+
+# ---------------------------------------------------------------- one writer per run folder
+LOCK = "run.lock"
+
+
+class FolderBusy(Exception):
+    """Another live cosim process is writing into this run folder."""
+
+
+#: a running run rewrites run.json (writer.heartbeat_at, sim_time_s) at least this often (wall s)
+HEARTBEAT_S = 10.0
+#: a running run on another host whose heartbeat is older than this is taken for dead
+STALE_AFTER_S = 6 * HEARTBEAT_S
+
+
+def now_iso() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def config_sha256(config: dict) -> str:
+    """The hash of a resolved config (canonical JSON): equal configs, equal hashes."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(config, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _this_writer() -> dict:
+    t = now_iso()
+    return {"pid": os.getpid(), "host": socket.gethostname(), "started_at": t, "heartbeat_at": t,
+            "heartbeat_unix": time.time()}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: it exists
+        return True
+    return True
+
+
+def live_writer(path: Path) -> dict | None:
+    """The process writing into run folder ``path`` if it still runs (or runs on another host,
+    where this one cannot tell), else None (no lock, or a stale one)."""
+    try:
+        w = json.loads((Path(path) / LOCK).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(w, dict) or not isinstance(w.get("pid"), int):
+        return None
+    if w.get("host") != socket.gethostname():
+        return w
+    return w if _alive(w["pid"]) else None
+
+
+def describe(w: dict) -> str:
+    return f"pid {w.get('pid')} on {w.get('host')}, started {w.get('started_at')}"
+
+
+def acquire(path: Path) -> dict:
+    """Take the run folder's lock (run.lock, created exclusively); a stale lock (its process is
+    gone) is taken over. FolderBusy if a live process holds it."""
+    lock = Path(path) / LOCK
+    me = _this_writer()
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            w = live_writer(path)
+            if w is not None and w.get("pid") != me["pid"]:
+                raise FolderBusy(f"{path}: another cosim run is writing there ({describe(w)})") from None
+            lock.unlink(missing_ok=True)  # stale: its writer is gone
+            continue
+        with os.fdopen(fd, "w") as f:
+            json.dump(me, f)
+        return me
+    raise FolderBusy(f"{path}: could not take the run folder's lock")
+
+
+def release(path: Path) -> None:
+    """Drop the lock if this process holds it."""
+    lock = Path(path) / LOCK
+    try:
+        if json.loads(lock.read_text()).get("pid") == os.getpid():
+            lock.unlink()
+    except (OSError, ValueError):
+        pass
+
+
+def run_state(path: Path, info: dict) -> tuple[str, str]:
+    """(state, sentence) of a run folder from its run.json ``info``: ``complete``, ``failed`` or
+    ``interrupted`` as recorded; for ``running``, ``running`` if its writer is alive (same host: its
+    pid exists and holds run.lock; another host: a heartbeat within STALE_AFTER_S), else ``stale``:
+    the process that wrote it is gone and its Parquet files were never closed."""
+    status = info.get("status")
+    if status != "running":
+        return str(status), f"run.json says {status}"
+    w = info.get("writer") if isinstance(info.get("writer"), dict) else {}
+    who = f"pid {w.get('pid')} on {w.get('host')}"
+    beat = w.get("heartbeat_at") or w.get("started_at")
+    if w.get("host") == socket.gethostname():
+        holder = live_writer(path)
+        if holder is not None and holder.get("pid") == w.get("pid"):
+            return "running", f"running ({who}, last heartbeat {beat})"
+        return "stale", (f"stale: the process that wrote it is gone ({who}, last heartbeat {beat}); "
+                         "run.json says running and its Parquet files were never closed")
+    age = time.time() - float(w.get("heartbeat_unix") or 0.0)
+    if age > STALE_AFTER_S:
+        return "stale", (f"stale: no heartbeat from its writer for {age:.0f} s ({who}, last heartbeat {beat}); "
+                         "its process is taken to be gone")
+    return "running", f"running ({who}, last heartbeat {beat})"
