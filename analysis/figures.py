@@ -21,7 +21,6 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.patches as mpatches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -30,9 +29,9 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from cosim.models.channel import communication_range, reception_probability  # noqa: E402
 from cosim.models.links import link_state  # noqa: E402
-from cosim.models.radio import JammerPath  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
+from .plotting import _OPTS, COLORS, FORMATS, color, draw_areas, draw_destination, figure_file, save  # noqa: E402, F401
 from .metrics import areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
 
 __all__ = [
@@ -46,92 +45,17 @@ __all__ = [
     "animate",
 ]
 
-COLORS = plt.get_cmap("tab10").colors
-
-
-def _color(a: int):
-    return COLORS[int(a) % len(COLORS)]
-
-
-def _draw_areas(ax, cfg: dict, t: float | None = None) -> None:
-    for k, a in enumerate(cfg.get("jamming", {}).get("areas", [])):
-        w = a.get("active_s")
-        on = w is None or t is None or (w[0] <= t < w[1])
-        label = "jamming area" if k == 0 else None
-        if w is not None and t is None:
-            label = f"jamming area (on {w[0]:g}-{w[1]:g} s)"
-        style = dict(facecolor=(1, 0, 0, 0.18 if on else 0.04), edgecolor="red", lw=1.2, label=label,
-                     ls="-" if on else ":")
-        from cosim.config import JammingConfig
-
-        area = JammingConfig.model_validate({"areas": [a]}).areas[0]
-        dx, dy = area.offsets(0.0 if t is None else float(t))  # a moving area where it is at t
-        if area.moves and t is None and area.path_m:
-            pth = np.asarray(area.path_m, float)
-            ax.plot(pth[:, 0], pth[:, 1], ":", color="red", lw=0.8)
-        if a["kind"] == "rect":
-            (x0, y0), (x1, y1) = a["min_m"], a["max_m"]
-            ax.add_patch(mpatches.Rectangle((x0 + dx, y0 + dy), x1 - x0, y1 - y0, **style))
-        elif a["kind"] == "disc":
-            ax.add_patch(mpatches.Circle((a["center_m"][0] + dx, a["center_m"][1] + dy), a["radius_m"], **style))
-        else:
-            ax.add_patch(mpatches.Polygon(np.asarray(a["vertices_m"], float) + [dx, dy], closed=True, **style))
-    for k, jc in enumerate(cfg.get("jammers", [])):  # emitters (sinr channel): position, or path and position at t
-        path = JammerPath.of(jc)
-        if len(path.pts) > 1:
-            ax.plot(path.pts[:, 0], path.pts[:, 1], ":", color="black", lw=1, label="jammer path" if k == 0 else None)
-        q = path.at(0.0 if t is None else t)
-        ax.plot(q[0], q[1], "*", color="black", ms=13, label=f"jammer ({jc.get('behaviour', 'constant')})" if k == 0 else None)
-    known = cfg.get("jamming", {}).get("known_points_m", [])
-    if known:
-        k = np.asarray(known)
-        ax.plot(k[:, 0], k[:, 1], "x", color="darkred", ms=6, label="known jam points")
-
-
-def _draw_destination(ax, cfg: dict) -> None:
-    dest = cfg["destination"]["position_m"]
-    s = cfg["destination"]["square_side_m"]
-    wps = cfg["destination"].get("waypoints_m") or []
-    side = cfg["destination"].get("waypoint_square_side_m") or s
-    for k, w in enumerate(wps):  # a mission's waypoints, in order, before the destination
-        ax.add_patch(mpatches.Rectangle((w[0] - side / 2, w[1] - side / 2), side, side, fill=False, lw=1.5,
-                                        edgecolor="dimgray", ls="--", label="waypoints" if k == 0 else None))
-        ax.annotate(str(k), (w[0], w[1]), textcoords="offset points", xytext=(4, 4), fontsize=8, color="dimgray")
-    if wps:
-        path = np.array(list(wps) + [dest])
-        ax.plot(path[:, 0], path[:, 1], ":", color="dimgray", lw=0.8)
-    ax.add_patch(mpatches.Rectangle((dest[0] - s / 2, dest[1] - s / 2), s, s, fill=False, lw=2,
-                                    edgecolor="black", label="destination square"))
-
-
-#: the format and resolution of the figures being written (``plot_run(fmt=..., dpi=...)`` sets them)
-FORMATS = ("png", "pdf", "svg")
-_OPTS = {"fmt": "png", "dpi": 150}
-
-
-def _file(out: Path, name: str) -> Path:
-    return Path(out) / f"{name}.{_OPTS['fmt']}"
-
-
-def _save(fig, path: Path, tight: bool = True) -> Path:
-    if tight:
-        fig.tight_layout()
-    fig.savefig(path, dpi=_OPTS["dpi"])
-    plt.close(fig)
-    return path
-
-
 def plot_trajectories(run: Run, out: Path):
     """Agents' paths with the jamming areas, the destination square and jam detections (paper Fig 6)."""
     cfg = run.config
     ag = run.agents.sort_values(["agent", "t_s"])
     fig, ax = plt.subplots(figsize=(7, 6))
-    _draw_areas(ax, cfg)
-    _draw_destination(ax, cfg)
+    draw_areas(ax, cfg)
+    draw_destination(ax, cfg)
     for a, g in ag.groupby("agent"):
-        ax.plot(g.x_m, g.y_m, lw=1.2, color=_color(a), label=f"agent {a}" if a < 10 else None)
-        ax.plot(g.x_m.iloc[0], g.y_m.iloc[0], "o", color=_color(a), ms=5)
-        ax.plot(g.x_m.iloc[-1], g.y_m.iloc[-1], "s", color=_color(a), ms=6)
+        ax.plot(g.x_m, g.y_m, lw=1.2, color=color(a), label=f"agent {a}" if a < 10 else None)
+        ax.plot(g.x_m.iloc[0], g.y_m.iloc[0], "o", color=color(a), ms=5)
+        ax.plot(g.x_m.iloc[-1], g.y_m.iloc[-1], "s", color=color(a), ms=6)
     det = pd.DataFrame()
     ev = run.tables.get("events")
     if ev is not None and len(ev):
@@ -144,7 +68,7 @@ def plot_trajectories(run: Run, out: Path):
     ax.set_title(f"{cfg.get('name', '')} ({run.info.get('engine')}): trajectories, o start, square end")
     ax.legend(fontsize=7, loc="upper left", ncol=2)
     ax.grid(alpha=0.3)
-    return _save(fig, _file(out, "trajectories")), ag[["t_s", "agent", "x_m", "y_m"]]
+    return save(fig, figure_file(out, "trajectories")), ag[["t_s", "agent", "x_m", "y_m"]]
 
 
 def _links_at(run: Run, t: float):
@@ -215,12 +139,12 @@ def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
     for ax, t in zip(axes.flat, times):
         q, links = _links_at(run, t)
         all_links.append(links)
-        _draw_areas(ax, cfg, t)
-        _draw_destination(ax, cfg)
+        draw_areas(ax, cfg, t)
+        draw_destination(ax, cfg)
         if len(links):
             segs = [[q[a], q[b]] for a, b in zip(links.i, links.j)]
             ax.add_collection(LineCollection(segs, colors=cmap(norm(links.phi.to_numpy())), lw=1.6))
-        ax.scatter(q[:, 0], q[:, 1], c=[_color(a) for a in range(len(q))], s=28, zorder=3, edgecolors="black", lw=0.5)
+        ax.scatter(q[:, 0], q[:, 1], c=[color(a) for a in range(len(q))], s=28, zorder=3, edgecolors="black", lw=0.5)
         ax.set_xlim(xs.min() - pad, xs.max() + pad)
         ax.set_ylim(ys.min() - pad, ys.max() + pad)
         ax.set_aspect("equal")
@@ -234,7 +158,7 @@ def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     fig.colorbar(sm, ax=axes.ravel().tolist(), shrink=0.8, label=r"link quality $\phi_{ij}$ (links have $a_{ij} \geq P_T$)")
     axes.flat[0].legend(fontsize=7, loc="upper left")
-    return _save(fig, _file(out, "snapshots"), tight=False), pd.concat(all_links, ignore_index=True)
+    return save(fig, figure_file(out, "snapshots"), tight=False), pd.concat(all_links, ignore_index=True)
 
 
 def plot_metrics(run: Run, out: Path):
@@ -258,7 +182,7 @@ def plot_metrics(run: Run, out: Path):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     cols = ["t_s", "J_n", "r_n", "J_n_perceived", "r_n_perceived"]
-    return _save(fig, _file(out, "metrics")), m[cols]
+    return save(fig, figure_file(out, "metrics")), m[cols]
 
 
 def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
@@ -275,11 +199,11 @@ def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
     ax.plot(r, af * a, color="gray", lw=1.2, ls="--", label=f"model {af:g} $a(r)$, jammed")
     classes = (("unjammed", "tab:blue", "unjammed links"), ("jammed", "tab:red", "jammed links (ends outside)"),
                ("inside", "tab:purple", "an end inside an area (model 0)"))
-    for cls, color, label in classes:
+    for cls, cls_color, label in classes:
         g = d[d.link == cls]
         if len(g):
             ax.errorbar(g.distance_mid_m, g.ratio, yerr=[g.ratio - g.ci_low, g.ci_high - g.ratio], fmt="o", ms=4,
-                        color=color, capsize=3, label=f"{label}: delivered fraction, 95% binomial interval")
+                        color=cls_color, capsize=3, label=f"{label}: delivered fraction, 95% binomial interval")
     ax.axvline(communication_range(p), color="green", ls=":", label=f"range $R$ = {communication_range(p):.1f} m ($a = P_T$)")
     ax.set_xlabel("distance at transmission (m)")
     ax.set_ylabel("delivered fraction")
@@ -287,7 +211,7 @@ def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
     ax.set_title(f"Packet delivery against distance ({int(d.n.sum())} transmission x receiver pairs, {bin_m:g} m bins)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    return _save(fig, _file(out, "delivery")), d
+    return save(fig, figure_file(out, "delivery")), d
 
 
 def plot_jam_knowledge(run: Run, out: Path):
@@ -320,7 +244,7 @@ def plot_jam_knowledge(run: Run, out: Path):
         ax.legend(fontsize=8, loc="upper left")
     else:
         ax.text(0.5, 0.5, "no jam point detected in this run", transform=ax.transAxes, ha="center")
-    return _save(fig, _file(out, "jam_knowledge")), learned
+    return save(fig, figure_file(out, "jam_knowledge")), learned
 
 
 def plot_connectivity(run: Run, out: Path):
@@ -345,7 +269,7 @@ def plot_connectivity(run: Run, out: Path):
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
     a1.set_title("Connectivity of the true link graph")
-    return _save(fig, _file(out, "connectivity")), m[["t_s", "n_links", "n_components", "algebraic_connectivity"]]
+    return save(fig, figure_file(out, "connectivity")), m[["t_s", "n_links", "n_components", "algebraic_connectivity"]]
 
 
 def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
@@ -363,10 +287,10 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
-    _draw_areas(ax, cfg)
-    _draw_destination(ax, cfg)
+    draw_areas(ax, cfg)
+    draw_destination(ax, cfg)
     n = len(cfg["swarm"]["positions_m"])
-    dots = ax.scatter(np.zeros(n), np.zeros(n), c=[_color(a) for a in range(n)], s=30, zorder=3, edgecolors="black", lw=0.5)
+    dots = ax.scatter(np.zeros(n), np.zeros(n), c=[color(a) for a in range(n)], s=30, zorder=3, edgecolors="black", lw=0.5)
     lines = LineCollection([], colors="tab:gray", lw=1.0)
     ax.add_collection(lines)
     title = ax.set_title("")

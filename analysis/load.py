@@ -71,19 +71,26 @@ class Run:
 
     def plot(self, at: list[float] | None = None, animate: bool = False) -> dict[str, Path]:
         """Write the run's figures into RUN/figures/; returns name -> path."""
-        from .figures import plot_run
-
-        return plot_run(self.path, at=at, animate_gif=animate)
+        return _upper("figures").plot_run(self.path, at=at, animate_gif=animate)
 
     def view(self, out: str | Path | None = None) -> Path:
         """Write the run's viewer, one self-contained HTML file (default RUN/figures/view.html)."""
-        from .view import render
-
-        return render(self.path, out)[0]
+        return _upper("view").render(self.path, out)[0]
 
     def __repr__(self) -> str:
         return (f"Run({str(self.path)!r}, {self.info.get('engine')}, seed {self.info.get('seed')}, "
                 f"{self.status}, {self.info.get('sim_time_s')} s)")
+
+
+def _upper(module: str):
+    """A module of the analysis that reads runs through this one (figures, view): ``Run.plot`` and
+    ``Run.view`` are conveniences of the run object, so they reach up to the modules that draw a
+    run. Imported by name when called, the one place this module looks upward: a plain import
+    would make the figures and this loader import each other (and cost matplotlib's start-up,
+    about 0.4 s, to every reader of a run)."""
+    import importlib
+
+    return importlib.import_module(f"cosim.analysis.{module}")
 
 
 class DamagedRun(ValueError):

@@ -64,7 +64,7 @@ def plot_localisation(run: Run, out: Path):
     """Centre error and IoU of the agents' estimates over time (median, and the range over agents)."""
     import matplotlib.pyplot as plt
 
-    from .figures import _file, _save
+    from .plotting import figure_file, save
 
     err = localisation_error(run)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True, layout="constrained")
@@ -83,4 +83,4 @@ def plot_localisation(run: Run, out: Path):
     a2.set_xlabel("t (s)")
     a2.set_ylim(0, 1)
     a2.grid(alpha=0.3)
-    return _save(fig, _file(out, "localisation"), tight=False), err
+    return save(fig, figure_file(out, "localisation"), tight=False), err

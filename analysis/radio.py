@@ -88,7 +88,7 @@ def plot_delivery_by_cause(run: Run, out: Path, bin_m: float = 10.0):
     with the noise-limited delivery the link budget predicts (no interference, no jammer)."""
     import matplotlib.pyplot as plt
 
-    from .figures import _file, _save
+    from .plotting import figure_file, save
 
     d = cause_by_distance(run, bin_m)
     cfg = parse_config(run.config)
@@ -118,7 +118,7 @@ def plot_delivery_by_cause(run: Run, out: Path, bin_m: float = 10.0):
     ax.set_title(f"What happened to each packet at each candidate receiver ({n} pairs, {bin_m:g} m bins)")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4)
     ax.grid(alpha=0.3)
-    return _save(fig, _file(out, "delivery_by_cause")), d
+    return save(fig, figure_file(out, "delivery_by_cause")), d
 
 
 def plot_sinr_map(run: Run, out: Path, t: float | None = None):
@@ -126,7 +126,7 @@ def plot_sinr_map(run: Run, out: Path, t: float | None = None):
     agents there and then, the jammers, and the admission contour."""
     import matplotlib.pyplot as plt
 
-    from .figures import _draw_destination, _file, _save
+    from .plotting import draw_destination, figure_file, save
 
     cfg = run.config
     ag = run.agents
@@ -152,7 +152,7 @@ def plot_sinr_map(run: Run, out: Path, t: float | None = None):
     det = ev[(ev.kind == "jam_detected") & (ev.t_s <= t)] if len(ev) else ev
     if len(det):
         ax.plot(det.x_m, det.y_m, "x", color="darkred", ms=6, label="jam points detected so far")
-    _draw_destination(ax, cfg)
+    draw_destination(ax, cfg)
     ax.plot([], [], color="black", lw=1.2, label=f"admission contour ({thr:.1f} dB: measured quality = P_T)")
     ax.set_aspect("equal")
     ax.set_xlim(xs[0], xs[-1])
@@ -161,4 +161,4 @@ def plot_sinr_map(run: Run, out: Path, t: float | None = None):
     ax.set_ylabel("y (m)")
     ax.set_title(f"SINR map with the jammers emitting, t = {t:g} s")
     ax.legend(fontsize=7, loc="lower left")
-    return _save(fig, _file(out, "sinr_map"), tight=False), (xs, ys, m)
+    return save(fig, figure_file(out, "sinr_map"), tight=False), (xs, ys, m)

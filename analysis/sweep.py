@@ -61,7 +61,7 @@ def sweep_dataset(path: str | Path, table: str = "metrics"):
     import pyarrow.dataset as ds
     import pyarrow.parquet as pq
 
-    from cosim.runs.sweep import grid_dtype
+    from cosim.recording.sweep_summary import grid_dtype
 
     p = Path(path)
     meta, _ = load_sweep_summary(p)

@@ -13,7 +13,7 @@ is a config option (docs/config.md):
 - ``detection.reverse_factor`` and ``detection.isolation_test``.
 
 With ``destination.waypoints_m`` every agent steers to the first waypoint the
-swarm's true centroid has not reached yet (the recorder's progression).
+swarm's true centroid has not reached yet (``cosim.engines.mission``).
 
 Iteration k (k = 1..K) moves time from (k - 1) h to k h. An agent whose
 isolation test fires does not take the step it computed: it moves back by
@@ -32,98 +32,124 @@ from cosim.models.step import AgentViews, link_centroids
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
 from cosim.recording.recorder import Recorder
+from cosim.engines.mission import Mission
 from cosim.engines.scenario import Scenario
 
-__all__ = ["run_lockstep"]
+__all__ = ["LockstepEngine", "run_lockstep"]
 
 
-def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder) -> float:
-    """Run the discrete-time loop, recording into ``rec``; returns the simulated time reached (s).
+class LockstepEngine:
+    """One lockstep run: the loop's state under the names the des engine gives the same things
+    (``mission``, ``behaviour``, ``prev_step``, ``last_linked``, ``last_peers``). ``run()``
+    returns the simulated time reached (s): after time.steps iterations, or as soon as the stop
+    rule holds when time.stop_at_rule is set."""
 
-    The loop ends after time.steps iterations, or as soon as the stop rule
-    holds when time.stop_at_rule is set.
-    """
-    n = cfg.n_agents
-    h = cfg.time.control_period_s
-    gauss_seidel = cfg.lockstep.update == "gauss_seidel"
-    behaviour = make_behaviour(cfg, sc)
+    def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder, mission: Mission | None = None):
+        self.cfg, self.sc, self.rec = cfg, sc, rec
+        self.mission = mission if mission is not None else Mission(sc, cfg.time.stop_at_rule, rec.event)
+        self.n = cfg.n_agents
+        self.h = cfg.time.control_period_s
+        self.gauss_seidel = cfg.lockstep.update == "gauss_seidel"
+        self.behaviour = make_behaviour(cfg, sc)
+        self.q = sc.start_positions.copy()
+        self.prev_step = np.zeros_like(self.q)
+        self.last_linked = np.full_like(self.q, np.nan)  # the last step taken while linked (NaN: never)
+        # where its neighbours were at that tick (kept for the rejoin back-off only)
+        self.last_peers = np.full_like(self.q, np.nan) if cfg.detection.backoff == "rejoin" else None
+        self.jams: list[tuple[float, float]] = list(sc.known_jams)
+        self.born: list[float] = [0.0] * len(self.jams)  # each point's detection time (the config's: 0)
+        self.ttl = cfg.detection.jam_point_ttl_s
+        self.waypoints, _ = sc.mission()
 
-    q = sc.start_positions.copy()
-    prev_step = np.zeros_like(q)
-    last_linked = np.full_like(q, np.nan)  # the last step taken while linked (NaN: never)
-    # where its neighbours were at that tick (kept for the rejoin back-off only), from the views
-    # of the last step_rows call
-    last_peers = np.full_like(q, np.nan) if cfg.detection.backoff == "rejoin" else None
-    seen: dict = {}
-    jams: list[tuple[float, float]] = list(sc.known_jams)
-    born: list[float] = [0.0] * len(jams)  # each point's detection time (the config's: 0)
-    ttl = cfg.detection.jam_point_ttl_s
-
-    def live_jams(t: float) -> list:
+    def live_jams(self, t: float) -> list:
         """The global list, without the points older than detection.jam_point_ttl_s at t."""
-        if ttl is None:
-            return jams
-        return [p for p, b in zip(jams, born) if t - b < ttl]
+        if self.ttl is None:
+            return self.jams
+        return [p for p, b in zip(self.jams, self.born) if t - b < self.ttl]
 
-    waypoints, _ = sc.mission()
-
-    def step_rows(rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
+    def step_rows(self, rows: np.ndarray, q_now: np.ndarray, t: float, areas: tuple, v_now: np.ndarray):
+        """The behaviour's step of agents ``rows`` on oracle views, and those views."""
         # the current waypoint: the next one the true centroid has not reached (an oracle, like the rest)
-        target = waypoints[len(rec.waypoints_reached_s)]
-        views = oracle_views(rows, q_now, t, areas, v_now, prev_step[rows], live_jams(t), sc,
-                             last_linked[rows], target, None if last_peers is None else last_peers[rows])
-        seen["views"] = views
-        return behaviour.step(views)
+        target = self.waypoints[self.mission.next_waypoint]
+        views = oracle_views(rows, q_now, t, areas, v_now, self.prev_step[rows], self.live_jams(t), self.sc,
+                             self.last_linked[rows], target,
+                             None if self.last_peers is None else self.last_peers[rows])
+        return self.behaviour.step(views), views
 
-    t = 0.0
-    rec.sample(t, q, np.zeros_like(q), np.zeros(n, bool), np.zeros((3, n)), np.full(n, len(jams)))
-    if rec.localisation is not None:
-        rec.estimates(t, -1, np.array(jams, float).reshape(-1, 2), np.array(born, float))
-    if rec.stop_requested:
+    def sample(self, t: float, v: np.ndarray, isolated: np.ndarray, fs: np.ndarray) -> None:
+        n, q = self.n, self.q
+        self.rec.sample(t, q, v, isolated, fs, np.full(n, len(self.jams)))
+        self.mission.check(t, q)
+        self.rec.sampled(t)
+        if self.rec.localisation is not None:  # the one global list: agent -1
+            live = [(p, b) for p, b in zip(self.jams, self.born) if self.ttl is None or t - b < self.ttl]
+            self.rec.estimates(t, -1, np.array([p for p, _ in live], float).reshape(-1, 2),
+                               np.array([b for _, b in live], float))
+
+    def run(self) -> float:
+        n, h, cfg = self.n, self.h, self.cfg
+        t = 0.0
+        self.sample(t, np.zeros_like(self.q), np.zeros(n, bool), np.zeros((3, n)))
+        if self.mission.stop_requested:
+            return t
+        v = np.zeros_like(self.q)  # the step each agent flew last, per second
+        for k in range(1, cfg.time.steps + 1):
+            t_start = (k - 1) * h
+            q_old = self.q.copy()
+            if self.gauss_seidel:
+                iso_all, fs = self.one_after_another(t_start, v)
+            else:
+                iso_all, fs = self.all_at_once(t_start, v)
+            v = (self.q - q_old) / h
+            t = k * h
+            if k % cfg.output.sample_every_steps == 0 or k == cfg.time.steps:
+                self.sample(t, (self.q - q_old) / h, iso_all, fs)
+            else:
+                self.mission.check(t, self.q)
+            if self.mission.stop_requested:
+                break
         return t
-    v = np.zeros_like(q)  # the step each agent flew last, per second
-    for k in range(1, cfg.time.steps + 1):
-        t_start = (k - 1) * h
-        areas = sc.areas_at(t_start)
-        q_old = q.copy()
+
+    def one_after_another(self, t_start: float, v: np.ndarray):
+        """The authors' Gauss-Seidel update: each agent sees the already-moved earlier ones."""
+        n, q = self.n, self.q
+        areas = self.sc.areas_at(t_start)
         iso_all = np.zeros(n, dtype=bool)
         fs = np.zeros((3, n))
-        if gauss_seidel:
-            for i in range(n):
-                st = step_rows(np.array([i]), q, t_start, areas, v)
-                fs[:, i] = st.f[:, 0]
-                if st.isolated[0]:
-                    iso_all[i] = True
-                    _detect(i, q[i], jams, rec, t_start, born, live_jams(t_start))
-                else:
-                    last_linked[i] = st.taken[0]
-                    if last_peers is not None:
-                        last_peers[i] = link_centroids(seen["views"])[0]
-                q[i] = q[i] + st.taken[0]
-                prev_step[i] = st.computed[0]
-        else:
-            st = step_rows(np.arange(n), q, t_start, areas, v)
-            fs[:] = st.f
-            for i in np.nonzero(st.isolated)[0]:
-                _detect(int(i), q[i], jams, rec, t_start, born, live_jams(t_start))
-            last_linked = np.where(st.isolated[:, None], last_linked, st.taken)
-            if last_peers is not None:
-                last_peers = np.where(st.isolated[:, None], last_peers, link_centroids(seen["views"]))
-            q = q + st.taken
-            prev_step = st.computed
-            iso_all = st.isolated
-        v = (q - q_old) / h
-        t = k * h
-        if k % cfg.output.sample_every_steps == 0 or k == cfg.time.steps:
-            rec.sample(t, q, (q - q_old) / h, iso_all, fs, np.full(n, len(jams)))
-            if rec.localisation is not None:  # the one global list: agent -1
-                live = [(p, b) for p, b in zip(jams, born) if ttl is None or t - b < ttl]
-                rec.estimates(t, -1, np.array([p for p, _ in live]).reshape(-1, 2), np.array([b for _, b in live]))
-        else:
-            rec.check_stop_rule(t, q)
-        if rec.stop_requested:
-            break
-    return t
+        for i in range(n):
+            st, views = self.step_rows(np.array([i]), q, t_start, areas, v)
+            fs[:, i] = st.f[:, 0]
+            if st.isolated[0]:
+                iso_all[i] = True
+                _detect(i, q[i], self.jams, self.rec, t_start, self.born, self.live_jams(t_start))
+            else:
+                self.last_linked[i] = st.taken[0]
+                if self.last_peers is not None:
+                    self.last_peers[i] = link_centroids(views)[0]
+            q[i] = q[i] + st.taken[0]
+            self.prev_step[i] = st.computed[0]
+        return iso_all, fs
+
+    def all_at_once(self, t_start: float, v: np.ndarray):
+        """The synchronous update: every agent steps on the same positions."""
+        n = self.n
+        areas = self.sc.areas_at(t_start)
+        fs = np.zeros((3, n))
+        st, views = self.step_rows(np.arange(n), self.q, t_start, areas, v)
+        fs[:] = st.f
+        for i in np.nonzero(st.isolated)[0]:
+            _detect(int(i), self.q[i], self.jams, self.rec, t_start, self.born, self.live_jams(t_start))
+        self.last_linked = np.where(st.isolated[:, None], self.last_linked, st.taken)
+        if self.last_peers is not None:
+            self.last_peers = np.where(st.isolated[:, None], self.last_peers, link_centroids(views))
+        self.q = self.q + st.taken
+        self.prev_step = st.computed
+        return st.isolated, fs
+
+
+def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder, mission: Mission | None = None) -> float:
+    """Run the discrete-time loop, recording into ``rec``; returns the simulated time reached (s)."""
+    return LockstepEngine(cfg, sc, rec, mission).run()
 
 
 def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,

@@ -43,11 +43,11 @@ def drop_run_tables(path: Path) -> None:
     so that reading it tells why they are not there."""
     import json
 
-    from cosim.recording.recorder import _write_json_atomic
+    from cosim.recording.writer import write_json_atomic
 
     info = json.loads((path / "run.json").read_text())
     info["tables_dropped"] = TABLES_DROPPED
-    _write_json_atomic(path / "run.json", info)
+    write_json_atomic(path / "run.json", info)
     for name in (*RUN_TABLE_FILES, "figures"):
         _remove(path / name)
 

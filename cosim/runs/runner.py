@@ -13,7 +13,10 @@ from pathlib import Path
 
 from cosim.config import RunConfig, config_to_dict
 from cosim.runs.folder_rules import RunFolderProblem
-from cosim.recording.recorder import Recorder, RunFolder
+from cosim.engines.mission import Mission
+from cosim.recording.observer import Observer
+from cosim.recording.recorder import Recorder
+from cosim.recording.run_folder import RunFolder
 from cosim.recording.signals import held, raise_pending, seen
 from cosim.engines.scenario import build_scenario
 
@@ -22,20 +25,22 @@ __all__ = ["run_experiment", "lockstep_baseline"]
 TABLES = {"lockstep": ("agents", "events", "metrics"), "des": ("agents", "events", "metrics", "packets")}
 
 
-def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progress=None) -> dict:
+def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progress=None, engine=None) -> dict:
     """Run ``cfg`` into ``out_dir`` with its engine; returns the final run info.
 
     A folder that already holds a run (run.json) is refused unless ``overwrite``, which removes
     cosim's files of that run first (``cosim.api.run`` also checks the folder's other rules).
-    ``progress``, if given, is called with the simulated time of every sample."""
+    ``progress``, if given, is called with the simulated time of every sample. ``engine``: the
+    engine class to run (``DesEngine``, ``LockstepEngine``, or one derived from them, as the
+    tests' reference engines are); by default the one ``cfg.engine`` names."""
     from cosim.recording.folders import clear_run_folder
 
     if (Path(out_dir) / "run.json").exists():
         if not overwrite:
             raise RunFolderProblem(f"{out_dir}: already holds a run (run.json); pass overwrite=True to replace it")
         clear_run_folder(Path(out_dir))
-    from cosim.engines.des import run_des
-    from cosim.engines.lockstep import run_lockstep
+    from cosim.engines.des import DesEngine
+    from cosim.engines.lockstep import LockstepEngine
 
     from cosim.runs.capacity import check_fits
 
@@ -49,25 +54,27 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
     with held():  # a signal here waits for the try below, which closes the folder
         folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
                            oracles=cfg.oracles())
-        rec = Recorder(folder, sc, cfg.time.stop_at_rule, cfg.output.algebraic_connectivity)
-        rec.localisation = cfg.localisation if cfg.localisation.enabled else None
-        rec.progress = progress
+        rec = Recorder(folder, Observer(sc, cfg.output.algebraic_connectivity),
+                       localisation=cfg.localisation if cfg.localisation.enabled else None, progress=progress)
+        mission = Mission(sc, cfg.time.stop_at_rule, rec.event)
+    if engine is None:
+        engine = DesEngine if cfg.engine == "des" else LockstepEngine
     try:
         raise_pending()  # a signal that came while the folder opened
-        t_reached = (run_des if cfg.engine == "des" else run_lockstep)(cfg, sc, rec)
+        t_reached = engine(cfg, sc, rec, mission).run()
     except KeyboardInterrupt:
         seen()  # (a lost interrupt is raised again by the recorder's poll: this one arrived)
         folder.finish("interrupted", rec.last_metrics.get("t_s", 0.0), error="interrupted by signal",
-                      **_summary(rec))
+                      **_summary(rec, mission))
         raise
     except Exception as exc:
         folder.finish("failed", rec.last_metrics.get("t_s", 0.0),
-                      error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", **_summary(rec))
+                      error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", **_summary(rec, mission))
         raise
-    return folder.finish("complete", t_reached, **_summary(rec))
+    return folder.finish("complete", t_reached, **_summary(rec, mission))
 
 
-def _summary(rec: Recorder) -> dict:
+def _summary(rec: Recorder, mission: Mission) -> dict:
     m = rec.last_metrics
     counts = {"packet_counts": dict(rec.packet_counts)} if rec.packet_counts is not None else {}
     if rec.radio_counts is not None:
@@ -76,8 +83,8 @@ def _summary(rec: Recorder) -> dict:
         counts["jammers"] = rec.jammer_summary()
     return {
         **counts,
-        "stop_rule_first_met_s": rec.stop_rule_first_met_s,
-        "waypoints_reached_s": list(rec.waypoints_reached_s),
+        "stop_rule_first_met_s": mission.stop_rule_first_met_s,
+        "waypoints_reached_s": list(mission.waypoints_reached_s),
         "event_counts": dict(rec.counts),
         "final": {k: m.get(k) for k in ("t_s", "J_n", "r_n", "n_links", "n_components")} if m else {},
     }

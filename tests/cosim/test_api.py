@@ -117,7 +117,7 @@ def test_run_json_and_parquet_metadata_record_provenance(good_run_dir):
         head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
         assert prov["git_commit"] == head.strip() and isinstance(prov["git_dirty"], bool)
     meta = pq.read_schema(good_run_dir / "metrics.parquet").metadata
-    assert json.loads(meta[b"cosim.recording.provenance"]) == prov
+    assert json.loads(meta[b"cosim.provenance"]) == prov
 
 
 def test_load_runs_reads_list_index_keys_and_refuses_unknown_ones_with_a_hint(tmp_path, good_run_dir):

@@ -23,7 +23,7 @@ from cosim.runs.runner import run_experiment
 from cosim.engines.des.radio.beacons import Radio
 from cosim.engines.des.engine import DesEngine
 from tests.conftest import PAPER
-from tests.cosim.des.reference import PerBeaconEngine, use_engine
+from tests.cosim.des.reference import PerBeaconEngine
 
 IDEAL = ['medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
          "receiver.entry_timeout_s=1.0", 'sharing.mode="oracle"', 'receiver.quality="exact"']
@@ -59,7 +59,6 @@ _SEND_ALONE = Radio._send_alone  # the unwrapped method (a second _run must not 
 
 
 def _run(cfg, out, batch: bool, monkeypatch, calls: list, engine=None):
-    use_engine(monkeypatch, engine or (DesEngine if batch else PerBeaconEngine))
     alone = _SEND_ALONE
 
     def counted(self, g, b):
@@ -67,7 +66,7 @@ def _run(cfg, out, batch: bool, monkeypatch, calls: list, engine=None):
         return alone(self, g, b)
 
     monkeypatch.setattr(Radio, "_send_alone", counted)
-    return run_experiment(cfg, out)
+    return run_experiment(cfg, out, engine=engine or (DesEngine if batch else PerBeaconEngine))
 
 
 def _cached(tmp_path_factory, batch: bool):
@@ -204,12 +203,14 @@ def test_a_beacon_at_the_instant_of_a_rebuild_goes_after_it(tmp_path, monkeypatc
 
 
 def _engine(tmp_path, cfg):
-    from cosim.recording.recorder import Recorder, RunFolder
+    from cosim.recording.observer import Observer
+    from cosim.recording.recorder import Recorder
+    from cosim.recording.run_folder import RunFolder
     from cosim.engines.scenario import build_scenario
 
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, config_to_dict(cfg), cfg.seed, "des", ("agents", "events", "metrics"), 1000)
-    rec = Recorder(folder, sc, False, False)
+    rec = Recorder(folder, Observer(sc, False))
     eng = DesEngine(cfg, sc, rec)
     eng.medium.rebuild(0.0)
     return eng

@@ -113,7 +113,7 @@ def test_plot_and_compare_on_damaged_runs_say_one_line_naming_the_file(good_run,
 
 
 def test_plot_of_a_run_that_never_sampled_and_of_paths_that_are_not_runs(good_run, tmp_path, capsys):
-    from cosim.recording.recorder import RunFolder
+    from cosim.recording.run_folder import RunFolder
 
     empty = tmp_path / "interrupted_at_once"
     f = RunFolder(empty, {"name": "x"}, 0, "lockstep", ("agents", "events", "metrics"), 100)
@@ -175,20 +175,20 @@ def test_run_state_tells_a_live_writer_from_a_dead_one(tmp_path):
 
 
 def test_a_running_run_rewrites_its_heartbeat(tmp_path, monkeypatch):
-    from cosim.recording import folders, recorder
+    from cosim.recording import folders, run_folder
     from cosim.config import load_config
     from cosim.runs.runner import run_experiment
 
     monkeypatch.setattr(folders, "HEARTBEAT_S", 0.0)
     seen = []
-    real = recorder._write_json_atomic
+    real = run_folder.write_json_atomic
 
     def spy(path, data):
         if data.get("status") == "running":
             seen.append((data["writer"]["heartbeat_unix"], data["sim_time_s"]))
         real(path, data)
 
-    monkeypatch.setattr(recorder, "_write_json_atomic", spy)
+    monkeypatch.setattr(run_folder, "write_json_atomic", spy)
     run_experiment(load_config(FIG6, ["time.duration_s=5"]), tmp_path / "run")
     # the first write at the start, then one per sample (6 samples), progress going forward
     assert len(seen) == 1 + 6
@@ -212,7 +212,7 @@ def test_a_full_disk_simulated_leaves_a_failed_run_whose_files_read(tmp_path, mo
     """An ENOSPC writer: after the 5th row group every write fails, as on a full disk, until the
     run frees the space it set aside (its reserve file) to close its files."""
     from cosim.config import load_config
-    from cosim.recording.recorder import TableWriter
+    from cosim.recording.writer import TableWriter
     from cosim.runs.runner import run_experiment
 
     calls = {"n": 0}
@@ -422,7 +422,7 @@ def test_ctrl_c_while_the_local_cluster_starts_waits_for_it_and_closes_it(tmp_pa
 # ---------------------------------------------------------------- a signal before the folder is whole
 def test_a_signal_while_the_run_folder_opens_ends_in_a_true_interrupted_folder(tmp_path, monkeypatch):
     from cosim.config import load_config
-    from cosim.recording.recorder import TableWriter
+    from cosim.recording.writer import TableWriter
     from cosim.runs.runner import run_experiment
     from cosim.recording.signals import CRITICAL
 
@@ -476,9 +476,9 @@ def test_memory_before_the_first_sample_does_not_grow_with_the_run_length():
         cfg = load_config(FIG6_COSIM, [f"time.duration_s={duration}", 'logging.packets="counters"'])
         sc = build_scenario(cfg)
         rec = Recorder.__new__(Recorder)
-        rec.__dict__.update(folder=Sink(), sc=sc, stop_at_rule=False, stop_rule_first_met_s=None,
-                            stop_requested=False, counts={}, last_metrics={}, packets=None, packet_counts=None,
-                            algebraic=False)
+        rec.__dict__.update(folder=Sink(), observer=None, localisation=None, progress=None, counts={},
+                            last_metrics={}, packets=None, packet_counts=None, radio_counts=None,
+                            jammer_summary=None)
         rec.sample = lambda *a, **k: None
         tracemalloc.start()
         eng = DesEngine(cfg, sc, rec)

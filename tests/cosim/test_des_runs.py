@@ -12,7 +12,9 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.recording.recorder import Recorder, RunFolder
+from cosim.recording.observer import Observer
+from cosim.recording.recorder import Recorder
+from cosim.recording.run_folder import RunFolder
 from cosim.runs.runner import TABLES, run_experiment
 from cosim.engines.scenario import build_scenario
 
@@ -105,7 +107,7 @@ def test_receiver_admission_all_takes_far_packets(tmp_path):
 def engine_after_run(tmp_path, cfg):
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, {}, cfg.seed, "des", TABLES["des"], 65536)
-    rec = Recorder(folder, sc, False)
+    rec = Recorder(folder, Observer(sc))
     from cosim.engines.des import DesEngine
 
     eng = DesEngine(cfg, sc, rec)

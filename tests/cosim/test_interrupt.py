@@ -107,7 +107,7 @@ def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path,
     sweep.write_text(f'name = "s"\nbase = "{fig6}"\nseeds = 1\n')
     argv = ["validate", str(fig6)] if command == "validate" else ["sweep", str(sweep), "--out", str(tmp_path / "o"),
                                                                   "--workers", "1", "--quiet"]
-    target = "cosim.cli.commands.load_config" if command == "validate" else "cosim.runs.sweep.iter_tasks"
+    target = "cosim.cli.inspect.load_config" if command == "validate" else "cosim.runs.sweep.iter_tasks"
     mod, name = target.rsplit(".", 1)
     (tmp_path / "probe.py").write_text(
         "import importlib, sys\n"

@@ -28,7 +28,7 @@ def test_a_user_folder_with_models_py_and_analysis_py_breaks_nothing(tmp_path):
         "import importlib, pkgutil, cosim, cosim.models, cosim.analysis\n"
         "names = [m.name for pkg in (cosim, cosim.models, cosim.analysis)\n"
         "         for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.')]\n"
-        "names = [n for n in names if n not in ('cosim.__main__',)]\n"
+        "names = [n for n in names if not n.endswith('.__main__')]\n"
         "for n in names: importlib.import_module(n)\n"
         "assert 'cosim.models.step' in names and 'cosim.analysis.load' in names, names\n"
         "import sys; assert 'models' not in sys.modules and 'analysis' not in sys.modules\n"

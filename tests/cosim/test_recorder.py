@@ -8,7 +8,7 @@ import pytest
 
 from cosim.recording import schema
 from cosim.config import parse_config
-from cosim.recording.recorder import RunFolder
+from cosim.recording.run_folder import RunFolder
 from cosim.runs.runner import run_experiment
 from tests.conftest import tiny_config
 
@@ -86,7 +86,7 @@ def test_row_groups_hold_exactly_row_group_rows_whatever_the_appends(tmp_path):
     radio's windows of beacons bring them) give the same file, byte for byte."""
     import numpy as np
 
-    from cosim.recording.recorder import TableWriter
+    from cosim.recording.writer import TableWriter
     from cosim.recording.schema import PACKETS
 
     rng = np.random.default_rng(0)
@@ -140,7 +140,7 @@ def test_event_rows_one_at_a_time_in_batches_and_as_columns_give_the_same_file(t
     import numpy as np
     import pyarrow as pa
 
-    from cosim.recording.recorder import TableWriter
+    from cosim.recording.writer import TableWriter
     from cosim.recording.schema import EVENTS
 
     rows = _event_rows(1000)
@@ -193,7 +193,7 @@ def test_schema_doc_is_current():
 def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
     """Regression: a signal between the column appends and the row count made run.json disagree with the file."""
     from cosim.recording.schema import PACKETS
-    from cosim.recording.recorder import TableWriter
+    from cosim.recording.writer import TableWriter
 
     w = TableWriter(tmp_path / "p.parquet", PACKETS, {}, 1000)
     row = dict(t_tx_s=[0.0], t_rx_s=[0.1], src=[0], dst=[1], kind=["beacon"], seq=[0], distance_m=[10.0],
@@ -210,7 +210,7 @@ def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
 
 
 def test_signal_inside_a_sample_waits_for_both_tables():
-    from cosim.cli.commands import _raise_interrupt
+    from cosim.cli.common import raise_interrupt as _raise_interrupt
     from cosim.recording.signals import CRITICAL, critical
 
     done = []

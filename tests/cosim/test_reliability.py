@@ -242,12 +242,12 @@ def test_an_interrupt_a_finalizer_dropped_is_raised_again_without_a_traceback():
     CLI's handlers now deliver it again, to land where it propagates, and print nothing."""
     code = (
         "import signal\n"
-        "from cosim.cli import commands as cli\n"
+        "from cosim.cli import common as cli\n"
         "from cosim.recording.signals import on_interrupt\n"
-        "on_interrupt(cli._raise_interrupt)  # as `cosim sweep` arms it\n"
+        "on_interrupt(cli.raise_interrupt)  # as `cosim sweep` arms it\n"
         "class Finalised:\n"
         "    def __del__(self):  # the signal lands while this runs\n"
-        "        cli._raise_interrupt(signal.SIGINT, None)\n"
+        "        cli.raise_interrupt(signal.SIGINT, None)\n"
         "try:\n"
         "    Finalised()\n"
         "    for _ in range(10_000_000):\n"
@@ -272,19 +272,19 @@ def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkey
 
     import pandas as pd
 
-    from cosim.cli import commands as cli
+    from cosim.cli import common as cli
     from cosim.config import load_config
     from cosim.runs.runner import run_experiment
     from cosim.recording.signals import CRITICAL
 
     # the handler as `cosim run` arms it (the first signal raises, the later ones are ignored)
-    monkeypatch.setitem(cli._STOPPING, "once", True)
-    monkeypatch.setitem(cli._STOPPING, "now", False)
+    monkeypatch.setitem(cli.STOPPING, "once", True)
+    monkeypatch.setitem(cli.STOPPING, "now", False)
     monkeypatch.setattr(CRITICAL, "requested", False, raising=False)
 
     class Finalised:
         def __del__(self):  # the signal lands while this runs
-            cli._raise_interrupt(signal.SIGINT, None)
+            cli.raise_interrupt(signal.SIGINT, None)
 
     seen = []
 
@@ -297,7 +297,7 @@ def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkey
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
         run_experiment(cfg, out, progress=progress)
-    cli._raise_interrupt(signal.SIGINT, None)  # a second signal now is ignored, as in `cosim run`
+    cli.raise_interrupt(signal.SIGINT, None)  # a second signal now is ignored, as in `cosim run`
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted" and len(seen) == 3 and info["sim_time_s"] < 60.0
     for name, rows in info["rows"].items():

@@ -52,7 +52,9 @@ def test_the_swarm_visits_every_waypoint_in_order_then_stops_at_the_destination(
 
 def test_a_des_agent_goes_on_by_its_own_estimate_only(tmp_path):
     from cosim.engines.des.engine import DesEngine
-    from cosim.recording.recorder import Recorder, RunFolder
+    from cosim.recording.observer import Observer
+    from cosim.recording.recorder import Recorder
+    from cosim.recording.run_folder import RunFolder
     from cosim.engines.scenario import build_scenario
     from cosim.config import config_to_dict
     from cosim.recording.schema import SCHEMAS
@@ -60,7 +62,7 @@ def test_a_des_agent_goes_on_by_its_own_estimate_only(tmp_path):
     cfg = load_config(PAPER / "fig6_cosim.toml", WAYPOINTS)
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path / "f", config_to_dict(cfg), cfg.seed, "des", dict(SCHEMAS), 1000)
-    eng = DesEngine(cfg, sc, Recorder(folder, sc, False))
+    eng = DesEngine(cfg, sc, Recorder(folder, Observer(sc)))
     ctl = eng.control
     q = np.tile([60.0, -40.0], (7, 1))  # everyone stands on waypoint 0
     q[1] = [0.0, 0.0]

@@ -29,6 +29,7 @@ from cosim.models.radio import params_from_config
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
 from cosim.recording.recorder import Recorder
+from cosim.engines.mission import Mission
 from cosim.engines.scenario import Scenario
 from cosim.engines.des.radio.beacons import Radio
 from cosim.engines.des.control import Control
@@ -48,9 +49,10 @@ __all__ = ["DesEngine", "run_des"]
 class DesEngine:
     """One co-simulation run. ``run()`` returns the simulated time reached."""
 
-    def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder):
+    def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder, mission: Mission | None = None):
         check_simpy_layout()
         self.cfg, self.sc, self.rec = cfg, sc, rec
+        self.mission = mission if mission is not None else Mission(sc, cfg.time.stop_at_rule, rec.event)
         self.n = n = cfg.n_agents
         self.h = cfg.time.control_period_s
         self.end = cfg.time.steps * self.h
@@ -80,9 +82,6 @@ class DesEngine:
             self.jammers = None
             self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
         self.medium.link_store = self.tables.store  # candidate links carry their table slots
-        rec.packet_counts = self.medium.counts
-        if self.jammers is not None and self.jammers.m:
-            rec.jammer_summary = lambda: self.jammers.summary(self.env.now)
         phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         if cfg.beacon.phase == "zero":
             phases = np.zeros(n)
@@ -92,13 +91,14 @@ class DesEngine:
         else:
             self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
                                cfg.beacon.period_s, phases, self.end)
-            rec.radio_counts = self.radio.counts
         self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
                                self.medium, rec.event, destination=sc.destination,
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
                                warmup_s=cfg.isolation_warmup_s,
                                waypoints=sc.mission() if cfg.destination.waypoints_m else None,
                                track_peers=cfg.detection.backoff == "rejoin")
+        rec.count_from(packets=self.medium.counts, radio=None if sinr else self.radio.counts,
+                       jammers=self._jammer_summary if self.jammers is not None and self.jammers.m else None)
         self.stop = self.env.event()
         self.t_reached = 0.0
 
@@ -133,7 +133,7 @@ class DesEngine:
             yield at(self.env, t, Priority.SAMPLE)
             self.sample(t)
             self.t_reached = t
-            if self.rec.stop_requested or k == steps:
+            if self.mission.stop_requested or k == steps:
                 self.stop.succeed()
                 return
             k = min(k + every, steps)
@@ -158,6 +158,8 @@ class DesEngine:
         ctl = self.control
         self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.f_terms.copy(),
                         self.knowledge.known_counts(), perceived)
+        self.mission.check(t, q)
+        self.rec.sampled(t)
         if self.rec.localisation is not None:
             self.write_estimates(t)
 
@@ -179,11 +181,14 @@ class DesEngine:
             self.medium.rebuild(k * period)
             k += 1
 
-    def beacon_processes(self) -> list:
-        """Processes that send beacons one SimPy event each, started before the control
-        process: none here (the radio sends windows); tests/cosim/des/reference.py overrides it
-        to check the windows against one event per beacon."""
-        return []
+    def _jammer_summary(self) -> list:
+        return self.jammers.summary(self.env.now)
+
+    def radio_processes(self) -> list:
+        """The processes that put packets on the medium: the radio's one process (beacon
+        windows, or the shared channel's generators and MAC). A radio that runs one process per
+        agent returns those instead."""
+        return [self.radio.process()]
 
     # ------------------------------------------------------------ run
     def run(self) -> float:
@@ -198,21 +203,18 @@ class DesEngine:
         self.medium.rebuild(0.0)
         env.process(self.sampler())
         env.process(self.topology())
-        per_beacon = self.beacon_processes()
-        for p in per_beacon:
+        for p in self.radio_processes():
             env.process(p)
         if self.cfg.mobility.model == "controller":
             env.process(self.control_loop())
         else:
             for i in range(self.n):
                 env.process(self.waypoints(i))
-        if not per_beacon:
-            env.process(self.radio.process())
 
 
-def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder, engine_class: type = DesEngine) -> float:
+def run_des(cfg: RunConfig, sc: Scenario, rec: Recorder, mission: Mission | None = None) -> float:
     """Run the co-simulation, recording into ``rec``; returns the simulated time reached (s).
 
     The packet counters are ``rec.packet_counts`` (kept also when the run fails or is
     interrupted)."""
-    return engine_class(cfg, sc, rec).run()
+    return DesEngine(cfg, sc, rec, mission).run()

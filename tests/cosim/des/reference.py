@@ -4,20 +4,17 @@
 replaced by one process per agent that sends each of its beacons as its own
 SimPy event (``Radio.send_one``, a window of one) at ``Priority.RADIO``, in
 the order SimPy's heap gives. This is what the windows must reproduce bit for
-bit (tests/cosim/test_beacon_batching.py).
+bit (tests/cosim/test_beacon_batching.py), passed to ``run_experiment(cfg, out, engine=PerBeaconEngine)``.
 """
 
 from __future__ import annotations
 
-import functools
-
-from cosim.engines.des import engine as des_engine
 from cosim.engines.des.engine import DesEngine
 from cosim.engines.des.scheduling import Priority, at
 
 
 class PerBeaconEngine(DesEngine):
-    def beacon_processes(self) -> list:
+    def radio_processes(self) -> list:
         return [self._beacons(i) for i in range(self.n)]
 
     def _beacons(self, i: int):
@@ -31,9 +28,3 @@ class PerBeaconEngine(DesEngine):
             m += 1
             t = phase + m * period
 
-
-def use_engine(monkeypatch, engine_class) -> None:
-    """Make run_experiment run des runs on ``engine_class``."""
-    import cosim.engines.des
-
-    monkeypatch.setattr(cosim.engines.des, "run_des", functools.partial(des_engine.run_des, engine_class=engine_class))

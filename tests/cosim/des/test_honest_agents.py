@@ -13,7 +13,9 @@ import pytest
 
 from cosim.config import config_to_dict, load_config
 from cosim.engines.des.engine import DesEngine
-from cosim.recording.recorder import Recorder, RunFolder
+from cosim.recording.observer import Observer
+from cosim.recording.recorder import Recorder
+from cosim.recording.run_folder import RunFolder
 from cosim.engines.scenario import build_scenario
 from cosim.models.geometry import Rect
 from tests.conftest import PAPER
@@ -23,7 +25,7 @@ def _engine(tmp_path, *sets):
     cfg = load_config(PAPER / "fig6_cosim.toml", ["time.duration_s=80.0", 'logging.packets="counters"', *sets])
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, config_to_dict(cfg), cfg.seed, "des", ("agents", "events", "metrics"), 1000)
-    eng = DesEngine(cfg, sc, Recorder(folder, sc, False, False))
+    eng = DesEngine(cfg, sc, Recorder(folder, Observer(sc, False)))
     eng.start()
     return eng
 

@@ -121,6 +121,6 @@ class OneAtATimeMedium(SinrMedium):
 
 
 class OneAtATimeEngine(DesEngine):
-    def __init__(self, cfg, sc, rec):
-        super().__init__(cfg, sc, rec)
+    def __init__(self, cfg, sc, rec, mission=None):
+        super().__init__(cfg, sc, rec, mission)
         self.medium.__class__ = OneAtATimeMedium

@@ -8,7 +8,6 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.runs.runner import run_experiment
-from tests.cosim.des.reference import use_engine
 
 from .helpers import radio_config
 from .reference_sinr import OneAtATimeEngine
@@ -28,8 +27,8 @@ def busy_config(mac, reception, packets="all"):
                         logging={"packets": packets, "packet_sample_fraction": 0.5})
 
 
-def run(cfg, out):
-    run_experiment(cfg, out)
+def run(cfg, out, engine=None):
+    run_experiment(cfg, out, engine=engine)
     return load_run(out)
 
 
@@ -41,8 +40,7 @@ def test_batched_resolution_equals_one_at_a_time(tmp_path, monkeypatch, mac, rec
     sampled log both keep the same links."""
     cfg = busy_config(mac, reception, packets)
     batched = run(cfg, tmp_path / "batched")
-    use_engine(monkeypatch, OneAtATimeEngine)
-    single = run(cfg, tmp_path / "single")
+    single = run(cfg, tmp_path / "single", OneAtATimeEngine)
     a, b = batched.packets, single.packets
     assert len(a) > 10000 and set(a.cause) >= {"received", "sinr", "half_duplex"}
     assert (a.cause == "sinr").sum() > 500 and a.interferer_jammer.notna().sum() > 50

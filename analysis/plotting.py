@@ -1,0 +1,94 @@
+"""What every figure of cosim shares: matplotlib on the Agg backend, the agents' colours, the
+jamming areas, jammers and destination drawn into an axes, and where and how a figure file is
+written (format and resolution, ``plot_run(fmt=..., dpi=...)`` sets them). Imports nothing of
+the analysis, so every figure module may import it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.patches as mpatches  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cosim.models.radio import JammerPath  # noqa: E402
+
+__all__ = ["COLORS", "FORMATS", "color", "draw_areas", "draw_destination", "figure_file", "save"]
+
+
+COLORS = plt.get_cmap("tab10").colors
+
+
+def color(a: int):
+    return COLORS[int(a) % len(COLORS)]
+
+
+def draw_areas(ax, cfg: dict, t: float | None = None) -> None:
+    for k, a in enumerate(cfg.get("jamming", {}).get("areas", [])):
+        w = a.get("active_s")
+        on = w is None or t is None or (w[0] <= t < w[1])
+        label = "jamming area" if k == 0 else None
+        if w is not None and t is None:
+            label = f"jamming area (on {w[0]:g}-{w[1]:g} s)"
+        style = dict(facecolor=(1, 0, 0, 0.18 if on else 0.04), edgecolor="red", lw=1.2, label=label,
+                     ls="-" if on else ":")
+        from cosim.config import JammingConfig
+
+        area = JammingConfig.model_validate({"areas": [a]}).areas[0]
+        dx, dy = area.offsets(0.0 if t is None else float(t))  # a moving area where it is at t
+        if area.moves and t is None and area.path_m:
+            pth = np.asarray(area.path_m, float)
+            ax.plot(pth[:, 0], pth[:, 1], ":", color="red", lw=0.8)
+        if a["kind"] == "rect":
+            (x0, y0), (x1, y1) = a["min_m"], a["max_m"]
+            ax.add_patch(mpatches.Rectangle((x0 + dx, y0 + dy), x1 - x0, y1 - y0, **style))
+        elif a["kind"] == "disc":
+            ax.add_patch(mpatches.Circle((a["center_m"][0] + dx, a["center_m"][1] + dy), a["radius_m"], **style))
+        else:
+            ax.add_patch(mpatches.Polygon(np.asarray(a["vertices_m"], float) + [dx, dy], closed=True, **style))
+    for k, jc in enumerate(cfg.get("jammers", [])):  # emitters (sinr channel): position, or path and position at t
+        path = JammerPath.of(jc)
+        if len(path.pts) > 1:
+            ax.plot(path.pts[:, 0], path.pts[:, 1], ":", color="black", lw=1, label="jammer path" if k == 0 else None)
+        q = path.at(0.0 if t is None else t)
+        ax.plot(q[0], q[1], "*", color="black", ms=13, label=f"jammer ({jc.get('behaviour', 'constant')})" if k == 0 else None)
+    known = cfg.get("jamming", {}).get("known_points_m", [])
+    if known:
+        k = np.asarray(known)
+        ax.plot(k[:, 0], k[:, 1], "x", color="darkred", ms=6, label="known jam points")
+
+
+def draw_destination(ax, cfg: dict) -> None:
+    dest = cfg["destination"]["position_m"]
+    s = cfg["destination"]["square_side_m"]
+    wps = cfg["destination"].get("waypoints_m") or []
+    side = cfg["destination"].get("waypoint_square_side_m") or s
+    for k, w in enumerate(wps):  # a mission's waypoints, in order, before the destination
+        ax.add_patch(mpatches.Rectangle((w[0] - side / 2, w[1] - side / 2), side, side, fill=False, lw=1.5,
+                                        edgecolor="dimgray", ls="--", label="waypoints" if k == 0 else None))
+        ax.annotate(str(k), (w[0], w[1]), textcoords="offset points", xytext=(4, 4), fontsize=8, color="dimgray")
+    if wps:
+        path = np.array(list(wps) + [dest])
+        ax.plot(path[:, 0], path[:, 1], ":", color="dimgray", lw=0.8)
+    ax.add_patch(mpatches.Rectangle((dest[0] - s / 2, dest[1] - s / 2), s, s, fill=False, lw=2,
+                                    edgecolor="black", label="destination square"))
+
+
+#: the format and resolution of the figures being written (``plot_run(fmt=..., dpi=...)`` sets them)
+FORMATS = ("png", "pdf", "svg")
+_OPTS = {"fmt": "png", "dpi": 150}
+
+
+def figure_file(out: Path, name: str) -> Path:
+    return Path(out) / f"{name}.{_OPTS['fmt']}"
+
+
+def save(fig, path: Path, tight: bool = True) -> Path:
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=_OPTS["dpi"])
+    plt.close(fig)
+    return path
