@@ -63,7 +63,7 @@ def behaviours_table(out: Path) -> pd.DataFrame:
             cosim.run(ROOT / "experiments" / "paper" / "fig6_cosim.toml", out=folder, seed=int(seed),
                       overrides={"logging.packets": "counters"})
         info = load_run(folder).info
-        from cosim.runs.sweep import run_outcomes  # the sweep summary's own measures of a run folder
+        from cosim.runs.outcomes import run_outcomes  # the sweep summary's own measures of a run folder
 
         base.append({"jammers.0.behaviour": "(paper channel, square area)", "reached": info["stop_rule_first_met_s"] is not None,
                      "stop_rule_s": info["stop_rule_first_met_s"], "detections": info["event_counts"].get("jam_detected", 0),

@@ -36,7 +36,7 @@ def _one(args) -> dict:
     from cosim.analysis.load import load_run
     from cosim.config import load_config
     from cosim.runs.runner import run_experiment
-    from cosim.runs.sweep import run_outcomes
+    from cosim.runs.outcomes import run_outcomes
 
     cfg = load_config(SCEN / f"{name}.toml", VARIANTS[variant] + [f'engine="{engine}"'])
     folder = Path(out) / name / variant / engine

@@ -137,7 +137,7 @@ def _is_sweep_file(path: str) -> bool:
 
 def _validate_sweep(path: str, overrides) -> None:
     """Every run of a sweep file validated, as `cosim sweep` would expand it."""
-    from cosim.runs.sweep import RangeSpec, expand, load_sweep
+    from cosim.runs.sweep_file import RangeSpec, expand, load_sweep
 
     sw, base, base_path = load_sweep(path)
     tasks = expand(sw, base, base_path, Path("runs") / "sweeps" / sw.name, list(overrides))

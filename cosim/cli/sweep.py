@@ -26,7 +26,8 @@ from cosim.recording.signals import on_interrupt
               help="Override a config key of every run (after the sweep's [set], before the grid), repeatable.")
 def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrides):
     """Run every grid point x seed of SWEEP (a TOML sweep file)."""
-    from cosim.runs.sweep import load_sweep, run_sweep
+    from cosim.runs.sweep import run_sweep
+    from cosim.runs.sweep_file import load_sweep
 
     if workers and scheduler:
         raise UsageProblem("--workers and --scheduler exclude each other (a cluster has its own workers)")

@@ -152,7 +152,8 @@ def test_every_paper_configs_run_and_a_sweep_run_renders(name, tmp_path):
 
 def test_a_sweeps_run_renders_and_the_sweep_folder_points_to_one(tmp_path, capsys):
     from cosim.cli.commands import main
-    from cosim.runs.sweep import execute_run, expand, load_sweep
+    from cosim.runs.outcomes import execute_run
+    from cosim.runs.sweep_file import expand, load_sweep
 
     sw, base, bp = load_sweep(ROOT / "experiments/sweeps/smoke.toml")
     task = expand(sw, base, bp, tmp_path / "smoke", ["time.duration_s=20", "time.stop_at_rule=false"])[0]

@@ -167,7 +167,7 @@ def test_validate_checks_a_sweep_file_and_sweep_refuses_a_run_config(tmp_path, c
 
 
 def test_sweep_set_applies_to_every_run_and_refuses_a_grid_key(tmp_path):
-    from cosim.runs.sweep import expand, load_sweep
+    from cosim.runs.sweep_file import expand, load_sweep
 
     f = tmp_path / "s.toml"
     f.write_text(f'name = "s"\nbase = "{FIG6}"\nseeds = 2\n[set]\n"time.duration_s" = 3.0\n'

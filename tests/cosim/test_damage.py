@@ -294,7 +294,8 @@ def _sweep_file(tmp_path, extra=""):
 
 
 def test_sweep_out_onto_a_file_and_an_unreachable_scheduler(tmp_path, capsys):
-    from cosim.runs.sweep import SweepProblem, run_sweep
+    from cosim.runs.sweep import run_sweep
+    from cosim.runs.sweep_file import SweepProblem
 
     f = _sweep_file(tmp_path)
     code, _, err = cosim(capsys, "sweep", f, "--out", f, "--quiet")
@@ -322,7 +323,7 @@ def test_sweeps_too_large_to_hold_are_refused_at_once(tmp_path, capsys):
 
 def test_plot_of_a_sweep_with_no_finished_run(tmp_path, capsys):
     from cosim.recording.sweep_summary import SummaryWriter
-    from cosim.runs.sweep import SUMMARY_COLUMNS
+    from cosim.runs.outcomes import SUMMARY_COLUMNS
 
     (tmp_path / "sweep.json").write_text(json.dumps({"name": "s", "status": "interrupted", "grid": {}}))
     SummaryWriter(tmp_path, [], SUMMARY_COLUMNS, {}).merge()
@@ -337,7 +338,8 @@ def test_resume_checks_each_finished_run_before_keeping_it(tmp_path, good_run):
     """A finished run is kept only when its files are whole and its config is the point's."""
     from cosim.config import config_to_dict, load_config
     from cosim.recording.folders import config_sha256
-    from cosim.runs.sweep import RunTask, _finished_row
+    from cosim.runs.outcomes import finished_row as _finished_row
+    from cosim.runs.sweep_file import RunTask
 
     cfg = load_config(FIG6, ["time.duration_s=3"])
     h = config_sha256(config_to_dict(cfg))

@@ -13,7 +13,8 @@ import pandas as pd
 import pytest
 
 from cosim.config import ConfigError
-from cosim.runs.sweep import expand, load_sweep, run_seed, run_sweep
+from cosim.runs.sweep import run_sweep
+from cosim.runs.sweep_file import expand, load_sweep, run_seed
 from tests.conftest import cosim_in_process
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -200,7 +201,8 @@ def test_cli_sweep_and_plot(tmp_path):
 
 def test_summary_columns_are_typed_with_or_without_finished_runs(tmp_path):
     from cosim.recording.sweep_summary import SummaryWriter
-    from cosim.runs.sweep import SUMMARY_COLUMNS, SUMMARY_TYPES
+    from cosim.recording.sweep_summary import SUMMARY_TYPES
+    from cosim.runs.outcomes import SUMMARY_COLUMNS
 
     grid = {"beacon.period_s": [0.2, 0.5], "sharing.flood_ttl": [1, 2]}
     empty = pd.read_parquet(SummaryWriter(tmp_path / "a", list(grid), SUMMARY_COLUMNS, grid).merge())
@@ -260,7 +262,7 @@ def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
 
 def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):
     from cosim.recording.sweep_summary import SummaryWriter
-    from cosim.runs.sweep import SUMMARY_COLUMNS
+    from cosim.runs.outcomes import SUMMARY_COLUMNS
 
     w = SummaryWriter(tmp_path, ["beacon.period_s"], SUMMARY_COLUMNS, {"beacon.period_s": [0.2, 0.5]},
                       flush_rows=7, flush_s=1e9, merge_s=1e9)

@@ -1,0 +1,190 @@
+"""What a finished run of a sweep says in its summary row: the run's counters from run.json, its
+metrics and events, lost agents, false detections and localisation (``run_outcomes``), and the
+task that runs one sweep run on a worker and never raises for a failing run (``execute_run``)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from cosim.config import parse_config
+from cosim.recording.folders import clear_run_folder
+from cosim.runs.sweep_file import RunTask
+
+__all__ = ["SUMMARY_COLUMNS", "run_outcomes", "execute_run", "finished_row", "failed_row"]
+
+
+SUMMARY_COLUMNS = [
+    "run", "rep", "seed", "status", "error", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
+    "detections", "min_J_n", "mean_J_n", "final_J_n", "final_r_n_m", "delivery_ratio", "packets_sent",
+    "jam_latency_mean_s", "agents_lost", "detections_outside", "detections_by_lost",
+    # with localisation.enabled (null without): the agents' estimates against the truth
+    "loc_centre_error_m", "loc_iou", "loc_within_10m_s",
+    # the shared channel's (medium.channel = "sinr"; null on the others)
+    "packets_generated", "lost_sinr", "lost_half_duplex", "lost_below_sensitivity", "dropped_busy", "dropped_queue",
+]
+
+
+def run_outcomes(folder: Path, cfg) -> dict:
+    """What a run's files say about lost agents and false detections.
+
+    ``agents_lost``: agents with no true neighbour (a_ij >= P_T) at the last sample;
+    ``detections_outside``: jam detections whose point lies in no jamming area that was on
+    at the time of the detection.
+    """
+    out: dict[str, Any] = {}
+    try:
+        a = pd.read_parquet(folder / "agents.parquet", columns=["t_s", "agent", "n_neighbors"])
+        last = a[a.t_s == a.t_s.max()]
+        lost = last.agent[last.n_neighbors == 0]
+        if len(a):
+            out["agents_lost"] = len(lost)
+        ev = pd.read_parquet(folder / "events.parquet", columns=["t_s", "agent", "kind", "jam_x_m", "jam_y_m"])
+    except Exception:  # a half-written file of a failed run: no outcome
+        return out
+    det = ev[ev.kind == "jam_detected"]
+    pts = det[["jam_x_m", "jam_y_m"]].to_numpy(float)
+    inside = np.zeros(len(det), bool)
+    for area in cfg.jamming.areas:
+        t0, t1 = area.window()
+        on = ((det.t_s >= t0) & (det.t_s < t1)).to_numpy()
+        if area.moves:  # where the area was at each detection
+            rel = pts - area.offsets(det.t_s.to_numpy(float)).reshape(-1, 2)
+            inside |= on & area.shape().contains(rel)
+        else:
+            inside |= on & area.shape().contains(pts)
+    out["detections_outside"] = int((~inside).sum())
+    out["detections_by_lost"] = int(det.agent.isin(lost).sum())
+    if cfg.localisation.enabled and (folder / "estimates.parquet").exists():
+        out.update(localisation_outcomes(folder))
+    return out
+
+
+def localisation_outcomes(folder: Path) -> dict:
+    """How well the agents' estimates (estimates.parquet) localise the truth: per agent and sample
+    its best cluster (the smallest centre error, the largest IoU); ``loc_centre_error_m`` and
+    ``loc_iou`` are the medians over agents at the last sample, ``loc_within_10m_s`` the first
+    time the median centre error over the agents with an estimate is 10 m or less."""
+    from cosim.analysis.load import load_run
+    from cosim.analysis.localisation import localisation_error
+
+    err = localisation_error(load_run(folder)).dropna(subset=["truth"])
+    if not len(err):
+        return {}
+    best = err.groupby(["t_s", "agent"]).agg(e=("centre_error_m", "min"), iou=("iou", "max"))
+    med = best.groupby(level="t_s").median()
+    end = med.iloc[-1]
+    within = med.index[med.e <= 10.0]
+    return {"loc_centre_error_m": float(end.e), "loc_iou": None if np.isnan(end.iou) else float(end.iou),
+            "loc_within_10m_s": float(within[0]) if len(within) else None}
+
+
+def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metrics: pd.DataFrame | None,
+         events: pd.DataFrame | None) -> dict:
+    row: dict[str, Any] = {k: v for k, v in task.params}
+    row.update(run=task.key, rep=task.rep, seed=task.seed, error=error, wall_time_s=wall)
+    info = info or {}
+    row["status"] = info.get("status", "failed")
+    row["sim_time_s"] = info.get("sim_time_s")
+    row["stop_rule_s"] = info.get("stop_rule_first_met_s")
+    row["reached"] = row["stop_rule_s"] is not None
+    counts = info.get("event_counts", {})
+    row["detections"] = int(counts.get("jam_detected", 0))
+    if metrics is not None and len(metrics):
+        row["min_J_n"] = float(np.nanmin(metrics.J_n)) if metrics.J_n.notna().any() else None
+        row["mean_J_n"] = float(np.nanmean(metrics.J_n)) if metrics.J_n.notna().any() else None
+        row["final_J_n"] = float(metrics.J_n.iloc[-1])
+        row["final_r_n_m"] = float(metrics.r_n.iloc[-1])
+    pc = info.get("packet_counts") or {}
+    row["delivery_ratio"] = pc["delivered_in_range"] / pc["candidates_in_range"] if pc.get("candidates_in_range") else None
+    row["packets_sent"] = int(pc.get("transmissions", 0))
+    if "generated" in pc:
+        row.update(packets_generated=pc["generated"], lost_sinr=pc["rx_sinr"], lost_half_duplex=pc["rx_half_duplex"],
+                   lost_below_sensitivity=pc["rx_below_sensitivity"], dropped_busy=pc["dropped_busy"],
+                   dropped_queue=pc["dropped_queue"])
+    if events is not None and len(events):
+        lat = events[events.kind == "jam_learned"].latency_s
+        row["jam_latency_mean_s"] = float(lat.mean()) if len(lat) else None
+    for c in SUMMARY_COLUMNS:
+        row.setdefault(c, None)
+    return row
+
+
+def execute_run(task: RunTask) -> dict:
+    """Run one task in this process; never raises for a failing run (its row says failed)."""
+    from cosim.runs.runner import run_experiment
+
+    out = Path(task.out)
+    t0 = time.time()
+    info, error = None, None
+    try:
+        cfg = parse_config(task.config, source=task.key)
+        if out.exists():
+            clear_run_folder(out)  # a rerun: cosim's files of the old attempt only
+        info = run_experiment(cfg, out)
+    except Exception as exc:  # recorded, the sweep goes on
+        error = f"{type(exc).__name__}: {exc}"
+        if (out / "run.json").exists():
+            info = json.loads((out / "run.json").read_text())
+        if info is not None:
+            info["status"] = "failed"
+    metrics = events = None
+    try:
+        if (out / "metrics.parquet").exists():
+            metrics = pd.read_parquet(out / "metrics.parquet", columns=["t_s", "J_n", "r_n"])
+        if (out / "events.parquet").exists():
+            events = pd.read_parquet(out / "events.parquet", columns=["kind", "latency_s"])
+    except Exception:  # a half-written file of a failed run: the row still goes in
+        pass
+    row = _row(task, info, error, time.time() - t0, metrics, events)
+    if info is not None:
+        try:
+            row.update(run_outcomes(out, parse_config(task.config, source=task.key)))
+        except Exception:  # the row still goes in
+            pass
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "row.json").write_text(json.dumps(row, default=str))
+    if task.keep == "summary" and row["status"] == "complete":  # the sweep asked for counters only
+        from cosim.recording.folders import drop_run_tables
+
+        drop_run_tables(out)
+    return row
+
+
+def finished_row(task: RunTask) -> tuple[dict | None, str]:
+    """On resume: the run's row if the run is whole (row.json and run.json say complete, the config
+    hash is the sweep's for this point, every Parquet file opens with the rows run.json counts),
+    else (None, why it is run again; "" when it never finished)."""
+    from cosim.analysis.load import DamagedRun, check_run, read_run_json
+
+    out = Path(task.out)
+    try:
+        row = json.loads((out / "row.json").read_text())
+    except (OSError, ValueError):
+        return None, ""
+    if not isinstance(row, dict) or row.get("status") != "complete":
+        return None, ""
+    try:
+        info = read_run_json(out)
+    except DamagedRun as exc:
+        return None, str(exc)
+    if info.get("status") != "complete":
+        return None, f"{out / 'run.json'}: status {info.get('status')!r}"
+    if info.get("config_sha256") != task.config_sha256:
+        return None, f"{out / 'run.json'}: its config is not this point's"
+    if task.keep == "summary":  # its tables were dropped on purpose: run.json and row.json are the run
+        return row, ""
+    problems = check_run(out, info)
+    if problems:
+        return None, problems[0]
+    return row, ""
+
+
+def failed_row(task: RunTask, error: str) -> dict:
+    """The row of a run that never gave one (its worker died, or the task could not be run)."""
+    return _row(task, None, error, 0.0, None, None)

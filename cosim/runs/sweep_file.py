@@ -1,0 +1,187 @@
+"""Sweep files and their expansion into runs: a grid of dotted keys x seeds over a base config.
+
+A sweep file (TOML) names a base experiment, fixed overrides, a grid and a
+number of seeds per grid point:
+
+    name = "smoke"
+    base = "../paper/fig6_cosim.toml"      # relative to the sweep file
+    seed = 2024                            # the sweep seed
+    seeds = 2                              # runs per grid point
+    engine = "des"                         # optional
+    [set]                                  # applied to every run
+    "time.duration_s" = 30
+    [grid]                                 # crossed; lists or ranges
+    "beacon.period_s" = [0.2, 0.5]
+    "medium.latency_s" = { start = 0.0, stop = 0.02, num = 3 }
+
+Run seeds: replicate k of a grid point gets the first word of
+``SeedSequence([sweep seed, k, crc32(point as JSON)])``: independent streams,
+reproducible, and unchanged when other points are added to the grid.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import zlib
+from dataclasses import dataclass
+from itertools import product
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, ValidationError, field_validator
+
+from cosim.config import (ConfigError, _Section, apply_any_overrides, config_to_dict, copy_data, folder_name,
+                          given_keys, parse_config, read_toml, set_dotted)
+from cosim.config.messages import format_error
+from cosim.recording.folders import config_sha256
+
+__all__ = ["SweepFile", "RangeSpec", "RunTask", "SweepProblem", "load_sweep", "expand", "iter_tasks", "run_seed",
+           "MAX_RUNS"]
+
+
+#: the most runs one sweep may have (each is a task in the client's memory and a folder on disk)
+MAX_RUNS = 1_000_000
+
+
+class SweepProblem(ConfigError):
+    """A sweep that cannot go on: its folder, its scheduler, or a changed sweep file on resume."""
+
+
+class RangeSpec(_Section):
+    start: float
+    stop: float
+    step: float | None = Field(None, gt=0)
+    num: int | None = Field(None, ge=1)
+
+    def count(self) -> int:
+        """How many values, computed without making them."""
+        if (self.step is None) == (self.num is None):
+            raise ValueError("give exactly one of step or num")
+        if self.num is not None:
+            return self.num
+        return max(int(math.floor((self.stop - self.start) / self.step + 1e-9)) + 1, 0)
+
+    def values(self) -> list[float]:
+        n = self.count()
+        if n > MAX_RUNS:
+            raise ValueError(f"{n:,} values; a sweep has at most {MAX_RUNS:,} runs")
+        if self.num is not None:
+            return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
+        return [float(self.start + k * self.step) for k in range(n)]
+
+
+class SweepFile(_Section):
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+
+    _name_is_a_folder = field_validator("name")(lambda cls, v: folder_name(v))
+    base: str = Field(..., description="experiment config, relative to the sweep file")
+    seed: int = Field(0, ge=0, description="the sweep seed")
+    seeds: int = Field(1, ge=1, description="runs per grid point")
+    engine: str | None = Field(None, pattern="^(lockstep|des)$")
+    set: dict[str, Any] = Field(default_factory=dict, description="overrides applied to every run")
+    grid: dict[str, list[Any] | RangeSpec] = Field(default_factory=dict, description="dotted key -> values")
+    keep: Literal["all", "summary"] = Field(
+        "all", description="what each run folder keeps once its summary row is made: every file ('all'), or "
+        "only run.json and row.json, its counters and outcome ('summary': for campaigns of many runs)")
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a sweep: what a worker needs, and where the row goes."""
+
+    key: str  # relative run folder, unique
+    params: tuple  # ((dotted key, value), ...)
+    rep: int
+    seed: int
+    config: dict  # raw config dict (validated once on the driver)
+    out: str  # absolute run folder
+    config_sha256: str = ""  # hash of the resolved config (run.json's config_sha256 when it ran)
+    keep: str = "all"  # the sweep's keep: "summary" drops the run's tables once its row is made
+
+
+def _render(v: Any) -> str:
+    if isinstance(v, float) and v.is_integer():
+        return repr(v)
+    if isinstance(v, (int, float, str, bool)):
+        return str(v).replace("/", "_")
+    return json.dumps(v, separators=(",", ":")).replace("/", "_")
+
+
+def run_seed(sweep_seed: int, rep: int, params: dict) -> int:
+    word = zlib.crc32(json.dumps(params, sort_keys=True).encode())
+    return int(np.random.SeedSequence([sweep_seed, rep, word]).generate_state(1)[0])
+
+
+def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
+    """Read and validate a sweep file; returns (sweep, base config dict, base path)."""
+    p = Path(path)
+    data = read_toml(p)
+    if "base" not in data and "swarm" in data:
+        raise ConfigError(f"{p}: is an experiment config, not a sweep file (a sweep file names its base = "
+                          f"\"config.toml\" and a [grid]); run it with 'cosim run {p}'")
+    try:
+        sw = SweepFile.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError("\n".join(format_error(str(p), e) for e in exc.errors())) from None
+    total = sw.seeds
+    for k, spec in sw.grid.items():
+        try:
+            count = spec.count() if isinstance(spec, RangeSpec) else len(spec)
+        except ValueError as exc:
+            raise ConfigError(f"{p}: grid.{k}: {exc}") from None
+        if not count:
+            raise ConfigError(f"{p}: grid.{k}: no values")
+        total *= count
+        if total > MAX_RUNS:
+            break
+    if total > MAX_RUNS:
+        sizes = " x ".join([f"{s.count() if isinstance(s, RangeSpec) else len(s):,}" for s in sw.grid.values()]
+                           + [f"{sw.seeds:,} seeds"])
+        raise ConfigError(f"{p}: grid: {sizes} is more than {MAX_RUNS:,} runs, the most one sweep may have")
+    base = (p.parent / sw.base).resolve()
+    if not base.is_file():
+        raise ConfigError(f"{p}: base: no such file {base}")
+    return sw, read_toml(base), base
+
+
+def expand(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None) -> list[RunTask]:
+    """Every run of the sweep, as a list (``iter_tasks`` makes them one at a time)."""
+    return list(iter_tasks(sw, base, base_path, out, overrides))
+
+
+def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=None):
+    """Every run of the sweep, one at a time, each config validated here (errors name the sweep key).
+
+    Order: the base config, the sweep's ``[set]``, ``overrides`` (``--set`` on the command line:
+    a list of "dotted.key=value" or a dict), then the grid point, then engine and seed."""
+    overridden = given_keys(overrides)
+    if overrides:
+
+        for k in overridden:
+            if k in sw.grid:
+                raise ConfigError(f"--set {k}: is a grid key of this sweep; change the grid instead")
+    keys = list(sw.grid)
+    values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
+    # a problem in a value the base file does not hold names what gave it (the later wins)
+    given = {**{k: f"the sweep's [set] {k}" for k in sw.set}, **overridden}
+    for combo in product(*values) if keys else [()]:
+        params = dict(zip(keys, combo))
+        for rep in range(sw.seeds):
+            cfg = copy_data(base)
+            # deep copies: a [set] value is one object, and a grid key may write into it
+            for k, v in sw.set.items():
+                set_dotted(cfg, k, copy_data(v), source=f"{base_path}: set")
+            if overrides:
+                cfg = apply_any_overrides(cfg, overrides)
+            for k, v in params.items():
+                set_dotted(cfg, k, copy_data(v), source=f"grid.{k}")
+            if sw.engine:
+                cfg["engine"] = sw.engine
+            seed = run_seed(sw.seed, rep, params)
+            cfg["seed"] = seed
+            resolved = config_to_dict(parse_config(cfg, f"{base_path} with grid point {params}", given))
+            rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
+            yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep)
