@@ -31,8 +31,8 @@ from cosim.models.channel import communication_range, reception_probability  # n
 from cosim.models.links import link_state  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
-from .plotting import _OPTS, COLORS, FORMATS, color, draw_areas, draw_destination, figure_file, save  # noqa: E402, F401
 from .metrics import areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
+from .plotting import _OPTS, COLORS, FORMATS, color, draw_areas, draw_destination, figure_file, save  # noqa: E402, F401
 
 __all__ = [
     "plot_run",
@@ -101,7 +101,9 @@ def default_times(run: Run) -> list[tuple[float, str]]:
         picks.append((snap(det.t_s.min()), "first jam detection"))
     iso = run.agents.groupby("t_s").isolated.sum()
     if len(iso) and iso.max() > 0:
-        picks.append((snap(float(iso.idxmax())), f"most isolated ({int(iso.max())} agent{'s' if iso.max() > 1 else ''})"))
+        picks.append(
+            (snap(float(iso.idxmax())), f"most isolated ({int(iso.max())} agent{'s' if iso.max() > 1 else ''})")
+        )
     if len(det) > 1:
         picks.append((snap(det.t_s.max()), "last jam detection"))
     t_stop = run.info.get("stop_rule_first_met_s")
@@ -156,7 +158,9 @@ def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=axes.ravel().tolist(), shrink=0.8, label=r"link quality $\phi_{ij}$ (links have $a_{ij} \geq P_T$)")
+    fig.colorbar(
+        sm, ax=axes.ravel().tolist(), shrink=0.8, label=r"link quality $\phi_{ij}$ (links have $a_{ij} \geq P_T$)"
+    )
     axes.flat[0].legend(fontsize=7, loc="upper left")
     return save(fig, figure_file(out, "snapshots"), tight=False), pd.concat(all_links, ignore_index=True)
 
@@ -195,16 +199,31 @@ def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
     a = reception_probability(r, p)
     af = cfg["jamming"]["a_factor"]
     channel = cfg.get("medium", {}).get("channel", "paper")
-    ax.plot(r, a, color="black", lw=1.2, label=r"model $a(r)$" + ("" if channel == "paper" else f" (channel is {channel})"))
+    ax.plot(
+        r, a, color="black", lw=1.2, label=r"model $a(r)$" + ("" if channel == "paper" else f" (channel is {channel})")
+    )
     ax.plot(r, af * a, color="gray", lw=1.2, ls="--", label=f"model {af:g} $a(r)$, jammed")
-    classes = (("unjammed", "tab:blue", "unjammed links"), ("jammed", "tab:red", "jammed links (ends outside)"),
-               ("inside", "tab:purple", "an end inside an area (model 0)"))
+    classes = (
+        ("unjammed", "tab:blue", "unjammed links"),
+        ("jammed", "tab:red", "jammed links (ends outside)"),
+        ("inside", "tab:purple", "an end inside an area (model 0)"),
+    )
     for cls, cls_color, label in classes:
         g = d[d.link == cls]
         if len(g):
-            ax.errorbar(g.distance_mid_m, g.ratio, yerr=[g.ratio - g.ci_low, g.ci_high - g.ratio], fmt="o", ms=4,
-                        color=cls_color, capsize=3, label=f"{label}: delivered fraction, 95% binomial interval")
-    ax.axvline(communication_range(p), color="green", ls=":", label=f"range $R$ = {communication_range(p):.1f} m ($a = P_T$)")
+            ax.errorbar(
+                g.distance_mid_m,
+                g.ratio,
+                yerr=[g.ratio - g.ci_low, g.ci_high - g.ratio],
+                fmt="o",
+                ms=4,
+                color=cls_color,
+                capsize=3,
+                label=f"{label}: delivered fraction, 95% binomial interval",
+            )
+    ax.axvline(
+        communication_range(p), color="green", ls=":", label=f"range $R$ = {communication_range(p):.1f} m ($a = P_T$)"
+    )
     ax.set_xlabel("distance at transmission (m)")
     ax.set_ylabel("delivered fraction")
     ax.set_ylim(-0.02, 1.05)
@@ -226,8 +245,17 @@ def plot_jam_knowledge(run: Run, out: Path):
         hops = learned.hops.fillna(0).to_numpy()
         top = int(max(1, hops.max()))
         disc = plt.get_cmap("viridis", top + 1)
-        sc = ax.scatter(learned.t_learned_s, learned.agent, c=hops, cmap=disc, s=18, marker="o",
-                        label="learned (colour: hops)", vmin=-0.5, vmax=top + 0.5)
+        sc = ax.scatter(
+            learned.t_learned_s,
+            learned.agent,
+            c=hops,
+            cmap=disc,
+            s=18,
+            marker="o",
+            label="learned (colour: hops)",
+            vmin=-0.5,
+            vmax=top + 0.5,
+        )
         cb = fig.colorbar(sc, ax=ax, label="hops from the detector", ticks=range(top + 1))
         cb.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         learned = learned.assign(point=pid)
@@ -237,8 +265,10 @@ def plot_jam_knowledge(run: Run, out: Path):
     ax.set_ylabel("agent")
     n = len(run.config["swarm"]["positions_m"])
     ax.set_yticks(range(n))
-    ax.set_title(f"Jam knowledge spreading: {len(det)} points detected, {len(learned)} learnings "
-                 f"({run.config.get('sharing', {}).get('mode', 'oracle')} sharing)")
+    ax.set_title(
+        f"Jam knowledge spreading: {len(det)} points detected, {len(learned)} learnings "
+        f"({run.config.get('sharing', {}).get('mode', 'oracle')} sharing)"
+    )
     ax.grid(alpha=0.3)
     if len(det) or len(learned):
         ax.legend(fontsize=8, loc="upper left")
@@ -290,7 +320,9 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
     draw_areas(ax, cfg)
     draw_destination(ax, cfg)
     n = len(cfg["swarm"]["positions_m"])
-    dots = ax.scatter(np.zeros(n), np.zeros(n), c=[color(a) for a in range(n)], s=30, zorder=3, edgecolors="black", lw=0.5)
+    dots = ax.scatter(
+        np.zeros(n), np.zeros(n), c=[color(a) for a in range(n)], s=30, zorder=3, edgecolors="black", lw=0.5
+    )
     lines = LineCollection([], colors="tab:gray", lw=1.0)
     ax.add_collection(lines)
     title = ax.set_title("")
@@ -309,8 +341,9 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
     return path, pd.DataFrame({"t_s": frames})
 
 
-def plot_run(run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False, fmt: str = "png",
-             dpi: int = 150) -> dict[str, Path]:
+def plot_run(
+    run_dir: str | Path, at: list[float] | None = None, animate_gif: bool = False, fmt: str = "png", dpi: int = 150
+) -> dict[str, Path]:
     """Write every figure the run's files allow into RUN/figures/ as ``fmt`` (png, pdf or svg) at
     ``dpi``; returns name -> path. Snapshots default to the moments ``default_times`` picks.
 
@@ -330,8 +363,10 @@ def _plot_run(run_dir, at, animate_gif) -> dict[str, Path]:
 
     run = load_run(run_dir)
     if "metrics" not in run.tables or not len(run.metrics) or "agents" not in run.tables or not len(run.agents):
-        raise DamagedRun(f"{run_dir}: holds no samples to plot (run.json status {run.info.get('status')!r}, "
-                         f"rows {run.info.get('rows')})")
+        raise DamagedRun(
+            f"{run_dir}: holds no samples to plot (run.json status {run.info.get('status')!r}, "
+            f"rows {run.info.get('rows')})"
+        )
     out = Path(run_dir) / "figures"
     out.mkdir(exist_ok=True)
     made = {

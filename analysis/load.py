@@ -7,16 +7,30 @@ loader works with whichever Parquet files are present.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.dataset as ds
 
-__all__ = ["Run", "load_run", "find_runs", "config_value", "load_runs", "TABLES", "DamagedRun", "TablesDropped", "NotARunFolder", "read_run_json",
-           "check_run"]
+from cosim.errors import CosimError
+
+__all__ = [
+    "Run",
+    "load_run",
+    "find_runs",
+    "config_value",
+    "load_runs",
+    "TABLES",
+    "DamagedRun",
+    "TablesDropped",
+    "NotARunFolder",
+    "read_run_json",
+    "check_run",
+]
 
 TABLES = ("agents", "events", "metrics", "packets", "estimates")
 
@@ -78,8 +92,10 @@ class Run:
         return _upper("view").render(self.path, out)[0]
 
     def __repr__(self) -> str:
-        return (f"Run({str(self.path)!r}, {self.info.get('engine')}, seed {self.info.get('seed')}, "
-                f"{self.status}, {self.info.get('sim_time_s')} s)")
+        return (
+            f"Run({str(self.path)!r}, {self.info.get('engine')}, seed {self.info.get('seed')}, "
+            f"{self.status}, {self.info.get('sim_time_s')} s)"
+        )
 
 
 def _upper(module: str):
@@ -93,7 +109,7 @@ def _upper(module: str):
     return importlib.import_module(f"cosim.analysis.{module}")
 
 
-class DamagedRun(ValueError):
+class DamagedRun(CosimError, ValueError):
     """A run folder that cannot be read as it says: the message names the file and what is wrong."""
 
 
@@ -244,8 +260,9 @@ def _check_keys(keys: Iterable[str], configs: list[dict], what: str) -> None:
         known = sorted({d for c in configs[:20] for d in _dotted_keys(c)})
         near = difflib.get_close_matches(k, known, n=1, cutoff=0.6)
         hint = f"; did you mean '{near[0]}'?" if near else ""
-        raise KeyError(f"{what} key '{k}': no run's config has it{hint} (list entries are numbered: "
-                       "'jamming.areas.0.radius_m')")
+        raise KeyError(
+            f"{what} key '{k}': no run's config has it{hint} (list entries are numbered: 'jamming.areas.0.radius_m')"
+        )
 
 
 def _has(cfg: dict, key: str) -> bool:

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 from scipy.special import betaincinv
 
-from cosim.models.channel import ChannelParams, communication_range, reception_probability
 from cosim.config import ChannelConfig, JammingConfig
+from cosim.models.channel import ChannelParams, communication_range, reception_probability
 from cosim.models.links import link_state
 from cosim.models.metrics import centroid, graph_measures, jn_rn, min_pair_distance
 
@@ -112,7 +112,11 @@ def jam_learning(run: Run) -> pd.DataFrame:
     det = det.rename(columns={"t_s": "t_detected_s", "agent": "detector"})
     le = ev[ev.kind == "jam_learned"][["t_s", "agent", "jam_x_m", "jam_y_m", "peer", "hops", "latency_s"]]
     le = le.rename(columns={"t_s": "t_learned_s"})
-    return le.merge(det, on=["jam_x_m", "jam_y_m"], how="left").sort_values(["t_learned_s", "agent"]).reset_index(drop=True)
+    return (
+        le.merge(det, on=["jam_x_m", "jam_y_m"], how="left")
+        .sort_values(["t_learned_s", "agent"])
+        .reset_index(drop=True)
+    )
 
 
 def summary(run: Run) -> dict:
@@ -132,7 +136,9 @@ def summary(run: Run) -> dict:
         "min_J_n": float(np.nanmin(m.J_n)) if len(m) and m.J_n.notna().any() else float("nan"),
         "final_J_n": float(m.J_n.iloc[-1]) if len(m) else float("nan"),
         "final_r_n_m": float(m.r_n.iloc[-1]) if len(m) else float("nan"),
-        "delivery_ratio": (pc["delivered_in_range"] / pc["candidates_in_range"]) if pc.get("candidates_in_range") else float("nan"),
+        "delivery_ratio": (pc["delivered_in_range"] / pc["candidates_in_range"])
+        if pc.get("candidates_in_range")
+        else float("nan"),
         "packets_sent": int(pc.get("transmissions", 0)),
         "jam_latency_mean_s": float(learned.latency_s.mean()) if len(learned) else float("nan"),
         "range_m": communication_range(channel_params(cfg)) if cfg else float("nan"),

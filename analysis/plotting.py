@@ -54,7 +54,14 @@ def draw_areas(ax, cfg: dict, t: float | None = None) -> None:
         if len(path.pts) > 1:
             ax.plot(path.pts[:, 0], path.pts[:, 1], ":", color="black", lw=1, label="jammer path" if k == 0 else None)
         q = path.at(0.0 if t is None else t)
-        ax.plot(q[0], q[1], "*", color="black", ms=13, label=f"jammer ({jc.get('behaviour', 'constant')})" if k == 0 else None)
+        ax.plot(
+            q[0],
+            q[1],
+            "*",
+            color="black",
+            ms=13,
+            label=f"jammer ({jc.get('behaviour', 'constant')})" if k == 0 else None,
+        )
     known = cfg.get("jamming", {}).get("known_points_m", [])
     if known:
         k = np.asarray(known)
@@ -67,14 +74,27 @@ def draw_destination(ax, cfg: dict) -> None:
     wps = cfg["destination"].get("waypoints_m") or []
     side = cfg["destination"].get("waypoint_square_side_m") or s
     for k, w in enumerate(wps):  # a mission's waypoints, in order, before the destination
-        ax.add_patch(mpatches.Rectangle((w[0] - side / 2, w[1] - side / 2), side, side, fill=False, lw=1.5,
-                                        edgecolor="dimgray", ls="--", label="waypoints" if k == 0 else None))
+        ax.add_patch(
+            mpatches.Rectangle(
+                (w[0] - side / 2, w[1] - side / 2),
+                side,
+                side,
+                fill=False,
+                lw=1.5,
+                edgecolor="dimgray",
+                ls="--",
+                label="waypoints" if k == 0 else None,
+            )
+        )
         ax.annotate(str(k), (w[0], w[1]), textcoords="offset points", xytext=(4, 4), fontsize=8, color="dimgray")
     if wps:
         path = np.array(list(wps) + [dest])
         ax.plot(path[:, 0], path[:, 1], ":", color="dimgray", lw=0.8)
-    ax.add_patch(mpatches.Rectangle((dest[0] - s / 2, dest[1] - s / 2), s, s, fill=False, lw=2,
-                                    edgecolor="black", label="destination square"))
+    ax.add_patch(
+        mpatches.Rectangle(
+            (dest[0] - s / 2, dest[1] - s / 2), s, s, fill=False, lw=2, edgecolor="black", label="destination square"
+        )
+    )
 
 
 #: the format and resolution of the figures being written (``plot_run(fmt=..., dpi=...)`` sets them)

@@ -18,8 +18,15 @@ import pandas as pd
 from cosim.config import parse_config
 from cosim.config.radio import CAUSES
 from cosim.models.channel import optimal_distance
-from cosim.models.radio import (JammerPath, admission_sinr, dbm_to_mw, mean_rx_dbm, params_from_config,
-                                quality_constant, success_probability)
+from cosim.models.radio import (
+    JammerPath,
+    admission_sinr,
+    dbm_to_mw,
+    mean_rx_dbm,
+    params_from_config,
+    quality_constant,
+    success_probability,
+)
 
 from .load import Run
 

@@ -9,8 +9,9 @@ What it shows at the slider's time t:
   recorder does), or, for a chosen agent of a des run with a packet log, the links as that agent
   perceives them: the senders it admitted within ``receiver.entry_timeout_s`` before t, drawn
   where they were when they sent and coloured by the quality its receiver measured;
-- jamming areas active at t, jammers where they are at t (sinr channel), jam detections as they happen, and for a chosen agent the jam
-  points it knows at t (its own detections and those it learned; lockstep: the global list);
+- jamming areas active at t, jammers where they are at t (sinr channel), jam detections as they
+  happen, and for a chosen agent the jam points it knows at t (its own detections and those it
+  learned; lockstep: the global list);
 - the destination square; J_n, r_n and the delivery ratio over time with a cursor at t;
 - hovering an agent shows its position, true neighbours, table size, known jams, isolation.
 
@@ -61,16 +62,23 @@ def _jammers(cfg: dict, frames) -> list[dict]:
     for jc in cfg.get("jammers", []):
         path = JammerPath.of(jc)
         q = path.at(np.asarray(frames, float)).reshape(-1, 2)
-        out.append({"behaviour": jc.get("behaviour", "constant"), "power_dbm": jc["power_dbm"],
-                    "path": path.pts.round(3).tolist(), "pos": q.round(3).tolist()})
+        out.append(
+            {
+                "behaviour": jc.get("behaviour", "constant"),
+                "power_dbm": jc["power_dbm"],
+                "path": path.pts.round(3).tolist(),
+                "pos": q.round(3).tolist(),
+            }
+        )
     return out
 
 
 def _true_links(sc, q: np.ndarray, t: float):
     """The true links at t (a_ij >= P_T after jamming), as the recorder finds them."""
+    from scipy.spatial import cKDTree
+
     from cosim.models.channel import communication_range
     from cosim.models.links import pair_links
-    from scipy.spatial import cKDTree
 
     rng = communication_range(sc.channel) * (1 + 1e-9)
     pairs = cKDTree(q).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
@@ -81,8 +89,13 @@ def _true_links(sc, q: np.ndarray, t: float):
     return np.column_stack([pi[nb], pj[nb], phi[nb]])
 
 
-def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 500_000,
-              max_perceived_rows: int = 1_000_000, trail_s: float = 60.0) -> dict:
+def view_data(
+    run_dir: str | Path,
+    max_frames: int = 1000,
+    max_link_rows: int = 500_000,
+    max_perceived_rows: int = 1_000_000,
+    trail_s: float = 60.0,
+) -> dict:
     """The page's data block for a run folder (see the module docstring)."""
     run = load_run(run_dir, tables=())
     try:
@@ -136,9 +149,20 @@ def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 
 
         meta = pq.ParquetFile(Path(run_dir) / "packets.parquet").metadata
         if meta.num_rows and run.info.get("engine") == "des":
-            pk = pd.read_parquet(Path(run_dir) / "packets.parquet",
-                                 columns=["t_tx_s", "t_rx_s", "src", "dst", "kind", "delivered", "admitted",
-                                          "quality_measured", "distance_m"])
+            pk = pd.read_parquet(
+                Path(run_dir) / "packets.parquet",
+                columns=[
+                    "t_tx_s",
+                    "t_rx_s",
+                    "src",
+                    "dst",
+                    "kind",
+                    "delivered",
+                    "admitted",
+                    "quality_measured",
+                    "distance_m",
+                ],
+            )
             bins = np.append(frames, np.inf)
             idx = np.clip(np.searchsorted(bins, pk.t_tx_s.to_numpy(), side="right") - 1, 0, len(frames) - 1)
             r_max = _comm_range(cfg)
@@ -150,33 +174,61 @@ def view_data(run_dir: str | Path, max_frames: int = 1000, max_link_rows: int = 
             series["delivery"] = _nan_none(pd.Series(ratio))
             adm = pk[pk.admitted & (pk.kind == "beacon")]
             if len(adm) <= max_perceived_rows and run.info.get("config", {}).get("logging", {}).get("packets") == "all":
-                perceived = {"timeout_s": float(cfg["receiver"]["entry_timeout_s"]),
-                             "rows": np.column_stack([adm.t_rx_s.round(4), adm.t_tx_s.round(4), adm.dst, adm.src,
-                                                      adm.quality_measured.round(4)]).tolist()}
-                note_perceived = (f"perceived links from {len(adm):,} admitted beacons of the packet log "
-                                  f"(entry timeout {perceived['timeout_s']:g} s)")
+                perceived = {
+                    "timeout_s": float(cfg["receiver"]["entry_timeout_s"]),
+                    "rows": np.column_stack(
+                        [adm.t_rx_s.round(4), adm.t_tx_s.round(4), adm.dst, adm.src, adm.quality_measured.round(4)]
+                    ).tolist(),
+                }
+                note_perceived = (
+                    f"perceived links from {len(adm):,} admitted beacons of the packet log "
+                    f"(entry timeout {perceived['timeout_s']:g} s)"
+                )
             else:
-                note_perceived = ("true links only: the packet log is sampled or too large "
-                                  f"({len(adm):,} admitted beacons, limit {max_perceived_rows:,})")
+                note_perceived = (
+                    "true links only: the packet log is sampled or too large "
+                    f"({len(adm):,} admitted beacons, limit {max_perceived_rows:,})"
+                )
     dest = cfg.get("destination", {})
 
     return {
-        "meta": {"name": cfg.get("name"), "engine": run.info.get("engine"), "seed": run.info.get("seed"),
-                 "status": run.status, "n": n, "sim_time_s": run.info.get("sim_time_s"),
-                 "P_T": cfg.get("channel", {}).get("reception_threshold"), "R_m": _comm_range(cfg),
-                 "frames_total": int(len(ts)), "frames_kept": int(len(frames)), "link_step": step,
-                 "link_frames": len(link_frames), "trail_s": trail_s, "perceived": note_perceived,
-                 "stop_rule_s": run.info.get("stop_rule_first_met_s")},
+        "meta": {
+            "name": cfg.get("name"),
+            "engine": run.info.get("engine"),
+            "seed": run.info.get("seed"),
+            "status": run.status,
+            "n": n,
+            "sim_time_s": run.info.get("sim_time_s"),
+            "P_T": cfg.get("channel", {}).get("reception_threshold"),
+            "R_m": _comm_range(cfg),
+            "frames_total": int(len(ts)),
+            "frames_kept": int(len(frames)),
+            "link_step": step,
+            "link_frames": len(link_frames),
+            "trail_s": trail_s,
+            "perceived": note_perceived,
+            "stop_rule_s": run.info.get("stop_rule_first_met_s"),
+        },
         "frames": [float(t) for t in frames],
         "pos": pos.reshape(len(frames), -1).tolist(),
-        "n_neighbors": cols["n_neighbors"].tolist(), "n_table": cols["n_table"].tolist(),
-        "known_jams": cols["known_jams"].tolist(), "isolated": iso.astype(int).tolist(),
-        "links": links, "areas": _areas(cfg, frames), "jammers": _jammers(cfg, frames),
-        "destination": {"x": dest.get("position_m", [0, 0])[0], "y": dest.get("position_m", [0, 0])[1],
-                        "side": dest.get("square_side_m", 4.0)},
-        "detections": detections, "learned": learned_rows, "known0": known0,
+        "n_neighbors": cols["n_neighbors"].tolist(),
+        "n_table": cols["n_table"].tolist(),
+        "known_jams": cols["known_jams"].tolist(),
+        "isolated": iso.astype(int).tolist(),
+        "links": links,
+        "areas": _areas(cfg, frames),
+        "jammers": _jammers(cfg, frames),
+        "destination": {
+            "x": dest.get("position_m", [0, 0])[0],
+            "y": dest.get("position_m", [0, 0])[1],
+            "side": dest.get("square_side_m", 4.0),
+        },
+        "detections": detections,
+        "learned": learned_rows,
+        "known0": known0,
         "shared_list": run.info.get("engine") == "lockstep" or cfg.get("sharing", {}).get("mode") == "oracle",
-        "series": series, "perceived": perceived,
+        "series": series,
+        "perceived": perceived,
     }
 
 

@@ -13,8 +13,9 @@ one-line message the command prints.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from cosim.config import RunConfig
 from cosim.config.loading import load_config

@@ -94,11 +94,19 @@ def step_params(cfg, sc) -> StepParams:
     grad = cfg.controller.gradient
     det = cfg.detection
     return StepParams(
-        channel=sc.channel, movement=sc.movement, h_s=cfg.time.control_period_s, gain=grad.gain,
-        direction=grad.direction, repeat=cfg.movement_repeat, movement_start_s=cfg.controller.movement.start_s, detection=det.enabled, isolation_test=det.isolation_test,
+        channel=sc.channel,
+        movement=sc.movement,
+        h_s=cfg.time.control_period_s,
+        gain=grad.gain,
+        direction=grad.direction,
+        repeat=cfg.movement_repeat,
+        movement_start_s=cfg.controller.movement.start_s,
+        detection=det.enabled,
+        isolation_test=det.isolation_test,
         reverse_factor=det.reverse_factor,
         evidence_window_s=cfg.time.control_period_s if det.evidence == "last_tick" else float("inf"),
-        backoff=det.backoff, min_backoff_m=sc.movement.a_m * cfg.time.control_period_s,
+        backoff=det.backoff,
+        min_backoff_m=sc.movement.a_m * cfg.time.control_period_s,
     )
 
 

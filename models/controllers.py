@@ -107,7 +107,7 @@ def turn_vectors(q, target, turn: Turn = "clockwise") -> tuple[np.ndarray, np.nd
     return unit_vectors(rot)
 
 
-def adaptive_turn(q, dest, jam, d_0, p: "MovementParams", signs: np.ndarray) -> np.ndarray:
+def adaptive_turn(q, dest, jam, d_0, p: MovementParams, signs: np.ndarray) -> np.ndarray:
     """The adaptive turn (controller.movement.turn = "adaptive"): per agent, +1 (clockwise) or -1.
 
     An encounter starts when a known jam point comes within reach of the avoidance or edge

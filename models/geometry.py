@@ -13,8 +13,8 @@ inside. ``segments_touch`` answers that for whole arrays of segments at once
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -47,7 +47,7 @@ class Rect:
         """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
         return (self.xmin, self.ymin, self.xmax, self.ymax)
 
-    def shifted(self, dx: float, dy: float) -> "Rect":
+    def shifted(self, dx: float, dy: float) -> Rect:
         return Rect(self.xmin + dx, self.ymin + dy, self.xmax + dx, self.ymax + dy)
 
     def contains(self, pts) -> np.ndarray:
@@ -132,7 +132,7 @@ class Disc:
         """Axis-aligned bounding box (xmin, ymin, xmax, ymax)."""
         return (self.cx - self.radius, self.cy - self.radius, self.cx + self.radius, self.cy + self.radius)
 
-    def shifted(self, dx: float, dy: float) -> "Disc":
+    def shifted(self, dx: float, dy: float) -> Disc:
         return Disc(self.cx + dx, self.cy + dy, self.radius)
 
     def contains(self, pts) -> np.ndarray:
@@ -203,7 +203,7 @@ class Polygon:
         v = np.asarray(self.vertices, float)
         return (float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()), float(v[:, 1].max()))
 
-    def shifted(self, dx: float, dy: float) -> "Polygon":
+    def shifted(self, dx: float, dy: float) -> Polygon:
         return Polygon(tuple((x + dx, y + dy) for x, y in self.vertices))
 
     def contains(self, pts) -> np.ndarray:

@@ -6,8 +6,8 @@ computes every link from a set of agents (rows) to all agents at once.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

@@ -27,7 +27,11 @@ def clusters(points: np.ndarray, link_m: float) -> np.ndarray:
     if k == 0:
         return np.zeros(0, np.int64)
     pairs = cKDTree(pts).query_pairs(link_m, output_type="ndarray")
-    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k)) if len(pairs) else coo_matrix((k, k))
+    g = (
+        coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k))
+        if len(pairs)
+        else coo_matrix((k, k))
+    )
     _, lab = connected_components(g, directed=False)
     # relabel in order of first appearance
     _, first = np.unique(lab, return_index=True)
@@ -37,8 +41,9 @@ def clusters(points: np.ndarray, link_m: float) -> np.ndarray:
     return remap[lab]
 
 
-def estimate(points: np.ndarray, detected_s: np.ndarray, t: float, link_m: float,
-             half_life_s: float | None = None) -> list[dict]:
+def estimate(
+    points: np.ndarray, detected_s: np.ndarray, t: float, link_m: float, half_life_s: float | None = None
+) -> list[dict]:
     """One dict per cluster: cluster, x_m, y_m, radius_m, hull_area_m2, n_points, mean_age_s."""
     pts = np.asarray(points, float).reshape(-1, 2)
     if not len(pts):
@@ -58,9 +63,17 @@ def estimate(points: np.ndarray, detected_s: np.ndarray, t: float, link_m: float
                 area = float(ConvexHull(p).volume)
             except QhullError:  # collinear or coincident points span no area
                 area = 0.0
-        out.append({"cluster": c, "x_m": float(centre[0]), "y_m": float(centre[1]),
-                    "radius_m": float(np.hypot(*(p - centre).T).max()), "hull_area_m2": area,
-                    "n_points": int(m.sum()), "mean_age_s": float(age[m].mean())})
+        out.append(
+            {
+                "cluster": c,
+                "x_m": float(centre[0]),
+                "y_m": float(centre[1]),
+                "radius_m": float(np.hypot(*(p - centre).T).max()),
+                "hull_area_m2": area,
+                "n_points": int(m.sum()),
+                "mean_age_s": float(age[m].mean()),
+            }
+        )
     return out
 
 

@@ -21,8 +21,21 @@ from math import comb
 import numpy as np
 from scipy.special import erfc
 
-__all__ = ["RadioParams", "JammerPath", "admission_sinr", "params_from_config", "dbm_to_mw", "mw_to_dbm", "path_loss_db", "mean_rx_dbm",
-           "distance_at_dbm", "reach_m", "ber", "success_probability", "quality_constant"]
+__all__ = [
+    "RadioParams",
+    "JammerPath",
+    "admission_sinr",
+    "params_from_config",
+    "dbm_to_mw",
+    "mw_to_dbm",
+    "path_loss_db",
+    "mean_rx_dbm",
+    "distance_at_dbm",
+    "reach_m",
+    "ber",
+    "success_probability",
+    "quality_constant",
+]
 
 _K = np.arange(2, 17)
 _OQPSK_C = np.array([(-1.0) ** k * comb(16, k) for k in range(2, 17)]) * (8.0 / 15.0) / 16.0
@@ -41,8 +54,15 @@ class RadioParams:
 
 def params_from_config(s) -> RadioParams:
     """RadioParams of a ``[medium.sinr]`` section."""
-    return RadioParams(s.tx_power_dbm, s.reference_loss_db, s.reference_distance_m, s.path_loss_exponent,
-                       s.noise_dbm, s.sensitivity_dbm, s.interference_floor_db)
+    return RadioParams(
+        s.tx_power_dbm,
+        s.reference_loss_db,
+        s.reference_distance_m,
+        s.path_loss_exponent,
+        s.noise_dbm,
+        s.sensitivity_dbm,
+        s.interference_floor_db,
+    )
 
 
 def dbm_to_mw(dbm):
@@ -124,7 +144,7 @@ class JammerPath:
         self.loop = loop
 
     @classmethod
-    def of(cls, cfg) -> "JammerPath":
+    def of(cls, cfg) -> JammerPath:
         """The path of a ``[[jammers]]`` entry (a config object or its dict)."""
         get = cfg.get if isinstance(cfg, dict) else (lambda k, d=None: getattr(cfg, k, d))
         pos = get("position_m")

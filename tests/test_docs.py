@@ -35,8 +35,13 @@ def test_no_file_refers_outside_the_repository():
 
 
 def test_the_models_numbers_are_the_codes():
-    from cosim.models.channel import ChannelParams, communication_range, link_quality, optimal_distance, \
-        quality_interval
+    from cosim.models.channel import (
+        ChannelParams,
+        communication_range,
+        link_quality,
+        optimal_distance,
+        quality_interval,
+    )
 
     text = (ROOT / "docs" / "model.md").read_text()
     p = ChannelParams(1e-5, 2.0, 3.0, 5.0, 0.94)

@@ -48,8 +48,8 @@ STILL = ("mobility.model=random_waypoint", "mobility.speed_mps=1e-6", "mobility.
 def still_config(n: int, duration: float, shrink: float, seed: int = 0):
     """The swarm workload's config with its agents held still and nothing but the channel at work,
     its grid shrunk by ``shrink`` about the origin."""
-    from cosim.runs.bench import workload_config
     from cosim.config import apply_overrides, config_to_dict, parse_config
+    from cosim.runs.bench import workload_config
 
     data = config_to_dict(workload_config("swarm", n, duration, seed))
     data["swarm"]["positions_m"] = [[x / shrink, y / shrink] for x, y in data["swarm"]["positions_m"]]

@@ -65,8 +65,8 @@ def _check_checkout() -> None:
 
 _this_checkout()
 
-from cosim.runs.bench import workload_config  # noqa: E402
 from cosim.config import apply_overrides, config_to_dict, load_config, parse_config  # noqa: E402
+from cosim.runs.bench import workload_config  # noqa: E402
 from cosim.runs.runner import run_experiment  # noqa: E402
 
 PAPER = ROOT / "experiments" / "paper"

@@ -65,11 +65,19 @@ def behaviours_table(out: Path) -> pd.DataFrame:
         info = load_run(folder).info
         from cosim.runs.outcomes import run_outcomes  # the sweep summary's own measures of a run folder
 
-        base.append({"jammers.0.behaviour": "(paper channel, square area)", "reached": info["stop_rule_first_met_s"] is not None,
-                     "stop_rule_s": info["stop_rule_first_met_s"], "detections": info["event_counts"].get("jam_detected", 0),
-                     "agents_lost": run_outcomes(folder, load_config_of(folder)).get("agents_lost", 0),
-                     "delivery_ratio": info["packet_counts"]["delivered_in_range"] / info["packet_counts"]["candidates_in_range"],
-                     "lost_sinr": np.nan, "dropped_busy": np.nan})
+        base.append(
+            {
+                "jammers.0.behaviour": "(paper channel, square area)",
+                "reached": info["stop_rule_first_met_s"] is not None,
+                "stop_rule_s": info["stop_rule_first_met_s"],
+                "detections": info["event_counts"].get("jam_detected", 0),
+                "agents_lost": run_outcomes(folder, load_config_of(folder)).get("agents_lost", 0),
+                "delivery_ratio": info["packet_counts"]["delivered_in_range"]
+                / info["packet_counts"]["candidates_in_range"],
+                "lost_sinr": np.nan,
+                "dropped_busy": np.nan,
+            }
+        )
     b = _per_point(pd.DataFrame(base), "jammers.0.behaviour", None)
     return pd.concat([b, t], ignore_index=True).rename(columns={"jammers.0.behaviour": "jammer"})
 
@@ -102,9 +110,15 @@ def aloha_curve(out: Path) -> pd.DataFrame:
         ok = int((at_c.cause == "received").sum())
         duration = float(run.info["sim_time_s"])
         q = math.exp(-lam * T) / (1 + lam * T)
-        rows.append({"G": round(G, 3), "S_measured": ok * T / duration,
-                     "S_exact": (n - 1) * lam / (1 + lam * T) * T * q ** (n - 1), "S_textbook": G * math.exp(-2 * G),
-                     "packets_at_centre": len(at_c)})
+        rows.append(
+            {
+                "G": round(G, 3),
+                "S_measured": ok * T / duration,
+                "S_exact": (n - 1) * lam / (1 + lam * T) * T * q ** (n - 1),
+                "S_textbook": G * math.exp(-2 * G),
+                "packets_at_centre": len(at_c),
+            }
+        )
     return pd.DataFrame(rows).sort_values("G")
 
 
@@ -118,20 +132,23 @@ def congestion(out: Path) -> pd.DataFrame:
         run = load_run(sweep / row.run)
         pc, m = run.info["packet_counts"], run.metrics
         late = m[m.t_s >= 30]
-        rows.append({
-            "beacon_hz": round(1 / float(row["beacon.period_s"])),
-            "generated": pc["generated"],
-            "on_air": pc["transmissions"],
-            "dropped_busy": pc["dropped_busy"], "dropped_queue": pc["dropped_queue"],
-            "delivery_in_R": round(pc["delivered_in_range"] / pc["candidates_in_range"], 4),
-            "lost_sinr_share": round(pc["rx_sinr"] / pc["candidates_in_range"], 4),
-            "table_per_agent": round(float(late.n_table_entries.mean()) / 200, 1),
-            "true_neighbours_per_agent": round(float(2 * late.n_links.mean() / 200), 1),
-            "mean_entry_age_ms": round(1000 * float(late.mean_entry_age_s.mean()), 1),
-            "final_J_n": round(float(m.J_n.iloc[-1]), 4),
-            "detections": int(row.detections),
-            "wall_s": round(float(row.wall_time_s), 1),
-        })
+        rows.append(
+            {
+                "beacon_hz": round(1 / float(row["beacon.period_s"])),
+                "generated": pc["generated"],
+                "on_air": pc["transmissions"],
+                "dropped_busy": pc["dropped_busy"],
+                "dropped_queue": pc["dropped_queue"],
+                "delivery_in_R": round(pc["delivered_in_range"] / pc["candidates_in_range"], 4),
+                "lost_sinr_share": round(pc["rx_sinr"] / pc["candidates_in_range"], 4),
+                "table_per_agent": round(float(late.n_table_entries.mean()) / 200, 1),
+                "true_neighbours_per_agent": round(float(2 * late.n_links.mean() / 200), 1),
+                "mean_entry_age_ms": round(1000 * float(late.mean_entry_age_s.mean()), 1),
+                "final_J_n": round(float(m.J_n.iloc[-1]), 4),
+                "detections": int(row.detections),
+                "wall_s": round(float(row.wall_time_s), 1),
+            }
+        )
     return pd.DataFrame(rows)
 
 

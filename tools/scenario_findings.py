@@ -35,8 +35,8 @@ def _one(args) -> dict:
     name, variant, engine, out = args
     from cosim.analysis.load import load_run
     from cosim.config import load_config
-    from cosim.runs.runner import run_experiment
     from cosim.runs.outcomes import run_outcomes
+    from cosim.runs.runner import run_experiment
 
     cfg = load_config(SCEN / f"{name}.toml", VARIANTS[variant] + [f'engine="{engine}"'])
     folder = Path(out) / name / variant / engine
@@ -165,13 +165,23 @@ def _sweeps(out: Path) -> None:
         df = pd.read_parquet(folder / "summary.parquet")
         keys = [c for c in df.columns if "." in c]
         if name == "moving_area":
-            df["speed_mps"] = df["jamming.areas"].map(lambda v: round(float(np.hypot(*json.loads(v)[0]["velocity_mps"])), 2))
+            def speed(v):
+                return round(float(np.hypot(*json.loads(v)[0]["velocity_mps"])), 2)
+
+            df["speed_mps"] = df["jamming.areas"].map(speed)
             keys = ["speed_mps"] + [k for k in keys if k != "jamming.areas"]
         g = df.groupby(keys)
-        t = g.agg(runs=("run", "size"), arrived=("reached", "sum"), median_arrival_s=("stop_rule_s", "median"),
-                  median_detections=("detections", "median"), outside_per_run=("detections_outside", "mean"),
-                  by_lost_per_run=("detections_by_lost", "mean"), runs_losing_agents=("agents_lost", lambda s: (s > 0).sum()),
-                  loc_error_end_m=("loc_centre_error_m", "median"), loc_iou_end=("loc_iou", "median"))
+        t = g.agg(
+            runs=("run", "size"),
+            arrived=("reached", "sum"),
+            median_arrival_s=("stop_rule_s", "median"),
+            median_detections=("detections", "median"),
+            outside_per_run=("detections_outside", "mean"),
+            by_lost_per_run=("detections_by_lost", "mean"),
+            runs_losing_agents=("agents_lost", lambda s: (s > 0).sum()),
+            loc_error_end_m=("loc_centre_error_m", "median"),
+            loc_iou_end=("loc_iou", "median"),
+        )
         tables[name] = t
         print(f"\n## {name} ({len(df)} runs)")
         print(t.round(2).to_string())
@@ -194,12 +204,33 @@ def main() -> None:
     a.out.mkdir(parents=True, exist_ok=True)
     df.to_parquet(a.out / "scenarios.parquet")
     pd.set_option("display.width", 250)
-    cols = ["scenario", "variant", "engine", "arrived_s", "detections", "detections_outside", "detections_by_lost",
-            "agents_lost", "max_speed_mps", "loc_centre_error_m", "loc_iou", "loc_within_10m_s", "wall_s"]
+    cols = [
+        "scenario",
+        "variant",
+        "engine",
+        "arrived_s",
+        "detections",
+        "detections_outside",
+        "detections_by_lost",
+        "agents_lost",
+        "max_speed_mps",
+        "loc_centre_error_m",
+        "loc_iou",
+        "loc_within_10m_s",
+        "wall_s",
+    ]
     print(df[[c for c in cols if c in df]].to_string(index=False))
     with ProcessPoolExecutor(a.jobs) as ex:
-        turns = list(ex.map(_turn, [(t, e, str(a.out)) for t in ("clockwise", "counterclockwise", "adaptive")
-                                    for e in ("lockstep", "des")]))
+        turns = list(
+            ex.map(
+                _turn,
+                [
+                    (t, e, str(a.out))
+                    for t in ("clockwise", "counterclockwise", "adaptive")
+                    for e in ("lockstep", "des")
+                ],
+            )
+        )
     print("\n## u_trap: the turn direction")
     print(pd.DataFrame(turns).drop(columns="folder").to_string(index=False))
     _u_trap_figure(turns)

@@ -16,29 +16,50 @@ def _int_list(text: str) -> list[int]:
     try:
         vals = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise UsageProblem(f"--agents {text!r}: expected comma-separated agent counts, e.g. --agents 7,50,200") from None
+        raise UsageProblem(
+            f"--agents {text!r}: expected comma-separated agent counts, e.g. --agents 7,50,200"
+        ) from None
     if not vals or any(v < 2 for v in vals):
         raise UsageProblem(f"--agents {text!r}: every count must be at least 2")
     return vals
 
 
 @click.command()
-@click.option("--workload", default="comm-unit-disk,swarm", show_default=True, metavar="W[,W...]",
-              help="comm-unit-disk, swarm, comm-sinr, or all.")
+@click.option(
+    "--workload",
+    default="comm-unit-disk,swarm",
+    show_default=True,
+    metavar="W[,W...]",
+    help="comm-unit-disk, swarm, comm-sinr, or all.",
+)
 @click.option("--agents", "agents", default="7,50,200,1000", show_default=True, metavar="N[,N...]")
-@click.option("--duration-s", type=click.FloatRange(min=0.1), default=60.0, show_default=True, help="Simulated seconds.")
-@click.option("--repeat", type=click.IntRange(min=1), default=1, show_default=True, help="Runs per point; the table shows the median.")
+@click.option(
+    "--duration-s", type=click.FloatRange(min=0.1), default=60.0, show_default=True, help="Simulated seconds."
+)
+@click.option(
+    "--repeat",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Runs per point; the table shows the median.",
+)
 @click.option("--json", "as_json", is_flag=True, help="One JSON line per run instead of the table.")
-@click.option("--out", "out", default=None, help="Parquet file of the results (default runs/bench/bench-<stamp>.parquet).")
-@click.option("--segments", "segment_s", type=click.IntRange(min=1), default=None, metavar="S",
-              help="Also cut each run every S simulated seconds: wall, packets, us per delivery, known jam points.")
+@click.option(
+    "--out", "out", default=None, help="Parquet file of the results (default runs/bench/bench-<stamp>.parquet)."
+)
+@click.option(
+    "--segments",
+    "segment_s",
+    type=click.IntRange(min=1),
+    default=None,
+    metavar="S",
+    help="Also cut each run every S simulated seconds: wall, packets, us per delivery, known jam points.",
+)
 def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
     """Measure the des engine: wall time, deliveries, cost per delivery, peak memory."""
     import pandas as pd
 
-    from cosim.runs.bench import WORKLOADS, run_bench
-
-    from cosim.runs.bench import workload_config
+    from cosim.runs.bench import WORKLOADS, run_bench, workload_config
     from cosim.runs.capacity import check_fits
 
     ns = _int_list(agents)
@@ -59,22 +80,39 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
         if as_json:
             click.echo(json.dumps(row))
         else:
-            click.echo(f"  {row['workload']:<15} N={row['agents']:<5} rep {row['repeat']}: {row['wall_s']:.2f} s wall for "
-                       f"{row['sim_s']:g} s simulated, {row['deliveries']} deliveries, {row['us_per_delivery']} us each, "
-                       f"{row['us_per_reception']} us per evaluated reception, "
-                       f"peak {row['peak_rss_mb']} MB", err=True)
+            click.echo(
+                f"  {row['workload']:<15} N={row['agents']:<5} rep {row['repeat']}: {row['wall_s']:.2f} s wall for "
+                f"{row['sim_s']:g} s simulated, {row['deliveries']} deliveries, {row['us_per_delivery']} us each, "
+                f"{row['us_per_reception']} us per evaluated reception, "
+                f"peak {row['peak_rss_mb']} MB",
+                err=True,
+            )
     df = pd.DataFrame(rows)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     df.to_parquet(out_path, index=False)
     if not as_json:
-        cols = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "us_per_reception",
-                "beacon_groups", "beacons_alone", "beacon_reads", "control_ticks", "realtime_factor", "peak_rss_mb"]
+        cols = [
+            "wall_s",
+            "sim_s",
+            "transmissions",
+            "deliveries",
+            "us_per_delivery",
+            "us_per_reception",
+            "beacon_groups",
+            "beacons_alone",
+            "beacon_reads",
+            "control_ticks",
+            "realtime_factor",
+            "peak_rss_mb",
+        ]
         for c in ("beacon_groups", "beacons_alone", "beacon_reads"):  # none on the shared channel
             df[c] = pd.to_numeric(df[c])
         med = df.groupby(["workload", "agents"], sort=False)[cols].median().reset_index()
         click.echo(f"median of {repeat} run(s) per point:")
         click.echo(med.to_string(index=False))
         for row in rows if segment_s else ():
-            click.echo(f"{row['workload']} N={row['agents']} rep {row['repeat']}, every {segment_s} s simulated "
-                       f"(the first piece is the set-up):\n{pd.DataFrame(row['segments']).to_string(index=False)}")
+            click.echo(
+                f"{row['workload']} N={row['agents']} rep {row['repeat']}, every {segment_s} s simulated "
+                f"(the first piece is the set-up):\n{pd.DataFrame(row['segments']).to_string(index=False)}"
+            )
         click.echo(f"results: {out_path}")

@@ -22,6 +22,7 @@ from cosim.cli.sweep import sweep
 from cosim.config import ConfigError
 from cosim.recording.signals import SignalInterrupt, forget_caught_interrupts
 
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="cosim")
 @click.option("--debug", is_flag=True, help="Show tracebacks instead of one-line errors.")
@@ -76,7 +77,11 @@ def _main(args: list[str], debug: bool) -> None:
     except click.exceptions.UsageError as exc:
         if debug:
             raise
-        hint = f" (see 'cosim {exc.ctx.command.name} --help')" if exc.ctx is not None and exc.ctx.command is not None and exc.ctx.command.name != "cli" else " (see 'cosim --help')"
+        hint = (
+            f" (see 'cosim {exc.ctx.command.name} --help')"
+            if exc.ctx is not None and exc.ctx.command is not None and exc.ctx.command.name != "cli"
+            else " (see 'cosim --help')"
+        )
         fail(exc.format_message() + hint)
         sys.exit(EXIT_USAGE)
     except click.exceptions.ClickException as exc:
@@ -88,5 +93,8 @@ def _main(args: list[str], debug: bool) -> None:
         if debug:
             raise
         lines = str(exc).splitlines()
-        fail(lines[0] + (f" (and {len(lines) - 1} more problem(s); run 'cosim validate' to list them)" if len(lines) > 1 else ""))
+        fail(
+            lines[0]
+            + (f" (and {len(lines) - 1} more problem(s); run 'cosim validate' to list them)" if len(lines) > 1 else "")
+        )
         sys.exit(EXIT_USAGE)

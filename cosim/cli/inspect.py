@@ -45,9 +45,16 @@ def plot(run_dir, at, animate, fmt, dpi):
 
 @click.command()
 @click.argument("run_dir", metavar="RUN", type=str)
-@click.option("--out", "out", default=None, metavar="FILE.html", help="Where to write the page (default RUN/figures/view.html).")
-@click.option("--max-frames", type=click.IntRange(min=2), default=1000, show_default=True,
-              help="Samples kept (evenly spaced); links are also capped at 2,000,000 rows.")
+@click.option(
+    "--out", "out", default=None, metavar="FILE.html", help="Where to write the page (default RUN/figures/view.html)."
+)
+@click.option(
+    "--max-frames",
+    type=click.IntRange(min=2),
+    default=1000,
+    show_default=True,
+    help="Samples kept (evenly spaced); links are also capped at 2,000,000 rows.",
+)
 def view(run_dir, out, max_frames):
     """Write RUN's interactive viewer: one self-contained HTML file (no server, works offline)."""
     from cosim.analysis.load import DamagedRun
@@ -56,8 +63,9 @@ def view(run_dir, out, max_frames):
 
     if is_sweep(run_dir):
         first = next(iter(sorted(p.parent for p in Path(run_dir).rglob("run.json"))), None)
-        raise UsageProblem(f"{run_dir}: is a sweep folder; view one of its runs"
-                           + (f", e.g. cosim view {first}" if first else ""))
+        raise UsageProblem(
+            f"{run_dir}: is a sweep folder; view one of its runs" + (f", e.g. cosim view {first}" if first else "")
+        )
     path = run_folder_arg(run_dir)
     try:
         page, info = render(path, Path(out) if out else None, max_frames=max_frames)
@@ -66,15 +74,24 @@ def view(run_dir, out, max_frames):
     except OSError as exc:
         raise writing(str(out or Path(run_dir) / "figures"), exc) from None
     click.echo(str(page))
-    click.echo(f"  {info['bytes'] / 1e6:.1f} MB; {info['frames_kept']} of {info['frames_total']} samples, true links "
-               f"every {info['link_step']} frame(s); {info['perceived']}")
+    click.echo(
+        f"  {info['bytes'] / 1e6:.1f} MB; {info['frames_kept']} of {info['frames_total']} samples, true links "
+        f"every {info['link_step']} frame(s); {info['perceived']}"
+    )
 
 
 @click.command()
 @click.argument("runs", metavar="RUN_A RUN_B ...", nargs=-1, required=True)
-@click.option("--out", "out", default=None, help="Overlay figure of J_n and r_n (default: compare.png next to the first run).")
-@click.option("--label", "labels", multiple=True, metavar="TEXT",
-              help="Label of each run in the table and legend, in order (default: name [engine, seed]).")
+@click.option(
+    "--out", "out", default=None, help="Overlay figure of J_n and r_n (default: compare.png next to the first run)."
+)
+@click.option(
+    "--label",
+    "labels",
+    multiple=True,
+    metavar="TEXT",
+    help="Label of each run in the table and legend, in order (default: name [engine, seed]).",
+)
 def compare(runs, out, labels):
     """Tabulate and overlay several runs (e.g. one scenario on lockstep and on des)."""
     from cosim.analysis.compare import compare_runs
@@ -95,7 +112,9 @@ def compare(runs, out, labels):
 
 @click.command()
 @click.argument("config", type=str)
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (dotted), repeatable.")
+@click.option(
+    "--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a config key (dotted), repeatable."
+)
 def validate(config, overrides):
     """Validate CONFIG and print the resolved config as JSON, or every problem found.
 
@@ -145,16 +164,31 @@ def _validate_sweep(path: str, overrides) -> None:
     from cosim.config import parse_config
 
     warn(f"{path} (first run)", parse_config(tasks[0].config, source=tasks[0].key))
-    click.echo(f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(str(len(v)) for v in grid.values()) or '1'} "
-               f"grid points x {sw.seeds} seeds), every config valid", err=True)
-    click.echo(json.dumps({"name": sw.name, "base": str(base_path), "runs": len(tasks), "seeds": sw.seeds,
-                           "set": sw.set, "overrides": list(overrides), "grid": grid,
-                           "first_run": tasks[0].key}, indent=2, default=str))
+    click.echo(
+        f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(str(len(v)) for v in grid.values()) or '1'} "
+        f"grid points x {sw.seeds} seeds), every config valid",
+        err=True,
+    )
+    click.echo(
+        json.dumps(
+            {
+                "name": sw.name,
+                "base": str(base_path),
+                "runs": len(tasks),
+                "seeds": sw.seeds,
+                "set": sw.set,
+                "overrides": list(overrides),
+                "grid": grid,
+                "first_run": tasks[0].key,
+            },
+            indent=2,
+            default=str,
+        )
+    )
 
 
 def _validate_run(path: Path, overrides) -> None:
     from cosim.analysis.load import DamagedRun, check_run, read_run_json
-
     from cosim.recording.folders import run_state
 
     if overrides:

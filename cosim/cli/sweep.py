@@ -15,15 +15,26 @@ from cosim.recording.signals import on_interrupt
 
 @click.command()
 @click.argument("sweep_file", metavar="SWEEP", type=str)
-@click.option("--workers", type=click.IntRange(min=1), default=None, help="Local worker processes (default: all cores).")
-@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
-              help="Run on an existing Dask scheduler (default: $DASK_SCHEDULER_ADDRESS, else an embedded local cluster).")
+@click.option(
+    "--workers", type=click.IntRange(min=1), default=None, help="Local worker processes (default: all cores)."
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="tcp://HOST:PORT",
+    help="Run on an existing Dask scheduler (default: $DASK_SCHEDULER_ADDRESS, else an embedded local cluster).",
+)
 @click.option("--resume", is_flag=True, help="Skip runs already complete; rerun failed or interrupted ones.")
 @click.option("--overwrite", is_flag=True, help="Delete a sweep already in --out and start over.")
 @click.option("--out", "out", default=None, help="Sweep folder (default runs/sweeps/<name>).")
 @click.option("--quiet", is_flag=True, help="No progress bar; print only the sweep folder.")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a config key of every run (after the sweep's [set], before the grid), repeatable.")
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a config key of every run (after the sweep's [set], before the grid), repeatable.",
+)
 def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrides):
     """Run every grid point x seed of SWEEP (a TOML sweep file)."""
     from cosim.runs.sweep import run_sweep
@@ -35,8 +46,16 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
     folder = Path(out) if out else Path("runs") / "sweeps" / sw.name
     old = on_interrupt(raise_interrupt)
     try:
-        df = run_sweep(sweep_file, folder, workers=workers, scheduler=scheduler, resume=resume,
-                       overwrite=overwrite, quiet=quiet, overrides=list(overrides))
+        df = run_sweep(
+            sweep_file,
+            folder,
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            overwrite=overwrite,
+            quiet=quiet,
+            overrides=list(overrides),
+        )
     except KeyboardInterrupt:
         click.echo(str(folder))
         if (folder / "summary.parquet").is_file():

@@ -23,14 +23,39 @@ from cosim.config.base import COORD_LIMIT_M, Coord, Point, _Section
 from cosim.config.loading import load_config, parse_config
 from cosim.config.messages import format_error as _format_error
 from cosim.config.radio import CsmaConfig, JammerConfig, SinrConfig
-from cosim.config.raw import (MAX_NESTING, apply_any_overrides, apply_overrides, config_to_dict, copy_data,
-                              given_keys, read_toml, set_dotted)
+from cosim.config.raw import (
+                              MAX_NESTING,
+                              apply_any_overrides,
+                              apply_overrides,
+                              config_to_dict,
+                              copy_data,
+                              given_keys,
+                              read_toml,
+                              set_dotted,
+)
 from cosim.config.run import RunConfig
-from cosim.config.sections import (SPEED_OF_LIGHT_MPS, BeaconConfig, ChannelConfig, ControllerConfig,
-                                   DestinationConfig, DetectionConfig, FormationConfig, GradientConfig,
-                                   LocalisationConfig, LockstepConfig, LoggingConfig, MediumConfig,
-                                   MobilityConfig, MovementConfig, OutputConfig, ReceiverConfig, SharingConfig,
-                                   SwarmConfig, TimeConfig, folder_name)
+from cosim.config.sections import (
+                              SPEED_OF_LIGHT_MPS,
+                              BeaconConfig,
+                              ChannelConfig,
+                              ControllerConfig,
+                              DestinationConfig,
+                              DetectionConfig,
+                              FormationConfig,
+                              GradientConfig,
+                              LocalisationConfig,
+                              LockstepConfig,
+                              LoggingConfig,
+                              MediumConfig,
+                              MobilityConfig,
+                              MovementConfig,
+                              OutputConfig,
+                              ReceiverConfig,
+                              SharingConfig,
+                              SwarmConfig,
+                              TimeConfig,
+                              folder_name,
+)
 from cosim.errors import ConfigError
 
 __all__ = ["RunConfig", "ConfigError", "load_config", "parse_config", "apply_overrides", "apply_any_overrides",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -93,7 +93,9 @@ class RectArea(_AreaBase):
     @model_validator(mode="after")
     def _non_degenerate(self):
         if not (self.max_m[0] > self.min_m[0] and self.max_m[1] > self.min_m[1]):
-            raise ValueError(f"max_m: must exceed min_m in x and y (got min_m {list(self.min_m)}, max_m {list(self.max_m)})")
+            raise ValueError(
+                f"max_m: must exceed min_m in x and y (got min_m {list(self.min_m)}, max_m {list(self.max_m)})"
+            )
         return self
 
     def shape(self):
@@ -123,7 +125,7 @@ class PolygonArea(_AreaBase):
         return Polygon(tuple(tuple(v) for v in self.vertices_m))
 
 
-JammingArea = Annotated[Union[RectArea, DiscArea, PolygonArea], Field(discriminator="kind")]
+JammingArea = Annotated[RectArea | DiscArea | PolygonArea, Field(discriminator="kind")]
 
 
 class JammingConfig(_Section):

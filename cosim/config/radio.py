@@ -24,27 +24,42 @@ class SinrConfig(_Section):
     tx_power_dbm: float = Field(0.0, ge=-100, le=60, description="transmit power of every agent (dBm)")
     reference_loss_db: float = Field(
         40.0, ge=0, le=200, description="path loss at the reference distance (dB; 40 dB is free space at 1 m, 2.4 GHz)")
-    reference_distance_m: float = Field(1.0, gt=0, description="reference distance d0 of the log-distance path loss (m)")
-    path_loss_exponent: float = Field(3.0, gt=0, le=10, description="log-distance exponent n: PL = PL0 + 10 n log10(d / d0)")
+    reference_distance_m: float = Field(
+        1.0, gt=0, description="reference distance d0 of the log-distance path loss (m)"
+    )
+    path_loss_exponent: float = Field(
+        3.0, gt=0, le=10, description="log-distance exponent n: PL = PL0 + 10 n log10(d / d0)"
+    )
     shadowing_sigma_db: float = Field(0.0, ge=0, le=30, description="log-normal shadowing per link (dB; 0: none)")
     shadowing_correlation_s: float = Field(
-        10.0, gt=0, description="shadowing autocorrelation exp(-dt / tau) (Gudmundson's decorrelation distance over speed)")
+        10.0,
+        gt=0,
+        description="shadowing autocorrelation exp(-dt / tau) (Gudmundson's decorrelation distance over speed)",
+    )
     fading: Literal["none", "rayleigh", "nakagami"] = Field(
-        "none", description="per-packet fading of the received power at each receiver")
+        "none", description="per-packet fading of the received power at each receiver"
+    )
     nakagami_m: float = Field(1.0, ge=0.5, le=100, description="Nakagami shape m (1: Rayleigh)")
     bandwidth_hz: float = Field(2e6, gt=0, description="receiver bandwidth (for the thermal noise floor)")
     noise_figure_db: float = Field(10.0, ge=0, le=40, description="receiver noise figure (dB)")
     sensitivity_dbm: float = Field(
-        -95.0, ge=-200, le=60, description="a packet whose received power is below this is not received")
+        -95.0, ge=-200, le=60, description="a packet whose received power is below this is not received"
+    )
     reception: Literal["per", "threshold"] = Field(
-        "per", description="per: success with probability prod over the airtime's pieces of (1 - BER(SINR))^bits; "
-        "threshold: received when the SINR stays >= sinr_threshold_db over the whole airtime")
+        "per",
+        description="per: success with probability prod over the airtime's pieces of (1 - BER(SINR))^bits; "
+        "threshold: received when the SINR stays >= sinr_threshold_db over the whole airtime",
+    )
     modulation: Literal["oqpsk", "bpsk"] = Field(
-        "oqpsk", description="BER curve of reception = per: oqpsk (IEEE 802.15.4 2.4 GHz O-QPSK with DSSS), bpsk")
+        "oqpsk", description="BER curve of reception = per: oqpsk (IEEE 802.15.4 2.4 GHz O-QPSK with DSSS), bpsk"
+    )
     sinr_threshold_db: float = Field(5.0, ge=-30, le=60, description="SINR a packet needs (reception = threshold, dB)")
     interference_floor_db: float = Field(
-        10.0, ge=0, le=60,
-        description="transmissions whose mean power is this far below the noise floor are neglected at a receiver (dB)")
+        10.0,
+        ge=0,
+        le=60,
+        description="transmissions whose mean power is this far below the noise floor are neglected at a receiver (dB)",
+    )
 
     @property
     def noise_dbm(self) -> float:
@@ -58,13 +73,16 @@ class CsmaConfig(_Section):
     """Unslotted CSMA/CA as in IEEE 802.15.4 (defaults: 2.4 GHz O-QPSK, 16 us symbols)."""
 
     cca_threshold_dbm: float = Field(
-        -95.0, ge=-200, le=60, description="energy at or above this during the CCA makes the channel busy (dBm)")
+        -95.0, ge=-200, le=60, description="energy at or above this during the CCA makes the channel busy (dBm)"
+    )
     min_be: int = Field(3, ge=0, le=8, description="macMinBE: first backoff exponent")
     max_be: int = Field(5, ge=0, le=8, description="macMaxBE: largest backoff exponent")
     max_backoffs: int = Field(4, ge=0, le=5, description="macMaxCSMABackoffs: busy CCAs before the packet is dropped")
     backoff_unit_s: float = Field(320e-6, gt=0, description="aUnitBackoffPeriod (20 symbols)")
     cca_s: float = Field(128e-6, gt=0, description="CCA duration (8 symbols)")
-    turnaround_s: float = Field(192e-6, ge=0, description="receive-to-transmit turnaround after an idle CCA (12 symbols)")
+    turnaround_s: float = Field(
+        192e-6, ge=0, description="receive-to-transmit turnaround after an idle CCA (12 symbols)"
+    )
 
     @model_validator(mode="after")
     def _be_order(self):
@@ -78,7 +96,8 @@ class JammerConfig(_Section):
 
     position_m: Point | None = Field(None, description="where the jammer stands (or waypoints_m)")
     waypoints_m: list[Point] = Field(
-        [], description="a trajectory: the jammer flies through these points in order at speed_mps")
+        [], description="a trajectory: the jammer flies through these points in order at speed_mps"
+    )
     speed_mps: float = Field(0.0, ge=0, description="speed along waypoints_m")
     loop: bool = Field(False, description="back to the first waypoint after the last (else it stays at the last)")
     power_dbm: float = Field(..., ge=-100, le=90, description="emitted power (dBm), seen through the same path loss")
@@ -88,8 +107,11 @@ class JammerConfig(_Section):
     mean_on_s: float = Field(1.0, gt=0, description="random: mean of the exponential on durations (s)")
     mean_off_s: float = Field(1.0, gt=0, description="random: mean of the exponential off durations (s)")
     sense_threshold_dbm: float = Field(
-        -90.0, ge=-200, le=60, description="reactive: a transmission received at or above this triggers a burst")
-    reaction_delay_s: float = Field(50e-6, ge=0, description="reactive: from the start of a sensed transmission to the burst")
+        -90.0, ge=-200, le=60, description="reactive: a transmission received at or above this triggers a burst"
+    )
+    reaction_delay_s: float = Field(
+        50e-6, ge=0, description="reactive: from the start of a sensed transmission to the burst"
+    )
     burst_s: float = Field(2e-3, gt=0, description="reactive: length of a burst (s)")
     active_s: tuple[float, float] = Field((0.0, 1e300), description="[start, end) of the jammer's life (s)")
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import re
 import tomllib
 from collections.abc import Mapping
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 from cosim.errors import ConfigError
 

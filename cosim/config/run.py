@@ -13,7 +13,25 @@ from cosim.config.base import _Section
 from cosim.config.messages import config_error
 from cosim.config.radio import JammerConfig
 from cosim.config.raw import config_to_dict, copy_data, set_dotted
-from cosim.config.sections import (TimeConfig, SwarmConfig, DestinationConfig, ChannelConfig, ControllerConfig, DetectionConfig, LockstepConfig, MediumConfig, BeaconConfig, ReceiverConfig, SharingConfig, LoggingConfig, MobilityConfig, OutputConfig, LocalisationConfig, SPEED_OF_LIGHT_MPS, folder_name)
+from cosim.config.sections import (
+    SPEED_OF_LIGHT_MPS,
+    BeaconConfig,
+    ChannelConfig,
+    ControllerConfig,
+    DestinationConfig,
+    DetectionConfig,
+    LocalisationConfig,
+    LockstepConfig,
+    LoggingConfig,
+    MediumConfig,
+    MobilityConfig,
+    OutputConfig,
+    ReceiverConfig,
+    SharingConfig,
+    SwarmConfig,
+    TimeConfig,
+    folder_name,
+)
 
 __all__ = ["RunConfig"]
 
@@ -96,7 +114,7 @@ class RunConfig(_Section):
                      for k in range(c.max_backoffs + 1)) + c.turnaround_s
         return d
 
-    def with_values(self, values: dict[str, Any]) -> "RunConfig":
+    def with_values(self, values: dict[str, Any]) -> RunConfig:
         """A new validated config with ``values`` ({"dotted.key": value}, list indexes as
         numbers: "jamming.areas.0.radius_m") set; ConfigError names a bad key or value."""
         data = config_to_dict(self)
@@ -132,7 +150,7 @@ class RunConfig(_Section):
         return self
 
 
-def _sinr_checks(cfg: "RunConfig") -> None:
+def _sinr_checks(cfg: RunConfig) -> None:
     """The sinr channel's own consistency: a beacon arrives before its sender's next one can end."""
     from cosim.models.radio import params_from_config, reach_m
 

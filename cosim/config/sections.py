@@ -5,14 +5,13 @@ docs/config.md is the reference of every key."""
 
 from __future__ import annotations
 
-from typing import Literal, Union
+from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from cosim.config.base import Point, _Section
 from cosim.config.radio import CsmaConfig, SinrConfig
-
 
 SPEED_OF_LIGHT_MPS = 299_792_458.0
 
@@ -206,8 +205,9 @@ class ControllerConfig(_Section):
         description="the controller: 'paper' (the paper's gradient + movement controller) or your own "
         "class as 'package.module:Name' (docs/behaviours.md)",
     )
-    behaviour_options: dict[str, Union[bool, int, float, str]] = Field(
-        default_factory=dict, description="free parameters for your own behaviour (its config.controller.behaviour_options)"
+    behaviour_options: dict[str, bool | int | float | str] = Field(
+        default_factory=dict,
+        description="free parameters for your own behaviour (its config.controller.behaviour_options)",
     )
 
     @model_validator(mode="after")
@@ -232,8 +232,11 @@ class DetectionConfig(_Section):
         1.2, ge=0, description="back off by this times the previous step (paper 1.1, authors' code 1.2)"
     )
     jam_point_ttl_s: float | None = Field(
-        None, gt=0, description="forget a jam point this long after its detection (its detection time travels "
-        "with it; points of jamming.known_points_m count from t = 0); none: never")
+        None,
+        gt=0,
+        description="forget a jam point this long after its detection (its detection time travels "
+        "with it; points of jamming.known_points_m count from t = 0); none: never",
+    )
     backoff: Literal["computed", "retrace", "rejoin"] = Field(
         "computed",
         description="an isolated agent moves by -reverse_factor x its previous computed step (the paper: "
@@ -244,7 +247,8 @@ class DetectionConfig(_Section):
         "('rejoin')",
     )
     warmup_s: float | None = Field(
-        None, ge=0,
+        None,
+        ge=0,
         description="des: no isolation test before this time (s); omitted: until every agent has sent its "
         "first beacon and it could have arrived (a beacon period with random phases, plus the largest delay "
         "within the range R; 0 with zero phases on the ideal channel). lockstep tests from t = 0",
@@ -286,11 +290,18 @@ class MediumConfig(_Section):
     topology_period_s: float = Field(1.0, gt=0, description="how often the candidate graph is rebuilt (s)")
     sinr: SinrConfig = SinrConfig()
     mac: Literal["none", "aloha", "csma"] = Field(
-        "csma", description="sinr: none (on air when generated, dropped if the radio is busy), aloha (pure ALOHA "
-        "with the transmit queue) or csma (unslotted CSMA/CA, IEEE 802.15.4)")
+        "csma",
+        description="sinr: none (on air when generated, dropped if the radio is busy), aloha (pure ALOHA "
+        "with the transmit queue) or csma (unslotted CSMA/CA, IEEE 802.15.4)",
+    )
     csma: CsmaConfig = CsmaConfig()
-    queue_packets: int = Field(8, ge=1, le=100000, description="sinr, aloha and csma: transmit queue per agent "
-                               "(the packet on air not counted); a packet arriving at a full queue is dropped")
+    queue_packets: int = Field(
+        8,
+        ge=1,
+        le=100000,
+        description="sinr, aloha and csma: transmit queue per agent "
+        "(the packet on air not counted); a packet arriving at a full queue is dropped",
+    )
 
 
 class BeaconConfig(_Section):
@@ -300,8 +311,10 @@ class BeaconConfig(_Section):
     )
     size_bytes: int = Field(30, ge=1, description="beacon size (for airtime)")
     timing: Literal["periodic", "poisson"] = Field(
-        "periodic", description="periodic (every period_s from the phase) or poisson (exponential gaps of mean "
-        "period_s; needs medium.channel = \"sinr\")")
+        "periodic",
+        description="periodic (every period_s from the phase) or poisson (exponential gaps of mean "
+        'period_s; needs medium.channel = "sinr")',
+    )
 
 
 class ReceiverConfig(_Section):
@@ -371,6 +384,8 @@ class LocalisationConfig(_Section):
 
     enabled: bool = Field(False, description="write estimates.parquet at every sample")
     cluster_distance_m: float = Field(
-        20.0, gt=0, description="two jam points within this distance belong to one cluster (single linkage)")
+        20.0, gt=0, description="two jam points within this distance belong to one cluster (single linkage)"
+    )
     half_life_s: float | None = Field(
-        None, gt=0, description="weight a point by 2^(-age / half_life_s) in its cluster's centre; none: equally")
+        None, gt=0, description="weight a point by 2^(-age / half_life_s) in its cluster's centre; none: equally"
+    )

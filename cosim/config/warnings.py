@@ -44,16 +44,21 @@ def config_warnings(cfg: RunConfig) -> list[str]:
         inside = np.nonzero(a.shape().contains(q))[0]
         if len(inside) == 1:
             i = int(inside[0])
-            out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start")
+            out.append(
+                f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start"
+            )
         elif len(inside) > 1:
-            out.append(f"swarm.positions_m: {len(inside)} agents start inside jamming.areas[{k}] (agents "
-                       f"{_listed(inside)}); they have no link from the start")
+            out.append(
+                f"swarm.positions_m: {len(inside)} agents start inside jamming.areas[{k}] (agents "
+                f"{_listed(inside)}); they have no link from the start"
+            )
     total, first = coincident_pairs(q)
     if total == 1:
         out.append(f"swarm.positions_m[{first[1]}]: agents {first[0]} and {first[1]} start at the same point")
     elif total > 1:
-        out.append(f"swarm.positions_m: {total:,} pairs of agents start at the same point (first: "
-                   f"{first[0]}-{first[1]})")
+        out.append(
+            f"swarm.positions_m: {total:,} pairs of agents start at the same point (first: {first[0]}-{first[1]})"
+        )
     mv = cfg.controller.movement
     speed = mv.destination_speed_mps * cfg.movement_repeat
     moving_s = max(0.0, cfg.time.duration_s - mv.start_s)
@@ -73,20 +78,32 @@ def config_warnings(cfg: RunConfig) -> list[str]:
     radio_keys = sorted({"sinr", "mac", "csma", "queue_packets"} & md.model_fields_set)
     if radio_keys and (md.channel != "sinr" or cfg.engine != "des"):
         where = f'medium.channel = "{md.channel}"' if md.channel != "sinr" else 'engine = "lockstep"'
-        out.append(f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
-                   f"ignored: {', '.join('medium.' + k for k in radio_keys)}")
+        out.append(
+            f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
+            f"ignored: {', '.join('medium.' + k for k in radio_keys)}"
+        )
     if cfg.jammers and cfg.engine != "des":
-        out.append(f"jammers: {len(cfg.jammers)} jammer(s) that emit power, but the lockstep engine has no radio: "
-                   "ignored (only jamming.areas act on lockstep)")
-    if md.channel == "sinr" and cfg.engine == "des" and md.sinr.sensitivity_dbm < md.sinr.noise_dbm - md.sinr.interference_floor_db:
-        out.append(f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
-                   f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "
-                   "are not evaluated, so packets they could decode are never logged")
+        out.append(
+            f"jammers: {len(cfg.jammers)} jammer(s) that emit power, but the lockstep engine has no radio: "
+            "ignored (only jamming.areas act on lockstep)"
+        )
+    if (
+        md.channel == "sinr"
+        and cfg.engine == "des"
+        and md.sinr.sensitivity_dbm < md.sinr.noise_dbm - md.sinr.interference_floor_db
+    ):
+        out.append(
+            f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
+            f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "
+            "are not evaluated, so packets they could decode are never logged"
+        )
     ctl = cfg.controller
     if ctl.behaviour_options:
         from cosim.behaviour import BUILTIN
 
         if ctl.behaviour in BUILTIN:
-            out.append(f"controller.behaviour_options: set, but the built-in \"{ctl.behaviour}\" behaviour takes no "
-                       f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}")
+            out.append(
+                f'controller.behaviour_options: set, but the built-in "{ctl.behaviour}" behaviour takes no '
+                f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}"
+            )
     return out

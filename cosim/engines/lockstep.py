@@ -25,15 +25,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from cosim.behaviour import make_behaviour
+from cosim.config import RunConfig
+from cosim.engines.mission import Mission
+from cosim.engines.scenario import Scenario
 from cosim.models.controllers import nearest_points
 from cosim.models.links import link_state
 from cosim.models.step import AgentViews, link_centroids
-
-from cosim.behaviour import make_behaviour
-from cosim.config import RunConfig
 from cosim.recording.recorder import Recorder
-from cosim.engines.mission import Mission
-from cosim.engines.scenario import Scenario
 
 __all__ = ["LockstepEngine", "run_lockstep"]
 

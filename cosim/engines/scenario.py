@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.config import RunConfig
 from cosim.models.channel import ChannelParams
 from cosim.models.controllers import MovementParams
-
-from cosim.config import RunConfig
 
 __all__ = ["Scenario", "build_scenario"]
 

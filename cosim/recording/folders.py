@@ -16,6 +16,8 @@ import socket
 import time
 from pathlib import Path
 
+from cosim.errors import CosimError
+
 __all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer",
            "run_state", "HEARTBEAT_S", "config_sha256"]
 
@@ -86,7 +88,7 @@ def _clear_run_tree(d: Path) -> None:
 LOCK = "run.lock"
 
 
-class FolderBusy(Exception):
+class FolderBusy(CosimError):
     """Another live cosim process is writing into this run folder."""
 
 

@@ -36,7 +36,15 @@ AGENTS = pa.schema(
     ]
 )
 
-EVENT_KINDS = ["isolated", "jam_detected", "reconnected", "jam_sent", "jam_learned", "waypoint_reached", "stop_rule_met"]
+EVENT_KINDS = [
+    "isolated",
+    "jam_detected",
+    "reconnected",
+    "jam_sent",
+    "jam_learned",
+    "waypoint_reached",
+    "stop_rule_met",
+]
 
 EVENTS = pa.schema(
     [
@@ -48,10 +56,22 @@ EVENTS = pa.schema(
         _f("jam_x_m", pa.float64(), "m", "jam location x (jam events), else null", nullable=True),
         _f("jam_y_m", pa.float64(), "m", "jam location y (jam events), else null", nullable=True),
         _f("peer", pa.int32(), "1", "the agent it was learned from (jam_learned), else null", nullable=True),
-        _f("hops", pa.int32(), "1", "hops the jam point travelled from its detector (jam_learned, jam_sent), else null", nullable=True),
+        _f(
+            "hops",
+            pa.int32(),
+            "1",
+            "hops the jam point travelled from its detector (jam_learned, jam_sent), else null",
+            nullable=True,
+        ),
         _f("latency_s", pa.float64(), "s", "time since the jam was detected (jam_learned), else null", nullable=True),
-        _f("waypoint", pa.int32(), "1", "waypoint_reached: the index of the waypoint reached (agent -1: the swarm's "
-           "true centroid; an agent: its own estimate); else null", nullable=True),
+        _f(
+            "waypoint",
+            pa.int32(),
+            "1",
+            "waypoint_reached: the index of the waypoint reached (agent -1: the swarm's "
+            "true centroid; an agent: its own estimate); else null",
+            nullable=True,
+        ),
     ]
 )
 
@@ -68,7 +88,13 @@ METRICS = pa.schema(
         _f("centroid_x_m", pa.float64(), "m", "swarm centroid x"),
         _f("centroid_y_m", pa.float64(), "m", "swarm centroid y"),
         _f("min_pair_distance_m", pa.float64(), "m", "smallest inter-agent distance"),
-        _f("J_n_perceived", pa.float64(), "1", "mean perceived phi over the agents' table entries: measured quality x g(distance from own position to the sent one) (lockstep: J_n)"),
+        _f(
+            "J_n_perceived",
+            pa.float64(),
+            "1",
+            "mean perceived phi over the agents' table entries: measured quality x g(distance from own "
+            "position to the sent one) (lockstep: J_n)",
+        ),
         _f("r_n_perceived", pa.float64(), "m", "mean distance over the agents' table entries (lockstep: r_n)"),
         _f("n_table_entries", pa.int32(), "1", "table entries over all agents (directed; lockstep: 2 n_links)"),
         _f("mean_entry_age_s", pa.float64(), "s", "mean age of the table entries (lockstep: 0)"),
@@ -93,23 +119,45 @@ PACKETS = pa.schema(
         _f("delivered", pa.bool_(), "1", "the Bernoulli draw succeeded"),
         _f("admitted", pa.bool_(), "1", "delivered and accepted by the receiver (measured quality >= P_T by default)"),
         _f("delay_s", pa.float64(), "s", "t_rx_s - t_tx_s (delivered packets), else null", nullable=True),
-        _f("quality_measured", pa.float64(), "1",
-           "the link quality the receiver measured (receiver.quality: exact a x jamming factor, rssi with "
-           "log-normal noise, or prr the reception ratio of the sender's recent beacons), delivered packets; "
-           "else null", nullable=True),
-        _f("t_gen_s", pa.float64(), "s", "when the packet was generated (sinr: before queueing and channel access; "
-           "the other channels: t_tx_s)"),
-        _f("cause", pa.dictionary(pa.int8(), pa.string()), "",
-           "what happened at this receiver, one of: " + ", ".join(CAUSES) + " (lost: the paper channel's draw "
-           "failed; sinr: below_sensitivity, sinr (the SINR fell short: interference or noise), half_duplex (the "
-           "receiver was transmitting), dropped_busy / dropped_queue (the packet never went on air: radio busy or "
-           "channel access failed / transmit queue full))"),
+        _f(
+            "quality_measured",
+            pa.float64(),
+            "1",
+            "the link quality the receiver measured (receiver.quality: exact a x jamming factor, rssi with "
+            "log-normal noise, or prr the reception ratio of the sender's recent beacons), delivered packets; "
+            "else null",
+            nullable=True,
+        ),
+        _f(
+            "t_gen_s",
+            pa.float64(),
+            "s",
+            "when the packet was generated (sinr: before queueing and channel access; the other channels: t_tx_s)",
+        ),
+        _f(
+            "cause",
+            pa.dictionary(pa.int8(), pa.string()),
+            "",
+            "what happened at this receiver, one of: " + ", ".join(CAUSES) + " (lost: the paper channel's draw "
+            "failed; sinr: below_sensitivity, sinr (the SINR fell short: interference or noise), half_duplex (the "
+            "receiver was transmitting), dropped_busy / dropped_queue (the packet never went on air: radio busy or "
+            "channel access failed / transmit queue full))",
+        ),
         _f("sinr_db", pa.float64(), "dB", "sinr: the lowest SINR over the airtime; else null", nullable=True),
-        _f("interferer_agent", pa.int32(), "1",
-           "sinr, cause sinr: the strongest interfering agent where the SINR was lowest, else null", nullable=True),
-        _f("interferer_jammer", pa.int32(), "1",
-           "sinr, cause sinr: the strongest jammer (index into [[jammers]]) where the SINR was lowest, else null",
-           nullable=True),
+        _f(
+            "interferer_agent",
+            pa.int32(),
+            "1",
+            "sinr, cause sinr: the strongest interfering agent where the SINR was lowest, else null",
+            nullable=True,
+        ),
+        _f(
+            "interferer_jammer",
+            pa.int32(),
+            "1",
+            "sinr, cause sinr: the strongest jammer (index into [[jammers]]) where the SINR was lowest, else null",
+            nullable=True,
+        ),
     ]
 )
 
@@ -117,7 +165,12 @@ ESTIMATES = pa.schema(
     [
         _f("t_s", pa.float64(), "s", "simulated time of the sample"),
         _f("agent", pa.int32(), "1", "whose estimate (lockstep: -1, the one global list)"),
-        _f("cluster", pa.int32(), "1", "cluster of its known jam points (single linkage within localisation.cluster_distance_m)"),
+        _f(
+            "cluster",
+            pa.int32(),
+            "1",
+            "cluster of its known jam points (single linkage within localisation.cluster_distance_m)",
+        ),
         _f("x_m", pa.float64(), "m", "estimated centre x (recency-weighted mean of the cluster's points)"),
         _f("y_m", pa.float64(), "m", "estimated centre y"),
         _f("radius_m", pa.float64(), "m", "largest distance from the centre to a point of the cluster"),
@@ -144,7 +197,8 @@ def markdown() -> str:
         out += [f"## {name}.parquet", "", "| column | type | unit | nullable | meaning |", "|---|---|---|---|---|"]
         for f in schema:
             md = {k.decode(): v.decode() for k, v in (f.metadata or {}).items()}
-            out.append(f"| `{f.name}` | {f.type} | {md.get('unit', '')} | {'yes' if f.nullable else 'no'} | {md.get('description', '')} |")
+            null = "yes" if f.nullable else "no"
+            out.append(f"| `{f.name}` | {f.type} | {md.get('unit', '')} | {null} | {md.get('description', '')} |")
         out.append("")
     return "\n".join(out)
 

@@ -24,8 +24,17 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["SignalInterrupt", "CRITICAL", "critical", "held", "raise_pending", "poll", "seen", "forget_caught_interrupts",
-           "on_interrupt"]
+__all__ = [
+    "SignalInterrupt",
+    "CRITICAL",
+    "critical",
+    "held",
+    "raise_pending",
+    "poll",
+    "seen",
+    "forget_caught_interrupts",
+    "on_interrupt",
+]
 
 
 class SignalInterrupt(KeyboardInterrupt):

@@ -140,8 +140,17 @@ def _warm_imports() -> None:
     they use), so the timed part is the simulation only."""
     import importlib
 
-    for name in ("cosim.engines.des", "cosim.engines.lockstep", "cosim.runs.capacity", "cosim.recording.folders", "cosim.api",
-                 "cosim.models.radio", "cosim.models.metrics", "scipy.sparse.csgraph", "scipy.special"):
+    for name in (
+        "cosim.engines.des",
+        "cosim.engines.lockstep",
+        "cosim.runs.capacity",
+        "cosim.recording.folders",
+        "cosim.api",
+        "cosim.models.radio",
+        "cosim.models.metrics",
+        "scipy.sparse.csgraph",
+        "scipy.special",
+    ):
         importlib.import_module(name)
 
 
@@ -156,7 +165,9 @@ def _probe_samples(marks: list):
     def sample(self, t):
         plain(self, t)
         c = self.medium.counts
-        marks.append((t, time.perf_counter(), c["delivered"], int(self.knowledge.known_counts().sum()), c["transmissions"]))
+        marks.append(
+            (t, time.perf_counter(), c["delivered"], int(self.knowledge.known_counts().sum()), c["transmissions"])
+        )
 
     DesEngine.sample = sample
     return lambda: setattr(DesEngine, "sample", plain)
@@ -173,16 +184,25 @@ def segments(t_start: float, marks: list, every_s: float) -> list[dict]:
         if not (k == 0 or k == len(marks) - 1 or abs(t / every_s - round(t / every_s)) < 1e-9):
             continue
         wall, dlv = m[1] - prev[1], m[2] - prev[2]
-        out.append({"t0_s": prev[0], "t1_s": t, "wall_s": round(wall, 4), "transmissions": m[4] - prev[4],
-                    "deliveries": dlv, "us_per_delivery": round(wall / dlv * 1e6, 4) if dlv else None,
-                    "realtime_factor": round((t - prev[0]) / wall, 3) if t > prev[0] and wall > 0 else None,
-                    "known_jam_pairs": m[3]})
+        out.append(
+            {
+                "t0_s": prev[0],
+                "t1_s": t,
+                "wall_s": round(wall, 4),
+                "transmissions": m[4] - prev[4],
+                "deliveries": dlv,
+                "us_per_delivery": round(wall / dlv * 1e6, 4) if dlv else None,
+                "realtime_factor": round((t - prev[0]) / wall, 3) if t > prev[0] and wall > 0 else None,
+                "known_jam_pairs": m[3],
+            }
+        )
         prev = m
     return out
 
 
-def run_one(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = (),
-            segment_s: float | None = None) -> dict:
+def run_one(
+    workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = (), segment_s: float | None = None
+) -> dict:
     """Run one workload in this process (with ``sets``, KEY=VALUE overrides) and return its
     measurements (with ``segment_s``, also ``segments``: the run cut every that many simulated
     seconds)."""
@@ -233,8 +253,16 @@ def measure(cfg, n: int, segment_s: float | None = None) -> dict:
     }
 
 
-def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int = 0, echo=print, sets: tuple = (),
-              segment_s: float | None = None):
+def run_bench(
+    workloads,
+    agents,
+    duration_s: float,
+    repeat: int = 1,
+    seed: int = 0,
+    echo=print,
+    sets: tuple = (),
+    segment_s: float | None = None,
+):
     """Every (workload, N, repetition) in its own subprocess; yields result dicts as they come."""
     for w in workloads:
         for n in agents:
@@ -243,7 +271,9 @@ def run_bench(workloads, agents, duration_s: float, repeat: int = 1, seed: int =
                 cmd = [sys.executable, "-m", "cosim.runs.bench", w, str(n), repr(float(duration_s)), str(seed), opts]
                 r = subprocess.run(cmd, capture_output=True, text=True)
                 if r.returncode != 0:
-                    raise RuntimeError(f"bench {w} N={n}: {r.stderr.strip().splitlines()[-1] if r.stderr else r.returncode}")
+                    raise RuntimeError(
+                        f"bench {w} N={n}: {r.stderr.strip().splitlines()[-1] if r.stderr else r.returncode}"
+                    )
                 row = json.loads(r.stdout.strip().splitlines()[-1])
                 row["repeat"] = rep
                 yield row

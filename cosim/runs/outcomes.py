@@ -101,12 +101,19 @@ def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metri
         row["final_J_n"] = float(metrics.J_n.iloc[-1])
         row["final_r_n_m"] = float(metrics.r_n.iloc[-1])
     pc = info.get("packet_counts") or {}
-    row["delivery_ratio"] = pc["delivered_in_range"] / pc["candidates_in_range"] if pc.get("candidates_in_range") else None
+    row["delivery_ratio"] = (
+        pc["delivered_in_range"] / pc["candidates_in_range"] if pc.get("candidates_in_range") else None
+    )
     row["packets_sent"] = int(pc.get("transmissions", 0))
     if "generated" in pc:
-        row.update(packets_generated=pc["generated"], lost_sinr=pc["rx_sinr"], lost_half_duplex=pc["rx_half_duplex"],
-                   lost_below_sensitivity=pc["rx_below_sensitivity"], dropped_busy=pc["dropped_busy"],
-                   dropped_queue=pc["dropped_queue"])
+        row.update(
+            packets_generated=pc["generated"],
+            lost_sinr=pc["rx_sinr"],
+            lost_half_duplex=pc["rx_half_duplex"],
+            lost_below_sensitivity=pc["rx_below_sensitivity"],
+            dropped_busy=pc["dropped_busy"],
+            dropped_queue=pc["dropped_queue"],
+        )
     if events is not None and len(events):
         lat = events[events.kind == "jam_learned"].latency_s
         row["jam_latency_mean_s"] = float(lat.mean()) if len(lat) else None

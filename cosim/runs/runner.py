@@ -12,13 +12,13 @@ import traceback
 from pathlib import Path
 
 from cosim.config import RunConfig, config_to_dict
-from cosim.runs.folder_rules import RunFolderProblem
 from cosim.engines.mission import Mission
+from cosim.engines.scenario import build_scenario
 from cosim.recording.observer import Observer
 from cosim.recording.recorder import Recorder
 from cosim.recording.run_folder import RunFolder
 from cosim.recording.signals import held, raise_pending, seen
-from cosim.engines.scenario import build_scenario
+from cosim.runs.folder_rules import RunFolderProblem
 
 __all__ = ["run_experiment", "lockstep_baseline"]
 
@@ -41,7 +41,6 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
         clear_run_folder(Path(out_dir))
     from cosim.engines.des import DesEngine
     from cosim.engines.lockstep import LockstepEngine
-
     from cosim.runs.capacity import check_fits
 
     check_fits(cfg)  # refused with the estimate (ConfigError) before any file is written

@@ -32,8 +32,18 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
-from cosim.config import (ConfigError, _Section, apply_any_overrides, config_to_dict, copy_data, folder_name,
-                          given_keys, parse_config, read_toml, set_dotted)
+from cosim.config import (
+    ConfigError,
+    _Section,
+    apply_any_overrides,
+    config_to_dict,
+    copy_data,
+    folder_name,
+    given_keys,
+    parse_config,
+    read_toml,
+    set_dotted,
+)
 from cosim.config.messages import format_error
 from cosim.recording.folders import config_sha256
 

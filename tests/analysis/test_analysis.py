@@ -51,7 +51,7 @@ def test_load_run_typed_and_partial(runs, tmp_path):
     ls = load_run(runs["ls"])
     assert "packets" not in ls.tables
     with pytest.raises(AttributeError, match="no packets.parquet"):
-        ls.packets
+        _ = ls.packets
     with pytest.raises(FileNotFoundError):
         load_run(tmp_path)
 
@@ -122,8 +122,10 @@ def test_clopper_pearson_is_scipys_exact_interval_and_a_run_imports_neither_scip
                 assert hi == (1.0 if k == n else pytest.approx(stats.beta.ppf(1 - a, k + 1, n - k), rel=1e-12))
     # what a run, its figures and a sweep import leaves scipy.stats and networkx out (about a second
     # and a third of one of every cosim process's start)
-    code = ("import sys, cosim.cli.commands, cosim.runs.runner, cosim.engines.des.engine, cosim.analysis.figures, cosim.analysis.sweep,"
-            " cosim.runs.sweep; print([m for m in ('scipy.stats', 'networkx') if m in sys.modules])")
+    code = (
+        "import sys, cosim.cli.commands, cosim.runs.runner, cosim.engines.des.engine, cosim.analysis.figures,"
+        " cosim.analysis.sweep, cosim.runs.sweep; print([m for m in ('scipy.stats', 'networkx') if m in sys.modules])"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.stdout.strip() == "[]", r.stderr
 
@@ -199,7 +201,15 @@ def test_plot_run_writes_all(runs, monkeypatch):
 
     monkeypatch.setattr(figures.animate, "__defaults__", (12, 12))  # 12 frames: the GIF is made, quicker
     made = plot_run(runs["des2"], at=[0, 60], animate_gif=True)
-    assert set(made) == {"trajectories", "snapshots", "metrics", "connectivity", "delivery", "jam_knowledge", "animation"}
+    assert set(made) == {
+        "trajectories",
+        "snapshots",
+        "metrics",
+        "connectivity",
+        "delivery",
+        "jam_knowledge",
+        "animation",
+    }
     assert all(p.parent == runs["des2"] / "figures" and p.exists() for p in made.values())
 
 
@@ -219,7 +229,9 @@ def test_cli_plot_and_compare(runs, tmp_path):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert "stop rule (s)" in lines[0] and "delivery ratio" in lines[0] and "jam learning latency (s)" in lines[0]
-    assert lines[1].lstrip().startswith("fig6 [lockstep, seed 0]") and lines[2].lstrip().startswith("fig6_cosim [des, seed 1]")
+    assert lines[1].lstrip().startswith("fig6 [lockstep, seed 0]") and lines[2].lstrip().startswith(
+        "fig6_cosim [des, seed 1]"
+    )
     assert is_image(out) == "PNG"
     r = cosim("plot", tmp_path)
     assert r.returncode == 2 and "not a run folder" in r.stderr

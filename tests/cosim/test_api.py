@@ -42,7 +42,7 @@ def test_run_and_load_return_a_run_with_lazy_tables(tmp_path):
     assert len(run.metrics) == 4 and set(run.tables) == {"metrics"}
     assert len(run.agents) == 7 * 4 and (run.events.kind == "stop_rule_met").sum() == 0
     with pytest.raises(AttributeError, match="no packets.parquet"):
-        run.packets
+        _ = run.packets
     again = cosim.load(tmp_path / "a")
     assert again.info == run.info and again.metrics.equals(run.metrics)
     made = again.plot()
@@ -209,12 +209,11 @@ def test_the_readmes_python_block_runs(tmp_path):
 
 def _run_in_a_terminal(args, env):
     """Run a command with stdout and stderr on a pseudo-terminal; (exit status, what it printed)."""
+    import fcntl
     import os
     import pty
-    import subprocess
-
-    import fcntl
     import struct
+    import subprocess
     import termios
 
     master, slave = pty.openpty()

@@ -34,31 +34,50 @@ CONFIGS = {
     "zero period": (replace("control_period_s = 1.0", "control_period_s = 0.0"), "time.control_period_s"),
     "nan": (replace("alpha = 1e-5", "alpha = nan"), "channel.alpha"),
     "infinity": (replace("avoid_outer_m = 20.0", "avoid_outer_m = inf"), "controller.movement.avoid_outer_m"),
-    "probability above 1": (replace("reception_threshold = 0.94", "reception_threshold = 1.2"), "channel.reception_threshold"),
+    "probability above 1": (
+        replace("reception_threshold = 0.94", "reception_threshold = 1.2"),
+        "channel.reception_threshold",
+    ),
     "factor above 1": (replace("a_factor = 0.5", "a_factor = 1.5"), "jamming.a_factor"),
     "bad choice": (replace('update = "gauss_seidel"', 'update = "jacobi"'), "lockstep.update"),
     "bad turn": (replace('turn = "clockwise"', 'turn = "left"'), "controller.movement.turn"),
     "position with three numbers": (replace("[7, 0], [7, -20]", "[7, 0, 1], [7, -20]"), "swarm.positions_m[0]"),
-    "no agents": (replace("positions_m = [[7, 0], [7, -20], [0, -10], [35, -20], [58, 0], [52, 13], [52, -18]]",
-                          "positions_m = []"), "swarm.positions_m"),
+    "no agents": (
+        replace(
+            "positions_m = [[7, 0], [7, -20], [0, -10], [35, -20], [58, 0], [52, 13], [52, -18]]", "positions_m = []"
+        ),
+        "swarm.positions_m",
+    ),
     "degenerate rectangle": (replace("max_m = [75, 75]", "max_m = [25, 75]"), "jamming.areas[0].max_m"),
     "unknown area kind": (replace('kind = "rect"', 'kind = "blob"'), "jamming.areas[0]"),
-    "disc without radius": (replace('{ kind = "rect", min_m = [25, 25], max_m = [75, 75] }',
-                                    '{ kind = "disc", center_m = [50, 50] }'), "jamming.areas[0].radius_m"),
+    "disc without radius": (
+        replace('{ kind = "rect", min_m = [25, 25], max_m = [75, 75] }', '{ kind = "disc", center_m = [50, 50] }'),
+        "jamming.areas[0].radius_m",
+    ),
     "not a whole number of steps": (replace("duration_s = 500.0", "duration_s = 500.5"), "time.duration_s"),
-    "inner radius beyond outer": (replace("avoid_inner_m = 0.0", "avoid_inner_m = 25.0"), "controller.movement.avoid_inner_m"),
+    "inner radius beyond outer": (
+        replace("avoid_inner_m = 0.0", "avoid_inner_m = 25.0"),
+        "controller.movement.avoid_inner_m",
+    ),
     "bad name": (replace('name = "fig6"', 'name = "fig 6/x"'), "name"),
-    "missing destination": (GOOD.replace("[destination]\nposition_m = [130, 100]\n", "[destination]\n"), "destination.position_m"),
+    "missing destination": (
+        GOOD.replace("[destination]\nposition_m = [130, 100]\n", "[destination]\n"),
+        "destination.position_m",
+    ),
     "negative seed": (replace("seed = 0", "seed = -1"), "seed"),
     "float seed": (replace("seed = 0", "seed = 1.5"), "seed"),
     "jammer without the sinr channel": (GOOD + "\n[[jammers]]\nposition_m = [50, 50]\npower_dbm = 10\n", "jammers"),
     "poisson beacons without the sinr channel": (GOOD + '\n[beacon]\ntiming = "poisson"\n', "beacon.timing"),
     "jammer with a position and waypoints": (
         replace('engine = "lockstep"', 'engine = "des"') + '\n[medium]\nchannel = "sinr"\n\n[[jammers]]\n'
-        "position_m = [50, 50]\nwaypoints_m = [[0, 0], [9, 9]]\nspeed_mps = 1\npower_dbm = 10\n", "jammers[0]"),
+        "position_m = [50, 50]\nwaypoints_m = [[0, 0], [9, 9]]\nspeed_mps = 1\npower_dbm = 10\n",
+        "jammers[0]",
+    ),
     "jammer behaviour unknown": (
         replace('engine = "lockstep"', 'engine = "des"') + '\n[medium]\nchannel = "sinr"\n\n[[jammers]]\n'
-        'position_m = [50, 50]\npower_dbm = 10\nbehaviour = "sweep"\n', "jammers[0].behaviour"),
+        'position_m = [50, 50]\npower_dbm = 10\nbehaviour = "sweep"\n',
+        "jammers[0].behaviour",
+    ),
     "unknown mac": (GOOD + '\n[medium]\nmac = "tdma"\n', "medium.mac"),
     "csma exponents in the wrong order": (GOOD + "\n[medium.csma]\nmin_be = 6\nmax_be = 4\n", "medium.csma"),
     "not TOML": ("name = [\n", "not valid TOML"),
@@ -88,8 +107,16 @@ def test_corpus_is_large_enough():
     assert len(CONFIGS) + len(COMMAND_LINES) >= 20
 
 
-@pytest.mark.parametrize("kind, case", [("config", "nan"), ("config", "binary file"), ("line", "unknown command"),
-                                        ("line", "set unknown key"), ("line", "out is a file")])
+@pytest.mark.parametrize(
+    "kind, case",
+    [
+        ("config", "nan"),
+        ("config", "binary file"),
+        ("line", "unknown command"),
+        ("line", "set unknown key"),
+        ("line", "out is a file"),
+    ],
+)
 def test_a_subprocess_gives_the_same_lines(tmp_path, kind, case):
     if kind == "config":
         content, _ = CONFIGS[case]
@@ -119,7 +146,10 @@ COMMAND_LINES = {
     "path through a file": (["run", "README.md/x.toml"], "README.md/x.toml"),
     "set without =": (["run", "experiments/paper/fig6.toml", "--set", "seed"], "dotted.key=value"),
     "set with empty key": (["run", "experiments/paper/fig6.toml", "--set", "=3"], "empty key"),
-    "set unknown key": (["run", "experiments/paper/fig6.toml", "--set", "time.duraton_s=3"], "did you mean 'duration_s'"),
+    "set unknown key": (
+        ["run", "experiments/paper/fig6.toml", "--set", "time.duraton_s=3"],
+        "did you mean 'duration_s'",
+    ),
     "set wrong type": (["run", "experiments/paper/fig6.toml", "--set", "time.duration_s=[1,2]"], "time.duration_s"),
     "set into a value": (["run", "experiments/paper/fig6.toml", "--set", "seed.x=1"], "not a section"),
     "seed not a number": (["run", "experiments/paper/fig6.toml", "--seed", "x"], "--seed"),
@@ -170,16 +200,30 @@ def test_warnings_for_suspicious_set_ups(tmp_path):
     r = cosim("validate", ROOT / "experiments/paper/fig6.toml")
     assert r.returncode == 0 and "warning" not in r.stderr
     # the shared channel's keys on another channel are ignored, and it says so
-    r = cosim("validate", ROOT / "experiments/paper/fig6_cosim.toml", "--set", "medium.mac=aloha",
-              "--set", "medium.csma.min_be=2")
+    r = cosim(
+        "validate",
+        ROOT / "experiments/paper/fig6_cosim.toml",
+        "--set",
+        "medium.mac=aloha",
+        "--set",
+        "medium.csma.min_be=2",
+    )
     assert r.returncode == 0 and "medium.csma: set, but only the des engine's sinr channel uses it" in r.stderr
     assert "ignored: medium.csma, medium.mac" in r.stderr
     # options for your own behaviour, given to the built-in one, are ignored, and it says so
     r = cosim("validate", ROOT / "experiments/paper/fig6_cosim.toml", "--set", "controller.behaviour_options={gain=2}")
-    assert r.returncode == 0 and ('controller.behaviour_options: set, but the built-in "paper" behaviour takes no '
-                                  "options (they are for your own behaviour); ignored: gain") in r.stderr
+    assert (
+        r.returncode == 0
+        and (
+            'controller.behaviour_options: set, but the built-in "paper" behaviour takes no '
+            "options (they are for your own behaviour); ignored: gain"
+        )
+        in r.stderr
+    )
     r = cosim("validate", ROOT / "experiments/radio/fig6_sinr.toml", "--set", "engine=lockstep")
-    assert r.returncode == 0 and "jammers: 1 jammer(s) that emit power, but the lockstep engine has no radio" in r.stderr
+    assert (
+        r.returncode == 0 and "jammers: 1 jammer(s) that emit power, but the lockstep engine has no radio" in r.stderr
+    )
     from cosim.config import load_config
     from cosim.config.warnings import config_warnings
 
@@ -210,15 +254,15 @@ def test_every_numeric_key_at_extreme_values_is_a_config_or_a_config_error(base)
     refused with one ConfigError or gets through everything before the run (its memory estimate
     and its scenario). Such a pass found channel.delta = 1e9 an OverflowError's traceback and
     channel.path_loss_exponent = 1e9 a run that failed at its first tick."""
-    from cosim.runs.capacity import check_fits
     from cosim.config import ConfigError, RunConfig, load_config
     from cosim.engines.scenario import build_scenario
+    from cosim.runs.capacity import check_fits
 
     keys = list(_numeric_keys(RunConfig))
     assert len(keys) > 60 and ("channel.delta", float) in keys and ("medium.csma.min_be", int) in keys
     refused = accepted = 0
     for key, kind in keys:
-        for v in (["0", "1e-9", "1e9", "-1", "0.5", "2", "1e5"] if kind is float else ["0", "-1", "2", "100000"]):
+        for v in ["0", "1e-9", "1e9", "-1", "0.5", "2", "1e5"] if kind is float else ["0", "-1", "2", "100000"]:
             try:
                 cfg = load_config(ROOT / "experiments" / base, ["time.duration_s=2.0", f"{key}={v}"])
                 check_fits(cfg)

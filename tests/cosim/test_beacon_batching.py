@@ -12,16 +12,15 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
-import numpy as np
-
-from cosim.runs.bench import workload_config
 from cosim.config import apply_overrides, config_to_dict, load_config, parse_config
-from cosim.runs.runner import run_experiment
-from cosim.engines.des.radio.beacons import Radio
 from cosim.engines.des.engine import DesEngine
+from cosim.engines.des.radio.beacons import Radio
+from cosim.runs.bench import workload_config
+from cosim.runs.runner import run_experiment
 from tests.conftest import PAPER
 from tests.cosim.des.reference import PerBeaconEngine
 
@@ -203,10 +202,10 @@ def test_a_beacon_at_the_instant_of_a_rebuild_goes_after_it(tmp_path, monkeypatc
 
 
 def _engine(tmp_path, cfg):
+    from cosim.engines.scenario import build_scenario
     from cosim.recording.observer import Observer
     from cosim.recording.recorder import Recorder
     from cosim.recording.run_folder import RunFolder
-    from cosim.engines.scenario import build_scenario
 
     sc = build_scenario(cfg)
     folder = RunFolder(tmp_path, config_to_dict(cfg), cfg.seed, "des", ("agents", "events", "metrics"), 1000)
@@ -232,7 +231,7 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
         "logging": {"packets": "counters"},
     })
     engines = []
-    for k, how in enumerate(("alone", "window")):
+    for _k, how in enumerate(("alone", "window")):
         eng = _engine(tmp_path / how, cfg)
         kn = eng.knowledge
         pid = kn.add_point(50.0, 50.0, 0.0, 1)
@@ -250,7 +249,7 @@ def test_a_link_that_delivers_new_points_makes_the_beacon_go_on_its_own(tmp_path
     np.testing.assert_array_equal(a.tables.entry.dense(), b.tables.entry.dense())
     np.testing.assert_array_equal(a.tables.pending.dense(), b.tables.pending.dense())
     np.testing.assert_array_equal(a.tables.jams_read.dense(), b.tables.jams_read.dense())
-    np.testing.assert_array_equal(a.sharing.pending_info, b.sharing.pending_info)
+    np.testing.assert_array_equal(a.sharing.earliest_news_s, b.sharing.earliest_news_s)
     rows_a, rows_b = a.rec.folder.tables["events"]._rows, b.rec.folder.tables["events"]._rows
     assert rows_a == rows_b and [r[2] for r in rows_a].count("jam_learned") == 2
 

@@ -54,8 +54,8 @@ def test_bench_table_and_bad_agents(tmp_path):
 def test_segments_cut_the_run_and_change_nothing_in_it():
     """--segments: the pieces tile the run (their deliveries and transmissions add up to the run's), and the probe
     that takes them changes no count, not even how the beacons were grouped."""
-    from cosim.runs.bench import run_one
     from cosim.engines.des.engine import DesEngine
+    from cosim.runs.bench import run_one
 
     plain = DesEngine.sample
     row = run_one("swarm", 30, 5.0, segment_s=2)
@@ -67,7 +67,15 @@ def test_segments_cut_the_run_and_change_nothing_in_it():
     assert 0 < sum(x["wall_s"] for x in seg) <= row["wall_s"]
     again = run_one("swarm", 30, 5.0)
     assert "segments" not in again
-    for k in ("transmissions", "deliveries", "receptions", "admitted", "beacon_groups", "beacons_alone", "beacon_reads"):
+    for k in (
+        "transmissions",
+        "deliveries",
+        "receptions",
+        "admitted",
+        "beacon_groups",
+        "beacons_alone",
+        "beacon_reads",
+    ):
         assert again[k] == row[k], k
 
 
@@ -101,8 +109,12 @@ def test_swarm_workload_density():
     cfg = workload_config("swarm", 400, 1.0)
     q = np.array(cfg.swarm.positions_m)
     d = np.hypot(*(q[:, None] - q[None]).transpose(2, 0, 1))
-    inner = (q[:, 0] > 3 * SPACING_M) & (q[:, 0] < q[:, 0].max() - 3 * SPACING_M) & \
-            (q[:, 1] > 3 * SPACING_M) & (q[:, 1] < q[:, 1].max() - 3 * SPACING_M)
+    inner = (
+        (q[:, 0] > 3 * SPACING_M)
+        & (q[:, 0] < q[:, 0].max() - 3 * SPACING_M)
+        & (q[:, 1] > 3 * SPACING_M)
+        & (q[:, 1] < q[:, 1].max() - 3 * SPACING_M)
+    )
     nb = ((d <= 63.646) & (d > 0)).sum(1)[inner]
     assert 16 <= nb.mean() <= 24  # about 20 neighbours in range away from the edges
     assert cfg.time.control_period_s == 0.1 and cfg.beacon.period_s == 0.1 and len(cfg.jamming.areas) == 1

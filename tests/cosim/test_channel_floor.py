@@ -55,9 +55,9 @@ def test_bad_arguments_exit_2_naming_the_option(tool, args, capsys):
 
 
 def test_the_parts_timers_change_no_count_and_nest_as_printed(tool):
-    from cosim.runs.bench import measure, workload_config
-    from cosim.engines.des.radio.beacons import Radio
     from cosim.engines.des.engine import DesEngine
+    from cosim.engines.des.radio.beacons import Radio
+    from cosim.runs.bench import measure, workload_config
 
     plain_window, plain_sample = Radio.__dict__["send_window"], DesEngine.__dict__["sample"]
     totals, untime = tool.timed_parts()
@@ -67,7 +67,15 @@ def test_the_parts_timers_change_no_count_and_nest_as_printed(tool):
         untime()
     assert Radio.__dict__["send_window"] is plain_window and DesEngine.__dict__["sample"] is plain_sample
     plain = measure(workload_config("swarm", 30, 3.0), 30)
-    for k in ("transmissions", "deliveries", "receptions", "admitted", "beacon_groups", "beacons_alone", "beacon_reads"):
+    for k in (
+        "transmissions",
+        "deliveries",
+        "receptions",
+        "admitted",
+        "beacon_groups",
+        "beacons_alone",
+        "beacon_reads",
+    ):
         assert timed[k] == plain[k], k
     assert [(p["t0_s"], p["t1_s"]) for p in timed["segments"]] == [(0.0, 0.0), (0.0, 1.0), (1.0, 2.0), (2.0, 3.0)]
     tops = [label for *_, label in tool.PARTS if not label.startswith("  ")]

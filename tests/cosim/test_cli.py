@@ -16,7 +16,9 @@ FIG6 = ROOT / "experiments" / "paper" / "fig6.toml"
 
 
 def cosim_subprocess(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd or ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "cosim.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd or ROOT
+    )
 
 
 def cosim(*args, cwd=None):
@@ -109,12 +111,15 @@ FIG6C = ROOT / "experiments" / "paper" / "fig6_cosim.toml"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sets, oracles", [
-    ([], []),  # the shipped co-simulation: no oracle
-    (['receiver.quality="exact"'], ["receiver.quality"]),
-    (['sharing.mode="oracle"', 'receiver.quality="exact"'], ["receiver.quality", "sharing.mode"]),
-    (['engine="lockstep"'], ["engine"]),
-])
+@pytest.mark.parametrize(
+    "sets, oracles",
+    [
+        ([], []),  # the shipped co-simulation: no oracle
+        (['receiver.quality="exact"'], ["receiver.quality"]),
+        (['sharing.mode="oracle"', 'receiver.quality="exact"'], ["receiver.quality", "sharing.mode"]),
+        (['engine="lockstep"'], ["engine"]),
+    ],
+)
 def test_validate_and_the_run_summary_say_when_a_run_uses_an_oracle(tmp_path, sets, oracles):
     args = [x for s in sets for x in ("--set", s)]
     v = cosim("validate", FIG6C, *args)

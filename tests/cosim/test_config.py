@@ -33,7 +33,10 @@ def test_configs_are_frozen():
 
 
 def test_set_overrides_types_and_nesting():
-    cfg = load_config(PAPER / "fig6.toml", ["seed=7", "controller.gradient.gain=0.25", 'lockstep.update="synchronous"', "time.stop_at_rule=true"])
+    cfg = load_config(
+        PAPER / "fig6.toml",
+        ["seed=7", "controller.gradient.gain=0.25", 'lockstep.update="synchronous"', "time.stop_at_rule=true"],
+    )
     assert cfg.seed == 7 and cfg.controller.gradient.gain == 0.25
     assert cfg.lockstep.update == "synchronous" and cfg.time.stop_at_rule is True
     # a bare word is taken as a string
@@ -51,7 +54,10 @@ def test_set_overrides_types_and_nesting():
         (["time.control_period_s=0.7"], "time.duration_s: must be a whole number"),
         (["controller.movement.avoid_inner_m=30"], "controller.movement.avoid_inner_m: must be smaller"),
         (['engine="des"', "beacon.period_s=0.0001"], "beacon.period_s: must be longer"),
-        (["jamming.areas=[{kind='disc', center_m=[0,0], radius_m=3, active_s=[5, 2]}]"], "jamming.areas[0].active_s: end"),
+        (
+            ["jamming.areas=[{kind='disc', center_m=[0,0], radius_m=3, active_s=[5, 2]}]"],
+            "jamming.areas[0].active_s: end",
+        ),
         (['lockstep.update="jacobi"'], "lockstep.update"),
         (["swarm.positions_m=[[0, nan]]"], "swarm.positions_m[0][1]"),
         (["jamming.areas=[{kind='disc', center_m=[0,0], radius_m=0}]"], "jamming.areas[0].radius_m"),
@@ -74,8 +80,10 @@ def test_a_bad_overridden_value_names_the_override_not_only_the_file(tmp_path):
         (["time.duration_s=-1"], f"{fig6}, --set time.duration_s=-1: time.duration_s: Input should be greater"),
         ({"time.duration_s": -1}, f"{fig6}, overrides['time.duration_s']: time.duration_s: Input should be"),
         (["sim.duration_s=3"], f"{fig6}, --set sim.duration_s=3: unknown key 'sim'"),
-        (["jamming.areas.0.min_m=[5, 5]", "jamming.areas.0.max_m=[5, 9]"],
-         f"{fig6}, --set jamming.areas.0.max_m=[5, 9]: jamming.areas[0].max_m: must exceed min_m"),
+        (
+            ["jamming.areas.0.min_m=[5, 5]", "jamming.areas.0.max_m=[5, 9]"],
+            f"{fig6}, --set jamming.areas.0.max_m=[5, 9]: jamming.areas[0].max_m: must exceed min_m",
+        ),
     ]
     for overrides, needle in cases:
         with pytest.raises(ConfigError) as exc:
@@ -89,24 +97,32 @@ def test_a_bad_overridden_value_names_the_override_not_only_the_file(tmp_path):
     assert str(exc.value) == f"{bad}: time.duration_s: Input should be greater than 0 (got -500.0)"
 
 
-@pytest.mark.parametrize("overrides,needle", [
-    (["channel.delta=1e9"], "channel.delta: 2^delta overflows"),  # was an OverflowError's traceback
-    (["channel.delta=1e-300"], "channel.alpha: beta = alpha (2^delta - 1) is 0"),  # 2^delta rounds to 1
-    (["channel.alpha=1e300", "channel.delta=1000"], "channel.alpha: beta = alpha (2^delta - 1) is inf"),
-    (["channel.path_loss_exponent=1e9"], "channel.path_loss_exponent: r0^(v + 2) overflows"),  # was a failed run
-    (["channel.reception_threshold=1"], "channel.reception_threshold: the communication range"),
-    (["channel.path_loss_exponent=1e-300"], "channel.reception_threshold: the communication range"),
-    # the shared channel's reach at a path-loss exponent near 0 (was an OverflowError's traceback)
-    (['medium.channel="sinr"', "medium.sinr.path_loss_exponent=1e-9"], "medium.sinr: the interference reach (inf m)"),
-])
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["channel.delta=1e9"], "channel.delta: 2^delta overflows"),  # was an OverflowError's traceback
+        (["channel.delta=1e-300"], "channel.alpha: beta = alpha (2^delta - 1) is 0"),  # 2^delta rounds to 1
+        (["channel.alpha=1e300", "channel.delta=1000"], "channel.alpha: beta = alpha (2^delta - 1) is inf"),
+        (["channel.path_loss_exponent=1e9"], "channel.path_loss_exponent: r0^(v + 2) overflows"),  # was a failed run
+        (["channel.reception_threshold=1"], "channel.reception_threshold: the communication range"),
+        (["channel.path_loss_exponent=1e-300"], "channel.reception_threshold: the communication range"),
+        # the shared channel's reach at a path-loss exponent near 0 (was an OverflowError's traceback)
+        (
+            ['medium.channel="sinr"', "medium.sinr.path_loss_exponent=1e-9"],
+            "medium.sinr: the interference reach (inf m)",
+        ),
+    ],
+)
 def test_a_channel_whose_formulas_overflow_is_refused_before_the_run(overrides, needle):
     """beta, the range R and rho(r) are powers of these parameters: values for which they overflow
     or vanish are one line naming the key, not an OverflowError or an empty or infinite range."""
     with pytest.raises(ConfigError, match=re.escape(needle)):
         load_config(PAPER / "fig6_cosim.toml", overrides)
     # the same parameters at values the formulas carry are accepted
-    load_config(PAPER / "fig6_cosim.toml", ["channel.delta=1000", "channel.path_loss_exponent=50",
-                                            "channel.reception_threshold=0.999999"])
+    load_config(
+        PAPER / "fig6_cosim.toml",
+        ["channel.delta=1000", "channel.path_loss_exponent=50", "channel.reception_threshold=0.999999"],
+    )
 
 
 def test_missing_required_section():

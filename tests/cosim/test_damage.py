@@ -175,8 +175,8 @@ def test_run_state_tells_a_live_writer_from_a_dead_one(tmp_path):
 
 
 def test_a_running_run_rewrites_its_heartbeat(tmp_path, monkeypatch):
-    from cosim.recording import folders, run_folder
     from cosim.config import load_config
+    from cosim.recording import folders, run_folder
     from cosim.runs.runner import run_experiment
 
     monkeypatch.setattr(folders, "HEARTBEAT_S", 0.0)
@@ -351,7 +351,7 @@ def test_resume_checks_each_finished_run_before_keeping_it(tmp_path, good_run):
     assert json.loads((good_run / "run.json").read_text())["config_sha256"] == h
     ok = _copy(good_run, tmp_path, "ok")
     assert _finished_row(task(ok)) == ({"status": "complete", "run": "ok"}, "")
-    for name, (d, needle) in _damage(good_run, tmp_path).items():
+    for name, (d, _needle) in _damage(good_run, tmp_path).items():
         row, why = _finished_row(task(d))
         assert row is None and why, name
     other = _copy(good_run, tmp_path, "other_config")
@@ -424,9 +424,9 @@ def test_ctrl_c_while_the_local_cluster_starts_waits_for_it_and_closes_it(tmp_pa
 # ---------------------------------------------------------------- a signal before the folder is whole
 def test_a_signal_while_the_run_folder_opens_ends_in_a_true_interrupted_folder(tmp_path, monkeypatch):
     from cosim.config import load_config
+    from cosim.recording.signals import CRITICAL
     from cosim.recording.writer import TableWriter
     from cosim.runs.runner import run_experiment
-    from cosim.recording.signals import CRITICAL
 
     real = TableWriter.__init__
 
@@ -466,8 +466,8 @@ def test_memory_before_the_first_sample_does_not_grow_with_the_run_length():
 
     from cosim.config import load_config
     from cosim.engines.des.engine import DesEngine
-    from cosim.recording.recorder import Recorder
     from cosim.engines.scenario import build_scenario
+    from cosim.recording.recorder import Recorder
 
     class Sink:  # a recorder that keeps nothing
         def __getattr__(self, name):
@@ -515,8 +515,8 @@ def test_warnings_are_summarised_and_vectorised(capsys):
 
 @pytest.mark.slow
 def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys, tmp_path):
-    from cosim.runs.capacity import DES_BYTES_PER_LINK, DES_LINK_SLACK, check_fits, memory_estimate
     from cosim.config import ConfigError, parse_config
+    from cosim.runs.capacity import DES_BYTES_PER_LINK, DES_LINK_SLACK, check_fits, memory_estimate
     from tests.conftest import tiny_config
 
     # 200,000 agents 1 cm apart on a line: every agent has about 2 x 35 m / 1 cm neighbours within reach
@@ -563,4 +563,5 @@ def test_a_deeply_nested_toml_file_is_refused_in_one_line(tmp_path, capsys):
 def test_pq_footer_reading_is_what_check_run_relies_on(good_run):
     # check_run reads row counts from the footers only; they must be what pandas reads
     for t in ("agents", "events", "metrics"):
-        assert pq.ParquetFile(good_run / f"{t}.parquet").metadata.num_rows == len(pd.read_parquet(good_run / f"{t}.parquet"))
+        f = good_run / f"{t}.parquet"
+        assert pq.ParquetFile(f).metadata.num_rows == len(pd.read_parquet(f))

@@ -12,11 +12,11 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
+from cosim.engines.scenario import build_scenario
 from cosim.recording.observer import Observer
 from cosim.recording.recorder import Recorder
 from cosim.recording.run_folder import RunFolder
 from cosim.runs.runner import TABLES, run_experiment
-from cosim.engines.scenario import build_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 

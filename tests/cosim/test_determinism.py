@@ -50,7 +50,9 @@ def test_global_random_state_neither_read_nor_changed(tmp_path):
     np.random.seed(999)
     random.seed(999)
     run_experiment(cfg, tmp_path / "b")
-    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "a/packets.parquet"), pd.read_parquet(tmp_path / "b/packets.parquet"))
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "a/packets.parquet"), pd.read_parquet(tmp_path / "b/packets.parquet")
+    )
 
 
 @pytest.mark.slow
@@ -67,10 +69,13 @@ def test_the_digest_tool_runs_the_models_of_its_own_checkout(tmp_path):
     for d in ("cosim", "models", "analysis", "tools", "experiments"):
         shutil.copytree(root / d, other / d, ignore=shutil.ignore_patterns("__pycache__"))
     (other / "models" / "channel.py").write_text(
-        (other / "models" / "channel.py").read_text() + "\nMARK_OF_THE_COPY = True\n")
-    code = ("import sys; sys.argv = ['fixed_seed_digest.py']; sys.path.insert(0, 'tools');"
-            "import fixed_seed_digest as f; import cosim.models.channel as c, cosim.analysis.load as a;"
-            "f._check_checkout(); print(c.__file__, a.__file__, getattr(c, 'MARK_OF_THE_COPY', False))")
+        (other / "models" / "channel.py").read_text() + "\nMARK_OF_THE_COPY = True\n"
+    )
+    code = (
+        "import sys; sys.argv = ['fixed_seed_digest.py']; sys.path.insert(0, 'tools');"
+        "import fixed_seed_digest as f; import cosim.models.channel as c, cosim.analysis.load as a;"
+        "f._check_checkout(); print(c.__file__, a.__file__, getattr(c, 'MARK_OF_THE_COPY', False))"
+    )
     r = subprocess.run([sys.executable, "-c", code], cwd=other, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     chan, load, mark = r.stdout.split()

@@ -5,8 +5,8 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
-from cosim.runs.runner import run_experiment
 from cosim.models.channel import ChannelParams, rho_printed
+from cosim.runs.runner import run_experiment
 from tests.conftest import tiny_config
 
 P = ChannelParams()
@@ -60,10 +60,20 @@ def test_gauss_seidel_sees_moved_agents(tmp_path):
 def test_movement_repeat_and_start(tmp_path):
     far = {"positions_m": [[0, 0], [500, 0], [0, 500]]}  # no neighbours: only movement acts
     mv = {"destination_speed_mps": 0.2, "start_s": 2.0}
-    once = run(tmp_path / "once", swarm=far, controller={"movement": {**mv, "repeat": "once"}}, detection={"enabled": False},
-               destination={"position_m": [0, -1000]})
-    rep = run(tmp_path / "rep", swarm=far, controller={"movement": {**mv, "repeat": "per_other_agent"}},
-              detection={"enabled": False}, destination={"position_m": [0, -1000]})
+    once = run(
+        tmp_path / "once",
+        swarm=far,
+        controller={"movement": {**mv, "repeat": "once"}},
+        detection={"enabled": False},
+        destination={"position_m": [0, -1000]},
+    )
+    rep = run(
+        tmp_path / "rep",
+        swarm=far,
+        controller={"movement": {**mv, "repeat": "per_other_agent"}},
+        detection={"enabled": False},
+        destination={"position_m": [0, -1000]},
+    )
     a0 = once.agents[once.agents.agent == 0].set_index("t_s")
     a1 = rep.agents[rep.agents.agent == 0].set_index("t_s")
     # steps starting at t = 0 and 1 have no movement; from t = 2 on: 0.2 m (once) or 2 x 0.2 m (n - 1 = 2)

@@ -22,8 +22,8 @@ from scipy import stats
 from cosim.analysis.load import load_run
 from cosim.config import parse_config
 from cosim.engines.des.radio.medium import Medium
-from cosim.runs.runner import run_experiment
 from cosim.models.channel import ChannelParams, reception_probability
+from cosim.runs.runner import run_experiment
 
 P = ChannelParams()
 XS = [0.0, 10.0, 30.0, 60.0, 100.0, 150.0, 42.5]  # the last agent sits inside the strip

@@ -6,8 +6,8 @@ import pathlib
 import pyarrow.parquet as pq
 import pytest
 
-from cosim.recording import schema
 from cosim.config import parse_config
+from cosim.recording import schema
 from cosim.recording.run_folder import RunFolder
 from cosim.runs.runner import run_experiment
 from tests.conftest import tiny_config
@@ -86,8 +86,8 @@ def test_row_groups_hold_exactly_row_group_rows_whatever_the_appends(tmp_path):
     radio's windows of beacons bring them) give the same file, byte for byte."""
     import numpy as np
 
-    from cosim.recording.writer import TableWriter
     from cosim.recording.schema import PACKETS
+    from cosim.recording.writer import TableWriter
 
     rng = np.random.default_rng(0)
     n = 1000
@@ -140,8 +140,8 @@ def test_event_rows_one_at_a_time_in_batches_and_as_columns_give_the_same_file(t
     import numpy as np
     import pyarrow as pa
 
-    from cosim.recording.writer import TableWriter
     from cosim.recording.schema import EVENTS
+    from cosim.recording.writer import TableWriter
 
     rows = _event_rows(1000)
     rows[500] = (rows[500][0], True, *rows[500][2:])  # agent True: numpy reads it as 1

@@ -274,8 +274,8 @@ def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkey
 
     from cosim.cli import common as cli
     from cosim.config import load_config
-    from cosim.runs.runner import run_experiment
     from cosim.recording.signals import CRITICAL
+    from cosim.runs.runner import run_experiment
 
     # the handler as `cosim run` arms it (the first signal raises, the later ones are ignored)
     monkeypatch.setitem(cli.STOPPING, "once", True)

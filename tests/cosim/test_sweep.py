@@ -163,12 +163,20 @@ def test_default_executor_and_a_killed_worker(tmp_path):
     assert json.loads((out / "sweep.json").read_text())["executor"] == f"local:{os.cpu_count()}"
     from distributed import Client, LocalCluster
 
-    long = write_sweep(tmp_path, 'seeds = 3\n[set]\n"time.duration_s" = 300.0\n"logging.packets" = "counters"\n', "long")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+    text = 'seeds = 3\n[set]\n"time.duration_s" = 300.0\n"logging.packets" = "counters"\n'
+    long = write_sweep(tmp_path, text, "long")
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         result = {}
-        th = threading.Thread(target=lambda: result.update(df=run_sweep(long, tmp_path / "killed",
-                                                                          scheduler=cluster.scheduler_address, quiet=True)))
+        th = threading.Thread(
+            target=lambda: result.update(
+                df=run_sweep(long, tmp_path / "killed", scheduler=cluster.scheduler_address, quiet=True)
+            )
+        )
         th.start()
         deadline = time.time() + 60
         while time.time() < deadline and not any(client.processing().values()):
@@ -185,8 +193,12 @@ def test_default_executor_and_a_killed_worker(tmp_path):
 @pytest.mark.slow
 def test_cli_sweep_and_plot(tmp_path):
     out = tmp_path / "s"
-    r = subprocess.run([sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2"],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.cli", "sweep", str(SMOKE), "--out", str(out), "--workers", "2"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert r.returncode == 0, r.stderr
     assert "4 runs: 4 complete, 0 failed" in r.stdout
     # the rest through cosim.cli.main in this process (the same code, without a new interpreter)
@@ -200,15 +212,28 @@ def test_cli_sweep_and_plot(tmp_path):
 
 
 def test_summary_columns_are_typed_with_or_without_finished_runs(tmp_path):
-    from cosim.recording.sweep_summary import SummaryWriter
-    from cosim.recording.sweep_summary import SUMMARY_TYPES
+    from cosim.recording.sweep_summary import SUMMARY_TYPES, SummaryWriter
     from cosim.runs.outcomes import SUMMARY_COLUMNS
 
     grid = {"beacon.period_s": [0.2, 0.5], "sharing.flood_ttl": [1, 2]}
     empty = pd.read_parquet(SummaryWriter(tmp_path / "a", list(grid), SUMMARY_COLUMNS, grid).merge())
-    row = {"beacon.period_s": 0.2, "sharing.flood_ttl": 2, "run": "x", "rep": 0, "seed": 7, "status": "complete",
-           "error": None, "wall_time_s": 1.0, "sim_time_s": 3.0, "stop_rule_s": None, "reached": False,
-           "detections": 0, "packets_sent": 10, "agents_lost": None, "detections_outside": 0}
+    row = {
+        "beacon.period_s": 0.2,
+        "sharing.flood_ttl": 2,
+        "run": "x",
+        "rep": 0,
+        "seed": 7,
+        "status": "complete",
+        "error": None,
+        "wall_time_s": 1.0,
+        "sim_time_s": 3.0,
+        "stop_rule_s": None,
+        "reached": False,
+        "detections": 0,
+        "packets_sent": 10,
+        "agents_lost": None,
+        "detections_outside": 0,
+    }
     w = SummaryWriter(tmp_path / "b", list(grid), SUMMARY_COLUMNS, grid)
     w.add(row)
     full = pd.read_parquet(w.merge())
@@ -235,11 +260,16 @@ def test_nullable_integer_columns_stay_integers(paper_run):
 def test_summary_statistics(tmp_path):
     from cosim.analysis.sweep import summarise
 
-    df = pd.DataFrame({
-        "k": [1, 1, 1, 1, 2, 2], "status": ["complete"] * 5 + ["failed"],
-        "reached": [True, True, False, True, False, False], "stop_rule_s": [100.0, 110.0, None, 120.0, None, None],
-        "detections": [1, 2, 3, 4, 0, 0], "delivery_ratio": [0.9] * 6,
-    })
+    df = pd.DataFrame(
+        {
+            "k": [1, 1, 1, 1, 2, 2],
+            "status": ["complete"] * 5 + ["failed"],
+            "reached": [True, True, False, True, False, False],
+            "stop_rule_s": [100.0, 110.0, None, 120.0, None, None],
+            "detections": [1, 2, 3, 4, 0, 0],
+            "delivery_ratio": [0.9] * 6,
+        }
+    )
     s = summarise(df, ["k"]).set_index("k")
     assert s.loc[1, "runs"] == 4 and s.loc[1, "success_rate"] == 0.75
     assert s.loc[1, "success_low"] < 0.75 < s.loc[1, "success_high"]
@@ -247,8 +277,13 @@ def test_summary_statistics(tmp_path):
     assert s.loc[2, "failed"] == 1 and s.loc[2, "success_rate"] == 0.0
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "campaign_isolation" else n  # 10,240 configs
-                                  for n in sorted(p.stem for p in (ROOT / "experiments/sweeps").glob("*.toml"))])
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.slow) if n == "campaign_isolation" else n  # 10,240 configs
+        for n in sorted(p.stem for p in (ROOT / "experiments/sweeps").glob("*.toml"))
+    ],
+)
 def test_shipped_sweeps_expand_into_valid_runs(tmp_path, name):
     sw, base, bp = load_sweep(ROOT / "experiments/sweeps" / f"{name}.toml")
     tasks = expand(sw, base, bp, tmp_path)  # every run config is validated here
@@ -264,11 +299,24 @@ def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):
     from cosim.recording.sweep_summary import SummaryWriter
     from cosim.runs.outcomes import SUMMARY_COLUMNS
 
-    w = SummaryWriter(tmp_path, ["beacon.period_s"], SUMMARY_COLUMNS, {"beacon.period_s": [0.2, 0.5]},
-                      flush_rows=7, flush_s=1e9, merge_s=1e9)
+    w = SummaryWriter(
+        tmp_path,
+        ["beacon.period_s"],
+        SUMMARY_COLUMNS,
+        {"beacon.period_s": [0.2, 0.5]},
+        flush_rows=7,
+        flush_s=1e9,
+        merge_s=1e9,
+    )
     for k in range(50):
-        w.add({"beacon.period_s": [0.2, 0.5][k % 2], "run": f"r{k:03d}", "status": "complete" if k % 5 else "failed",
-               "detections": k})
+        w.add(
+            {
+                "beacon.period_s": [0.2, 0.5][k % 2],
+                "run": f"r{k:03d}",
+                "status": "complete" if k % 5 else "failed",
+                "detections": k,
+            }
+        )
         assert len(w.buffer) < 7  # never more than one part's rows in memory
     assert w.n_parts == 7 and len(list((tmp_path / "_summary_parts").glob("part-*.parquet"))) == 7
     df = pd.read_parquet(w.merge())
@@ -290,8 +338,10 @@ def test_summary_is_streamed_in_parts_and_merged_one_part_at_a_time(tmp_path):
 
 @pytest.mark.slow
 def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_path):
-    f = write_sweep(tmp_path, 'seed = 3\nseeds = 3\nkeep = "summary"\n[set]\n"time.duration_s" = 20.0\n'
-                              '"logging.packets" = "counters"\n')
+    f = write_sweep(
+        tmp_path,
+        'seed = 3\nseeds = 3\nkeep = "summary"\n[set]\n"time.duration_s" = 20.0\n"logging.packets" = "counters"\n',
+    )
     out = tmp_path / "out"
     df = run_sweep(f, out, workers=2, quiet=True)
     assert len(df) == 3 and (df.status == "complete").all() and df.packets_sent.notna().all()
@@ -299,8 +349,9 @@ def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_pat
         assert sorted(p.name for p in (out / run).iterdir()) == ["row.json", "run.json"]
     stamps = {run: (out / run / "run.json").stat().st_mtime_ns for run in df.run}
     df2 = run_sweep(f, out, workers=1, resume=True, quiet=True)
-    assert sorted(df2.run) == sorted(df.run) and all((out / r / "run.json").stat().st_mtime_ns == ns
-                                                      for r, ns in stamps.items())
+    assert sorted(df2.run) == sorted(df.run) and all(
+        (out / r / "run.json").stat().st_mtime_ns == ns for r, ns in stamps.items()
+    )
     assert json.loads((out / "sweep.json").read_text())["skipped_complete"] == 3
     # each such folder says why it has no tables, to `cosim validate` and to the readers
     from cosim.analysis.load import TablesDropped, load_run, load_runs
@@ -319,8 +370,10 @@ def test_keep_summary_leaves_counters_only_and_resumes_without_rerunning(tmp_pat
 def _script(tmp_path, body: str) -> pathlib.Path:
     sweep = write_sweep(tmp_path, 'seeds = 1\n[set]\n"time.duration_s" = 1.0\n"logging.packets" = "counters"\n', "tiny")
     f = tmp_path / "my_sweep.py"
-    f.write_text("import cosim\nprint('top level ran')\n" + body.replace("SWEEP", repr(str(sweep))).replace(
-        "OUT", repr(str(tmp_path / "out"))))
+    f.write_text(
+        "import cosim\nprint('top level ran')\n"
+        + body.replace("SWEEP", repr(str(sweep))).replace("OUT", repr(str(tmp_path / "out")))
+    )
     return f
 
 
@@ -345,8 +398,11 @@ def test_a_script_calling_sweep_at_its_top_level_is_refused_before_any_worker_st
 
 @pytest.mark.slow
 def test_a_script_calling_sweep_under_the_main_guard_runs(tmp_path):
-    f = _script(tmp_path, "def main():\n    return cosim.sweep(SWEEP, out=OUT, workers=1, quiet=True)\n\n"
-                          "if '__main__' == __name__:\n    print(len(main()), 'runs')\n")
+    f = _script(
+        tmp_path,
+        "def main():\n    return cosim.sweep(SWEEP, out=OUT, workers=1, quiet=True)\n\n"
+        "if '__main__' == __name__:\n    print(len(main()), 'runs')\n",
+    )
     r = subprocess.run([sys.executable, str(f)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("1 runs") == 1  # (the worker ran the unguarded print again: Python's spawn)
@@ -361,7 +417,9 @@ def test_unguarded_call_looks_at_the_scripts_own_top_level(tmp_path, monkeypatch
     from cosim.runs.main_guard import unguarded_call
 
     script = tmp_path / "s.py"
-    script.write_text("x = 1\nif __name__ == '__main__':\n    y = 2\n    z = 3\nw = 4\nif '__main__' == __name__: v = 5\n")
+    script.write_text(
+        "x = 1\nif __name__ == '__main__':\n    y = 2\n    z = 3\nw = 4\nif '__main__' == __name__: v = 5\n"
+    )
     main = types.ModuleType("__main__")
     main.__file__ = str(script)
     monkeypatch.setitem(sys.modules, "__main__", main)

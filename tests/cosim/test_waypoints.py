@@ -51,12 +51,12 @@ def test_the_swarm_visits_every_waypoint_in_order_then_stops_at_the_destination(
 
 
 def test_a_des_agent_goes_on_by_its_own_estimate_only(tmp_path):
+    from cosim.config import config_to_dict
     from cosim.engines.des.engine import DesEngine
+    from cosim.engines.scenario import build_scenario
     from cosim.recording.observer import Observer
     from cosim.recording.recorder import Recorder
     from cosim.recording.run_folder import RunFolder
-    from cosim.engines.scenario import build_scenario
-    from cosim.config import config_to_dict
     from cosim.recording.schema import SCHEMAS
 
     cfg = load_config(PAPER / "fig6_cosim.toml", WAYPOINTS)

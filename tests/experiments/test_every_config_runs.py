@@ -18,7 +18,13 @@ CONFIGS = sorted(p for p in ROOT.rglob("*.toml") if "sweeps" not in p.parts)
 
 def test_paper_configs_are_shipped():
     found = {p.relative_to(ROOT).as_posix() for p in CONFIGS}
-    assert {"paper/fig2.toml", "paper/fig3.toml", "paper/fig4.toml", "paper/fig6.toml", "paper/fig6_as_written.toml"} <= found
+    assert {
+        "paper/fig2.toml",
+        "paper/fig3.toml",
+        "paper/fig4.toml",
+        "paper/fig6.toml",
+        "paper/fig6_as_written.toml",
+    } <= found
 
 
 STEPS = 12  # control steps each config runs

@@ -77,7 +77,10 @@ def test_fig2_reaches_destination_square_in_hexagon(paper_run):
 
 
 JAM3 = np.array(
-    [[50 + 10 * np.cos(np.radians(t)), 50 + 10 * np.sin(np.radians(t))] for t in (0, 60, 120, 180, 240, 300, 90, 270, 45, 330, 30)]
+    [
+        [50 + 10 * np.cos(np.radians(t)), 50 + 10 * np.sin(np.radians(t))]
+        for t in (0, 60, 120, 180, 240, 300, 90, 270, 45, 330, 30)
+    ]
 )
 
 

@@ -9,8 +9,8 @@ import pytest
 
 from cosim.analysis.load import load_run
 from cosim.config import load_config
-from cosim.runs.runner import run_experiment
 from cosim.runs.outcomes import run_outcomes
+from cosim.runs.runner import run_experiment
 
 SCEN = pathlib.Path(__file__).resolve().parents[2] / "experiments" / "scenarios"
 pytestmark = pytest.mark.slow

@@ -22,10 +22,23 @@ def _views(q, prev, jams, areas, t=30.0, rows=None):
     near, d0 = nearest_points(q[rows], jams)
     m = len(rows)
     return ls, AgentViews(
-        t_s=t, position=q[rows], velocity=np.zeros((m, 2)), prev_step=prev[rows], link_agent=ri, link_peer=cj,
-        link_position=q[cj], link_velocity=np.zeros((len(ri), 2)), link_age_s=np.zeros(len(ri)),
-        link_quality=ls.a[ri, cj], link_phi=ls.phi[ri, cj], nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
-        destination=np.array([300.0, 300.0]), may_isolate=np.ones(m, bool))
+        t_s=t,
+        position=q[rows],
+        velocity=np.zeros((m, 2)),
+        prev_step=prev[rows],
+        link_agent=ri,
+        link_peer=cj,
+        link_position=q[cj],
+        link_velocity=np.zeros((len(ri), 2)),
+        link_age_s=np.zeros(len(ri)),
+        link_quality=ls.a[ri, cj],
+        link_phi=ls.phi[ri, cj],
+        nearest_jam=near,
+        nearest_jam_distance_m=d0,
+        known_jams=np.full(m, len(jams)),
+        destination=np.array([300.0, 300.0]),
+        may_isolate=np.ones(m, bool),
+    )
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -38,8 +51,16 @@ def test_edge_list_step_is_the_dense_step_bit_for_bit(seed, direction, test):
     prev = rng.normal(size=(n, 2))
     jams = [tuple(p) for p in rng.uniform(0, 120, (3, 2))]
     areas = (Rect(40.0, 40.0, 60.0, 70.0),)
-    p = StepParams(channel=P, movement=MV, h_s=1.0, gain=0.5, direction=direction, repeat=n - 1,
-                   isolation_test=test, reverse_factor=1.5)
+    p = StepParams(
+        channel=P,
+        movement=MV,
+        h_s=1.0,
+        gain=0.5,
+        direction=direction,
+        repeat=n - 1,
+        isolation_test=test,
+        reverse_factor=1.5,
+    )
     ls, views = _views(q, prev, jams, areas)
     st = paper_step(views, p)
     # the dense formulas, written out
@@ -88,11 +109,22 @@ def test_without_an_oracle_phi_the_phi_test_uses_the_measured_quality_and_the_kn
     g20 = 20.0 / np.sqrt(20.0**2 + 5.0**2)
     for quality, isolated in [(0.99, False), (0.94 / g20 * 0.999, True), (0.5, True)]:
         views = AgentViews(
-            t_s=0.0, position=np.zeros((1, 2)), velocity=np.zeros((1, 2)), prev_step=np.ones((1, 2)),
-            link_agent=np.array([0]), link_peer=np.array([1]), link_position=np.array([[20.0, 0.0]]),
-            link_velocity=np.zeros((1, 2)), link_age_s=np.array([0.5]), link_quality=np.array([quality]),
-            nearest_jam=np.zeros((1, 2)), nearest_jam_distance_m=np.array([np.inf]), known_jams=np.zeros(1),
-            destination=np.array([100.0, 0.0]), may_isolate=np.array([True]))
+            t_s=0.0,
+            position=np.zeros((1, 2)),
+            velocity=np.zeros((1, 2)),
+            prev_step=np.ones((1, 2)),
+            link_agent=np.array([0]),
+            link_peer=np.array([1]),
+            link_position=np.array([[20.0, 0.0]]),
+            link_velocity=np.zeros((1, 2)),
+            link_age_s=np.array([0.5]),
+            link_quality=np.array([quality]),
+            nearest_jam=np.zeros((1, 2)),
+            nearest_jam_distance_m=np.array([np.inf]),
+            known_jams=np.zeros(1),
+            destination=np.array([100.0, 0.0]),
+            may_isolate=np.array([True]),
+        )
         p = StepParams(channel=P, movement=MV, h_s=1.0, isolation_test="phi")
         assert paper_step(views, p).isolated[0] == isolated
         # a neighbour only if the measured quality >= P_T: the gradient ignores the others
@@ -116,11 +148,22 @@ def test_the_step_takes_each_links_distance_once_for_gradient_and_isolation_with
     quality[ri < 5] = 0.5  # agents 0-4 hear no one well: isolated
     assert (quality < P.p_t).any() and (quality >= P.p_t).any()
     views = AgentViews(
-        t_s=30.0, position=q, velocity=np.zeros((m, 2)), prev_step=rng.normal(size=(m, 2)), link_agent=ri,
-        link_peer=rng.integers(0, m, k), link_position=q[ri] + rng.normal(0, 25, (k, 2)),
-        link_velocity=np.zeros((k, 2)), link_age_s=rng.uniform(0, 0.4, k), link_quality=quality,
-        nearest_jam=np.zeros((m, 2)), nearest_jam_distance_m=np.full(m, np.inf), known_jams=np.zeros(m),
-        destination=np.array([300.0, 300.0]), may_isolate=np.ones(m, bool))
+        t_s=30.0,
+        position=q,
+        velocity=np.zeros((m, 2)),
+        prev_step=rng.normal(size=(m, 2)),
+        link_agent=ri,
+        link_peer=rng.integers(0, m, k),
+        link_position=q[ri] + rng.normal(0, 25, (k, 2)),
+        link_velocity=np.zeros((k, 2)),
+        link_age_s=rng.uniform(0, 0.4, k),
+        link_quality=quality,
+        nearest_jam=np.zeros((m, 2)),
+        nearest_jam_distance_m=np.full(m, np.inf),
+        known_jams=np.zeros(m),
+        destination=np.array([300.0, 300.0]),
+        may_isolate=np.ones(m, bool),
+    )
     p = StepParams(channel=P, movement=MV, h_s=0.1, gain=0.5, movement_start_s=1e9, evidence_window_s=0.3)
     st = paper_step(views, p)
     alone = gradient_over_links(views, p)
@@ -171,7 +214,9 @@ def test_rejoin_flies_to_where_its_neighbours_were_and_waits_there():
     # a linked agent is not touched by the back-off rule
     q2 = np.array([[0.0, 0.0], [20.0, 0.0]])
     _, linked = _views(q2, np.zeros((2, 2)), [], ())
-    linked = AgentViews(**{**linked.__dict__, "last_linked_step": np.ones((2, 2)), "last_linked_peers": np.ones((2, 2))})
+    linked = AgentViews(
+        **{**linked.__dict__, "last_linked_step": np.ones((2, 2)), "last_linked_peers": np.ones((2, 2))}
+    )
     a, b = paper_step(linked, p), paper_step(linked, StepParams(channel=P, movement=MV, h_s=1.0))
     assert not a.isolated.any()
     np.testing.assert_array_equal(a.taken, b.taken)

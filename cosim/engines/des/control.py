@@ -24,17 +24,16 @@ position as a jam point (unless it knows one there), backs off, and stays
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from cosim.models.step import AgentViews, Step, link_centroids
-
 from cosim.engines.des.knowledge import JamKnowledge
-from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.motion import Motion
+from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.sharing import Sharing
 from cosim.engines.des.tables import NeighbourTables, table_links
+from cosim.models.step import AgentViews, Step, link_centroids
 
 __all__ = ["Control"]
 
@@ -68,7 +67,7 @@ class Control:
 
     def views(self, t: float) -> AgentViews:
         """What every agent knows at t (its table is brought up to date first)."""
-        self.sharing.promote(None, t)
+        self.sharing.read_arrived_beacons(None, t)
         q = self.motion.positions(t)
         ri, cj, pos, vel, quality, age = table_links(self.tables, t, self.timeout, self.extrapolate)
         near, d0 = self.knowledge.nearest(q, t)

@@ -23,25 +23,24 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from cosim.models.channel import near_field
-from cosim.models.radio import params_from_config
-
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
-from cosim.recording.recorder import Recorder
-from cosim.engines.mission import Mission
-from cosim.engines.scenario import Scenario
-from cosim.engines.des.radio.beacons import Radio
 from cosim.engines.des.control import Control
-from cosim.engines.des.radio.jammers import Jammers
 from cosim.engines.des.knowledge import JamKnowledge
+from cosim.engines.des.motion import Motion
+from cosim.engines.des.radio.beacons import Radio
+from cosim.engines.des.radio.jammers import Jammers
 from cosim.engines.des.radio.mac import SinrRadio
 from cosim.engines.des.radio.medium import Medium
-from cosim.engines.des.motion import Motion
-from cosim.engines.des.scheduling import Priority, at, check_simpy_layout
 from cosim.engines.des.radio.sinr import SinrMedium
+from cosim.engines.des.scheduling import Priority, at_heap_time, check_simpy_layout
 from cosim.engines.des.sharing import make_sharing
 from cosim.engines.des.tables import NeighbourTables, table_entries
+from cosim.engines.mission import Mission
+from cosim.engines.scenario import Scenario
+from cosim.models.channel import near_field
+from cosim.models.radio import params_from_config
+from cosim.recording.recorder import Recorder
 
 __all__ = ["DesEngine", "run_des"]
 
@@ -106,7 +105,7 @@ class DesEngine:
     def control_loop(self):
         for k in range(self.cfg.time.steps):
             t = k * self.h
-            yield at(self.env, t, Priority.CONTROL)
+            yield at_heap_time(self.env, t, Priority.CONTROL)
             self.control.tick(t)
 
     def waypoints(self, i: int):
@@ -122,7 +121,7 @@ class DesEngine:
             v = (target - q) / dt if dt > 0 else np.zeros(2)
             self.motion.hold(i, t, v * self.h)
             t = t + dt
-            yield at(self.env, t, Priority.CONTROL)
+            yield at_heap_time(self.env, t, Priority.CONTROL)
 
     def sampler(self):
         every = self.cfg.output.sample_every_steps
@@ -130,7 +129,7 @@ class DesEngine:
         k = 0
         while True:  # k = 0, every, 2 every, ..., and always the last step
             t = k * self.h
-            yield at(self.env, t, Priority.SAMPLE)
+            yield at_heap_time(self.env, t, Priority.SAMPLE)
             self.sample(t)
             self.t_reached = t
             if self.mission.stop_requested or k == steps:
@@ -140,7 +139,7 @@ class DesEngine:
 
     def sample(self, t: float) -> None:
         n = self.n
-        self.sharing.promote(None, t)
+        self.sharing.read_arrived_beacons(None, t)
         q = self.motion.positions(t)
         ri, cj, x, y, _vx, _vy, quality, age = table_entries(
             self.tables, t, self.cfg.receiver.entry_timeout_s, self.cfg.receiver.extrapolate)
@@ -177,7 +176,7 @@ class DesEngine:
         period = self.cfg.medium.topology_period_s
         k = 1
         while k * period < self.end:
-            yield at(self.env, k * period, Priority.TOPOLOGY)
+            yield at_heap_time(self.env, k * period, Priority.TOPOLOGY)
             self.medium.rebuild(k * period)
             k += 1
 

@@ -10,9 +10,9 @@ known to everyone from the start, ahead of the registry.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import chain
-from typing import Callable
 
 import numpy as np
 from scipy.spatial import cKDTree

@@ -52,7 +52,7 @@ class LinkStore:
         self._on_reorder: list = []
 
     # ------------------------------------------------------------ fields
-    def field(self, name: str, shape: tuple = (), dtype=float, default=0) -> "LinkField":
+    def field(self, name: str, shape: tuple = (), dtype=float, default=0) -> LinkField:
         """A field of ``shape`` per link (e.g. (8,) for a block), read as ``default`` where unwritten."""
         arr = np.empty((self._cap, *shape), dtype=dtype)
         arr[...] = default
@@ -238,7 +238,7 @@ class LinkField:
     def __init__(self, store: LinkStore, name: str, column: int | None = None):
         self.store, self.name, self.column = store, name, column
 
-    def col(self, k: int) -> "LinkField":
+    def col(self, k: int) -> LinkField:
         """Column k of a block field, as a field of its own (e.g. a table's arrival times)."""
         return LinkField(self.store, self.name, k)
 

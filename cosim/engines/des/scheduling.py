@@ -27,7 +27,7 @@ from enum import IntEnum
 import simpy
 from simpy.events import Event
 
-__all__ = ["Priority", "At", "at", "at_exact", "next_event", "check_simpy_layout"]
+__all__ = ["Priority", "At", "at_heap_time", "at_exact_time", "next_event", "check_simpy_layout"]
 
 
 class Priority(IntEnum):
@@ -73,12 +73,12 @@ class At(Event):
             env.schedule(self, int(priority), max(0.0, t - env.now))
 
 
-def at(env: simpy.Environment, t: float, priority: Priority) -> At:
+def at_heap_time(env: simpy.Environment, t: float, priority: Priority) -> At:
     """An event at time t (as SimPy computes now + delay) with ``priority``."""
     return At(env, t, priority)
 
 
-def at_exact(env: simpy.Environment, t: float, priority: Priority) -> At:
+def at_exact_time(env: simpy.Environment, t: float, priority: Priority) -> At:
     """An event at exactly time t with ``priority``."""
     return At(env, t, priority, exact=True)
 

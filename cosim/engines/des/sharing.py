@@ -13,18 +13,18 @@
 
 Each learning is a ``jam_learned`` event (peer, hops, latency since the
 detection); each report, or first beacon carrying a point, is ``jam_sent``.
-Reading a table (``promote``) is part of sharing, because an arriving beacon
+Reading a table (``read_arrived_beacons``) is part of sharing, because an arriving beacon
 may carry points.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from cosim.engines.des.knowledge import JamKnowledge, one_by_one
-from cosim.engines.des.scheduling import Priority, at
+from cosim.engines.des.scheduling import Priority, at_heap_time
 from cosim.engines.des.tables import NeighbourTables
 
 __all__ = ["Sharing", "Piggyback", "Flood", "Oracle", "make_sharing"]
@@ -45,7 +45,7 @@ class Sharing:
         self.events = events or one_by_one(event)  # many rows of one kind at once
 
     # -- reading the tables
-    def promote(self, rows, t: float, col=None) -> None:
+    def read_arrived_beacons(self, rows, t: float, col=None) -> None:
         """Move arrived beacons into the tables (``rows=None``: every receiver; else receivers
         ``rows``, from sender ``col``) and learn what they carried."""
         tb = self.tables
@@ -87,7 +87,7 @@ class Piggyback(Sharing):
         super().__init__(knowledge, tables, event, events)
         n = knowledge.n
         #: per agent, a lower bound of the arrival of a pending beacon carrying points new to it
-        self.pending_info = np.full(n, np.inf)
+        self.earliest_news_s = np.full(n, np.inf)
         #: known points already logged as sent (one jam_sent per point and sender)
         self.announced = np.zeros(n, dtype=np.int64)
 
@@ -154,11 +154,11 @@ class Piggyback(Sharing):
 
     def must_read_first(self, srcs: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """Which of these senders may have an arrived beacon with new points to read first."""
-        return self.pending_info[srcs] <= ts
+        return self.earliest_news_s[srcs] <= ts
 
     def prepare_sender(self, i: int, t: float) -> None:
         """Before agent i's beacon at t: read what has arrived, if it can carry new points."""
-        if self.pending_info[i] <= t:
+        if self.earliest_news_s[i] <= t:
             self.prepare_senders(np.array([i]), np.array([t]))
 
     def prepare_senders(self, rows: np.ndarray, ts: np.ndarray) -> None:
@@ -172,15 +172,15 @@ class Piggyback(Sharing):
         if len(r):
             got = tb.take_arrived(r, c, True, slots=s)
             self.read_carried(r, c, *got, slots=s)
-        self.pending_info[rows] = tb.informative_arrivals(own)
+        self.earliest_news_s[rows] = tb.informative_arrivals(own)
 
     def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray, slots=None) -> None:
-        """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``pending_info`` a bound."""
+        """New pending beacons (dsts <- srcs) carrying ``carried``: keep ``earliest_news_s`` a bound."""
         tb = self.tables
         read = tb.jams_read[dsts, srcs] if slots is None else tb.store.array("jams_read")[slots]
         new = carried > read
         if new.any():
-            np.minimum.at(self.pending_info, dsts[new], t_rx[new])
+            np.minimum.at(self.earliest_news_s, dsts[new], t_rx[new])
 
     def announce(self, src: int, t: float, position: Callable) -> None:
         """Log jam_sent for the points src's beacon at t carries for the first time."""
@@ -253,7 +253,7 @@ class Oracle(Sharing):
 
     def detected(self, i: int, pid: int, t: float) -> None:
         self.pending.append(pid)
-        ev = at(self.env, t, Priority.COMMIT)
+        ev = at_heap_time(self.env, t, Priority.COMMIT)
         ev.callbacks.append(lambda _ev, pid=pid: self.commit(pid, t))
 
     def knows_point_at(self, i: int, x: float, y: float, t: float = 0.0) -> bool:

@@ -10,7 +10,7 @@ bit (tests/cosim/test_beacon_batching.py), passed to ``run_experiment(cfg, out, 
 from __future__ import annotations
 
 from cosim.engines.des.engine import DesEngine
-from cosim.engines.des.scheduling import Priority, at
+from cosim.engines.des.scheduling import Priority, at_heap_time
 
 
 class PerBeaconEngine(DesEngine):
@@ -23,7 +23,7 @@ class PerBeaconEngine(DesEngine):
         m = 0
         t = phase
         while t <= self.end:  # a beacon at the end instant still reaches the final sample
-            yield at(self.env, t, Priority.RADIO)
+            yield at_heap_time(self.env, t, Priority.RADIO)
             self.radio.send_one(i, t)
             m += 1
             t = phase + m * period

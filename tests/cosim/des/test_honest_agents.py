@@ -13,11 +13,11 @@ import pytest
 
 from cosim.config import config_to_dict, load_config
 from cosim.engines.des.engine import DesEngine
+from cosim.engines.scenario import build_scenario
+from cosim.models.geometry import Rect
 from cosim.recording.observer import Observer
 from cosim.recording.recorder import Recorder
 from cosim.recording.run_folder import RunFolder
-from cosim.engines.scenario import build_scenario
-from cosim.models.geometry import Rect
 from tests.conftest import PAPER
 
 
@@ -78,8 +78,8 @@ def test_what_an_agent_received_does_change_its_step(tmp_path):
     base.env.run(until=tick - 1e-6)
     other = _engine(tmp_path / "b")
     other.env.run(until=tick - 1e-6)
-    base.sharing.promote(None, tick)
-    other.sharing.promote(None, tick)
+    base.sharing.read_arrived_beacons(None, tick)
+    other.sharing.read_arrived_beacons(None, tick)
     assert other.tables.entry_t_rx[i, j] > tick - 0.3  # a valid entry of j in i's table
     other.tables.entry_x[i, j] += 5.0  # i received another position from j
     sa = base.control.behaviour.step(base.control.views(tick))

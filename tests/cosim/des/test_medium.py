@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from cosim.config import parse_config
-from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.motion import Motion
+from cosim.engines.des.radio.medium import Medium
 from cosim.engines.scenario import build_scenario
 
 Q = np.array([[0.0, 0.0], [30.0, 0.0], [0.0, 40.0], [60.0, 0.0], [200.0, 200.0], [0.0, -25.0]])

@@ -21,8 +21,8 @@ import pytest
 from scipy import stats
 
 from cosim.config import parse_config
-from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.motion import Motion
+from cosim.engines.des.radio.medium import Medium
 from cosim.engines.scenario import build_scenario
 
 Z = 4.5
@@ -66,7 +66,7 @@ def _beacons(md, src, n):
 
 def test_exact_measures_the_true_quality():
     md = _medium("exact")
-    for dst, dlv, meas, adm, q in _beacons(md, 0, 200):
+    for dst, dlv, meas, _adm, _q in _beacons(md, 0, 200):
         for j, ok, m in zip(dst, dlv, meas):
             if ok:
                 assert m == pytest.approx(_true_q(0, j), rel=1e-12)
@@ -75,7 +75,7 @@ def test_exact_measures_the_true_quality():
 def _rssi_errors(n=20_000, sigma=2.0):
     md = _medium("rssi", rssi_sigma_db=sigma)
     xs = []
-    for dst, dlv, meas, adm, q in _beacons(md, 0, n):
+    for dst, dlv, meas, _adm, _q in _beacons(md, 0, n):
         for j, ok, m in zip(dst, dlv, meas):
             tq = _true_q(0, j)
             if ok and 0 < tq < 1 and 0 < m < 1:
@@ -102,7 +102,7 @@ def test_rssi_noise_is_log_normal_with_the_configured_sigma_and_a_wrong_sigma_fa
 def test_rssi_keeps_zero_and_one_and_admits_on_the_measurement():
     md = _medium("rssi", rssi_sigma_db=3.0)
     below_pt_admitted = above_pt_refused = 0
-    for dst, dlv, meas, adm, q in _beacons(md, 0, 3000):
+    for _dst, dlv, meas, adm, q in _beacons(md, 0, 3000):
         np.testing.assert_array_equal(adm, dlv & (np.nan_to_num(meas, nan=-1.0) >= 0.94))
         below_pt_admitted += int((adm & (q < 0.94)).sum())
         above_pt_refused += int((dlv & ~adm & (q >= 0.94)).sum())
@@ -115,7 +115,7 @@ def test_rssi_keeps_zero_and_one_and_admits_on_the_measurement():
 def test_prr_is_the_fraction_of_the_last_w_beacon_numbers_heard(window):
     md = _medium("prr", prr_window=window)
     heard = {}  # dst -> delivered flags by beacon number
-    for b, (dst, dlv, meas, adm, q) in enumerate(_beacons(md, 0, 400)):
+    for b, (dst, dlv, meas, adm, _q) in enumerate(_beacons(md, 0, 400)):
         for j, ok, m, a in zip(dst.tolist(), dlv, meas, adm):
             h = heard.setdefault(j, {})
             h[b] = bool(ok)
@@ -132,7 +132,7 @@ def test_prr_is_the_fraction_of_the_last_w_beacon_numbers_heard(window):
 def test_prr_estimates_the_reception_probability():
     md = _medium("prr", prr_window=64)
     est = {}
-    for dst, dlv, meas, adm, q in _beacons(md, 0, 6000)[100:]:
+    for dst, dlv, meas, _adm, _q in _beacons(md, 0, 6000)[100:]:
         for j, ok, m in zip(dst.tolist(), dlv, meas):
             if ok:
                 est.setdefault(j, []).append(m)

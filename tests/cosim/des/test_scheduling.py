@@ -8,7 +8,7 @@ import pytest
 import simpy
 
 from cosim.engines.des import scheduling
-from cosim.engines.des.scheduling import Priority, at, at_exact, check_simpy_layout, next_event
+from cosim.engines.des.scheduling import Priority, at_exact_time, at_heap_time, check_simpy_layout, next_event
 
 
 def test_priorities_keep_their_order_against_simpys_own_events():
@@ -22,7 +22,7 @@ def test_simultaneous_events_run_in_priority_order_whatever_the_order_they_were_
     env = simpy.Environment()
     ran = []
     for p in reversed(list(Priority)):
-        at(env, 2.0, p).callbacks.append(lambda _e, p=p: ran.append(p))
+        at_heap_time(env, 2.0, p).callbacks.append(lambda _e, p=p: ran.append(p))
     env.run()
     assert ran == sorted(Priority) and env.now == 2.0
 
@@ -33,11 +33,11 @@ def test_at_exact_lands_on_the_time_where_now_plus_delay_rounds():
     now, t = 0.2, 0.9
     assert now + (t - now) != t
     env.run(until=now)
-    a, b = at(env, t, Priority.CONTROL), at_exact(env, t, Priority.CONTROL)
+    a, b = at_heap_time(env, t, Priority.CONTROL), at_exact_time(env, t, Priority.CONTROL)
     times = {id(e): tt for tt, _p, _i, e in env._queue}
     assert times[id(b)] == t and times[id(a)] == now + (t - now)
     with pytest.raises(ValueError):
-        at_exact(env, now - 1.0, Priority.CONTROL)
+        at_exact_time(env, now - 1.0, Priority.CONTROL)
 
 
 def test_events_are_already_triggered_and_resume_a_process_with_none():
@@ -45,7 +45,7 @@ def test_events_are_already_triggered_and_resume_a_process_with_none():
     got = []
 
     def proc():
-        got.append((yield at(env, 1.5, Priority.SAMPLE)))
+        got.append((yield at_heap_time(env, 1.5, Priority.SAMPLE)))
         got.append(env.now)
 
     env.process(proc())
@@ -56,9 +56,9 @@ def test_events_are_already_triggered_and_resume_a_process_with_none():
 def test_next_event_is_the_heads_time_and_priority():
     env = simpy.Environment()
     assert next_event(env) is None
-    at(env, 3.0, Priority.COMMIT)
-    at(env, 3.0, Priority.TOPOLOGY)
-    at(env, 4.0, Priority.TOPOLOGY)
+    at_heap_time(env, 3.0, Priority.COMMIT)
+    at_heap_time(env, 3.0, Priority.TOPOLOGY)
+    at_heap_time(env, 4.0, Priority.TOPOLOGY)
     assert next_event(env) == (3.0, Priority.TOPOLOGY)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import simpy
 
 from cosim.engines.des.knowledge import JamKnowledge
-from cosim.engines.des.scheduling import Priority, at
+from cosim.engines.des.scheduling import Priority, at_heap_time
 from cosim.engines.des.sharing import Flood, Oracle, Piggyback
 from cosim.engines.des.tables import N_ENTRY, NeighbourTables
 
@@ -40,15 +40,15 @@ def test_piggyback_a_receiver_learns_what_an_arrived_beacon_carried_with_one_hop
     p1 = kn.add_point(9.0, 9.0, 2.0, 2)
     kn.add_known(1, p1, 3)  # agent 1 learned p1 over 3 hops
     _pending(tb, 0, 1, 2.5, carried=2)
-    pig.promote(None, 2.0)  # not arrived yet
+    pig.read_arrived_beacons(None, 2.0)  # not arrived yet
     assert kn.known[0] == []
-    pig.promote(None, 2.5)
+    pig.read_arrived_beacons(None, 2.5)
     assert kn.known[0] == [p0, p1] and kn.hops[0, p0] == 1 and kn.hops[0, p1] == 4
     learned = ev.kinds("jam_learned")
     assert [(e[1], e[3]["peer"], e[3]["hops"], e[3]["latency_s"]) for e in learned] == [(0, 1, 1, 1.5), (0, 1, 4, 0.5)]
     assert tb.jams_read[0, 1] == 2
     _pending(tb, 0, 1, 3.0, carried=2)  # the same count again: nothing new, no event
-    pig.promote(None, 3.0)
+    pig.read_arrived_beacons(None, 3.0)
     assert len(ev.kinds("jam_learned")) == 2
 
 
@@ -90,14 +90,14 @@ def test_oracle_commits_after_every_tick_of_the_instant_and_everyone_knows():
     seen_at_tick = []
 
     def tick():
-        yield at(env, 4.0, Priority.CONTROL)
+        yield at_heap_time(env, 4.0, Priority.CONTROL)
         pid = kn.add_point(1.0, 2.0, 4.0, 2)
         orc.detected(2, pid, 4.0)
         assert orc.knows_point_at(0, 1.0, 2.0)  # pending this instant: not detected twice
         seen_at_tick.append(kn.n_known(0))
 
     def later_tick():
-        yield at(env, 4.0, Priority.CONTROL)
+        yield at_heap_time(env, 4.0, Priority.CONTROL)
         seen_at_tick.append(kn.n_known(1))
 
     env.process(tick())
@@ -130,7 +130,7 @@ def test_learning_a_beacons_points_at_once_equals_learning_them_one_by_one():
     for batch in (False, True):
         log = []
         kn = JamKnowledge(6, [[1.0, 1.0], [2.0, 2.0]], 30.0,
-                          lambda *a, **k: log.append((a, sorted(k.items()))), lambda i, t: np.array([i, t]))
+                          lambda *a, **k: log.append((a, sorted(k.items()))), lambda i, t: np.array([i, t]))  # noqa: B023 (used in this pass)
         rng = np.random.default_rng(2)
         for pid in range(40):  # more points than the arrays first hold
             kn.add_point(float(pid), -float(pid), 0.1 * pid, int(rng.integers(0, 6)))
@@ -202,7 +202,7 @@ def test_nearest_from_the_two_nearest_is_the_nearest_from_all_in_reach():
         assert all(kn.known_array(i).tolist() == kn.known[i] for i in range(n))  # (add_known's copies)
         full = kn._nearest_in_reach
         hard = []  # the agents nearest() sends through every point in reach
-        kn._nearest_in_reach = lambda agents, *a: (hard.extend(agents.tolist()), full(agents, *a))[1]
+        kn._nearest_in_reach = lambda agents, *a: (hard.extend(agents.tolist()), full(agents, *a))[1]  # noqa: B023
         near, d0 = kn.nearest(q, t)
         del kn._nearest_in_reach
         if kn.k0 + len(kn.points) == 0:  # no point at all: own positions, inf

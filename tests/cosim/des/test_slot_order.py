@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.runs.bench import workload_config
 from cosim.config import apply_overrides, config_to_dict, parse_config
 from cosim.engines.des.linkstore import LinkStore
 from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.tables import NeighbourTables
+from cosim.runs.bench import workload_config
 from cosim.runs.runner import run_experiment
 
 FILES = ("agents", "events", "packets")

@@ -64,7 +64,9 @@ class OneAtATimeMedium(SinrMedium):
                 for a, e in iv:
                     jact[k] |= (a <= mid) & (mid < e)
             act = np.vstack([act, jact])
-        interference = self.noise_mw + act.T.astype(float) @ rows if len(rows) else np.full((len(mid), nd), self.noise_mw)
+        interference = (
+            self.noise_mw + act.T.astype(float) @ rows if len(rows) else np.full((len(mid), nd), self.noise_mw)
+        )
         sinr = tx.power[None, :] / interference  # (pieces, receivers)
         cols = np.arange(nd)
         worst = np.argmin(sinr, axis=0)
@@ -79,8 +81,9 @@ class OneAtATimeMedium(SinrMedium):
         elif live.any():
             p[live] = success_probability(sinr[:, live].T, (dur * self.bit_rate)[None, :], self.s.modulation)
             delivered[live] = self.rng_channel.random(int(live.sum())) < p[live]
-        cause = np.where(hd, "half_duplex", np.where(weak, "below_sensitivity",
-                                                      np.where(delivered, "received", "sinr")))
+        cause = np.where(
+            hd, "half_duplex", np.where(weak, "below_sensitivity", np.where(delivered, "received", "sinr"))
+        )
         ia = np.full(nd, np.nan)
         ij = np.full(nd, np.nan)
         failed = np.nonzero(live & ~delivered)[0]
@@ -117,7 +120,6 @@ class OneAtATimeMedium(SinrMedium):
         q = np.full(nd, np.nan)
         q[delivered] = measured
         self._log(tx, g, cause, p, delivered, admitted, t_rx, q, sinr_db, ia, ij)
-
 
 
 class OneAtATimeEngine(DesEngine):

@@ -45,7 +45,8 @@ def test_pure_aloha_success_matches_formula_on_both_sides_of_the_peak(tmp_path):
     for G in (0.25, 0.5, 1.0, 2.0):
         n, k, pk = aloha_at(G, tmp_path)
         p = expected_success(G)
-        assert n > 4500  # then e^-G is 21 sigma or more from the formula at each G (so rejected), by the z of this check
+        # then e^-G is 21 sigma or more from the formula at each G (so rejected), by the z of this check
+        assert n > 4500
         assert abs(zscore(k, n, p)) < Z, (G, k / n, p)
         assert abs(zscore(k, n, math.exp(-G))) > Z, f"slotted ALOHA's e^-G not rejected at G = {G}"
         # every failure is a collision with another agent: no noise-limited loss at 31 dB SNR

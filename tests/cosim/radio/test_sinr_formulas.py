@@ -98,8 +98,14 @@ def jammer_sinr(x):
 
 @pytest.mark.parametrize("x", [18.0, 22.0, 26.0, 34.0])
 def test_constant_jammer_at_distance_against_the_formula(tmp_path, x):
-    cfg = radio_config([[x, -SEP / 2], [x, SEP / 2]], seed=int(x), duration_s=15.0, beacon={"period_s": 0.01, "timing": "poisson"},
-                       sinr={"reception": "per"}, jammers=[{"position_m": [0.0, 0.0], "power_dbm": JAM_DBM}])
+    cfg = radio_config(
+        [[x, -SEP / 2], [x, SEP / 2]],
+        seed=int(x),
+        duration_s=15.0,
+        beacon={"period_s": 0.01, "timing": "poisson"},
+        sinr={"reception": "per"},
+        jammers=[{"position_m": [0.0, 0.0], "power_dbm": JAM_DBM}],
+    )
     pk = packets_of(cfg, tmp_path)
     ok = pk[~pk.cause.isin(["half_duplex", "dropped_busy"])]
     n, k = len(ok), int((ok.cause == "received").sum())

@@ -71,18 +71,24 @@ def test_sinr_runs_are_reproducible_from_their_seed(tmp_path):
 
 def test_memory_estimate_counts_the_shared_channel():
     from cosim.runs.bench import workload_config
-    from cosim.runs.capacity import BASE_BYTES, SINR_BYTES_PER_LINK, SINR_HELD_TRANSMISSIONS, memory_estimate
-
-    from cosim.runs.capacity import _sinr_bytes
+    from cosim.runs.capacity import (
+        BASE_BYTES,
+        SINR_BYTES_PER_LINK,
+        SINR_HELD_TRANSMISSIONS,
+        _sinr_bytes,
+        memory_estimate,
+    )
 
     cfg = workload_config("comm-sinr", 200, 10.0)
     sinr = memory_estimate(cfg)[0]
     # every other agent of the 300 m arena is within the 232 m reach for most agents: about 190 links
     held = _sinr_bytes(cfg)
-    assert 150 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK < held < 200 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK
+    assert (
+        150 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK < held < 200 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK
+    )
     shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
-    from cosim.runs.capacity import DES_LINK_SLACK, _start_links
     from cosim.models.radio import params_from_config, reach_m
+    from cosim.runs.capacity import DES_LINK_SLACK, _start_links
 
     links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))
     assert 150 * 200 < links < 200 * 200

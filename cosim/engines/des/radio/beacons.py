@@ -41,10 +41,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.engines.des.radio.medium import Draws, Links, Medium
 from cosim.engines.des.motion import Motion
+from cosim.engines.des.radio.medium import Draws, Links, Medium
 from cosim.engines.des.rows import mask_rows, take_rows
-from cosim.engines.des.scheduling import Priority, at, at_exact, next_event
+from cosim.engines.des.scheduling import Priority, at_exact_time, at_heap_time, next_event
 from cosim.engines.des.sharing import Flood, Piggyback, Sharing
 from cosim.engines.des.tables import N_ENTRY, NeighbourTables
 
@@ -89,14 +89,14 @@ class Radio:
         phase = self.phases.astype(float)
         m = np.zeros(n, dtype=np.int64)
         exact = phase.copy()  # the beacon's own time, phase + m x period
-        sim = phase.copy()  # its SimPy event time: at() from the agent's previous beacon
+        sim = phase.copy()  # its SimPy event time: at_heap_time() from the agent's previous beacon
         span = 0.9 * period  # under a period: one beacon per agent, whatever the last bits of the times
         while True:
             live = exact <= self.end  # a beacon at the end instant still reaches the final sample
             if not live.any():
                 return
             t_min = float(sim[live].min())
-            yield at_exact(self.env, t_min, Priority.BEACONS)
+            yield at_exact_time(self.env, t_min, Priority.BEACONS)
             limit, upto = t_min + span, np.inf
             head = next_event(self.env)
             if head is not None:
@@ -129,7 +129,7 @@ class Radio:
         pig = self.piggyback
         b0, nb = 0, len(srcs)
         while b0 < nb:
-            if pig is not None and pig.pending_info[g.srcs[b0]] <= g.ts[b0]:
+            if pig is not None and pig.earliest_news_s[g.srcs[b0]] <= g.ts[b0]:
                 # the first sender must read what has arrived before it beacons (as its own event
                 # would, at this point of the order); its beacon then goes with those after it
                 self.counts["reads"] += 1
@@ -165,10 +165,10 @@ class Radio:
             # an arrived pending beacon with new points. Both looked for in growing blocks from
             # b0, so that a window cut many times is not scanned to its end each time.
             b1, early = self._readers(g, b0, pos)
-            pend, read, info = tb.store.array("pending"), tb.store.array("jams_read"), pig.pending_info
+            pend, read, info = tb.store.array("pending"), tb.store.array("jams_read"), pig.earliest_news_s
 
             def lands_on_news(a, b):
-                # only a receiver whose bound on such an arrival (``pending_info``) has passed can
+                # only a receiver whose bound on such an arrival (``earliest_news_s``) has passed can
                 # have one: the others' pending rows need not be read
                 t = g.t[a:b]
                 k = np.flatnonzero(info[g.dst[a:b]] <= t)
@@ -197,7 +197,8 @@ class Radio:
             # A receiver that beacons later in the window and whose new pending beacon (with
             # points new to it) has arrived by then must read it first: cut the window there.
             dst = g.dst[l0:l1]
-            new = d.admitted & (carried[g.tx[l0:l1] - b0] > tb.store.array("jams_read")[link_slots(tb, g, slice(l0, l1))])
+            read = tb.store.array("jams_read")[link_slots(tb, g, slice(l0, l1))]
+            new = d.admitted & (carried[g.tx[l0:l1] - b0] > read)
             if new.any():
                 full = np.full(l1 - l0, np.nan)
                 full[d.delivered] = d.delay
@@ -260,7 +261,7 @@ class Radio:
                         b1 = int(k[into[harm]].min())
                         break
             a, block = hi, 2 * block
-        return b1, b0 + 1 + np.flatnonzero(must[b0 + 1: b1])
+        return b1, b0 + 1 + np.flatnonzero(must[b0 + 1 : b1])
 
     def _news(self, g: Links, links: np.ndarray) -> np.ndarray:
         """Which of ``links`` carry points their receiver has not read from that sender."""
@@ -338,7 +339,7 @@ class Radio:
         arrived = prev[:, 0] <= g.t[sel]
         if alone and pig is not None and (arrived & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl])).any():
             # it carries jam points: the receivers read them, in arrival order
-            self.sharing.promote(dsts, float(g.ts[b0]), col=int(srcs[0]))
+            self.sharing.read_arrived_beacons(dsts, float(g.ts[b0]), col=int(srcs[0]))
         else:
             tb.write_entries(dsts[arrived], src[arrived], mask_rows(prev, arrived), slots=sl[arrived])
         tb.write_pending(dsts, src, block, slots=sl)
@@ -363,7 +364,7 @@ class Radio:
         t_rx, _ = md.account(g, 0, 0, l1, d, "jam", seqs)
         on_report = self.sharing.on_report
         for dst, tr in zip(g.dst[d.admitted].tolist(), t_rx.tolist()):
-            ev = at(self.env, tr, Priority.RADIO)
+            ev = at_heap_time(self.env, tr, Priority.RADIO)
             ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
 
 

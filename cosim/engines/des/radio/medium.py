@@ -43,12 +43,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cosim.models.channel import communication_range, distance_at, reception_probability
-
 from cosim.config import SPEED_OF_LIGHT_MPS, RunConfig
-from cosim.engines.scenario import Scenario
 from cosim.engines.des.linkstore import LinkStore, split_keys
 from cosim.engines.des.motion import Motion
+from cosim.engines.scenario import Scenario
+from cosim.models.channel import communication_range, distance_at, reception_probability
 
 __all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
 

@@ -44,27 +44,25 @@ import bisect
 
 import numpy as np
 
-from cosim.models.radio import ber, dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant, reach_m
-
 from cosim.config import SPEED_OF_LIGHT_MPS
 from cosim.engines.des.linkstore import LinkStore
 from cosim.engines.des.radio.medium import Links, Medium
+from cosim.models.interference import (
+    constant_pieces,
+    interference_on_pieces,
+    link_pieces,
+    lowest_sinr,
+    overlapping_pairs,
+    ragged,
+    strongest_interferers,
+    success_probability_on_pieces,
+)
+from cosim.models.radio import dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant, reach_m
 
 __all__ = ["SinrMedium", "Transmission", "SINR_COUNTERS"]
 
 #: run.json packet counters of the sinr channel beyond the others': packets, then candidate links by cause
 SINR_COUNTERS = ("generated", "dropped_busy", "dropped_queue", "rx_below_sensitivity", "rx_sinr", "rx_half_duplex")
-
-
-def _ragged(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """concatenate(arange(s, s + c) for s, c in zip(starts, counts)), without a loop."""
-    counts = np.asarray(counts, np.int64)
-    total = int(counts.sum())
-    if not total:
-        return np.zeros(0, np.int64)
-    ends = np.cumsum(counts)
-    base = np.repeat(np.asarray(starts, np.int64) - (ends - counts), counts)
-    return base + np.arange(total)
 
 
 class Transmission:
@@ -221,15 +219,12 @@ class SinrMedium(Medium):
 
     def _resolve_batch(self, due: list, deliver) -> None:
         """Resolve transmissions ``due`` (in order of end) at once: the links of all of them as
-        one set of arrays (see the module docstring for what is computed). Every sum runs in
-        the same order whichever batch a transmission is resolved in, so the result does not
-        depend on when the engine resolves (tests/cosim/radio/test_batching.py)."""
-        n = self.n
+        one set of arrays (see the module docstring for what is computed; the arithmetic is
+        ``cosim.models.interference``). Every sum runs in the same order whichever batch a
+        transmission is resolved in, so the result does not depend on when the engine resolves
+        (tests/cosim/radio/test_batching.py)."""
         K = len(due)
         first = self.on_air[0].id if self.on_air else 0
-        a_t0 = np.asarray(self.on_air_t0)
-        a_t1 = np.fromiter((m.t1 for m in self.on_air), float, len(self.on_air))
-        a_src = np.fromiter((m.src for m in self.on_air), np.int64, len(self.on_air))
         t0 = np.fromiter((tx.t0 for tx in due), float, K)
         t1 = np.fromiter((tx.t1 for tx in due), float, K)
         slot = np.fromiter((tx.id - first for tx in due), np.int64, K)
@@ -241,129 +236,49 @@ class SinrMedium(Medium):
         l_k = np.repeat(np.arange(K), dk)
         l_dst = np.concatenate([tx.g.dst for tx in due])
         l_sig = np.concatenate([tx.power for tx in due])
-        # overlapping pairs (k, m): m on air at some time in k's airtime, m != k
-        lo = np.searchsorted(a_t0, t0 - self.max_air, side="right")
-        hi = np.searchsorted(a_t0, t1, side="left")
-        cnt = np.maximum(hi - lo, 0)
-        p_k = np.repeat(np.arange(K), cnt)
-        p_m = _ragged(lo, cnt)
-        keep = (a_t1[p_m] > t0[p_k]) & (p_m != slot[p_k])
-        p_k, p_m = p_k[keep], p_m[keep]
-        hd = np.isin(l_k * n + l_dst, p_k * n + a_src[p_m])
-        # jammer emissions overlapping each airtime: (k, jammer, start, end)
-        jm = self.jammers
-        j_k, j_j, j_a, j_b = [], [], [], []
-        if jm is not None and jm.m:
-            for k in range(K):
-                for j in range(jm.m):
-                    for a, b in jm.intervals(j, float(t0[k]), float(t1[k])):
-                        j_k.append(k), j_j.append(j), j_a.append(a), j_b.append(b)
-        j_k = np.asarray(j_k, np.int64)
-        j_j = np.asarray(j_j, np.int64)
-        # pieces of constant interference: each airtime cut at every overlapping start and end
-        e_k = np.concatenate([np.arange(K), np.arange(K), p_k, p_k, j_k, j_k])
-        e_t = np.concatenate([t0, t1, np.clip(a_t0[p_m], t0[p_k], t1[p_k]), np.clip(a_t1[p_m], t0[p_k], t1[p_k]),
-                              np.clip(np.asarray(j_a, float), t0[j_k], t1[j_k]),
-                              np.clip(np.asarray(j_b, float), t0[j_k], t1[j_k])])
-        order = np.lexsort((e_t, e_k))
-        sk, st = e_k[order], e_t[order]
-        new = np.concatenate([[True], (sk[1:] != sk[:-1]) | (st[1:] != st[:-1])])
-        cut_of = np.empty(len(e_k), np.int64)
-        cut_of[order] = np.cumsum(new) - 1  # each entry's cut index
-        ck, ct = sk[new], st[new]
-        piece = np.nonzero(ck[1:] == ck[:-1])[0]  # piece i runs from cut i to cut i + 1
-        s_k = ck[piece]
-        dur = ct[piece + 1] - ct[piece]
-        n_pieces = np.bincount(s_k, minlength=K)
-        poff = np.concatenate([[0], np.cumsum(n_pieces)])
-        # the (link, piece) grid: link l's pieces are lp_off[l] .. lp_off[l + 1]
-        l_np = n_pieces[l_k]
-        lp_off = np.concatenate([[0], np.cumsum(l_np)])
-        LP = int(lp_off[-1])
-        lp_link = np.repeat(np.arange(L), l_np)
-        lp_piece = _ragged(poff[l_k], l_np)
-        # interference: every (pair, link of its k) contributes over the pair's pieces
-        np_ = len(p_k)
-        e0 = len(e_k) - 2 * len(j_k) - 2 * np_  # where the pairs' entries start
-        pair_s0 = cut_of[2 * K + np.arange(np_)] - p_k  # first active piece (global index)
-        pair_s1 = cut_of[2 * K + np_ + np.arange(np_)] - p_k
-        jam_s0 = cut_of[e0 + 2 * np_ + np.arange(len(j_k))] - j_k if len(j_k) else np.zeros(0, np.int64)
-        jam_s1 = cut_of[e0 + 2 * np_ + len(j_k) + np.arange(len(j_k))] - j_k if len(j_k) else np.zeros(0, np.int64)
-        # power of m at each receiver of k: one sorted lookup over the involved transmissions
-        inv = np.unique(p_m)
-        if len(inv):
-            keys = np.concatenate([self.on_air[m].g.dst + i * n for i, m in enumerate(inv.tolist())])
-            pows = np.concatenate([self.on_air[m].power for m in inv.tolist()])
-        else:
-            keys, pows = np.zeros(0, np.int64), np.zeros(0)
-        m_rank = np.searchsorted(inv, p_m)
-        tl_pair = np.repeat(np.arange(np_), dk[p_k])  # (pair, link) entries
-        tl_link = _ragged(loff[p_k], dk[p_k])
-        q = m_rank[tl_pair] * n + l_dst[tl_link]
-        at = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
-        tl_v = np.where(keys[at] == q, pows[at], 0.0) if len(keys) else np.zeros(len(q))
-        tl_src = a_src[p_m][tl_pair].astype(float)
-        tl_jam = np.full(len(q), np.nan)
-        tl_s0, tl_s1 = pair_s0[tl_pair], pair_s1[tl_pair]
-        if len(j_k):  # jammers after the agents (the same order in every batch)
-            qd = np.concatenate([tx.g.q_dst for tx in due])
-            jl_pair = np.repeat(np.arange(len(j_k)), dk[j_k])
-            jl_link = _ragged(loff[j_k], dk[j_k])
-            jv = np.empty(len(jl_link))
-            for i in range(len(j_k)):
-                sl = slice(int(np.searchsorted(jl_pair, i)), int(np.searchsorted(jl_pair, i, side="right")))
-                jv[sl] = jm.power_at(int(j_j[i]), qd[jl_link[sl]], float(t0[j_k[i]]))
-            tl_link = np.concatenate([tl_link, jl_link])
-            tl_v = np.concatenate([tl_v, jv])
-            tl_src = np.concatenate([tl_src, np.full(len(jl_link), np.nan)])
-            tl_jam = np.concatenate([tl_jam, j_j[jl_pair].astype(float)])
-            tl_s0 = np.concatenate([tl_s0, jam_s0[jl_pair]])
-            tl_s1 = np.concatenate([tl_s1, jam_s1[jl_pair]])
-        # expand over the active pieces and sum per (link, piece)
-        span = tl_s1 - tl_s0
-        x_tl = np.repeat(np.arange(len(tl_link)), span)
-        x_lp = lp_off[tl_link][x_tl] + (_ragged(tl_s0, span) - poff[l_k[tl_link]][x_tl])
-        interference = self.noise_mw + np.bincount(x_lp, weights=tl_v[x_tl], minlength=LP)
+        a_t0 = np.asarray(self.on_air_t0)
+        a_t1 = np.fromiter((m.t1 for m in self.on_air), float, len(self.on_air))
+        a_src = np.fromiter((m.src for m in self.on_air), np.int64, len(self.on_air))
+        p_k, p_m = overlapping_pairs(t0, t1, slot, a_t0, a_t1, self.max_air)
+        hd = np.isin(l_k * self.n + l_dst, p_k * self.n + a_src[p_m])
+        j_k, j_j, j_a, j_b = self._emissions_during(t0, t1)
+        pieces = constant_pieces(t0, t1, p_k, a_t0[p_m], a_t1[p_m], j_k, j_a, j_b)
+        lp_off, lp_link, lp_piece = link_pieces(l_k, pieces)
+        src = self._interferers(due, dk, loff, l_dst, t0, p_k, p_m, a_src, j_k, j_j, pieces)
+        interference, x_src, x_lp = interference_on_pieces(self.noise_mw, src[0], src[1], src[4], src[5], l_k,
+                                                           pieces, lp_off)
         sinr = l_sig[lp_link] / interference
-        sinr_min = np.minimum.reduceat(sinr, lp_off[:-1])
-        is_min = sinr == sinr_min[lp_link]
-        worst = lp_off[:-1].copy()  # first piece where the SINR is lowest
-        hits = np.nonzero(is_min)[0]
-        firsts = np.unique(lp_link[hits], return_index=True)[1]
-        worst[lp_link[hits[firsts]]] = hits[firsts]
+        sinr_min, worst = lowest_sinr(sinr, lp_link, lp_off)
         weak = l_sig < self.sens_mw
         live = ~hd & ~weak
-        p = np.zeros(L)
         delivered = np.zeros(L, bool)
         if self.s.reception == "threshold":
+            p = np.zeros(L)
             p[live] = (sinr_min[live] >= self.thr).astype(float)
             delivered = p > 0
-        elif live.any():
-            lpl = live[lp_link]
-            bits = dur[lp_piece[lpl]] * self.bit_rate
-            logs = bits * np.log1p(-ber(sinr[lpl], self.s.modulation))
-            p[live] = np.exp(np.bincount(lp_link[lpl], weights=logs, minlength=L)[live])
-            delivered[live] = self.rng_channel.random(int(live.sum())) < p[live]
+        else:
+            p = success_probability_on_pieces(sinr, pieces.duration_s, lp_link, lp_piece, live, self.bit_rate,
+                                              self.s.modulation)
+            if live.any():
+                delivered[live] = self.rng_channel.random(int(live.sum())) < p[live]
         cause = np.where(hd, "half_duplex", np.where(weak, "below_sensitivity",
                                                       np.where(delivered, "received", "sinr")))
-        # the strongest interferer where the SINR was lowest, for the links the SINR failed
-        ia = np.full(L, np.nan)
-        ij = np.full(L, np.nan)
-        failed = live & ~delivered
-        if failed.any() and len(x_tl):
-            sel = failed[tl_link[x_tl]] & (x_lp == worst[tl_link[x_tl]]) & (tl_v[x_tl] > 0)
-            cand, vals = x_tl[sel], tl_v[x_tl[sel]]
-            o = np.lexsort((-vals, tl_link[cand]))
-            cand = cand[o]
-            lk, fi = np.unique(tl_link[cand], return_index=True)
-            best = cand[fi]
-            ia[lk] = tl_src[best]
-            ij[lk] = tl_jam[best]
+        ia, ij = strongest_interferers(live & ~delivered, src[0], src[1], src[2], src[3], x_src, x_lp, worst)
         with np.errstate(divide="ignore"):
             sinr_db = 10.0 * np.log10(sinr_min)
         l_r = np.concatenate([tx.g.r for tx in due])
         t_rx = np.full(L, np.nan)
         t_rx[delivered] = t1[l_k[delivered]] + (l_r[delivered] / SPEED_OF_LIGHT_MPS if self.propagation else 0.0)
+        admitted_all, measured_all = self._deliver_batch(due, loff, delivered, sinr_min, t_rx, deliver)
+        # counted and logged for the whole batch at once: the rows, in the same order, and the
+        # log's sampling draws, in the same sequence, as transmission by transmission
+        self._account_batch(due, l_k, l_dst, l_r, cause, p, delivered, admitted_all, t_rx, measured_all,
+                            sinr_db, ia, ij)
+
+    def _deliver_batch(self, due, loff, delivered, sinr_min, t_rx, deliver):
+        """What each receiver measured and admitted, transmission by transmission (the measurement
+        draws in that order), handed to ``deliver``; returns (admitted, measured) over the links."""
+        L = int(loff[-1])
         admitted_all = np.zeros(L, bool)
         measured_all = np.full(L, np.nan)
         for k, tx in enumerate(due):
@@ -374,10 +289,58 @@ class SinrMedium(Medium):
             admitted_all[sl] = admitted
             measured_all[sl][delivered[sl]] = measured
             deliver(tx, delivered[sl], admitted, t_rx[sl], measured)
-        # counted and logged for the whole batch at once: the rows, in the same order, and the
-        # log's sampling draws, in the same sequence, as transmission by transmission
-        self._account_batch(due, l_k, l_dst, l_r, cause, p, delivered, admitted_all, t_rx, measured_all,
-                            sinr_db, ia, ij)
+        return admitted_all, measured_all
+
+    def _emissions_during(self, t0: np.ndarray, t1: np.ndarray):
+        """The jammers' emissions overlapping each airtime: (k, jammer, start, end) as arrays."""
+        jm = self.jammers
+        j_k, j_j, j_a, j_b = [], [], [], []
+        if jm is not None and jm.m:
+            for k in range(len(t0)):
+                for j in range(jm.m):
+                    for a, b in jm.intervals(j, float(t0[k]), float(t1[k])):
+                        j_k.append(k), j_j.append(j), j_a.append(a), j_b.append(b)
+        return (np.asarray(j_k, np.int64), np.asarray(j_j, np.int64), np.asarray(j_a, float),
+                np.asarray(j_b, float))
+
+    def _interferers(self, due, dk, loff, l_dst, t0, p_k, p_m, a_src, j_k, j_j, pieces):
+        """Every (interferer, link) of the batch: the link, the power (mW) the interferer puts at
+        its receiver, the agent or jammer it is (the other NaN), and the pieces it is active on;
+        the agents' first, then the jammers' (the same order in every batch)."""
+        n = self.n
+        np_ = len(p_k)
+        # power of m at each receiver of k: one sorted lookup over the involved transmissions
+        inv = np.unique(p_m)
+        if len(inv):
+            keys = np.concatenate([self.on_air[m].g.dst + i * n for i, m in enumerate(inv.tolist())])
+            pows = np.concatenate([self.on_air[m].power for m in inv.tolist()])
+        else:
+            keys, pows = np.zeros(0, np.int64), np.zeros(0)
+        m_rank = np.searchsorted(inv, p_m)
+        tl_pair = np.repeat(np.arange(np_), dk[p_k])  # (pair, link) entries
+        tl_link = ragged(loff[p_k], dk[p_k])
+        q = m_rank[tl_pair] * n + l_dst[tl_link]
+        at = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
+        tl_v = np.where(keys[at] == q, pows[at], 0.0) if len(keys) else np.zeros(len(q))
+        tl_src = a_src[p_m][tl_pair].astype(float)
+        tl_jam = np.full(len(q), np.nan)
+        tl_s0, tl_s1 = pieces.pair_first[tl_pair], pieces.pair_last[tl_pair]
+        if len(j_k):
+            jm = self.jammers
+            qd = np.concatenate([tx.g.q_dst for tx in due])
+            jl_pair = np.repeat(np.arange(len(j_k)), dk[j_k])
+            jl_link = ragged(loff[j_k], dk[j_k])
+            jv = np.empty(len(jl_link))
+            for i in range(len(j_k)):
+                sl = slice(int(np.searchsorted(jl_pair, i)), int(np.searchsorted(jl_pair, i, side="right")))
+                jv[sl] = jm.power_at(int(j_j[i]), qd[jl_link[sl]], float(t0[j_k[i]]))
+            tl_link = np.concatenate([tl_link, jl_link])
+            tl_v = np.concatenate([tl_v, jv])
+            tl_src = np.concatenate([tl_src, np.full(len(jl_link), np.nan)])
+            tl_jam = np.concatenate([tl_jam, j_j[jl_pair].astype(float)])
+            tl_s0 = np.concatenate([tl_s0, pieces.jam_first[jl_pair]])
+            tl_s1 = np.concatenate([tl_s1, pieces.jam_last[jl_pair]])
+        return tl_link, tl_v, tl_src, tl_jam, tl_s0, tl_s1
 
     def _measure_sinr(self, tx: Transmission, delivered: np.ndarray, sinr_min: np.ndarray):
         g = tx.g
