@@ -142,7 +142,7 @@ def test_piggyback_windows_do_send_beacons_on_their_own(windows):
 
 
 def _careless(self, g, b0, pos):  # every later sender that must read, reads early
-    k = b0 + 1 + np.flatnonzero(self.piggyback.must_read_first(g.srcs[b0 + 1:], g.ts[b0 + 1:]))
+    k = b0 + 1 + np.flatnonzero(self.sharing.must_read_first(g.srcs[b0 + 1:], g.ts[b0 + 1:]))
     return len(g.srcs), k
 
 

@@ -26,6 +26,7 @@ import simpy
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
 from cosim.engines.des.control import Control
+from cosim.engines.des.events import EventSink
 from cosim.engines.des.knowledge import JamKnowledge
 from cosim.engines.des.motion import Motion
 from cosim.engines.des.radio.beacons import Radio
@@ -67,8 +68,9 @@ class DesEngine:
         self.tables = NeighbourTables(n)
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
-        self.knowledge = JamKnowledge(n, sc.known_jams, reach, rec.event, self.motion.position,
-                                      ttl_s=cfg.detection.jam_point_ttl_s, events=rec.events)
+        knowledge_log = EventSink(rec.event, rec.events)  # an early reading's events are held in it
+        self.knowledge = JamKnowledge(n, sc.known_jams, reach, knowledge_log.event, self.motion.position,
+                                      ttl_s=cfg.detection.jam_point_ttl_s, events=knowledge_log.events)
         self.sharing = make_sharing(cfg.sharing.mode, self.knowledge, self.tables, rec.event, env=self.env,
                                     positions=self.motion.positions, flood_ttl=cfg.sharing.flood_ttl,
                                     events=rec.events)
@@ -76,20 +78,22 @@ class DesEngine:
             self.jammers = Jammers(cfg.jammers, params_from_config(cfg.medium.sinr), jammer_s)
             self.medium = SinrMedium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets,
                                      rng_fading=np.random.default_rng(fading_s),
-                                     rng_shadow=np.random.default_rng(shadow_s), jammers=self.jammers)
+                                     rng_shadow=np.random.default_rng(shadow_s), jammers=self.jammers,
+                                     link_store=self.tables.store)
         else:
             self.jammers = None
-            self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets)
-        self.medium.link_store = self.tables.store  # candidate links carry their table slots
+            self.medium = Medium(cfg, sc, self.motion, rng_channel, rng_delay, rng_log, rng_measure, rec.packets,
+                                 link_store=self.tables.store)
         phases = rng_phase.uniform(0.0, cfg.beacon.period_s, n)  # used when beacon.phase = "random"
         if cfg.beacon.phase == "zero":
             phases = np.zeros(n)
         if sinr:
-            self.radio = SinrRadio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event, cfg,
-                                   phases, self.end, np.random.default_rng(mac_s), timing_s)
+            self.radio = SinrRadio(self.env, self.medium, self.motion, rec.event, cfg, phases, self.end,
+                                   np.random.default_rng(mac_s), timing_s)
         else:
-            self.radio = Radio(self.env, self.medium, self.tables, self.sharing, self.motion, rec.event,
-                               cfg.beacon.period_s, phases, self.end)
+            self.radio = Radio(self.env, self.medium, self.motion, rec.event, cfg.beacon.period_s, phases, self.end,
+                               knowledge_log)
+        self.radio.connect(self.sharing, self.tables)
         self.control = Control(make_behaviour(cfg, sc), self.tables, self.sharing, self.knowledge, self.motion,
                                self.medium, rec.event, destination=sc.destination,
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,

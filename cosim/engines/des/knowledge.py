@@ -17,6 +17,8 @@ from itertools import chain
 import numpy as np
 from scipy.spatial import cKDTree
 
+from cosim.engines.des.events import one_by_one
+
 __all__ = ["JamPoint", "JamKnowledge"]
 
 
@@ -273,18 +275,6 @@ class JamKnowledge:
         near[ag[first]] = pts[pk[first]]
         d0[ag[first]] = d[first]
         return near, d0
-
-
-def one_by_one(event: Callable) -> Callable:
-    """An ``events(kind, rows)`` sink that gives each row to ``event`` (t, agent, kind, x, y,
-    jam x, jam y, peer, hops, latency_s, waypoint: the recorder's row)."""
-
-    def events(kind: str, rows: list[tuple]) -> None:
-        for t, i, _, x, y, jx, jy, *rest in rows:
-            kw = {k: v for k, v in zip(("peer", "hops", "latency_s", "waypoint"), rest) if v is not None}
-            event(t, i, kind, x, y, **({} if jx is None else {"jam": (jx, jy)}), **kw)
-
-    return events
 
 
 def _grown(a: np.ndarray, cols: int, fill) -> np.ndarray:

@@ -23,7 +23,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cosim.engines.des.knowledge import JamKnowledge, one_by_one
+from cosim.engines.des.events import one_by_one
+from cosim.engines.des.knowledge import JamKnowledge
 from cosim.engines.des.scheduling import Priority, at_heap_time
 from cosim.engines.des.tables import NeighbourTables
 
@@ -75,6 +76,42 @@ class Sharing:
 
     def after_tick(self, i: int, t: float) -> None:
         """Agent i is linked after its tick at t."""
+
+    # -- hooks of the radio (no-ops here: only a piggyback rule's beacons carry points, only a
+    #    flooding rule sends reports of its own)
+    def attach_sender(self, send: Callable) -> None:
+        """The radio's ``send(src, t, report)``, for a rule that sends messages of its own."""
+
+    def on_report(self, i: int, j: int, t: float, report) -> None:
+        """A report of j's reached i at t (a rule that sends reports)."""
+
+    def carried_counts(self, srcs: np.ndarray) -> np.ndarray:
+        """The known-point count each of ``srcs``'s beacons carries."""
+        return np.zeros(len(srcs), np.int64)
+
+    def must_read_first(self, agents: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """Which of ``agents`` may have an arrived beacon with new points to read by ``ts``."""
+        return np.zeros(len(agents), bool)
+
+    def must_read_before(self, i: int, t: float) -> bool:
+        """``must_read_first`` of one agent."""
+        return False
+
+    def prepare_sender(self, i: int, t: float) -> None:
+        """Before agent i's beacon at t: read what has arrived, if it can carry new points."""
+
+    def prepare_senders(self, rows: np.ndarray, ts: np.ndarray) -> None:
+        """``prepare_sender`` of each of ``rows`` at once."""
+
+    def noted_pending(self, dsts: np.ndarray, carried: np.ndarray, srcs, t_rx: np.ndarray, slots=None) -> None:
+        """New pending beacons (dsts <- srcs) carrying ``carried`` points."""
+
+    def announce_due(self, srcs: np.ndarray, carried: np.ndarray) -> np.ndarray:
+        """Which of ``srcs``'s beacons carry points they have not announced (jam_sent) yet."""
+        return np.zeros(len(srcs), bool)
+
+    def announce(self, src: int, t: float, position: Callable) -> None:
+        """Log jam_sent for the points src's beacon at t carries for the first time."""
 
 
 class Piggyback(Sharing):
@@ -156,6 +193,12 @@ class Piggyback(Sharing):
         """Which of these senders may have an arrived beacon with new points to read first."""
         return self.earliest_news_s[srcs] <= ts
 
+    def must_read_before(self, i: int, t: float) -> bool:
+        return bool(self.earliest_news_s[i] <= t)
+
+    def announce_due(self, srcs: np.ndarray, carried: np.ndarray) -> np.ndarray:
+        return self.announced[srcs] < carried
+
     def prepare_sender(self, i: int, t: float) -> None:
         """Before agent i's beacon at t: read what has arrived, if it can carry new points."""
         if self.earliest_news_s[i] <= t:
@@ -205,7 +248,10 @@ class Flood(Sharing):
         self.unsent: list[list[int]] = [[] for _ in range(n)]  # own detections not yet reported
         self.seen = np.zeros((n, knowledge.hops.shape[1]), dtype=bool)  # agent i handled a report of pid
         knowledge.on_grow(self._grow)
-        self.send: Callable | None = None  # send(src, t, report): set by the engine (the radio)
+        self.send: Callable | None = None  # send(src, t, report): the radio's (attach_sender)
+
+    def attach_sender(self, send: Callable) -> None:
+        self.send = send
 
     def _grow(self, cols: int) -> None:
         out = np.zeros((self.seen.shape[0], cols), bool)

@@ -83,6 +83,11 @@ class NeighbourTables:
         self.before_read = None
         st.on_reorder(self._renumber)
 
+    def resolve_before_reads(self, resolve) -> None:
+        """``resolve(t)`` is called before arrived beacons are looked for at t (the shared
+        channel's radio: what ended by t is resolved first); set once, by ``SinrRadio.connect``."""
+        self.before_read = resolve
+
     @property
     def nbytes(self) -> int:
         """Bytes held for the links (the hash table and every per-link field)."""

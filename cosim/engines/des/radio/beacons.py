@@ -41,11 +41,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from cosim.engines.des.events import EventSink
 from cosim.engines.des.motion import Motion
 from cosim.engines.des.radio.medium import Draws, Links, Medium
 from cosim.engines.des.rows import mask_rows, take_rows
 from cosim.engines.des.scheduling import Priority, at_exact_time, at_heap_time, next_event
-from cosim.engines.des.sharing import Flood, Piggyback, Sharing
+from cosim.engines.des.sharing import Sharing
 from cosim.engines.des.tables import N_ENTRY, NeighbourTables
 
 __all__ = ["Radio"]
@@ -57,29 +58,36 @@ class Radio:
     #: most (beacon, candidate) links in one window: bounds its arrays (about 40 of them)
     WINDOW_LINKS = 1 << 16
 
-    def __init__(self, env, medium: Medium, tables: NeighbourTables, sharing: Sharing, motion: Motion,
-                 event, period_s: float, phases: np.ndarray, end_s: float):
+    def __init__(self, env, medium: Medium, motion: Motion, event, period_s: float, phases: np.ndarray,
+                 end_s: float, knowledge_log: EventSink):
         self.env = env
         self.medium = medium
-        self.tables = tables
-        self.sharing = sharing
         self.motion = motion
         self.event = event
         self.period = period_s
         self.phases = phases
         self.end = end_s
-        self.piggyback = sharing if isinstance(sharing, Piggyback) else None
-        # Nothing is ever pending when no packet is delayed and no carried knowledge needs
-        # reading at arrival: a delivered beacon is written as the entry itself.
-        self.direct = medium.no_delay and self.piggyback is None
+        #: the knowledge's event sink: an early reading's events are held in it (``_read_early``)
+        self.knowledge_log = knowledge_log
+        self.tables: NeighbourTables | None = None
+        self.sharing: Sharing | None = None
         #: windows sent; groups (one set of numpy calls each: a run of a window's beacons, or one
         #: beacon sent on its own) and beacons sent on their own; run.json's ``radio_counts``
         #: (reads: senders that read their tables before beaconing; early: of them, those read at
         #: the start of a run, not at its head)
         self.counts = {"windows": 0, "groups": 0, "alone": 0, "reads": 0, "early": 0}
         self._held: dict[int, list] = {}  # events of early readings, until their beacons go
-        if isinstance(sharing, Flood):
-            sharing.send = self.send_report
+
+    def connect(self, sharing: Sharing, tables: NeighbourTables) -> None:
+        """The radio's two partners: the sharing rule (what beacons carry, the reports it sends
+        through this radio) and the tables delivered beacons are written into."""
+        self.sharing, self.tables = sharing, tables
+        #: beacons carry jam points: senders may read first, receivers read what arrived
+        self.carries = sharing.carries_jams
+        # Nothing is ever pending when no packet is delayed and no carried knowledge needs
+        # reading at arrival: a delivered beacon is written as the entry itself.
+        self.direct = self.medium.no_delay and not self.carries
+        sharing.attach_sender(self.send_report)
 
     # ------------------------------------------------------------ the radio process
     def process(self):
@@ -126,14 +134,14 @@ class Radio:
         g = self.medium.links(srcs, ts)
         pos = np.full(len(self.phases), -1, dtype=np.int64)  # each sender's beacon in the window
         pos[srcs] = np.arange(len(srcs))
-        pig = self.piggyback
+        sh = self.sharing
         b0, nb = 0, len(srcs)
         while b0 < nb:
-            if pig is not None and pig.earliest_news_s[g.srcs[b0]] <= g.ts[b0]:
+            if self.carries and sh.must_read_before(int(g.srcs[b0]), float(g.ts[b0])):
                 # the first sender must read what has arrived before it beacons (as its own event
                 # would, at this point of the order); its beacon then goes with those after it
                 self.counts["reads"] += 1
-                pig.prepare_sender(int(g.srcs[b0]), float(g.ts[b0]))
+                sh.prepare_sender(int(g.srcs[b0]), float(g.ts[b0]))
             b = self._send_run(g, pos, b0)
             if b == b0:  # one of its links delivers onto an arrived beacon with new points
                 self._send_alone(g, b)
@@ -148,30 +156,30 @@ class Radio:
 
     def _send_alone(self, g: Links, b: int) -> None:
         self.counts["alone"] += 1
-        if self.piggyback is not None:
-            self.piggyback.prepare_sender(int(g.srcs[b]), float(g.ts[b]))
+        if self.carries:
+            self.sharing.prepare_sender(int(g.srcs[b]), float(g.ts[b]))
         l0, l1 = int(g.off[b]), int(g.off[b + 1])
         self._deliver(g, b, b + 1, l0, l1, self.medium.draw(g, l0, l1, "beacon"), alone=True)
 
     def _send_run(self, g: Links, pos: np.ndarray, b0: int) -> int:
         """Send beacons b0, b0+1, ... up to the first that must go on its own; returns its index
         (len(window) when all went)."""
-        pig, tb, md = self.piggyback, self.tables, self.medium
+        sh, tb, md = self.sharing, self.tables, self.medium
         nb = len(g.srcs)
         b1 = nb
-        if pig is not None:
+        if self.carries:
             # where the run ends: at the first sender that must read first and whose reading
             # cannot be done now (below), or at the first beacon one of whose links delivers onto
             # an arrived pending beacon with new points. Both looked for in growing blocks from
             # b0, so that a window cut many times is not scanned to its end each time.
             b1, early = self._readers(g, b0, pos)
-            pend, read, info = tb.store.array("pending"), tb.store.array("jams_read"), pig.earliest_news_s
+            pend, read = tb.store.array("pending"), tb.store.array("jams_read")
 
             def lands_on_news(a, b):
-                # only a receiver whose bound on such an arrival (``earliest_news_s``) has passed can
-                # have one: the others' pending rows need not be read
+                # only a receiver whose bound on such an arrival (``must_read_first``) has passed
+                # can have one: the others' pending rows need not be read
                 t = g.t[a:b]
-                k = np.flatnonzero(info[g.dst[a:b]] <= t)
+                k = np.flatnonzero(sh.must_read_first(g.dst[a:b], t))
                 out = np.zeros(b - a, bool)
                 if len(k):
                     sl = link_slots(tb, g, a + k)
@@ -192,8 +200,8 @@ class Radio:
             states = md.streams_state()
         l0, l1 = int(g.off[b0]), int(g.off[b1])
         d = md.draw(g, l0, l1, "beacon")
-        if pig is not None:
-            carried = pig.carried_counts(g.srcs[b0:b1])
+        if self.carries:
+            carried = sh.carried_counts(g.srcs[b0:b1])
             # A receiver that beacons later in the window and whose new pending beacon (with
             # points new to it) has arrived by then must read it first: cut the window there.
             dst = g.dst[l0:l1]
@@ -243,13 +251,13 @@ class Radio:
         Looked for in blocks of senders doubling from 64: in each, every link of the beacons
         before the block's last sender into a sender of the block that beacons later and must read
         is tested at once; the first such sender with a harmful link ends the search."""
-        pig, nb, off = self.piggyback, len(g.srcs), g.off
+        sh, nb, off = self.sharing, len(g.srcs), g.off
         l_start = int(off[b0])
         must = np.zeros(nb, bool)  # the senders after b0 that must read first
         a, block, b1 = b0 + 1, 64, nb
         while a < nb:
             hi = min(nb, a + block)
-            must[a:hi] = pig.must_read_first(g.srcs[a:hi], g.ts[a:hi])
+            must[a:hi] = sh.must_read_first(g.srcs[a:hi], g.ts[a:hi])
             if must[a:hi].any():
                 l1 = int(off[hi - 1])
                 tx, k = g.tx[l_start:l1], pos[g.dst[l_start:l1]]  # each link's beacon and its receiver's
@@ -266,7 +274,7 @@ class Radio:
     def _news(self, g: Links, links: np.ndarray) -> np.ndarray:
         """Which of ``links`` carry points their receiver has not read from that sender."""
         read = self.tables.store.array("jams_read")[link_slots(self.tables, g, links)]
-        return self.piggyback.carried_counts(g.srcs[g.tx[links]]) > read
+        return self.sharing.carried_counts(g.srcs[g.tx[links]]) > read
 
     def _read_early(self, srcs: np.ndarray, ts: np.ndarray) -> None:
         """The readings of senders ``srcs`` before their beacons at ``ts`` (``_readers``), done
@@ -274,43 +282,26 @@ class Radio:
         delivered, so the log is in the order one event per beacon gives."""
         self.counts["reads"] += len(srcs)
         self.counts["early"] += len(srcs)
-        kn = self.piggyback.knowledge
-        log, log_rows, held = kn.event, kn.events, self._held
-
-        def hold(t, i, *a, **k):
-            held.setdefault(i, []).append((log, (t, i, *a), k))
-
-        def hold_rows(kind, rows):
-            for r in rows:  # each row held under its own agent (r[1])
-                held.setdefault(r[1], []).append((log_rows, (kind, [r]), {}))
-
-        kn.event, kn.events = hold, hold_rows
-        try:
-            self.piggyback.prepare_senders(srcs, ts)
-        finally:
-            kn.event, kn.events = log, log_rows
-
-    def _log_held(self, i: int) -> None:
-        for log, a, k in self._held.pop(i):
-            log(*a, **k)
+        with self.knowledge_log.deferred(self._held):
+            self.sharing.prepare_senders(srcs, ts)
 
     def _deliver(self, g: Links, b0: int, b1: int, l0: int, l1: int, d: Draws, alone: bool = False) -> None:
         """The effects of beacons b0..b1-1 (links l0..l1-1), in the order one-at-a-time gives."""
-        pig, tb = self.piggyback, self.tables
+        sh, tb = self.sharing, self.tables
         self.counts["groups"] += 1
         srcs = g.srcs[b0:b1]
         seqs = self.medium.next_seqs(srcs, beacon=True)
         carried = None
-        if pig is not None:
-            carried = pig.carried_counts(srcs)
-            due = pig.announced[srcs] < carried
+        if self.carries:
+            carried = sh.carried_counts(srcs)
+            due = sh.announce_due(srcs, carried)
             if self._held:
                 due |= np.fromiter((i in self._held for i in srcs.tolist()), bool, len(srcs))
             for k in np.nonzero(due)[0].tolist():
                 i = int(srcs[k])
                 if i in self._held:  # what it learned reading early, logged now: before its beacon
-                    self._log_held(i)
-                pig.announce(i, float(g.ts[b0 + k]), self.motion.position)
+                    EventSink.release(self._held, i)
+                sh.announce(i, float(g.ts[b0 + k]), self.motion.position)
         if l1 == l0:
             return
         t_rx, measured = self.medium.account(g, b0, l0, l1, d, "beacon", seqs)
@@ -326,7 +317,7 @@ class Radio:
         per[:, 1] = g.ts[b0:b1]
         per[:, 2:4] = g.q_src[b0:b1]
         per[:, 4:6] = g.v_src[b0:b1]
-        per[:, 7] = carried if pig is not None else 0
+        per[:, 7] = carried if self.carries else 0
         block = take_rows(per, tx - b0)
         block[:, 0] = t_rx
         block[:, 6] = measured
@@ -337,14 +328,14 @@ class Radio:
         # the beacon period): it becomes the table entry before the new one is pending.
         prev = take_rows(tb.store.array("pending"), sl)
         arrived = prev[:, 0] <= g.t[sel]
-        if alone and pig is not None and (arrived & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl])).any():
+        if alone and self.carries and (arrived & (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl])).any():
             # it carries jam points: the receivers read them, in arrival order
             self.sharing.read_arrived_beacons(dsts, float(g.ts[b0]), col=int(srcs[0]))
         else:
             tb.write_entries(dsts[arrived], src[arrived], mask_rows(prev, arrived), slots=sl[arrived])
         tb.write_pending(dsts, src, block, slots=sl)
-        if pig is not None:
-            pig.noted_pending(dsts, block[:, 7], src, t_rx, slots=sl)
+        if self.carries:
+            sh.noted_pending(dsts, block[:, 7], src, t_rx, slots=sl)
 
     # ------------------------------------------------------------ flooded reports
     def send_report(self, src: int, t: float, report) -> None:

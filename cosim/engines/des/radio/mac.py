@@ -37,7 +37,6 @@ from cosim.engines.des.radio.beacons import link_slots
 from cosim.engines.des.radio.sinr import SinrMedium
 from cosim.engines.des.rows import take_rows
 from cosim.engines.des.scheduling import Priority, at_exact_time, at_heap_time
-from cosim.engines.des.sharing import Flood, Piggyback
 from cosim.engines.des.tables import N_ENTRY
 
 __all__ = ["SinrRadio"]
@@ -70,9 +69,10 @@ class _PoissonGaps:
 class SinrRadio:
     """Beacons and reports through a MAC onto the shared channel, and into the tables."""
 
-    def __init__(self, env, medium: SinrMedium, tables, sharing, motion, event, cfg, phases: np.ndarray,
-                 end_s: float, rng_mac, timing_seq):
-        self.env, self.medium, self.tables, self.sharing, self.motion = env, medium, tables, sharing, motion
+    def __init__(self, env, medium: SinrMedium, motion, event, cfg, phases: np.ndarray, end_s: float, rng_mac,
+                 timing_seq):
+        self.env, self.medium, self.motion = env, medium, motion
+        self.tables = self.sharing = None
         self.event = event
         md, bc = cfg.medium, cfg.beacon
         self.mac = md.mac
@@ -91,12 +91,16 @@ class SinrRadio:
         self.queue: list[deque] = [deque() for _ in range(n)]
         self.busy = np.zeros(n, bool)  # contending or on air (aloha / csma)
         self.on_air_until = np.full(n, -np.inf)
-        self.piggyback = sharing if isinstance(sharing, Piggyback) else None
-        if isinstance(sharing, Flood):
-            sharing.send = self.send_report
         self.cca_thr = 10.0 ** (self.csma.cca_threshold_dbm / 10.0)
-        tables.before_read = self.flush
         self._flushing = False
+
+    def connect(self, sharing, tables) -> None:
+        """The radio's two partners: the sharing rule (what beacons carry, the reports it sends
+        through this radio) and the tables, which resolve what has ended before every read."""
+        self.sharing, self.tables = sharing, tables
+        self.carries = sharing.carries_jams  # beacons carry jam points
+        sharing.attach_sender(self.send_report)
+        tables.resolve_before_reads(self.flush)
 
     # ------------------------------------------------------------ generation
     def process(self):
@@ -196,16 +200,17 @@ class SinrRadio:
     def start_tx(self, i: int, t: float, pkt) -> None:
         kind, t_gen, report = pkt
         md = self.medium
-        pig = self.piggyback
+        sh = self.sharing
         carried = 0
         if kind == "beacon":
-            if pig is not None:
+            if self.carries:
                 if md.waiting_carried > 0:  # a beacon that ended by now may carry points to read first
                     self.flush(t)
-                pig.prepare_sender(i, t)
-                carried = int(pig.carried_counts(np.array([i]))[0])
-                if pig.announced[i] < carried:
-                    pig.announce(i, t, self.motion.position)
+                sh.prepare_sender(i, t)
+                counts = sh.carried_counts(np.array([i]))
+                carried = int(counts[0])
+                if sh.announce_due(np.array([i]), counts)[0]:
+                    sh.announce(i, t, self.motion.position)
         seq = md.take_seq(i)
         tx = md.register(i, t, kind, self.size[kind], t_gen, seq, carried, report)
         if kind == "beacon":
@@ -247,7 +252,7 @@ class SinrRadio:
                 ev = at_heap_time(self.env, tr, Priority.RADIO)
                 ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
             return
-        tb, pig = self.tables, self.piggyback
+        tb, sh = self.tables, self.sharing
         na = len(dsts)
         src = np.full(na, tx.src)
         block = np.empty((na, N_ENTRY + 1))  # t_rx, t_tx, x, y, vx, vy, quality, carried
@@ -260,11 +265,11 @@ class SinrRadio:
         # the sender's previous beacon on these links has arrived (it ended an airtime earlier)
         sl = link_slots(tb, g, admitted)
         prev = take_rows(tb.store.array("pending"), sl)
-        if pig is not None and (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]).any():
-            self.sharing.read_arrived_beacons(dsts, tx.t1, col=tx.src)
+        if self.carries and (prev[:, N_ENTRY] > tb.store.array("jams_read")[sl]).any():
+            sh.read_arrived_beacons(dsts, tx.t1, col=tx.src)
         else:
             arrived = prev[:, 0] < np.inf
             tb.move_pending(dsts[arrived], src[arrived], slots=sl[arrived])
         tb.write_pending(dsts, src, block, slots=sl)
-        if pig is not None:
-            pig.noted_pending(dsts, block[:, 7], src, block[:, 0], slots=sl)
+        if self.carries:
+            sh.noted_pending(dsts, block[:, 7], src, block[:, 0], slots=sl)

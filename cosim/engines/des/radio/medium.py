@@ -102,7 +102,7 @@ class Medium:
     """Loss, jamming and delay of every packet; candidates; counters and the packet log."""
 
     def __init__(self, cfg: RunConfig, sc: Scenario, motion: Motion, rng_channel, rng_delay, rng_log,
-                 rng_measure, packets=None):
+                 rng_measure, packets=None, link_store=None):
         self.md = md = cfg.medium
         self.sc = sc
         self.motion = motion
@@ -122,7 +122,8 @@ class Medium:
             self.prr_bits = self.prr_store.field("bits", (), np.uint64, 0)
         self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
         #: the neighbour tables' link store (set by the engine): candidate links carry their slots
-        self.link_store = None
+        #: the neighbour tables' store: candidate links carry their table slots (None: no slots)
+        self.link_store = link_store
         self.cand_key = self.cand_slot = None
         self.packets = packets  # the packet log's writer (append(**columns)), or None
         p = sc.channel

@@ -83,8 +83,8 @@ class SinrMedium(Medium):
     BATCH = 128
 
     def __init__(self, cfg, sc, motion, rng_channel, rng_delay, rng_log, rng_measure, packets, *, rng_fading,
-                 rng_shadow, jammers):
-        super().__init__(cfg, sc, motion, rng_channel, rng_delay, rng_log, rng_measure, packets)
+                 rng_shadow, jammers, link_store=None):
+        super().__init__(cfg, sc, motion, rng_channel, rng_delay, rng_log, rng_measure, packets, link_store)
         s = cfg.medium.sinr
         self.s = s
         self.params = params_from_config(s)
