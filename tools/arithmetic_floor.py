@@ -54,11 +54,12 @@ def count_run(n: int, duration: float, seed: int = 0) -> dict:
     """Run the swarm workload with counters on rho(r), a(r) and the measured quality."""
     import cosim.engines.des.radio.medium as med
     import cosim.models.step as step
+    from cosim.engines.des.radio.receivers import RssiReceiver  # the swarm workload's receiver
     from cosim.runs.bench import workload_config
     from cosim.runs.runner import run_experiment
 
     counts = {"rho": 0, "a": 0, "measure": 0}
-    rho0, a0, measure0 = step.rho_printed, med.reception_probability, med.Medium._measure
+    rho0, a0, measure0 = step.rho_printed, med.reception_probability, RssiReceiver.measure
 
     def rho(r, p):
         counts["rho"] += np.size(r)
@@ -74,14 +75,14 @@ def count_run(n: int, duration: float, seed: int = 0) -> dict:
         return out
 
     cfg = workload_config("swarm", n, duration, seed)
-    step.rho_printed, med.reception_probability, med.Medium._measure = rho, a, measure
+    step.rho_printed, med.reception_probability, RssiReceiver.measure = rho, a, measure
     try:
         with tempfile.TemporaryDirectory(prefix="cosim-floor-") as tmp:
             t0 = time.perf_counter()
             info = run_experiment(cfg, Path(tmp))
             wall = time.perf_counter() - t0
     finally:
-        step.rho_printed, med.reception_probability, med.Medium._measure = rho0, a0, measure0
+        step.rho_printed, med.reception_probability, RssiReceiver.measure = rho0, a0, measure0
     pc = info["packet_counts"]
     return {"agents": n, "sim_s": info["sim_time_s"], "wall_s": wall, "counts": counts,
             "candidates": pc["candidates"], "delivered": pc["delivered"], "quality": cfg.receiver.quality}

@@ -24,7 +24,6 @@ __all__ = ["memory_estimate", "available_memory", "check_fits", "BASE_BYTES"]
 #: the interpreter, numpy, pandas, pyarrow, scipy and simpy imported, and the writers open
 BASE_BYTES = 250 * 2**20
 DES_BYTES_PER_LINK = 350  # entry + pending slots, jams_read, two listed flags, key, hash; doubling slack
-PRR_BYTES_PER_LINK = 120  # first, last, bits, and their own hash table
 DES_LINK_SLACK = 2.0  # links ever used over a run / links at the start
 LOCKSTEP_SYNC_BYTES_PER_PAIR = 10 * 8
 
@@ -34,7 +33,7 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
     n = cfg.n_agents
     pairs = n * n
     if cfg.engine == "des":
-        per = DES_BYTES_PER_LINK + (PRR_BYTES_PER_LINK if cfg.receiver.quality == "prr" else 0)
+        per = DES_BYTES_PER_LINK + getattr(_receiver_class(cfg), "BYTES_PER_LINK", 0)
         start = _start_links(cfg, _candidate_reach_m(cfg))
         links = DES_LINK_SLACK * start
         what = f"the des engine's neighbour tables, {per} bytes per link, {links:,.0f} links"
@@ -46,25 +45,25 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
         need = 0
         what = "the interpreter and the libraries"
     # the sinr channel's candidate reach is its interference reach: the same links
-    extra = _sinr_bytes(cfg, start) if cfg.engine == "des" and cfg.medium.channel == "sinr" else 0
+    extra = _sinr_bytes(cfg, start) if cfg.engine == "des" and _channel(cfg).shared else 0
     return int(BASE_BYTES + need + 2000 * n + extra), what
 
 
 def _candidate_reach_m(cfg: RunConfig) -> float:
     """How far a beacon can be delivered (the des medium's candidate reach)."""
-    from cosim.models.channel import communication_range, distance_at
+    return _channel(cfg).reach_m()
 
-    md = cfg.medium
-    p = cfg.channel.params()
-    if md.channel == "paper":
-        return float(distance_at(md.candidate_p_min, p))  # inf for a tiny exponent: every pair
-    if md.channel == "unit_disk":
-        return float(md.unit_disk_range_m)
-    if md.channel == "sinr":
-        from cosim.models.radio import params_from_config, reach_m
 
-        return float(reach_m(params_from_config(md.sinr)))
-    return float(communication_range(p))
+def _channel(cfg: RunConfig):
+    from cosim.engines.des.radio.channels import make_channel
+
+    return make_channel(cfg.medium, cfg.channel.params())
+
+
+def _receiver_class(cfg: RunConfig):
+    from cosim.engines.des.radio.receivers import receiver_class
+
+    return receiver_class(cfg.receiver)
 
 
 def _start_links(cfg: RunConfig, reach: float) -> int:

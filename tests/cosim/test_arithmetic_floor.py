@@ -26,10 +26,11 @@ def test_the_floor_is_each_terms_count_times_the_cost_of_its_calls(tool):
 def test_the_counters_see_every_candidate_link_and_every_delivery_and_leave_the_engine_as_it_was(tool):
     import cosim.engines.des.radio.medium as med
     import cosim.models.step as step
+    from cosim.engines.des.radio.receivers import RssiReceiver
 
-    before = (step.rho_printed, med.reception_probability, med.Medium._measure)
+    before = (step.rho_printed, med.reception_probability, RssiReceiver.measure)
     run = tool.count_run(20, 2.0)
-    assert (step.rho_printed, med.reception_probability, med.Medium._measure) == before
+    assert (step.rho_printed, med.reception_probability, RssiReceiver.measure) == before
     c = run["counts"]
     assert run["quality"] == "rssi" and run["delivered"] > 1000
     assert c["a"] == run["candidates"]  # a(r) once per candidate link of every window

@@ -30,6 +30,7 @@ from cosim.engines.des.events import EventSink
 from cosim.engines.des.knowledge import JamKnowledge
 from cosim.engines.des.motion import Motion
 from cosim.engines.des.radio.beacons import Radio
+from cosim.engines.des.radio.channels import make_channel
 from cosim.engines.des.radio.jammers import Jammers
 from cosim.engines.des.radio.mac import SinrRadio
 from cosim.engines.des.radio.medium import Medium
@@ -61,7 +62,7 @@ class DesEngine:
         streams = root.spawn(6)
         rng_phase, rng_channel, rng_delay, rng_log, self.rng_mobility, rng_measure = (
             np.random.default_rng(s) for s in streams)
-        sinr = cfg.medium.channel == "sinr"
+        sinr = make_channel(cfg.medium, sc.channel).shared  # the shared channel's medium and radio
         if sinr:  # five more children: fading, shadowing, MAC backoffs, Poisson beacon gaps, jammers
             fading_s, shadow_s, mac_s, timing_s, jammer_s = root.spawn(5)
         self.motion = Motion(sc.start_positions, self.h)

@@ -44,10 +44,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from cosim.config import SPEED_OF_LIGHT_MPS, RunConfig
-from cosim.engines.des.linkstore import LinkStore, split_keys
+from cosim.engines.des.linkstore import split_keys
 from cosim.engines.des.motion import Motion
+from cosim.engines.des.radio.channels import make_channel
+from cosim.engines.des.radio.receivers import make_receiver
 from cosim.engines.scenario import Scenario
-from cosim.models.channel import communication_range, distance_at, reception_probability
+from cosim.models.channel import communication_range, reception_probability
 
 __all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
 
@@ -110,31 +112,18 @@ class Medium:
         self.rng_channel, self.rng_delay, self.rng_log = rng_channel, rng_delay, rng_log
         self.rng_measure = rng_measure
         self._streams = (rng_channel, rng_delay, rng_log, rng_measure)
-        rx = cfg.receiver
-        self.quality_model = rx.quality
-        self.sigma_db = rx.rssi_sigma_db
-        self.prr_window = rx.prr_window
-        if rx.quality == "prr":  # per (receiver, sender): first and last beacon number heard, a bit per number
-            # kept per link heard (cosim.engines.des.linkstore), read like (n, n) arrays
-            self.prr_store = LinkStore(self.n)
-            self.prr_first = self.prr_store.field("first", (), np.int64, 0)
-            self.prr_last = self.prr_store.field("last", (), np.int64, -1)
-            self.prr_bits = self.prr_store.field("bits", (), np.uint64, 0)
+        #: what a receiver measures of a delivered packet (cosim/engines/des/radio/receivers.py)
+        self.receiver = make_receiver(cfg.receiver, self.n, rng_measure)
         self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
-        #: the neighbour tables' link store (set by the engine): candidate links carry their slots
         #: the neighbour tables' store: candidate links carry their table slots (None: no slots)
         self.link_store = link_store
         self.cand_key = self.cand_slot = None
         self.packets = packets  # the packet log's writer (append(**columns)), or None
         p = sc.channel
         self.comm_range = communication_range(p)
-        if md.channel == "paper":  # a(r) >= p_min: farther receivers cannot matter
-            self.reach = distance_at(md.candidate_p_min, p)  # inf for a tiny exponent: every pair
-        elif md.channel == "ideal":
-            self.reach = self.comm_range
-        else:
-            self.reach = md.unit_disk_range_m
-        self.channel = md.channel
+        #: the channel kind (cosim/engines/des/radio/channels.py): reach, link probability, draw
+        self.channel = make_channel(md, p)
+        self.reach = self.channel.reach_m()  # farther receivers cannot matter
         self.p_t = p.p_t
         self.threshold = cfg.receiver.admission == "threshold"
         self.jitter = md.jitter == "uniform" and md.jitter_max_s > 0
@@ -142,7 +131,7 @@ class Medium:
         self.fraction = cfg.logging.packet_sample_fraction
         self.fixed_delay = {"beacon": self._fixed(cfg.beacon.size_bytes), "jam": self._fixed(cfg.sharing.report_bytes)}
         #: every delay is exactly 0 (ideal channel, or no latency, airtime, propagation, jitter)
-        self.no_delay = self.channel == "ideal" or (
+        self.no_delay = not self.channel.delays or (
             self.fixed_delay["beacon"] == 0.0 and not md.propagation_delay and not self.jitter)
         self.boxes = [area.bbox() for area in sc.areas]
         self.windows = sc.windows or [(-np.inf, np.inf)] * len(sc.areas)
@@ -195,7 +184,7 @@ class Medium:
         nothing a link reads or writes). Not on the sinr channel: a transmission still in the air
         holds its links' slots."""
         cs = self.cand_slot
-        if self.channel == "sinr" or len(cs) < 2:
+        if self.channel.shared or len(cs) < 2:
             return
         if np.count_nonzero(np.diff(cs) != 1) <= self.REORDER_AT * (len(cs) - 1):
             return
@@ -272,7 +261,7 @@ class Medium:
         xc, yc = mo.positions_at_xy(dst, t)
         # the receivers' positions as (k, 2): for the shared channel only (the areas' tests take
         # the rows they test)
-        qc = np.stack([xc, yc], -1) if self.channel == "sinr" else None
+        qc = np.stack([xc, yc], -1) if self.channel.shared else None
         r = np.hypot(xc - xs[tx], yc - ys[tx])
         a = reception_probability(r, sc.channel)
         touch = np.zeros(k, bool)
@@ -307,16 +296,7 @@ class Medium:
             lq = a * factor
         else:  # a factor of 1 everywhere: the same numbers without the products
             factor, lq = None, a
-        if self.channel == "paper":
-            p = lq
-        elif self.channel == "ideal":
-            p = (lq >= self.p_t).astype(float)
-        elif self.channel == "unit_disk":
-            p = (r <= self.md.unit_disk_range_m).astype(float)
-            if factor is not None:
-                p = p * factor
-        else:  # sinr: decided by the shared channel when the airtime is over (cosim/engines/des/radio/sinr.py)
-            p = np.full(k, np.nan)
+        p = self.channel.probability(r, lq, factor)
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
                      in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc, slot=slot)
@@ -325,13 +305,10 @@ class Medium:
         """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""
         md = self.md
         p = g.p[l0:l1]
-        if self.channel == "ideal":
-            delivered = p > 0.0
-        else:
-            delivered = self.rng_channel.random(l1 - l0) < p
+        delivered = self.channel.delivered(p, self.rng_channel)
         nd = int(np.count_nonzero(delivered))
         dl = np.zeros(nd)
-        if nd and self.channel != "ideal":
+        if nd and self.channel.delays:
             dl = np.full(nd, self.fixed_delay[kind])
             if md.propagation_delay:
                 dl = dl + g.r[l0:l1][delivered] / SPEED_OF_LIGHT_MPS
@@ -340,48 +317,13 @@ class Medium:
         logged = None
         if self.log_mode == "sampled":
             logged = self.rng_log.random(l1 - l0) < self.fraction
-        measured, prr_update = self._measure(g, l0, l1, delivered, kind)
+        measured, prr_update = self.receiver.measure(g, l0, l1, delivered, kind)
         if self.threshold:
             admitted = delivered.copy()
             admitted[delivered] = measured >= self.p_t
         else:
             admitted = delivered
         return Draws(delivered, dl, measured, logged, admitted, prr_update)
-
-    def _measure(self, g: Links, l0: int, l1: int, delivered: np.ndarray, kind: str):
-        """The receiver's measured quality of each delivered link (and, for prr, the state after)."""
-        true_q = g.quality[l0:l1][delivered]
-        if self.quality_model == "exact":
-            return true_q, None
-        if self.quality_model == "rssi":
-            # q = exp(-c / SNR): an SNR measured with a log-normal error of sigma dB gives q^(10^(-X/10))
-            noise = self.rng_measure.standard_normal(len(true_q))
-            return true_q ** (10.0 ** (-self.sigma_db * noise / 10.0)), None
-        d_, s_ = g.dst[l0:l1][delivered], g.src[l0:l1][delivered]
-        last = self.prr_last[d_, s_]
-        first = self.prr_first[d_, s_]
-        bits = self.prr_bits[d_, s_]
-        w = self.prr_window
-        keep = np.uint64((1 << w) - 1)
-        if kind != "beacon":  # a report is not numbered: the estimate as it stands
-            heard = np.minimum(w, last - first + 1)
-            return np.where(last >= 0, np.bitwise_count(bits & keep) / np.maximum(heard, 1), 0.0), None
-        b = g.beacon_no[g.tx[l0:l1][delivered]]
-        gap = b - last
-        fresh = (last < 0) | (gap >= w)
-        shifted = np.left_shift(bits, np.minimum(gap, 63).astype(np.uint64)) | np.uint64(1)
-        bits = np.where(fresh, np.uint64(1), shifted) & keep
-        first = np.where(last < 0, b, first)
-        heard = np.minimum(w, b - first + 1)
-        return np.bitwise_count(bits) / heard, (d_, s_, b, first, bits)
-
-    def commit_prr(self, update) -> None:
-        """Keep the reception-ratio state that measured links leave behind (``_measure``)."""
-        if update is not None:
-            d_, s_, b, first, bits = update
-            self.prr_last[d_, s_] = b
-            self.prr_first[d_, s_] = first
-            self.prr_bits[d_, s_] = bits
 
     def streams_state(self):
         return [r.bit_generator.state for r in self._streams]
@@ -397,7 +339,7 @@ class Medium:
         and the measured quality of each admitted link."""
         c = self.counts
         delivered, dl, admitted = d.delivered, d.delay, d.admitted
-        self.commit_prr(d.prr_update)
+        self.receiver.commit(d.prr_update)
         nd = len(dl)
         na = int(np.count_nonzero(admitted))
         in_range = g.in_range[l0:l1]

@@ -343,14 +343,7 @@ class SinrMedium(Medium):
         return tl_link, tl_v, tl_src, tl_jam, tl_s0, tl_s1
 
     def _measure_sinr(self, tx: Transmission, delivered: np.ndarray, sinr_min: np.ndarray):
-        g = tx.g
-        if self.quality_model == "rssi":
-            true_q = np.exp(-self.c_quality / sinr_min[delivered])
-            noise = self.rng_measure.standard_normal(len(true_q))
-            measured = true_q ** (10.0 ** (-self.sigma_db * noise / 10.0))
-        else:
-            measured, upd = self._measure(g, 0, len(g.dst), delivered, tx.kind)
-            self.commit_prr(upd)
+        measured = self.receiver.measure_sinr(tx.g, delivered, sinr_min, tx.kind, self.c_quality)
         admitted = delivered.copy()
         if self.threshold:
             admitted[delivered] = measured >= self.p_t
