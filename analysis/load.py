@@ -273,17 +273,9 @@ def _has(cfg: dict, key: str) -> bool:
         return False
 
 
-def load_runs(
-    root,
-    table: str = "metrics",
-    where: dict[str, Any] | None = None,
-    params: Iterable[str] = (),
-    columns: list[str] | None = None,
-    filter: ds.Expression | None = None,
-    t_min: float | None = None,
-    t_max: float | None = None,
-    agents: Iterable[int] | None = None,
-) -> pd.DataFrame:
+def load_runs(root, table: str = "metrics", where: dict[str, Any] | None = None, params: Iterable[str] = (),
+              columns: list[str] | None = None, filter: ds.Expression | None = None, t_min: float | None = None,
+              t_max: float | None = None, agents: Iterable[int] | None = None) -> pd.DataFrame:
     """One table of many runs as one DataFrame, reading only what the filters keep.
 
     ``where`` selects runs by config values ({"seed": 3, "medium.latency_s": 0.01}:
@@ -298,19 +290,7 @@ def load_runs(
     """
     import warnings
 
-    expr = filter
-    time_col = "t_tx_s" if table == "packets" else "t_s"
-
-    def _and(e, f):
-        return f if e is None else e & f
-
-    if t_min is not None:
-        expr = _and(expr, ds.field(time_col) >= t_min)
-    if t_max is not None:
-        expr = _and(expr, ds.field(time_col) <= t_max)
-    if agents is not None:
-        col = "src" if table == "packets" else "agent"
-        expr = _and(expr, ds.field(col).isin(list(agents)))
+    expr = _row_filter(table, filter, t_min, t_max, agents)
     params = list(params)
     parts = []
     skipped: dict[str, str] = {}
@@ -328,34 +308,55 @@ def load_runs(
         cfg = info.get("config", {})
         if where and any(_get(cfg, k) != v for k, v in where.items()):
             continue
-        f = run_dir / f"{table}.parquet"
-        if info.get("tables_dropped"):  # its sweep kept counters only
-            skipped[str(run_dir)] = f"{run_dir}: {info['tables_dropped']}"
+        tbl, why = _run_table(run_dir, info, table, columns, expr)
+        if why:
+            skipped[str(run_dir)] = why
+        if tbl is None:
             continue
-        if not f.is_file():
-            continue
-        problems = check_run(run_dir, info, (table,))
-        if problems:
-            skipped[str(run_dir)] = problems[0]
-            continue
-        tbl = ds.dataset(f, format="parquet").to_table(columns=columns, filter=expr)
         n = tbl.num_rows
         tbl = tbl.append_column("run", pa.array([str(run_dir)] * n, pa.string()).dictionary_encode())
         tbl = tbl.append_column("status", pa.array([info.get("status")] * n, pa.string()).dictionary_encode())
         for k in params:
-            v = _get(cfg, k)
-            tbl = tbl.append_column(k, pa.array([v] * n))
+            tbl = tbl.append_column(k, pa.array([_get(cfg, k)] * n))
         parts.append(tbl)
     if skipped:
         first = next(iter(skipped.values()))
         warnings.warn(f"load_runs: skipped {len(skipped)} unreadable run(s); first: {first}", stacklevel=2)
+    df = pd.DataFrame()
     if parts:
         t = pa.concat_tables(parts, promote_options="default")
         df = _nullable_ints(t.to_pandas(), t.schema)
-    else:
-        df = pd.DataFrame()
     df.attrs["skipped"] = skipped
     return df
+
+
+def _row_filter(table: str, expr, t_min, t_max, agents):
+    """The pyarrow expression of ``load_runs``'s row filters (None: every row)."""
+    time_col = "t_tx_s" if table == "packets" else "t_s"
+    terms = [] if expr is None else [expr]
+    if t_min is not None:
+        terms.append(ds.field(time_col) >= t_min)
+    if t_max is not None:
+        terms.append(ds.field(time_col) <= t_max)
+    if agents is not None:
+        terms.append(ds.field("src" if table == "packets" else "agent").isin(list(agents)))
+    out = None
+    for e in terms:
+        out = e if out is None else out & e
+    return out
+
+
+def _run_table(run_dir: Path, info: dict, table: str, columns, expr):
+    """(one run's table read through the filter or None, why it was skipped or "")."""
+    if info.get("tables_dropped"):  # its sweep kept counters only
+        return None, f"{run_dir}: {info['tables_dropped']}"
+    f = run_dir / f"{table}.parquet"
+    if not f.is_file():
+        return None, ""
+    problems = check_run(run_dir, info, (table,))
+    if problems:
+        return None, problems[0]
+    return ds.dataset(f, format="parquet").to_table(columns=columns, filter=expr), ""
 
 
 def _get(cfg: dict, key: str):

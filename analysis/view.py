@@ -107,110 +107,29 @@ def view_data(
         raise DamagedRun(f"{run_dir}: holds no samples to view (run.json status {run.status!r})")
     cfg = run.config
     ts = np.sort(agents.t_s.unique())
+    frames = ts
     if len(ts) > max_frames:
-        keep = np.unique(np.linspace(0, len(ts) - 1, max_frames).round().astype(int))
-        frames = ts[keep]
-    else:
-        frames = ts
+        frames = ts[np.unique(np.linspace(0, len(ts) - 1, max_frames).round().astype(int))]
     n = int(agents.agent.max()) + 1
     a = agents[agents.t_s.isin(frames)].sort_values(["t_s", "agent"])
     xy = a[["x_m", "y_m"]].to_numpy().reshape(len(frames), n, 2)
-    pos = np.round(xy, 2)
     cols = {c: a[c].to_numpy().reshape(len(frames), n) for c in ("n_neighbors", "n_table", "known_jams")}
     iso = a["isolated"].to_numpy().reshape(len(frames), n)
-
-    # true links, within a budget of rows
-    from cosim.config import RunConfig
-    from cosim.engines.scenario import build_scenario
-
-    sc = build_scenario(RunConfig.model_validate(cfg))
-    probe = {k: _true_links(sc, xy[k], float(frames[k])) for k in sorted({0, len(frames) // 2, len(frames) - 1})}
-    per_frame = max(max(len(v) for v in probe.values()), 1)  # the densest of the first, middle and last
-    step = max(1, int(np.ceil(per_frame * len(frames) / max_link_rows)))
-    link_frames = list(range(0, len(frames), step))
-    links = {}
-    for k in link_frames:
-        lk = probe[k] if k in probe else _true_links(sc, xy[k], float(frames[k]))
-        links[str(k)] = [[int(i), int(j), round(float(p), 3)] for i, j, p in lk]
-
-    ev = run.events if (Path(run_dir) / "events.parquet").is_file() else pd.DataFrame(columns=["kind"])
-    det = ev[ev.kind == "jam_detected"]
-    learned = ev[ev.kind == "jam_learned"]
-    detections = [[float(r.t_s), int(r.agent), float(r.jam_x_m), float(r.jam_y_m)] for r in det.itertuples()]
-    learned_rows = [[float(r.t_s), int(r.agent), float(r.jam_x_m), float(r.jam_y_m)] for r in learned.itertuples()]
-    known0 = [list(map(float, p)) for p in cfg.get("detection", {}).get("known_points_m", []) or []]
-
+    links, step = _link_frames(cfg, xy, frames, max_link_rows)
     m = metrics.sort_values("t_s")
     series = {"t": m.t_s.round(3).tolist(), "J_n": _nan_none(m.J_n), "r_n": _nan_none(m.r_n)}
-    perceived = None
-    note_perceived = "true links only: this run has no packet log"
-    if (Path(run_dir) / "packets.parquet").is_file():
-        import pyarrow.parquet as pq
-
-        meta = pq.ParquetFile(Path(run_dir) / "packets.parquet").metadata
-        if meta.num_rows and run.info.get("engine") == "des":
-            pk = pd.read_parquet(
-                Path(run_dir) / "packets.parquet",
-                columns=[
-                    "t_tx_s",
-                    "t_rx_s",
-                    "src",
-                    "dst",
-                    "kind",
-                    "delivered",
-                    "admitted",
-                    "quality_measured",
-                    "distance_m",
-                ],
-            )
-            bins = np.append(frames, np.inf)
-            idx = np.clip(np.searchsorted(bins, pk.t_tx_s.to_numpy(), side="right") - 1, 0, len(frames) - 1)
-            r_max = _comm_range(cfg)
-            in_range = pk.distance_m.to_numpy() <= r_max
-            sent = np.bincount(idx[in_range], minlength=len(frames))
-            got = np.bincount(idx[in_range], weights=pk.delivered.to_numpy()[in_range], minlength=len(frames))
-            ratio = np.where(sent > 0, got / np.maximum(sent, 1), np.nan)
-            series["delivery_t"] = [float(t) for t in frames]
-            series["delivery"] = _nan_none(pd.Series(ratio))
-            adm = pk[pk.admitted & (pk.kind == "beacon")]
-            if len(adm) <= max_perceived_rows and run.info.get("config", {}).get("logging", {}).get("packets") == "all":
-                perceived = {
-                    "timeout_s": float(cfg["receiver"]["entry_timeout_s"]),
-                    "rows": np.column_stack(
-                        [adm.t_rx_s.round(4), adm.t_tx_s.round(4), adm.dst, adm.src, adm.quality_measured.round(4)]
-                    ).tolist(),
-                }
-                note_perceived = (
-                    f"perceived links from {len(adm):,} admitted beacons of the packet log "
-                    f"(entry timeout {perceived['timeout_s']:g} s)"
-                )
-            else:
-                note_perceived = (
-                    "true links only: the packet log is sampled or too large "
-                    f"({len(adm):,} admitted beacons, limit {max_perceived_rows:,})"
-                )
+    perceived, note_perceived = _from_packets(run, Path(run_dir), cfg, frames, series, max_perceived_rows)
     dest = cfg.get("destination", {})
-
+    meta = {"name": cfg.get("name"), "engine": run.info.get("engine"), "seed": run.info.get("seed"),
+            "status": run.status, "n": n, "sim_time_s": run.info.get("sim_time_s"),
+            "P_T": cfg.get("channel", {}).get("reception_threshold"), "R_m": _comm_range(cfg),
+            "frames_total": int(len(ts)), "frames_kept": int(len(frames)), "link_step": step,
+            "link_frames": len(links), "trail_s": trail_s, "perceived": note_perceived,
+            "stop_rule_s": run.info.get("stop_rule_first_met_s")}
     return {
-        "meta": {
-            "name": cfg.get("name"),
-            "engine": run.info.get("engine"),
-            "seed": run.info.get("seed"),
-            "status": run.status,
-            "n": n,
-            "sim_time_s": run.info.get("sim_time_s"),
-            "P_T": cfg.get("channel", {}).get("reception_threshold"),
-            "R_m": _comm_range(cfg),
-            "frames_total": int(len(ts)),
-            "frames_kept": int(len(frames)),
-            "link_step": step,
-            "link_frames": len(link_frames),
-            "trail_s": trail_s,
-            "perceived": note_perceived,
-            "stop_rule_s": run.info.get("stop_rule_first_met_s"),
-        },
+        "meta": meta,
         "frames": [float(t) for t in frames],
-        "pos": pos.reshape(len(frames), -1).tolist(),
+        "pos": np.round(xy, 2).reshape(len(frames), -1).tolist(),
         "n_neighbors": cols["n_neighbors"].tolist(),
         "n_table": cols["n_table"].tolist(),
         "known_jams": cols["known_jams"].tolist(),
@@ -218,18 +137,73 @@ def view_data(
         "links": links,
         "areas": _areas(cfg, frames),
         "jammers": _jammers(cfg, frames),
-        "destination": {
-            "x": dest.get("position_m", [0, 0])[0],
-            "y": dest.get("position_m", [0, 0])[1],
-            "side": dest.get("square_side_m", 4.0),
-        },
-        "detections": detections,
-        "learned": learned_rows,
-        "known0": known0,
+        "destination": {"x": dest.get("position_m", [0, 0])[0], "y": dest.get("position_m", [0, 0])[1],
+                        "side": dest.get("square_side_m", 4.0)},
+        **_jam_events(run, Path(run_dir), cfg),
         "shared_list": run.info.get("engine") == "lockstep" or cfg.get("sharing", {}).get("mode") == "oracle",
         "series": series,
         "perceived": perceived,
     }
+
+
+def _link_frames(cfg: dict, xy: np.ndarray, frames: np.ndarray, max_link_rows: int) -> tuple[dict, int]:
+    """The true links of every ``step``-th frame, ``step`` chosen so that the rows stay within
+    ``max_link_rows`` (the densest of the first, middle and last frames sets it)."""
+    from cosim.config import RunConfig
+    from cosim.engines.scenario import build_scenario
+
+    sc = build_scenario(RunConfig.model_validate(cfg))
+    probe = {k: _true_links(sc, xy[k], float(frames[k])) for k in sorted({0, len(frames) // 2, len(frames) - 1})}
+    per_frame = max(max(len(v) for v in probe.values()), 1)
+    step = max(1, int(np.ceil(per_frame * len(frames) / max_link_rows)))
+    links = {}
+    for k in range(0, len(frames), step):
+        lk = probe[k] if k in probe else _true_links(sc, xy[k], float(frames[k]))
+        links[str(k)] = [[int(i), int(j), round(float(p), 3)] for i, j, p in lk]
+    return links, step
+
+
+def _jam_events(run, run_dir: Path, cfg: dict) -> dict:
+    """Detections and learned points as rows (t, agent, x, y), and the config's known points."""
+    ev = run.events if (run_dir / "events.parquet").is_file() else pd.DataFrame(columns=["kind"])
+
+    def rows(kind):
+        return [[float(r.t_s), int(r.agent), float(r.jam_x_m), float(r.jam_y_m)]
+                for r in ev[ev.kind == kind].itertuples()]
+
+    known0 = [list(map(float, p)) for p in cfg.get("detection", {}).get("known_points_m", []) or []]
+    return {"detections": rows("jam_detected"), "learned": rows("jam_learned"), "known0": known0}
+
+
+_PACKET_COLUMNS = ["t_tx_s", "t_rx_s", "src", "dst", "kind", "delivered", "admitted", "quality_measured", "distance_m"]
+
+
+def _from_packets(run, run_dir: Path, cfg: dict, frames: np.ndarray, series: dict, max_perceived_rows: int):
+    """From the packet log (des): the delivery ratio per frame into ``series``, and the perceived
+    links (the admitted beacons) when the log is whole and small enough; (perceived, its note)."""
+    import pyarrow.parquet as pq
+
+    none = "true links only: this run has no packet log"
+    f = run_dir / "packets.parquet"
+    if not f.is_file() or not pq.ParquetFile(f).metadata.num_rows or run.info.get("engine") != "des":
+        return None, none
+    pk = pd.read_parquet(f, columns=_PACKET_COLUMNS)
+    bins = np.append(frames, np.inf)
+    idx = np.clip(np.searchsorted(bins, pk.t_tx_s.to_numpy(), side="right") - 1, 0, len(frames) - 1)
+    in_range = pk.distance_m.to_numpy() <= _comm_range(cfg)
+    sent = np.bincount(idx[in_range], minlength=len(frames))
+    got = np.bincount(idx[in_range], weights=pk.delivered.to_numpy()[in_range], minlength=len(frames))
+    series["delivery_t"] = [float(t) for t in frames]
+    series["delivery"] = _nan_none(pd.Series(np.where(sent > 0, got / np.maximum(sent, 1), np.nan)))
+    adm = pk[pk.admitted & (pk.kind == "beacon")]
+    if len(adm) > max_perceived_rows or run.info.get("config", {}).get("logging", {}).get("packets") != "all":
+        return None, ("true links only: the packet log is sampled or too large "
+                      f"({len(adm):,} admitted beacons, limit {max_perceived_rows:,})")
+    timeout = float(cfg["receiver"]["entry_timeout_s"])
+    rows = np.column_stack([adm.t_rx_s.round(4), adm.t_tx_s.round(4), adm.dst, adm.src,
+                            adm.quality_measured.round(4)]).tolist()
+    note = f"perceived links from {len(adm):,} admitted beacons of the packet log (entry timeout {timeout:g} s)"
+    return {"timeout_s": timeout, "rows": rows}, note
 
 
 def _comm_range(cfg: dict) -> float:

@@ -92,7 +92,7 @@ def graph_measures_edges(n: int, i, j, algebraic: bool = True) -> tuple[int, int
     The components are counted here (``count_components``: a count, the same as networkx's,
     at a fraction of the cost; the recorder takes one per sample); the algebraic connectivity
     comes from the Laplacian built here, the matrix ``networkx.laplacian_spectrum`` builds,
-    through the same LAPACK call: the same bits (tests/models/test_metrics.py), without
+    through the same LAPACK call: the same bits (tests/unit/models/test_metrics.py), without
     networkx's graph and its sparse conversions."""
     i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     n_comp = count_components(n, i, j)

@@ -114,7 +114,7 @@ def cases():
 
 
 #: columns added since the first digests: packets.parquet's of the shared-channel radio (the paper
-#: channel fills them from its other columns, tests/cosim/radio/test_sinr_runs.py) and
+#: channel fills them from its other columns, tests/integration/test_sinr_runs.py) and
 #: events.parquet's waypoint index (null without waypoint missions). Left out of the digest with
 #: ``--without-new-columns``, so that the files of commits before and after them compare.
 NEW_COLUMNS = ("t_gen_s", "cause", "sinr_db", "interferer_agent", "interferer_jammer", "waypoint")

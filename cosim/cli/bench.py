@@ -80,39 +80,32 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
         if as_json:
             click.echo(json.dumps(row))
         else:
-            click.echo(
-                f"  {row['workload']:<15} N={row['agents']:<5} rep {row['repeat']}: {row['wall_s']:.2f} s wall for "
-                f"{row['sim_s']:g} s simulated, {row['deliveries']} deliveries, {row['us_per_delivery']} us each, "
-                f"{row['us_per_reception']} us per evaluated reception, "
-                f"peak {row['peak_rss_mb']} MB",
-                err=True,
-            )
+            click.echo(f"  {row['workload']:<15} N={row['agents']:<5} rep {row['repeat']}: {row['wall_s']:.2f} s "
+                       f"wall for {row['sim_s']:g} s simulated, {row['deliveries']} deliveries, "
+                       f"{row['us_per_delivery']} us each, {row['us_per_reception']} us per evaluated reception, "
+                       f"peak {row['peak_rss_mb']} MB", err=True)
     df = pd.DataFrame(rows)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     df.to_parquet(out_path, index=False)
     if not as_json:
-        cols = [
-            "wall_s",
-            "sim_s",
-            "transmissions",
-            "deliveries",
-            "us_per_delivery",
-            "us_per_reception",
-            "beacon_groups",
-            "beacons_alone",
-            "beacon_reads",
-            "control_ticks",
-            "realtime_factor",
-            "peak_rss_mb",
-        ]
-        for c in ("beacon_groups", "beacons_alone", "beacon_reads"):  # none on the shared channel
-            df[c] = pd.to_numeric(df[c])
-        med = df.groupby(["workload", "agents"], sort=False)[cols].median().reset_index()
-        click.echo(f"median of {repeat} run(s) per point:")
-        click.echo(med.to_string(index=False))
-        for row in rows if segment_s else ():
-            click.echo(
-                f"{row['workload']} N={row['agents']} rep {row['repeat']}, every {segment_s} s simulated "
-                f"(the first piece is the set-up):\n{pd.DataFrame(row['segments']).to_string(index=False)}"
-            )
+        _print_medians(df, rows, repeat, segment_s)
         click.echo(f"results: {out_path}")
+
+
+_MEDIAN_COLUMNS = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "us_per_reception",
+                   "beacon_groups", "beacons_alone", "beacon_reads", "control_ticks", "realtime_factor",
+                   "peak_rss_mb"]
+
+
+def _print_medians(df, rows: list[dict], repeat: int, segment_s) -> None:
+    """The table of medians per point, and each run's segments when asked for."""
+    import pandas as pd
+
+    for c in ("beacon_groups", "beacons_alone", "beacon_reads"):  # none on the shared channel
+        df[c] = pd.to_numeric(df[c])
+    med = df.groupby(["workload", "agents"], sort=False)[_MEDIAN_COLUMNS].median().reset_index()
+    click.echo(f"median of {repeat} run(s) per point:")
+    click.echo(med.to_string(index=False))
+    for row in rows if segment_s else ():
+        click.echo(f"{row['workload']} N={row['agents']} rep {row['repeat']}, every {segment_s} s simulated "
+                   f"(the first piece is the set-up):\n{pd.DataFrame(row['segments']).to_string(index=False)}")

@@ -36,74 +36,73 @@ def coincident_pairs(q: np.ndarray) -> tuple[int, tuple[int, int] | None]:
 def config_warnings(cfg: RunConfig) -> list[str]:
     """Suspicious but legal set-ups, one line each (not errors); many of a kind are summarised in one
     line. Every check is vectorised: 100,000 agents are checked in well under a second."""
-    out: list[str] = []
     q = np.asarray(cfg.swarm.positions_m, dtype=float)
+    return [*_start_warnings(cfg, q), *_timing_warnings(cfg, q), *_ignored_key_warnings(cfg)]
+
+
+def _start_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
+    """Agents that start inside a jamming area that is on, or on one point with another."""
+    out = []
     for k, a in enumerate(cfg.jamming.areas):
         if a.active_s is not None and not (a.active_s[0] <= 0.0 < a.active_s[1]):
             continue
         inside = np.nonzero(a.shape().contains(q))[0]
         if len(inside) == 1:
             i = int(inside[0])
-            out.append(
-                f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link from the start"
-            )
+            out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link "
+                       "from the start")
         elif len(inside) > 1:
-            out.append(
-                f"swarm.positions_m: {len(inside)} agents start inside jamming.areas[{k}] (agents "
-                f"{_listed(inside)}); they have no link from the start"
-            )
+            out.append(f"swarm.positions_m: {len(inside)} agents start inside jamming.areas[{k}] (agents "
+                       f"{_listed(inside)}); they have no link from the start")
     total, first = coincident_pairs(q)
     if total == 1:
         out.append(f"swarm.positions_m[{first[1]}]: agents {first[0]} and {first[1]} start at the same point")
     elif total > 1:
-        out.append(
-            f"swarm.positions_m: {total:,} pairs of agents start at the same point (first: {first[0]}-{first[1]})"
-        )
+        out.append(f"swarm.positions_m: {total:,} pairs of agents start at the same point (first: "
+                   f"{first[0]}-{first[1]})")
+    return out
+
+
+def _timing_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
+    """A destination out of reach in the run's time; a table entry that one lost beacon empties."""
+    out = []
     mv = cfg.controller.movement
     speed = mv.destination_speed_mps * cfg.movement_repeat
     moving_s = max(0.0, cfg.time.duration_s - mv.start_s)
     dist = float(np.hypot(*(q.mean(axis=0) - np.asarray(cfg.destination.position_m))))
     if dist > speed * moving_s + cfg.destination.square_side_m / 2:
-        out.append(
-            f"controller.movement.destination_speed_mps: the destination is {dist:.1f} m from the swarm's centroid, "
-            f"but at {speed:g} m/s for {moving_s:g} s the swarm covers at most {speed * moving_s:.1f} m; "
-            "it cannot arrive before time.duration_s"
-        )
+        out.append(f"controller.movement.destination_speed_mps: the destination is {dist:.1f} m from the swarm's "
+                   f"centroid, but at {speed:g} m/s for {moving_s:g} s the swarm covers at most "
+                   f"{speed * moving_s:.1f} m; it cannot arrive before time.duration_s")
     if cfg.engine == "des" and cfg.receiver.entry_timeout_s <= cfg.beacon.period_s:
-        out.append(
-            f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is not longer than beacon.period_s "
-            f"({cfg.beacon.period_s:g} s): one lost beacon empties a table entry"
-        )
+        out.append(f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is not longer than "
+                   f"beacon.period_s ({cfg.beacon.period_s:g} s): one lost beacon empties a table entry")
+    return out
+
+
+def _ignored_key_warnings(cfg: RunConfig) -> list[str]:
+    """Keys the chosen channel, engine or behaviour does not use."""
+    out = []
     md = cfg.medium
     radio_keys = sorted({"sinr", "mac", "csma", "queue_packets"} & md.model_fields_set)
     if radio_keys and (md.channel != "sinr" or cfg.engine != "des"):
         where = f'medium.channel = "{md.channel}"' if md.channel != "sinr" else 'engine = "lockstep"'
-        out.append(
-            f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
-            f"ignored: {', '.join('medium.' + k for k in radio_keys)}"
-        )
+        out.append(f"medium.{radio_keys[0]}: set, but only the des engine's sinr channel uses it ({where}); "
+                   f"ignored: {', '.join('medium.' + k for k in radio_keys)}")
     if cfg.jammers and cfg.engine != "des":
-        out.append(
-            f"jammers: {len(cfg.jammers)} jammer(s) that emit power, but the lockstep engine has no radio: "
-            "ignored (only jamming.areas act on lockstep)"
-        )
-    if (
-        md.channel == "sinr"
-        and cfg.engine == "des"
-        and md.sinr.sensitivity_dbm < md.sinr.noise_dbm - md.sinr.interference_floor_db
-    ):
-        out.append(
-            f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
-            f"({md.sinr.noise_dbm - md.sinr.interference_floor_db:.1f} dBm): receivers beyond the floor's reach "
-            "are not evaluated, so packets they could decode are never logged"
-        )
+        out.append(f"jammers: {len(cfg.jammers)} jammer(s) that emit power, but the lockstep engine has no radio: "
+                   "ignored (only jamming.areas act on lockstep)")
+    floor = md.sinr.noise_dbm - md.sinr.interference_floor_db
+    if md.channel == "sinr" and cfg.engine == "des" and md.sinr.sensitivity_dbm < floor:
+        out.append(f"medium.sinr.sensitivity_dbm: {md.sinr.sensitivity_dbm:g} dBm is below the interference floor "
+                   f"({floor:.1f} dBm): receivers beyond the floor's reach are not evaluated, so packets they "
+                   "could decode are never logged")
     ctl = cfg.controller
     if ctl.behaviour_options:
         from cosim.behaviour import BUILTIN
 
         if ctl.behaviour in BUILTIN:
-            out.append(
-                f'controller.behaviour_options: set, but the built-in "{ctl.behaviour}" behaviour takes no '
-                f"options (they are for your own behaviour); ignored: {', '.join(sorted(ctl.behaviour_options))}"
-            )
+            out.append(f'controller.behaviour_options: set, but the built-in "{ctl.behaviour}" behaviour takes no '
+                       f"options (they are for your own behaviour); ignored: "
+                       f"{', '.join(sorted(ctl.behaviour_options))}")
     return out

@@ -66,58 +66,68 @@ def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
         "output": {"algebraic_connectivity": n <= 200},
     }
     if workload in ("comm-unit-disk", "comm-sinr"):
-        # comm-sinr: comm-unit-disk's nodes and mobility on the shared channel: 30-byte beacons at
-        # 10 Hz and 250 kbit/s through unslotted CSMA/CA, log-distance path loss, O-QPSK error rate
-        medium = ({"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0, "airtime": False,
-                   "propagation_delay": False, "topology_period_s": 0.25} if workload == "comm-unit-disk" else
-                  {"channel": "sinr", "mac": "csma", "bit_rate_bps": 250e3, "latency_s": 0.0,
-                   "propagation_delay": True, "topology_period_s": 0.25})
-        pos = rng.uniform(0, 300, (n, 2))
-        return parse_config({
-            **common,
-            "time": {"duration_s": duration_s, "control_period_s": 1.0},
-            "swarm": {"positions_m": pos.tolist()},
-            "destination": {"position_m": [150.0, 150.0]},
-            "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
-            "medium": medium,
-            "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
-            "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},  # nothing to measure
-            "detection": {"enabled": False},
-            "sharing": {"mode": "oracle"},  # no jam payload on beacons: communication only
-            "output": {**common["output"], "sample_every_steps": 1},
-        })
+        return parse_config(_comm_workload(workload, n, duration_s, rng, common))
     if workload == "swarm":
-        side = math.ceil(math.sqrt(n))
-        extent = (side - 1) * SPACING_M
-        c = extent / 2
-        half = max(extent / 8, 10.0)
-        # grid cells row by row, none within 2 m of the jamming square: an agent that starts inside
-        # it has no link and is isolated at every tick (as in lockstep), a detection storm that
-        # would measure the learning loop, not the engine
-        cells, k = [], 0
-        while len(cells) < n:
-            x, y = (k % side) * SPACING_M, (k // side) * SPACING_M
-            if not (c - half - 2.0 <= x <= c + half + 2.0 and c - half - 2.0 <= y <= c + half + 2.0):
-                cells.append((x, y))
-            k += 1
-        pos = np.array(cells, dtype=float) + rng.uniform(-2.0, 2.0, (n, 2))
-        return parse_config({
-            **common,
-            "time": {"duration_s": duration_s, "control_period_s": 0.1},
-            "swarm": {"positions_m": pos.tolist()},
-            "destination": {"position_m": [extent * 3, extent * 3]},
-            "controller": {"gradient": {"gain": 0.5}, "movement": {
-                "destination_speed_mps": 2.0, "avoid_speed_mps": 3.0, "avoid_outer_m": 20.0,
-                "edge_speed_mps": 1.0, "edge_radius_m": 5.0, "repeat": "once"}},
-            "jamming": {"areas": [{"kind": "rect", "min_m": [c - half, c - half], "max_m": [c + half, c + half]}]},
-            "medium": {"channel": "paper", "latency_s": 0.002, "bit_rate_bps": 250000.0, "jitter": "uniform",
-                       "jitter_max_s": 0.005, "candidate_p_min": 0.94, "topology_period_s": 0.1},
-            "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
-            "receiver": {"entry_timeout_s": 0.35},
-            "sharing": {"mode": "piggyback"},
-            "output": {**common["output"], "sample_every_steps": 10},
-        })
+        return parse_config(_swarm_workload(n, duration_s, rng, common))
     raise ValueError(f"unknown workload {workload!r}; choose from {', '.join(WORKLOADS)}")
+
+
+def _comm_workload(workload: str, n: int, duration_s: float, rng, common: dict) -> dict:
+    """comm-unit-disk, or comm-sinr: comm-unit-disk's nodes and mobility on the shared channel
+    (30-byte beacons at 10 Hz and 250 kbit/s through unslotted CSMA/CA, log-distance path loss,
+    O-QPSK error rate)."""
+    medium = ({"channel": "unit_disk", "unit_disk_range_m": 100.0, "latency_s": 0.0, "airtime": False,
+               "propagation_delay": False, "topology_period_s": 0.25} if workload == "comm-unit-disk" else
+              {"channel": "sinr", "mac": "csma", "bit_rate_bps": 250e3, "latency_s": 0.0,
+               "propagation_delay": True, "topology_period_s": 0.25})
+    pos = rng.uniform(0, 300, (n, 2))
+    return {
+        **common,
+        "time": {"duration_s": duration_s, "control_period_s": 1.0},
+        "swarm": {"positions_m": pos.tolist()},
+        "destination": {"position_m": [150.0, 150.0]},
+        "mobility": {"model": "random_waypoint", "speed_mps": 10.0, "arena_m": [300.0, 300.0]},
+        "medium": medium,
+        "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
+        "receiver": {"admission": "all", "entry_timeout_s": 0.35, "quality": "exact"},  # nothing to measure
+        "detection": {"enabled": False},
+        "sharing": {"mode": "oracle"},  # no jam payload on beacons: communication only
+        "output": {**common["output"], "sample_every_steps": 1},
+    }
+
+
+def _swarm_workload(n: int, duration_s: float, rng, common: dict) -> dict:
+    """The full co-simulation: a grid swarm on the paper channel flying past a jamming square."""
+    side = math.ceil(math.sqrt(n))
+    extent = (side - 1) * SPACING_M
+    c = extent / 2
+    half = max(extent / 8, 10.0)
+    # grid cells row by row, none within 2 m of the jamming square: an agent that starts inside
+    # it has no link and is isolated at every tick (as in lockstep), a detection storm that
+    # would measure the learning loop, not the engine
+    cells, k = [], 0
+    while len(cells) < n:
+        x, y = (k % side) * SPACING_M, (k // side) * SPACING_M
+        if not (c - half - 2.0 <= x <= c + half + 2.0 and c - half - 2.0 <= y <= c + half + 2.0):
+            cells.append((x, y))
+        k += 1
+    pos = np.array(cells, dtype=float) + rng.uniform(-2.0, 2.0, (n, 2))
+    return {
+        **common,
+        "time": {"duration_s": duration_s, "control_period_s": 0.1},
+        "swarm": {"positions_m": pos.tolist()},
+        "destination": {"position_m": [extent * 3, extent * 3]},
+        "controller": {"gradient": {"gain": 0.5}, "movement": {
+            "destination_speed_mps": 2.0, "avoid_speed_mps": 3.0, "avoid_outer_m": 20.0,
+            "edge_speed_mps": 1.0, "edge_radius_m": 5.0, "repeat": "once"}},
+        "jamming": {"areas": [{"kind": "rect", "min_m": [c - half, c - half], "max_m": [c + half, c + half]}]},
+        "medium": {"channel": "paper", "latency_s": 0.002, "bit_rate_bps": 250000.0, "jitter": "uniform",
+                   "jitter_max_s": 0.005, "candidate_p_min": 0.94, "topology_period_s": 0.1},
+        "beacon": {"period_s": 0.1, "phase": "random", "size_bytes": 30},
+        "receiver": {"entry_timeout_s": 0.35},
+        "sharing": {"mode": "piggyback"},
+        "output": {**common["output"], "sample_every_steps": 10},
+    }
 
 
 def _warm_parquet(path: Path) -> None:

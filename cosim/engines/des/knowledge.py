@@ -216,7 +216,7 @@ class JamKnowledge:
         of reach no point is within it. Every other agent (a tie, a nearest it does not know,
         one at the edge of the reach) goes through ``_nearest_in_reach``, which looks at every
         point within reach; both give the same positions and distances
-        (tests/cosim/des/test_sharing.py).
+        (tests/unit/engines/des/test_sharing.py).
         """
         n = self.n
         near = q.copy()

@@ -16,7 +16,7 @@ the same initialisation); ``next_event`` reads the heap's head. SimPy 4 keeps
 ``Environment._queue`` as a heap of ``(time, priority, id, event)`` tuples and
 ``_eid`` as an id counter; ``check_simpy_layout`` verifies that when an
 engine starts, so a SimPy release that changes it fails loudly instead of
-reordering events silently (tests/cosim/des/test_scheduling.py).
+reordering events silently (tests/unit/engines/des/test_scheduling.py).
 """
 
 from __future__ import annotations

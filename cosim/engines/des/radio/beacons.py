@@ -28,9 +28,9 @@ pending beacon carrying new points is sent on its own (a window of one); and
 a receiver that would learn from a window beacon before its own beacon in the
 window cuts the window there (the draws past the cut are given back). A
 single beacon is a window of one (``send_one``): there is one beacon path.
-tests/cosim/des/reference.py sends every beacon as its own SimPy event
+tests/equivalence/per_beacon_engine.py sends every beacon as its own SimPy event
 through ``send_one``; the windows give its files bit for bit
-(tests/cosim/test_beacon_batching.py).
+(tests/equivalence/test_beacon_batching.py).
 
 A delivered, admitted beacon is written into the receiver's pending slot
 (``NeighbourTables``) with its arrival time: no event. A flooded report's
@@ -164,67 +164,82 @@ class Radio:
     def _send_run(self, g: Links, pos: np.ndarray, b0: int) -> int:
         """Send beacons b0, b0+1, ... up to the first that must go on its own; returns its index
         (len(window) when all went)."""
-        sh, tb, md = self.sharing, self.tables, self.medium
-        nb = len(g.srcs)
-        b1 = nb
+        md = self.medium
+        b1, states = len(g.srcs), None
         if self.carries:
-            # where the run ends: at the first sender that must read first and whose reading
-            # cannot be done now (below), or at the first beacon one of whose links delivers onto
-            # an arrived pending beacon with new points. Both looked for in growing blocks from
-            # b0, so that a window cut many times is not scanned to its end each time.
-            b1, early = self._readers(g, b0, pos)
-            pend, read = tb.store.array("pending"), tb.store.array("jams_read")
-
-            def lands_on_news(a, b):
-                # only a receiver whose bound on such an arrival (``must_read_first``) has passed
-                # can have one: the others' pending rows need not be read
-                t = g.t[a:b]
-                k = np.flatnonzero(sh.must_read_first(g.dst[a:b], t))
-                out = np.zeros(b - a, bool)
-                if len(k):
-                    sl = link_slots(tb, g, a + k)
-                    prev = take_rows(pend, sl)
-                    out[k] = (prev[:, 0] <= t[k]) & (prev[:, N_ENTRY] > read[sl])
-                return out
-
-            # (evaluated before the early readings below: a reading only ever takes news away, so
-            # a link it would have cleared ends the run one beacon early, nothing worse)
-            hit = _first(int(g.off[b0]), int(g.off[b1]), lands_on_news, None)
-            if hit is not None:
-                b1 = min(b1, int(g.tx[hit]))
+            b1 = self._run_end(g, pos, b0)
             if b1 == b0:
                 return b0
-            early = early[early < b1]
-            if len(early):
-                self._read_early(g.srcs[early], g.ts[early])
             states = md.streams_state()
         l0, l1 = int(g.off[b0]), int(g.off[b1])
         d = md.draw(g, l0, l1, "beacon")
         if self.carries:
-            carried = sh.carried_counts(g.srcs[b0:b1])
-            # A receiver that beacons later in the window and whose new pending beacon (with
-            # points new to it) has arrived by then must read it first: cut the window there.
-            dst = g.dst[l0:l1]
-            read = tb.store.array("jams_read")[link_slots(tb, g, slice(l0, l1))]
-            new = d.admitted & (carried[g.tx[l0:l1] - b0] > read)
-            if new.any():
-                full = np.full(l1 - l0, np.nan)
-                full[d.delivered] = d.delay
-                t_rx = g.t[l0:l1] + full
-                later = pos[dst]
-                first = (later > g.tx[l0:l1]) & new
-                if first.any():
-                    w = np.nonzero(first)[0]
-                    arrived = t_rx[w] <= g.ts[later[w]]
-                    if arrived.any():
-                        cut = int(later[w][arrived].min())
-                        if cut < b1:
-                            b1 = cut
-                            md.restore_streams(states)
-                            l1 = int(g.off[b1])
-                            d = md.draw(g, l0, l1, "beacon")
+            b1, l1, d = self._cut_at_news(g, pos, b0, b1, d, states)
         self._deliver(g, b0, b1, l0, l1, d)
         return b1
+
+    def _run_end(self, g: Links, pos: np.ndarray, b0: int) -> int:
+        """Where a run of beacons that carry points ends: at the first sender that must read first
+        and whose reading cannot be done now (``_readers``), or at the first beacon one of whose
+        links delivers onto an arrived pending beacon with new points. Both looked for in growing
+        blocks from b0, so that a window cut many times is not scanned to its end each time. The
+        senders before it that can read early read here."""
+        sh, tb = self.sharing, self.tables
+        b1, early = self._readers(g, b0, pos)
+        pend, read = tb.store.array("pending"), tb.store.array("jams_read")
+
+        def lands_on_news(a, b):
+            # only a receiver whose bound on such an arrival (``must_read_first``) has passed
+            # can have one: the others' pending rows need not be read
+            t = g.t[a:b]
+            k = np.flatnonzero(sh.must_read_first(g.dst[a:b], t))
+            out = np.zeros(b - a, bool)
+            if len(k):
+                sl = link_slots(tb, g, a + k)
+                prev = take_rows(pend, sl)
+                out[k] = (prev[:, 0] <= t[k]) & (prev[:, N_ENTRY] > read[sl])
+            return out
+
+        # (evaluated before the early readings below: a reading only ever takes news away, so
+        # a link it would have cleared ends the run one beacon early, nothing worse)
+        hit = _first(int(g.off[b0]), int(g.off[b1]), lands_on_news, None)
+        if hit is not None:
+            b1 = min(b1, int(g.tx[hit]))
+        if b1 == b0:
+            return b0
+        early = early[early < b1]
+        if len(early):
+            self._read_early(g.srcs[early], g.ts[early])
+        return b1
+
+    def _cut_at_news(self, g: Links, pos: np.ndarray, b0: int, b1: int, d: Draws, states):
+        """A receiver that beacons later in the window and whose new pending beacon (with points
+        new to it) has arrived by then must read it first: the run is cut there, its draws past
+        the cut given back and drawn again. Returns (b1, l1, draws)."""
+        tb, md = self.tables, self.medium
+        l0, l1 = int(g.off[b0]), int(g.off[b1])
+        carried = self.sharing.carried_counts(g.srcs[b0:b1])
+        dst = g.dst[l0:l1]
+        read = tb.store.array("jams_read")[link_slots(tb, g, slice(l0, l1))]
+        new = d.admitted & (carried[g.tx[l0:l1] - b0] > read)
+        if not new.any():
+            return b1, l1, d
+        full = np.full(l1 - l0, np.nan)
+        full[d.delivered] = d.delay
+        t_rx = g.t[l0:l1] + full
+        later = pos[dst]
+        first = (later > g.tx[l0:l1]) & new
+        if first.any():
+            w = np.nonzero(first)[0]
+            arrived = t_rx[w] <= g.ts[later[w]]
+            if arrived.any():
+                cut = int(later[w][arrived].min())
+                if cut < b1:
+                    b1 = cut
+                    md.restore_streams(states)
+                    l1 = int(g.off[b1])
+                    d = md.draw(g, l0, l1, "beacon")
+        return b1, l1, d
 
     def _readers(self, g: Links, b0: int, pos: np.ndarray):
         """(b1, early): the first sender after b0 that must read what has arrived before it

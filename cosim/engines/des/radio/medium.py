@@ -264,32 +264,7 @@ class Medium:
         qc = np.stack([xc, yc], -1) if self.channel.shared else None
         r = np.hypot(xc - xs[tx], yc - ys[tx])
         a = reception_probability(r, sc.channel)
-        touch = np.zeros(k, bool)
-        inside = np.zeros(k, bool)
-        jam = False  # some link of the batch may touch an area (else every factor is 1)
-        if sc.areas and k:
-            full = lens > 0
-            rmax = np.full(nb, -np.inf)
-            rmax[full] = np.maximum.reduceat(r, off[:-1][full])
-            for area, (x0, y0, x1, y1), (w0, w1), mv in zip(sc.areas, self.boxes, self.windows, self.motions):
-                # a moving area: the link's ends taken relative to where the area is at each
-                # transmission's time (the same as moving the area there)
-                shift = mv.offsets(ts).reshape(-1, 2) if mv is not None else None
-                ox, oy = (xs, ys) if shift is None else (xs - shift[:, 0], ys - shift[:, 1])
-                # transmissions whose longest link could reach the area's box while it is on
-                near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= ox) & (ox <= x1 + rmax)
-                        & (y0 - rmax <= oy) & (oy <= y1 + rmax))
-                if not near.any():
-                    continue
-                jam = True
-                m = slice(None) if near.all() else near[tx]  # every link (as in small swarms): no masks
-                tm = tx[m]
-                cx, cy = xc[m], yc[m]
-                if shift is not None:
-                    cx, cy = cx - shift[tm, 0], cy - shift[tm, 1]
-                hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy)
-                touch[m] |= hit
-                inside[m] |= ends_in
+        touch, inside, jam = self._jamming(ts, xs, ys, xc, yc, r, tx, off, lens)
         if jam:
             factor = np.where(touch, sc.a_factor, 1.0)
             factor[inside] = 0.0
@@ -300,6 +275,41 @@ class Medium:
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
                      in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc, slot=slot)
+
+    def _jamming(self, ts, xs, ys, xc, yc, r, tx, off, lens):
+        """(each link touches an area, each link has an end inside one, some link may touch one):
+        every area that is on at each transmission's time, where it is then, tested only on the
+        transmissions whose longest link could reach its box."""
+        sc = self.sc
+        k, nb = len(r), len(ts)
+        touch = np.zeros(k, bool)
+        inside = np.zeros(k, bool)
+        jam = False  # some link of the batch may touch an area (else every factor is 1)
+        if not (sc.areas and k):
+            return touch, inside, jam
+        full = lens > 0
+        rmax = np.full(nb, -np.inf)
+        rmax[full] = np.maximum.reduceat(r, off[:-1][full])
+        for area, (x0, y0, x1, y1), (w0, w1), mv in zip(sc.areas, self.boxes, self.windows, self.motions):
+            # a moving area: the link's ends taken relative to where the area is at each
+            # transmission's time (the same as moving the area there)
+            shift = mv.offsets(ts).reshape(-1, 2) if mv is not None else None
+            ox, oy = (xs, ys) if shift is None else (xs - shift[:, 0], ys - shift[:, 1])
+            # transmissions whose longest link could reach the area's box while it is on
+            near = (full & (w0 <= ts) & (ts < w1) & (x0 - rmax <= ox) & (ox <= x1 + rmax)
+                    & (y0 - rmax <= oy) & (oy <= y1 + rmax))
+            if not near.any():
+                continue
+            jam = True
+            m = slice(None) if near.all() else near[tx]  # every link (as in small swarms): no masks
+            tm = tx[m]
+            cx, cy = xc[m], yc[m]
+            if shift is not None:
+                cx, cy = cx - shift[tm, 0], cy - shift[tm, 1]
+            hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy)
+            touch[m] |= hit
+            inside[m] |= ends_in
+        return touch, inside, jam
 
     def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
         """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""

@@ -222,7 +222,7 @@ class SinrMedium(Medium):
         one set of arrays (see the module docstring for what is computed; the arithmetic is
         ``cosim.models.interference``). Every sum runs in the same order whichever batch a
         transmission is resolved in, so the result does not depend on when the engine resolves
-        (tests/cosim/radio/test_batching.py)."""
+        (tests/equivalence/test_sinr_batching.py)."""
         K = len(due)
         first = self.on_air[0].id if self.on_air else 0
         t0 = np.fromiter((tx.t0 for tx in due), float, K)

@@ -1,0 +1,190 @@
+"""Config loading: defaults, validation messages, --set overrides, frozen objects."""
+
+import pathlib
+import re
+
+import pydantic
+import pytest
+
+import cosim
+from cosim.config import ConfigError, apply_overrides, load_config, parse_config
+from tests.conftest import tiny_config
+
+PAPER = pathlib.Path(__file__).resolve().parents[3] / "experiments" / "paper"
+
+
+def test_fig6_resolves_with_authors_choices():
+    cfg = load_config(PAPER / "fig6.toml")
+    assert cfg.time.steps == 500
+    assert cfg.lockstep.update == "gauss_seidel"
+    assert cfg.controller.movement.repeat == "per_other_agent"
+    assert cfg.controller.movement.destination_speed_mps == 0.2
+    assert cfg.detection.reverse_factor == 1.2
+    assert cfg.n_agents == 7
+    assert cfg.jamming.areas[0].kind == "rect"
+
+
+def test_configs_are_frozen():
+    cfg = parse_config(tiny_config())
+    with pytest.raises(pydantic.ValidationError):
+        cfg.seed = 3
+    with pytest.raises(pydantic.ValidationError):
+        cfg.time.duration_s = 3.0
+
+
+def test_set_overrides_types_and_nesting():
+    cfg = load_config(
+        PAPER / "fig6.toml",
+        ["seed=7", "controller.gradient.gain=0.25", 'lockstep.update="synchronous"', "time.stop_at_rule=true"],
+    )
+    assert cfg.seed == 7 and cfg.controller.gradient.gain == 0.25
+    assert cfg.lockstep.update == "synchronous" and cfg.time.stop_at_rule is True
+    # a bare word is taken as a string
+    cfg = load_config(PAPER / "fig6.toml", ["lockstep.update=synchronous"])
+    assert cfg.lockstep.update == "synchronous"
+
+
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["controller.movement.turnn=1"], "unknown key 'controller.movement.turnn'; did you mean 'turn'?"),
+        (["time.duration_s=-5"], "time.duration_s"),
+        (["channel.reception_threshold=1.5"], "channel.reception_threshold"),
+        (["seed=-1"], "seed"),
+        (["time.control_period_s=0.7"], "time.duration_s: must be a whole number"),
+        (["controller.movement.avoid_inner_m=30"], "controller.movement.avoid_inner_m: must be smaller"),
+        (['engine="des"', "beacon.period_s=0.0001"], "beacon.period_s: must be longer"),
+        (
+            ["jamming.areas=[{kind='disc', center_m=[0,0], radius_m=3, active_s=[5, 2]}]"],
+            "jamming.areas[0].active_s: end",
+        ),
+        (['lockstep.update="jacobi"'], "lockstep.update"),
+        (["swarm.positions_m=[[0, nan]]"], "swarm.positions_m[0][1]"),
+        (["jamming.areas=[{kind='disc', center_m=[0,0], radius_m=0}]"], "jamming.areas[0].radius_m"),
+        (["jamming.areas=[{kind='rect', min_m=[5,5], max_m=[5,9]}]"], "jamming.areas[0].max_m: must exceed min_m"),
+        (["jamming.areas=[{kind='blob'}]"], "jamming.areas[0]"),
+    ],
+)
+def test_bad_values_name_file_and_key(overrides, needle):
+    with pytest.raises(ConfigError) as exc:
+        load_config(PAPER / "fig6.toml", overrides)
+    msg = str(exc.value)
+    assert str(PAPER / "fig6.toml") in msg
+    assert needle in msg
+
+
+def test_a_bad_overridden_value_names_the_override_not_only_the_file(tmp_path):
+    """The file holds 500 s; a user told only the file's name would look there for the -1."""
+    fig6 = str(PAPER / "fig6.toml")
+    cases = [
+        (["time.duration_s=-1"], f"{fig6}, --set time.duration_s=-1: time.duration_s: Input should be greater"),
+        ({"time.duration_s": -1}, f"{fig6}, overrides['time.duration_s']: time.duration_s: Input should be"),
+        (["sim.duration_s=3"], f"{fig6}, --set sim.duration_s=3: unknown key 'sim'"),
+        (
+            ["jamming.areas.0.min_m=[5, 5]", "jamming.areas.0.max_m=[5, 9]"],
+            f"{fig6}, --set jamming.areas.0.max_m=[5, 9]: jamming.areas[0].max_m: must exceed min_m",
+        ),
+    ]
+    for overrides, needle in cases:
+        with pytest.raises(ConfigError) as exc:
+            cosim.load_config(fig6, overrides)
+        assert needle in str(exc.value), (overrides, str(exc.value))
+    # a problem the override did not make names the file alone
+    bad = tmp_path / "bad.toml"
+    bad.write_text((PAPER / "fig6.toml").read_text().replace("duration_s = 500.0", "duration_s = -500.0"))
+    with pytest.raises(ConfigError) as exc:
+        load_config(bad, ["seed=3", "time.stop_at_rule=true"])
+    assert str(exc.value) == f"{bad}: time.duration_s: Input should be greater than 0 (got -500.0)"
+
+
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["channel.delta=1e9"], "channel.delta: 2^delta overflows"),  # was an OverflowError's traceback
+        (["channel.delta=1e-300"], "channel.alpha: beta = alpha (2^delta - 1) is 0"),  # 2^delta rounds to 1
+        (["channel.alpha=1e300", "channel.delta=1000"], "channel.alpha: beta = alpha (2^delta - 1) is inf"),
+        (["channel.path_loss_exponent=1e9"], "channel.path_loss_exponent: r0^(v + 2) overflows"),  # was a failed run
+        (["channel.reception_threshold=1"], "channel.reception_threshold: the communication range"),
+        (["channel.path_loss_exponent=1e-300"], "channel.reception_threshold: the communication range"),
+        # the shared channel's reach at a path-loss exponent near 0 (was an OverflowError's traceback)
+        (
+            ['medium.channel="sinr"', "medium.sinr.path_loss_exponent=1e-9"],
+            "medium.sinr: the interference reach (inf m)",
+        ),
+    ],
+)
+def test_a_channel_whose_formulas_overflow_is_refused_before_the_run(overrides, needle):
+    """beta, the range R and rho(r) are powers of these parameters: values for which they overflow
+    or vanish are one line naming the key, not an OverflowError or an empty or infinite range."""
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        load_config(PAPER / "fig6_cosim.toml", overrides)
+    # the same parameters at values the formulas carry are accepted
+    load_config(
+        PAPER / "fig6_cosim.toml",
+        ["channel.delta=1000", "channel.path_loss_exponent=50", "channel.reception_threshold=0.999999"],
+    )
+
+
+def test_missing_required_section():
+    d = tiny_config()
+    del d["destination"]
+    with pytest.raises(ConfigError, match="destination: Field required"):
+        parse_config(d, "x.toml")
+
+
+def test_every_problem_listed():
+    d = tiny_config(time={"duration_s": -1}, seed=-3)
+    with pytest.raises(ConfigError) as exc:
+        parse_config(d, "x.toml")
+    assert len(str(exc.value).splitlines()) == 2
+
+
+@pytest.mark.parametrize("bad", ["noequals", "=3", "a..b=3"])
+def test_malformed_set(bad):
+    with pytest.raises(ConfigError):
+        apply_overrides({}, [bad])
+
+
+def test_set_into_a_value_is_refused():
+    with pytest.raises(ConfigError, match="is a value, not a section"):
+        apply_overrides({"seed": 1}, ["seed.x=3"])
+
+
+@pytest.mark.parametrize(
+    "content,needle",
+    [(b"", "file is empty"), (b"name = [", "not valid TOML"), (b"\xff\xfe\x00", "not a UTF-8")],
+)
+def test_bad_files(tmp_path, content, needle):
+    f = tmp_path / "c.toml"
+    f.write_bytes(content)
+    with pytest.raises(ConfigError, match=needle):
+        load_config(f)
+
+
+def test_missing_file_and_directory(tmp_path):
+    with pytest.raises(ConfigError, match="no such file"):
+        load_config(tmp_path / "nope.toml")
+    with pytest.raises(ConfigError, match="is a directory"):
+        load_config(tmp_path)
+
+
+def test_config_doc_is_current():
+    from cosim.config.reference import reference_markdown
+
+    doc = pathlib.Path(__file__).resolve().parents[3] / "docs" / "config.md"
+    assert doc.read_text() == reference_markdown()
+
+
+def test_copy_data_is_a_deep_copy_of_config_data():
+    import copy
+
+    import numpy as np
+
+    from cosim.config.raw import copy_data
+
+    data = {"a": [1, 2.5, {"b": [True, None, "x"]}], "c": {"d": {"e": [[1], [2]]}}, "f": np.float64(0.5)}
+    out = copy_data(data)
+    assert out == copy.deepcopy(data) and type(out["f"]) is np.float64
+    out["a"][2]["b"].append(1)
+    out["c"]["d"]["e"][0].append(9)
+    assert data == {"a": [1, 2.5, {"b": [True, None, "x"]}], "c": {"d": {"e": [[1], [2]]}}, "f": np.float64(0.5)}

@@ -1,0 +1,120 @@
+"""cosim bench prints and writes its numbers; the workloads are what they claim; waypoint mobility."""
+
+import json
+import pathlib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.analysis.load import load_run
+from cosim.runs.bench import SPACING_M, workload_config
+from cosim.runs.runner import run_experiment
+from tests.conftest import cosim_in_process
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+KEYS = {"workload", "agents", "wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "control_ticks",
+        "peak_rss_mb", "receptions", "us_per_reception", "beacon_groups", "beacons_alone", "beacon_reads"}
+
+
+@pytest.mark.slow
+def test_bench_json_lines_and_parquet(tmp_path):
+    out = tmp_path / "b.parquet"
+    # the command in this process; each of its runs is still a subprocess of its own
+    r = cosim_in_process("bench", "--agents", "7,12", "--duration-s", "2", "--json", "--out", out, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    rows = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [(x["workload"], x["agents"]) for x in rows] == [("comm-unit-disk", 7), ("comm-unit-disk", 12),
+                                                            ("swarm", 7), ("swarm", 12)]
+    for x in rows:
+        assert KEYS <= set(x) and x["sim_s"] == 2.0 and x["wall_s"] > 0 and x["peak_rss_mb"] > 10
+        assert x["us_per_delivery"] == pytest.approx(x["wall_s"] / x["deliveries"] * 1e6, rel=1e-3, abs=1e-4)
+    assert rows[0]["control_ticks"] == 0 and rows[2]["control_ticks"] == 7 * 20  # 10 Hz control for 2 s
+    df = pd.read_parquet(out)
+    assert len(df) == 4 and KEYS <= set(df.columns)
+
+
+@pytest.mark.slow
+def test_bench_table_and_bad_agents(tmp_path):
+    r = cosim_in_process("bench", "--workload", "swarm", "--agents", "7", "--duration-s", "2", "--repeat", "2",
+                         "--segments", "1", "--out", tmp_path / "b.parquet", cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "median of 2 run(s) per point" in r.stdout and "us_per_delivery" in r.stdout
+    assert r.stdout.count("every 1 s simulated") == 2 and "known_jam_pairs" in r.stdout
+    seg = pd.read_parquet(tmp_path / "b.parquet").segments.iloc[0]
+    assert [(x["t0_s"], x["t1_s"]) for x in seg] == [(0.0, 0.0), (0.0, 1.0), (1.0, 2.0)]
+    r = cosim_in_process("bench", "--segments", "0", cwd=ROOT)
+    assert r.returncode == 2 and "--segments" in r.stderr and "Traceback" not in r.stderr
+    r = cosim_in_process("bench", "--agents", "7,x", cwd=ROOT)
+    assert r.returncode == 2 and "--agents" in r.stderr
+    r = cosim_in_process("bench", "--workload", "swarm,ns3", cwd=ROOT)
+    assert r.returncode == 2 and "--workload 'swarm,ns3'" in r.stderr
+
+
+def test_segments_cut_the_run_and_change_nothing_in_it():
+    """--segments: the pieces tile the run (their deliveries and transmissions add up to the run's), and the probe
+    that takes them changes no count, not even how the beacons were grouped."""
+    from cosim.engines.des.engine import DesEngine
+    from cosim.runs.bench import run_one
+
+    plain = DesEngine.sample
+    row = run_one("swarm", 30, 5.0, segment_s=2)
+    assert DesEngine.sample is plain  # the probe is gone after the run
+    seg = row["segments"]
+    assert [(x["t0_s"], x["t1_s"]) for x in seg] == [(0.0, 0.0), (0.0, 2.0), (2.0, 4.0), (4.0, 5.0)]
+    assert sum(x["deliveries"] for x in seg) == row["deliveries"] > 0
+    assert sum(x["transmissions"] for x in seg) == row["transmissions"] > 0
+    assert 0 < sum(x["wall_s"] for x in seg) <= row["wall_s"]
+    again = run_one("swarm", 30, 5.0)
+    assert "segments" not in again
+    for k in (
+        "transmissions",
+        "deliveries",
+        "receptions",
+        "admitted",
+        "beacon_groups",
+        "beacons_alone",
+        "beacon_reads",
+    ):
+        assert again[k] == row[k], k
+
+
+def test_comm_sinr_workload_costs_per_evaluated_reception(tmp_path):
+    from cosim.runs.bench import run_one
+
+    row = run_one("comm-sinr", 20, 2.0)
+    assert row["receptions"] >= row["deliveries"] > 0
+    assert row["us_per_reception"] == pytest.approx(row["wall_s"] / row["receptions"] * 1e6, rel=1e-3, abs=1e-4)
+    cfg = workload_config("comm-sinr", 20, 2.0)
+    assert cfg.medium.channel == "sinr" and cfg.medium.mac == "csma" and cfg.beacon.period_s == 0.1
+
+
+def test_comm_workload_is_what_it_claims(tmp_path):
+    cfg = workload_config("comm-unit-disk", 30, 5.0)
+    assert cfg.medium.channel == "unit_disk" and cfg.medium.unit_disk_range_m == 100.0
+    assert cfg.beacon.period_s == 0.1 and cfg.beacon.size_bytes == 30 and cfg.mobility.speed_mps == 10.0
+    assert cfg.max_delay_s(1000.0) == 0.0  # no delay
+    run_experiment(cfg, tmp_path)
+    run = load_run(tmp_path)
+    a = run.agents
+    assert a.x_m.between(0, 300).all() and a.y_m.between(0, 300).all()
+    speed = np.hypot(a.vx_mps, a.vy_mps)
+    assert np.allclose(speed[a.t_s > 0], 10.0)
+    pc = run.info["packet_counts"]
+    assert pc["transmissions"] == pytest.approx(30 * 5.0 / 0.1, abs=30)  # every node, every 0.1 s
+    assert pc["admitted"] == pc["delivered"]  # no loss inside the disk, every delivery admitted
+
+
+def test_swarm_workload_density():
+    cfg = workload_config("swarm", 400, 1.0)
+    q = np.array(cfg.swarm.positions_m)
+    d = np.hypot(*(q[:, None] - q[None]).transpose(2, 0, 1))
+    inner = (
+        (q[:, 0] > 3 * SPACING_M)
+        & (q[:, 0] < q[:, 0].max() - 3 * SPACING_M)
+        & (q[:, 1] > 3 * SPACING_M)
+        & (q[:, 1] < q[:, 1].max() - 3 * SPACING_M)
+    )
+    nb = ((d <= 63.646) & (d > 0)).sum(1)[inner]
+    assert 16 <= nb.mean() <= 24  # about 20 neighbours in range away from the edges
+    assert cfg.time.control_period_s == 0.1 and cfg.beacon.period_s == 0.1 and len(cfg.jamming.areas) == 1
