@@ -29,11 +29,10 @@ receiver's pending slot as on the other channels.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from cosim.engines.des.radio.beacons import link_slots
+from cosim.engines.des.radio.macs import make_mac
 from cosim.engines.des.radio.sinr import SinrMedium
 from cosim.engines.des.rows import take_rows
 from cosim.engines.des.scheduling import Priority, at_exact_time, at_heap_time
@@ -75,23 +74,18 @@ class SinrRadio:
         self.tables = self.sharing = None
         self.event = event
         md, bc = cfg.medium, cfg.beacon
-        self.mac = md.mac
-        self.csma = md.csma
-        self.queue_len = md.queue_packets
         self.latency = md.latency_s
         self.jitter = md.jitter_max_s if md.jitter == "uniform" and md.jitter_max_s > 0 else 0.0
         self.rng_delay = medium.rng_delay
-        self.rng_mac = rng_mac
         self.size = {"beacon": bc.size_bytes, "jam": cfg.sharing.report_bytes}
         self.period = bc.period_s
         self.phases = phases
         self.end = end_s
         self.poisson = _PoissonGaps(timing_seq, len(phases), bc.period_s) if bc.timing == "poisson" else None
         n = len(phases)
-        self.queue: list[deque] = [deque() for _ in range(n)]
-        self.busy = np.zeros(n, bool)  # contending or on air (aloha / csma)
         self.on_air_until = np.full(n, -np.inf)
-        self.cca_thr = 10.0 ** (self.csma.cca_threshold_dbm / 10.0)
+        #: when a generated packet goes on air (cosim/engines/des/radio/macs.py)
+        self.mac = make_mac(self, md, n, rng_mac)
         self._flushing = False
 
     def connect(self, sharing, tables) -> None:
@@ -136,65 +130,10 @@ class SinrRadio:
         self.medium.counts["generated"] += 1
         pkt = (kind, t, report)
         if delay <= 0:
-            self.enqueue(i, t, pkt)
+            self.mac.enqueue(i, t, pkt)
         else:
             ev = at_heap_time(self.env, t + delay, Priority.RADIO)
-            ev.callbacks.append(lambda _e: self.enqueue(i, self.env.now, pkt))
-
-    # ------------------------------------------------------------ medium access
-    def enqueue(self, i: int, t: float, pkt) -> None:
-        md = self.medium
-        if self.mac == "none":
-            if self.on_air_until[i] > t:
-                md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_busy")
-                return
-            self.start_tx(i, t, pkt)
-            return
-        if len(self.queue[i]) >= self.queue_len:
-            md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_queue")
-            return
-        self.queue[i].append(pkt)
-        if not self.busy[i]:
-            self.access(i, t)
-
-    def access(self, i: int, t: float) -> None:
-        """Agent i contends for the channel for the packet at the head of its queue."""
-        self.busy[i] = True
-        if self.mac == "aloha":
-            self.start_tx(i, t, self.queue[i].popleft())
-            return
-        self._backoff(i, t, 0, self.csma.min_be)
-
-    def _backoff(self, i: int, t: float, nb: int, be: int) -> None:
-        c = self.csma
-        wait = int(self.rng_mac.integers(0, 2**be)) * c.backoff_unit_s
-        ev = at_heap_time(self.env, t + wait + c.cca_s, Priority.RADIO)
-        ev.callbacks.append(lambda _e: self._cca(i, self.env.now, nb, be))
-
-    def _cca(self, i: int, t: float, nb: int, be: int) -> None:
-        c = self.csma
-        if self.medium.sensed_mw(i, t - c.cca_s, t) < self.cca_thr:
-            pkt = self.queue[i].popleft()
-            if c.turnaround_s > 0:
-                ev = at_heap_time(self.env, t + c.turnaround_s, Priority.RADIO)
-                ev.callbacks.append(lambda _e: self.start_tx(i, self.env.now, pkt))
-            else:
-                self.start_tx(i, t, pkt)
-            return
-        nb, be = nb + 1, min(be + 1, c.max_be)
-        if nb > c.max_backoffs:
-            kind, t_gen, _r = self.queue[i].popleft()
-            md = self.medium
-            md.dropped(i, t, kind, t_gen, md.take_seq(i), "dropped_busy")
-            self._next(i, t)
-            return
-        self._backoff(i, t, nb, be)
-
-    def _next(self, i: int, t: float) -> None:
-        if self.queue[i]:
-            self.access(i, t)
-        else:
-            self.busy[i] = False
+            ev.callbacks.append(lambda _e: self.mac.enqueue(i, self.env.now, pkt))
 
     # ------------------------------------------------------------ on air
     def start_tx(self, i: int, t: float, pkt) -> None:
@@ -225,8 +164,7 @@ class SinrRadio:
         t = self.env.now
         if tx.kind == "jam":
             self.flush(t)
-        if self.mac != "none":
-            self._next(i, t)
+        self.mac.airtime_over(i, t)
 
     # ------------------------------------------------------------ receptions
     def flush(self, t: float) -> None:

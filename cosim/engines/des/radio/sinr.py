@@ -46,6 +46,7 @@ import numpy as np
 
 from cosim.config import SPEED_OF_LIGHT_MPS
 from cosim.engines.des.linkstore import LinkStore
+from cosim.engines.des.radio.fading import make_fading
 from cosim.engines.des.radio.medium import Links, Medium
 from cosim.models.interference import (
     constant_pieces,
@@ -57,7 +58,7 @@ from cosim.models.interference import (
     strongest_interferers,
     success_probability_on_pieces,
 )
-from cosim.models.radio import dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant, reach_m
+from cosim.models.radio import dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant
 
 __all__ = ["SinrMedium", "Transmission", "SINR_COUNTERS"]
 
@@ -88,13 +89,13 @@ class SinrMedium(Medium):
         s = cfg.medium.sinr
         self.s = s
         self.params = params_from_config(s)
-        self.reach = reach_m(self.params)
         self.noise_mw = float(dbm_to_mw(s.noise_dbm))
         self.sens_mw = float(dbm_to_mw(s.sensitivity_dbm))
         self.thr = float(10.0 ** (s.sinr_threshold_db / 10.0))
         self.bit_rate = cfg.medium.bit_rate_bps
         self.c_quality = quality_constant(sc.channel.beta, self.params, sc.channel.r0_m)
         self.rng_fading, self.rng_shadow = rng_fading, rng_shadow
+        self.fading = make_fading(s)  # small-scale fading per (packet, receiver): radio/fading.py
         self.jammers = jammers
         self.propagation = cfg.medium.propagation_delay
         self.counts.update(dict.fromkeys(SINR_COUNTERS, 0))
@@ -129,11 +130,7 @@ class SinrMedium(Medium):
         if self.s.shadowing_sigma_db > 0 and len(r):
             p_dbm = p_dbm + self._shadowing(src, g.dst, t0)
         power = dbm_to_mw(p_dbm)
-        if self.s.fading == "rayleigh":
-            power = power * self.rng_fading.exponential(1.0, len(r))
-        elif self.s.fading == "nakagami":
-            m = self.s.nakagami_m
-            power = power * self.rng_fading.gamma(m, 1.0 / m, len(r))
+        power = self.fading.apply(power, self.rng_fading)
         power = power * np.where(g.jammed, self.sc.a_factor, 1.0)
         power[g.inside] = 0.0
         tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + self.airtime(size_bytes), seq, carried, report,
