@@ -17,9 +17,11 @@ from cosim.config.sections import (
     SPEED_OF_LIGHT_MPS,
     BeaconConfig,
     ChannelConfig,
+    CollisionConfig,
     ControllerConfig,
     DestinationConfig,
     DetectionConfig,
+    EnergyConfig,
     LocalisationConfig,
     LockstepConfig,
     LoggingConfig,
@@ -30,6 +32,8 @@ from cosim.config.sections import (
     SharingConfig,
     SwarmConfig,
     TimeConfig,
+    VehicleConfig,
+    WindConfig,
     folder_name,
 )
 
@@ -63,6 +67,10 @@ class RunConfig(_Section):
     mobility: MobilityConfig = MobilityConfig()
     output: OutputConfig = OutputConfig()
     localisation: LocalisationConfig = LocalisationConfig()
+    vehicle: VehicleConfig = VehicleConfig()
+    collision: CollisionConfig = CollisionConfig()
+    wind: WindConfig = WindConfig()
+    energy: EnergyConfig = EnergyConfig()
     jammers: list[JammerConfig] = Field([], description="jammers that emit power (medium.channel = \"sinr\")")
 
     @property

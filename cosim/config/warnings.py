@@ -8,7 +8,7 @@ import numpy as np
 
 from cosim.config.run import RunConfig
 
-__all__ = ["config_warnings", "coincident_pairs"]
+__all__ = ["config_warnings", "coincident_pairs", "stability_margin"]
 
 
 def _listed(idx: np.ndarray, shown: int = 5) -> str:
@@ -37,7 +37,27 @@ def config_warnings(cfg: RunConfig) -> list[str]:
     """Suspicious but legal set-ups, one line each (not errors); many of a kind are summarised in one
     line. Every check is vectorised: 100,000 agents are checked in well under a second."""
     q = np.asarray(cfg.swarm.positions_m, dtype=float)
-    return [*_start_warnings(cfg, q), *_timing_warnings(cfg, q), *_ignored_key_warnings(cfg)]
+    return [*_start_warnings(cfg, q), *_timing_warnings(cfg, q), *_ignored_key_warnings(cfg),
+            *_stability_warnings(cfg)]
+
+
+#: warn when h x lam reaches this: three quarters of explicit Euler's bound of 2
+STABILITY_WARN = 1.5
+
+
+def _stability_warnings(cfg: RunConfig) -> list[str]:
+    """The point model's explicit Euler step near its stability bound (h k m -> 2)."""
+    if cfg.vehicle.model != "point" or cfg.mobility.model != "controller":
+        return []
+    margin = stability_margin(cfg)
+    if margin is None or margin[0] < STABILITY_WARN:
+        return []
+    hl, h, lam, m = margin
+    return [f"time.control_period_s: the point model moves by explicit Euler steps; h x the largest eigenvalue "
+            f"of the gradient's linearisation at the start (up to {m} neighbours an agent) = {h:g} s x {lam:.3g} /s "
+            f"= {hl:.2f}, near or past the stability bound of 2 (and a swarm that contracts stiffens), so it may "
+            f"oscillate or fling agents, a result of the step and not of the swarm; use a control period below "
+            f"{1.0 / lam:.3g} s, or a vehicle model (vehicle.model = \"multirotor\"); docs/model.md"]
 
 
 def _start_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
@@ -106,3 +126,42 @@ def _ignored_key_warnings(cfg: RunConfig) -> list[str]:
                        f"options (they are for your own behaviour); ignored: "
                        f"{', '.join(sorted(ctl.behaviour_options))}")
     return out
+
+
+def stability_margin(cfg) -> tuple[float, float, float, int] | None:
+    """For the point model's explicit Euler step: (h x lam, h, lam, neighbours), lam the largest
+    eigenvalue of the gradient's linearisation at the start positions (the Laplacian of the links
+    within R weighted by the per-pair stiffness |dG/dr|, 1/s; up to 2000 agents exactly, beyond by
+    Gershgorin's bound, twice the largest weighted degree) and ``neighbours`` the most any agent
+    has. Explicit Euler is stable for h lam < 2; None with no pair within R."""
+    from scipy.spatial import cKDTree
+
+    from cosim.models.channel import communication_range, rho_printed
+
+    p = cfg.channel.params()
+    q = np.asarray(cfg.swarm.positions_m, float)
+    pairs = cKDTree(q).query_pairs(communication_range(p), output_type="ndarray") if len(q) > 1 else []
+    if not len(pairs):
+        return None
+    i, j = pairs[:, 0], pairs[:, 1]
+    r = np.hypot(*(q[i] - q[j]).T)
+    gain = cfg.controller.gradient.gain
+    unit = cfg.controller.gradient.direction == "unit"
+
+    def force(x):  # the gradient's pull along a link of length x (eq. 13 with eq. 10 as printed)
+        return gain * rho_printed(x, p) * (1.0 if unit else x / np.sqrt(1.0 + x))
+
+    e = 1e-4 * np.maximum(r, 1.0)
+    k = np.abs(force(r + e) - force(r - e)) / (2 * e)
+    n = len(q)
+    deg = np.bincount(i, k, n) + np.bincount(j, k, n)
+    if n <= 2000:
+        lap = np.diag(deg)
+        lap[i, j] -= k
+        lap[j, i] -= k
+        lam = float(np.linalg.eigvalsh(lap)[-1])
+    else:
+        lam = 2.0 * float(deg.max())
+    count = int((np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).max())
+    h = cfg.time.control_period_s
+    return h * lam, h, lam, count

@@ -27,6 +27,7 @@ import numpy as np
 
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
+from cosim.engines.flight import Physics, Vehicles
 from cosim.engines.mission import Mission
 from cosim.engines.scenario import Scenario
 from cosim.models.controllers import nearest_points
@@ -59,6 +60,18 @@ class LockstepEngine:
         self.born: list[float] = [0.0] * len(self.jams)  # each point's detection time (the config's: 0)
         self.ttl = cfg.detection.jam_point_ttl_s
         self.waypoints, _ = sc.mission()
+        self.vehicles = None
+        if cfg.vehicle.model != "point":  # the gusts' stream: lockstep draws nothing else
+            rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(1)[0])
+            self.vehicles = Vehicles(cfg, self.q, sc.destination, rng)
+            self._paths = np.zeros((self.n, self.vehicles.k + 1, 2))
+            self._vels = np.zeros((self.n, self.vehicles.k + 1, 2))
+        self.stopped = np.zeros(self.n, bool)  # crashed or landed: moves no more
+        # detection.per_encounter: isolated at the last step and not linked since (no new point)
+        self.per_encounter = cfg.detection.per_encounter
+        self.in_isolation = np.zeros(self.n, bool)
+        self.physics = Physics(cfg, rec.event)
+        rec.count_from(physics=self.physics.summary)
 
     def live_jams(self, t: float) -> list:
         """The global list, without the points older than detection.jam_point_ttl_s at t."""
@@ -77,7 +90,8 @@ class LockstepEngine:
 
     def sample(self, t: float, v: np.ndarray, isolated: np.ndarray, fs: np.ndarray) -> None:
         n, q = self.n, self.q
-        self.rec.sample(t, q, v, isolated, fs, np.full(n, len(self.jams)))
+        energy = None if self.vehicles is None or self.vehicles.energy_model == "none" else self.vehicles.energy_j
+        self.rec.sample(t, q, v, isolated, fs, np.full(n, len(self.jams)), energy=energy)
         self.mission.check(t, q)
         self.rec.sampled(t)
         if self.rec.localisation is not None:  # the one global list: agent -1
@@ -88,7 +102,8 @@ class LockstepEngine:
     def run(self) -> float:
         n, h, cfg = self.n, self.h, self.cfg
         t = 0.0
-        self.sample(t, np.zeros_like(self.q), np.zeros(n, bool), np.zeros((3, n)))
+        v0 = np.zeros_like(self.q) if self.vehicles is None else self.vehicles.state.v.copy()
+        self.sample(t, v0, np.zeros(n, bool), np.zeros((3, n)))
         if self.mission.stop_requested:
             return t
         v = np.zeros_like(self.q)  # the step each agent flew last, per second
@@ -99,15 +114,50 @@ class LockstepEngine:
                 iso_all, fs = self.one_after_another(t_start, v)
             else:
                 iso_all, fs = self.all_at_once(t_start, v)
-            v = (self.q - q_old) / h
+            self.fly_period(t_start, q_old, (self.q - q_old) / h)
+            v = (self.q - q_old) / h if self.vehicles is None else self.vehicles.state.v.copy()
             t = k * h
             if k % cfg.output.sample_every_steps == 0 or k == cfg.time.steps:
-                self.sample(t, (self.q - q_old) / h, iso_all, fs)
+                self.sample(t, (self.q - q_old) / h if self.vehicles is None else v, iso_all, fs)
             else:
                 self.mission.check(t, self.q)
             if self.mission.stop_requested:
                 break
         return t
+
+    def move(self, rows: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """Where agents ``rows`` are after the period: at q + step (the point model), or where their
+        vehicles flew the commands step / h (the paths kept for ``fly_period``)."""
+        if self.vehicles is None:
+            return self.q[rows] + steps
+        paths, vels = self.vehicles.fly(rows, steps)
+        self._paths[rows], self._vels[rows] = paths, vels
+        return paths[:, -1]
+
+    def fly_period(self, t0: float, q_old: np.ndarray, v: np.ndarray) -> None:
+        """The bodies on the period's paths (collisions are logged at their instants; a crash stops
+        both bodies from the next period on); a battery at its reserve lands its agent."""
+        if self.vehicles is None:
+            paths, vels, dt, step_s = np.stack([q_old, self.q], 1), np.stack([v, v], 1), self.h, self.h
+        else:
+            paths, vels, dt, step_s = self._paths, self._vels, self.vehicles.dt, self.vehicles.dt
+        for tc, i, j in self.physics.period(t0, dt, paths, vels, step_s):
+            s = min(int((tc - t0) / dt), paths.shape[1] - 2)
+            for a in (i, j):
+                q = paths[a, s] + (paths[a, s + 1] - paths[a, s]) * ((tc - t0) / dt - s)
+                if a == i:
+                    self.rec.event(tc, i, "collision", float(q[0]), float(q[1]), peer=j)
+                if self.physics.crash and a not in self.physics.crashed:
+                    self.physics.crashed[a] = tc
+                    self.q[a] = q
+                    self.stopped[a] = True
+                    if self.vehicles is not None:
+                        self.vehicles.landed[a] = True
+                        self.vehicles.state.q[a], self.vehicles.state.v[a], self.vehicles.state.v_air[a] = q, 0, 0
+        if self.vehicles is not None:
+            for i in self.vehicles.newly_empty().tolist():
+                self.rec.event(t0 + self.h, i, "battery_reserve", float(self.q[i, 0]), float(self.q[i, 1]))
+                self.stopped[i] = True
 
     def one_after_another(self, t_start: float, v: np.ndarray):
         """The authors' Gauss-Seidel update: each agent sees the already-moved earlier ones."""
@@ -117,15 +167,21 @@ class LockstepEngine:
         fs = np.zeros((3, n))
         for i in range(n):
             st, views = self.step_rows(np.array([i]), q, t_start, areas, v)
+            if self.stopped[i]:  # a crashed or landed agent neither moves nor detects
+                st.taken[:] = 0.0
+                st.isolated[:] = False
             fs[:, i] = st.f[:, 0]
             if st.isolated[0]:
                 iso_all[i] = True
-                _detect(i, q[i], self.jams, self.rec, t_start, self.born, self.live_jams(t_start))
+                _detect(i, q[i], self.jams, self.rec, t_start, self.born, self.live_jams(t_start),
+                        self.per_encounter and self.in_isolation[i])
+                self.in_isolation[i] = True
             else:
+                self.in_isolation[i] = False
                 self.last_linked[i] = st.taken[0]
                 if self.last_peers is not None:
                     self.last_peers[i] = link_centroids(views)[0]
-            q[i] = q[i] + st.taken[0]
+            q[i] = q[i] + st.taken[0] if self.vehicles is None else self.move(np.array([i]), st.taken)[0]
             self.prev_step[i] = st.computed[0]
         return iso_all, fs
 
@@ -135,13 +191,18 @@ class LockstepEngine:
         areas = self.sc.areas_at(t_start)
         fs = np.zeros((3, n))
         st, views = self.step_rows(np.arange(n), self.q, t_start, areas, v)
+        if self.stopped.any():  # a crashed or landed agent neither moves nor detects
+            st.taken[self.stopped] = 0.0
+            st.isolated[self.stopped] = False
         fs[:] = st.f
         for i in np.nonzero(st.isolated)[0]:
-            _detect(int(i), self.q[i], self.jams, self.rec, t_start, self.born, self.live_jams(t_start))
+            _detect(int(i), self.q[i], self.jams, self.rec, t_start, self.born, self.live_jams(t_start),
+                    self.per_encounter and self.in_isolation[i])
+        self.in_isolation = st.isolated.copy()
         self.last_linked = np.where(st.isolated[:, None], self.last_linked, st.taken)
         if self.last_peers is not None:
             self.last_peers = np.where(st.isolated[:, None], self.last_peers, link_centroids(views))
-        self.q = self.q + st.taken
+        self.q = self.q + st.taken if self.vehicles is None else self.move(np.arange(n), st.taken)
         self.prev_step = st.computed
         return st.isolated, fs
 
@@ -172,12 +233,13 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
     )
 
 
-def _detect(i: int, pos: np.ndarray, jams: list, rec: Recorder, t: float, born: list, live: list) -> None:
+def _detect(i: int, pos: np.ndarray, jams: list, rec: Recorder, t: float, born: list, live: list,
+            again: bool = False) -> None:
     """An isolated agent: log it, and add its position to the jam list if new (or known only as
-    an expired point)."""
+    an expired point), unless ``again`` (detection.per_encounter: still in the same encounter)."""
     x, y = float(pos[0]), float(pos[1])
     rec.event(t, i, "isolated", x, y, jam=(x, y))
-    if (x, y) not in live:
+    if not again and (x, y) not in live:
         jams.append((x, y))
         born.append(t)
         rec.event(t, i, "jam_detected", x, y, jam=(x, y))

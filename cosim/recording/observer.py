@@ -39,7 +39,7 @@ class Observer:
         r, _, _, _, phi, nb = pair_links(q, pi, pj, p, self.sc.areas_at(t), self.sc.a_factor, self.sc.g_factor)
         return pi, pj, phi, r, nb
 
-    def measure(self, t: float, q, v, isolated, fs, known_jams, perceived=None) -> tuple[dict, dict]:
+    def measure(self, t: float, q, v, isolated, fs, known_jams, perceived=None, energy=None) -> tuple[dict, dict]:
         """(agents columns, metrics row) of one sample at time t: positions q (n, 2), velocities v,
         flags, f1/f2/f3 (3, n).
 
@@ -62,6 +62,7 @@ class Observer:
             isolated=np.asarray(isolated, bool).copy(), f1=fs[0].copy(), f2=fs[1].copy(), f3=fs[2].copy(),
             known_jams=np.asarray(known_jams, dtype=np.int32),
             n_table=np.asarray(perceived["n_table"], dtype=np.int32),
+            energy_j=np.full(n, np.nan) if energy is None else np.asarray(energy, float).copy(),  # NaN: null
         )
         jl, rl = _literal(n, pi[nb], pj[nb], phi[nb], r[nb])
         n_links, n_comp, ac = graph_measures_edges(n, pi[nb], pj[nb], self.algebraic)

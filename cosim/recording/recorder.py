@@ -44,13 +44,17 @@ class Recorder:
         self.radio_counts: dict[str, int] | None = None
         #: the shared channel's jammers: a callable giving their summary for run.json, or None
         self.jammer_summary: Callable[[], list] | None = None
+        #: the bodies' collisions, near misses, separation, speeds and accelerations, or None
+        self.physics_summary: Callable[[], dict] | None = None
 
     def count_from(self, packets: dict | None = None, radio: dict | None = None,
-                   jammers: Callable[[], list] | None = None) -> None:
-        """The counters an engine keeps (live dicts, read when the run ends, whatever way it ends)."""
+                   jammers: Callable[[], list] | None = None, physics: Callable[[], dict] | None = None) -> None:
+        """The counters an engine keeps (live dicts, or callables giving a summary, read when the run
+        ends, whatever way it ends)."""
         self.packet_counts = packets
         self.radio_counts = radio
         self.jammer_summary = jammers
+        self.physics_summary = physics
 
     def event(self, t: float, agent: int, kind: str, x: float, y: float, jam=None, peer=None, hops=None, latency_s=None,
               waypoint=None):
@@ -77,11 +81,11 @@ class Recorder:
             w.append_row(t, agent, e["cluster"], e["x_m"], e["y_m"], e["radius_m"], e["hull_area_m2"],
                          e["n_points"], e["mean_age_s"])
 
-    def sample(self, t: float, q, v, isolated, fs, known_jams, perceived=None) -> None:
+    def sample(self, t: float, q, v, isolated, fs, known_jams, perceived=None, energy=None) -> None:
         """One sample at time t (``Observer.measure`` has the arguments): both tables get their
         rows together, with a signal held back in between, so an interrupted run never has an
         agents sample without its metrics row (or the reverse)."""
-        agents_cols, row = self.observer.measure(t, q, v, isolated, fs, known_jams, perceived)
+        agents_cols, row = self.observer.measure(t, q, v, isolated, fs, known_jams, perceived, energy)
         with critical():
             self.folder.tables["agents"].append(**agents_cols)
             self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})

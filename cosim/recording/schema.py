@@ -24,7 +24,8 @@ AGENTS = pa.schema(
         _f("agent", pa.int32(), "1", "agent index, 0-based"),
         _f("x_m", pa.float64(), "m", "true position x"),
         _f("y_m", pa.float64(), "m", "true position y"),
-        _f("vx_mps", pa.float64(), "m/s", "velocity over the step that ended at t_s (displacement / h); 0 at t = 0"),
+        _f("vx_mps", pa.float64(), "m/s", "the vehicle's ground velocity at t_s (the point model: the displacement of "
+           "the step that ended at t_s / h; 0 at t = 0)"),
         _f("vy_mps", pa.float64(), "m/s", "as vx_mps, y component"),
         _f("n_neighbors", pa.int32(), "1", "agents j with a_ij >= P_T (after jamming) at t_s"),
         _f("isolated", pa.bool_(), "1", "the isolation test fired in the step that ended at t_s"),
@@ -33,6 +34,8 @@ AGENTS = pa.schema(
         _f("f3", pa.float64(), "m/s", "f3 (edge following) used in that step"),
         _f("known_jams", pa.int32(), "1", "jam points this agent knows at t_s"),
         _f("n_table", pa.int32(), "1", "neighbour-table entries the agent holds at t_s (lockstep: n_neighbors)"),
+        _f("energy_j", pa.float64(), "J", "energy used since the start (energy.model; null without one)",
+           nullable=True),
     ]
 )
 
@@ -44,6 +47,8 @@ EVENT_KINDS = [
     "jam_learned",
     "waypoint_reached",
     "stop_rule_met",
+    "collision",
+    "battery_reserve",
 ]
 
 EVENTS = pa.schema(

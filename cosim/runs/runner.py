@@ -80,6 +80,8 @@ def _summary(rec: Recorder, mission: Mission) -> dict:
         counts["radio_counts"] = dict(rec.radio_counts)
     if rec.jammer_summary is not None:
         counts["jammers"] = rec.jammer_summary()
+    if rec.physics_summary is not None:
+        counts["physics"] = rec.physics_summary()
     return {
         **counts,
         "stop_rule_first_met_s": mission.stop_rule_first_met_s,

@@ -44,7 +44,7 @@ class Control:
     def __init__(self, behaviour, tables: NeighbourTables, sharing: Sharing, knowledge: JamKnowledge,
                  motion: Motion, medium: Medium, event: Callable, *, destination: np.ndarray,
                  entry_timeout_s: float, extrapolate: bool, warmup_s: float = 0.0, waypoints=None,
-                 track_peers: bool = False):
+                 track_peers: bool = False, per_encounter: bool = False):
         self.behaviour = behaviour
         self.tables, self.sharing, self.knowledge = tables, sharing, knowledge
         self.motion, self.medium, self.event = motion, medium, event
@@ -64,6 +64,7 @@ class Control:
         self.isolated = np.zeros(n, bool)  # the isolation test fired at the last tick
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
         self.warmup_s = warmup_s
+        self.per_encounter = per_encounter
 
     def views(self, t: float) -> AgentViews:
         """What every agent knows at t (its table is brought up to date first)."""
@@ -147,8 +148,9 @@ class Control:
         """Agent i is isolated at t at q_i: a jam point there, unless it knows one."""
         x, y = float(q_i[0]), float(q_i[1])
         self.event(t, i, "isolated", x, y, jam=(x, y))
+        again = self.in_isolation[i]  # isolated since its last detection, not reconnected
         self.in_isolation[i] = True
-        if self.sharing.knows_point_at(i, x, y, t):
+        if (self.per_encounter and again) or self.sharing.knows_point_at(i, x, y, t):
             return
         pid = self.knowledge.add_point(x, y, t, i)
         self.event(t, i, "jam_detected", x, y, jam=(x, y), hops=0)

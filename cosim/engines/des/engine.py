@@ -28,16 +28,17 @@ from cosim.config import RunConfig
 from cosim.engines.des.control import Control
 from cosim.engines.des.events import EventSink
 from cosim.engines.des.knowledge import JamKnowledge
-from cosim.engines.des.motion import Motion
+from cosim.engines.des.motion import Motion, VehicleMotion
 from cosim.engines.des.radio.beacons import Radio
 from cosim.engines.des.radio.channels import make_channel
 from cosim.engines.des.radio.jammers import Jammers
 from cosim.engines.des.radio.mac import SinrRadio
 from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.radio.sinr import SinrMedium
-from cosim.engines.des.scheduling import Priority, at_heap_time, check_simpy_layout
+from cosim.engines.des.scheduling import Priority, at_exact_time, at_heap_time, check_simpy_layout
 from cosim.engines.des.sharing import make_sharing
 from cosim.engines.des.tables import NeighbourTables, table_entries
+from cosim.engines.flight import Physics, Vehicles
 from cosim.engines.mission import Mission
 from cosim.engines.scenario import Scenario
 from cosim.models.channel import near_field
@@ -65,7 +66,15 @@ class DesEngine:
         sinr = make_channel(cfg.medium, sc.channel).shared  # the shared channel's medium and radio
         if sinr:  # five more children: fading, shadowing, MAC backoffs, Poisson beacon gaps, jammers
             fading_s, shadow_s, mac_s, timing_s, jammer_s = root.spawn(5)
-        self.motion = Motion(sc.start_positions, self.h)
+        # the vehicles' gusts: a child spawned after every other (their streams are unchanged)
+        wind_s = root.spawn(1)[0]
+        self.vehicles = None
+        if cfg.vehicle.model == "point":
+            self.motion = Motion(sc.start_positions, self.h)
+        else:
+            self.vehicles = Vehicles(cfg, sc.start_positions, sc.destination, np.random.default_rng(wind_s))
+            self.motion = VehicleMotion(self.vehicles, sc.start_positions, self.h)
+        self.physics = Physics(cfg, rec.event)
         self.tables = NeighbourTables(n)
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
@@ -100,9 +109,11 @@ class DesEngine:
                                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
                                warmup_s=cfg.isolation_warmup_s,
                                waypoints=sc.mission() if cfg.destination.waypoints_m else None,
-                               track_peers=cfg.detection.backoff == "rejoin")
+                               track_peers=cfg.detection.backoff == "rejoin",
+                               per_encounter=cfg.detection.per_encounter)
         rec.count_from(packets=self.medium.counts, radio=None if sinr else self.radio.counts,
-                       jammers=self._jammer_summary if self.jammers is not None and self.jammers.m else None)
+                       jammers=self._jammer_summary if self.jammers is not None and self.jammers.m else None,
+                       physics=self.physics.summary)
         self.stop = self.env.event()
         self.t_reached = 0.0
 
@@ -112,6 +123,30 @@ class DesEngine:
             t = k * self.h
             yield at_heap_time(self.env, t, Priority.CONTROL)
             self.control.tick(t)
+            self.fly_period(t)
+
+    def fly_period(self, t: float) -> None:
+        """The bodies on the period's paths: each new contact is a ``collision`` at its own
+        instant (a crash stops both bodies there); a battery at its reserve lands its agent."""
+        paths, vels, dt = self.motion.period(t)
+        step_s = dt if self.vehicles is not None else self.h
+        for tc, i, j in self.physics.period(t, dt, paths, vels, step_s):
+            ev = at_exact_time(self.env, max(tc, t), Priority.CONTROL)
+            ev.callbacks.append(lambda _e, tc=tc, i=i, j=j: self._contact(tc, i, j))
+        if self.vehicles is not None:
+            for i in self.vehicles.newly_empty().tolist():
+                q = self.motion.position(i, t + self.h)
+                self.rec.event(t + self.h, i, "battery_reserve", float(q[0]), float(q[1]))
+                self.motion.stop(i, t + self.h)
+
+    def _contact(self, t: float, i: int, j: int) -> None:
+        qi = self.motion.position(i, t)
+        self.rec.event(t, i, "collision", float(qi[0]), float(qi[1]), peer=j)
+        if self.physics.crash:
+            for a in (i, j):
+                if a not in self.physics.crashed:
+                    self.physics.crashed[a] = t
+                    self.motion.stop(a, t)
 
     def waypoints(self, i: int):
         """Random waypoint mobility for agent i (communication-only workloads)."""
@@ -160,8 +195,9 @@ class DesEngine:
         perceived = dict(n_table=n_table, J_n_perceived=jn, r_n_perceived=rn,
                          n_table_entries=int(n_table.sum()), mean_entry_age_s=mean_age)
         ctl = self.control
-        self.rec.sample(t, q, self.motion.disp / self.h, ctl.isolated.copy(), ctl.f_terms.copy(),
-                        self.knowledge.known_counts(), perceived)
+        energy = None if self.vehicles is None or self.vehicles.energy_model == "none" else self.vehicles.energy_j
+        self.rec.sample(t, q, self.motion.velocities(), ctl.isolated.copy(), ctl.f_terms.copy(),
+                        self.knowledge.known_counts(), perceived, energy=energy)
         self.mission.check(t, q)
         self.rec.sampled(t)
         if self.rec.localisation is not None:

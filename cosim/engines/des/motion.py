@@ -1,4 +1,4 @@
-"""Motion between control ticks: held displacements.
+"""Motion between control ticks: held displacements (the point model), or flown paths (a vehicle).
 
 Agent i decided at its last tick (time t0[i]) to move by disp[i] over one
 control period h; at any instant t it is at q0[i] + disp[i] (t - t0[i]) / h.
@@ -12,7 +12,7 @@ import numpy as np
 
 from cosim.engines.des.rows import take_rows
 
-__all__ = ["Motion"]
+__all__ = ["Motion", "VehicleMotion"]
 
 
 class Motion:
@@ -49,8 +49,9 @@ class Motion:
     def position(self, i: int, t: float) -> np.ndarray:
         return self.q0[i] + self.disp[i] * ((t - self.t0[i]) / self.h)
 
-    def velocities(self, idx=None) -> np.ndarray:
-        """The velocity each agent holds (its displacement over one period / h)."""
+    def velocities(self, idx=None, ts=None) -> np.ndarray:
+        """The velocity each agent holds (its displacement over one period / h; the same at any
+        time ``ts``)."""
         return (self.disp if idx is None else self.disp[idx]) / self.h
 
     def hold(self, i: int, t: float, step: np.ndarray) -> None:
@@ -60,10 +61,132 @@ class Motion:
         self.disp[i] = step
 
     def hold_many(self, idx: np.ndarray, t: float, steps: np.ndarray) -> None:
-        """``hold`` for several agents at once (same arithmetic, element by element)."""
+        """``hold`` for several agents at once (same arithmetic, element by element); a stopped
+        agent holds still."""
+        if self.down is not None:
+            steps = np.where((self.down[idx] <= t)[:, None], 0.0, steps)
         self.q0[idx] = self.positions(t, idx)
         self.t0[idx] = t
         self.disp[idx] = steps
 
     def speeds(self) -> np.ndarray:
         return np.hypot(self.disp[:, 0], self.disp[:, 1]) / self.h
+
+    def planned_speeds(self, steps: np.ndarray) -> np.ndarray:
+        """The speeds the steps ``steps`` make (for the medium's candidate margin)."""
+        return np.hypot(steps[:, 0], steps[:, 1]) / self.h
+
+    def period(self, t: float):
+        """Every agent's straight path over the period from t: (paths (n, 2, 2), velocities, h)."""
+        paths = np.stack([self.q0, self.q0 + self.disp], axis=1)
+        v = self.disp / self.h
+        return paths, np.stack([v, v], axis=1), self.h
+
+    #: when each agent stopped (a crash), None while none has
+    down = None
+
+    def stop(self, i: int, t: float) -> None:
+        """Agent i stops at t (a crash): it stays where it is from then on, its radio falls silent."""
+        if self.down is None:
+            self.down = np.full(len(self.t0), np.inf)
+        self.hold(i, t, np.zeros(2))
+        self.down[i] = min(self.down[i], t)
+
+    def silent(self, idx: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """Which of agents ``idx`` have stopped (and fallen silent) by ``ts``."""
+        if self.down is None:
+            return np.zeros(len(idx), bool)
+        return self.down[idx] <= ts
+
+
+class VehicleMotion:
+    """Motion on flown paths (``vehicle.model`` other than point): each agent's path over its
+    current control period at the physics steps' boundaries (``Vehicles.fly``), straight between
+    them, so anyone's position is known at any instant; past the path's end an agent goes on at
+    its last velocity. The same interface as ``Motion``."""
+
+    def __init__(self, vehicles, q: np.ndarray, h: float):
+        q = np.asarray(q, dtype=float)
+        self.vehicles = vehicles
+        self.h = h
+        self.k, self.dt = vehicles.k, vehicles.dt
+        n = len(q)
+        self.q0 = q.copy()  # positions at the start (Control reads its length)
+        self.t0 = np.zeros(n)
+        self.path = np.repeat(q[:, None, :], self.k + 1, axis=1)
+        self.vel = np.repeat(vehicles.state.v[:, None, :], self.k + 1, axis=1)
+        self.path[:] += self.vel * (np.arange(self.k + 1) * self.dt)[None, :, None]
+        self.down = np.full(n, np.inf)  # when each agent stopped (crashed or landed)
+
+    def _at(self, idx: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        s = (np.asarray(ts, float) - self.t0[idx]) / self.dt
+        j = np.clip(np.floor(s).astype(np.int64), 0, self.k - 1)
+        f = np.minimum(s - j, 1.0)[:, None]
+        p0, p1 = self.path[idx, j], self.path[idx, j + 1]
+        out = p0 + (p1 - p0) * f
+        beyond = s > self.k
+        if beyond.any():  # after the path's end (no tick yet): on at the last velocity
+            extra = (np.asarray(ts, float)[beyond] - self.t0[idx][beyond] - self.k * self.dt)[:, None]
+            out[beyond] = self.path[idx[beyond], self.k] + self.vel[idx[beyond], self.k] * extra
+        return out
+
+    def positions(self, t: float, idx=None) -> np.ndarray:
+        idx = np.arange(len(self.t0)) if idx is None else np.asarray(idx)
+        return self._at(idx, np.full(len(idx), t))
+
+    def positions_at(self, idx: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        return self._at(np.asarray(idx), ts)
+
+    def positions_at_xy(self, idx: np.ndarray, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = self._at(np.asarray(idx), ts)
+        return q[:, 0].copy(), q[:, 1].copy()
+
+    def position(self, i: int, t: float) -> np.ndarray:
+        return self._at(np.array([i]), np.array([t]))[0]
+
+    def velocities(self, idx=None, ts=None) -> np.ndarray:
+        """Ground velocities at ``ts`` (each agent's own time), else at the end of its path."""
+        idx = np.arange(len(self.t0)) if idx is None else np.asarray(idx)
+        if ts is None:
+            return self.vel[idx, self.k]
+        s = np.clip((np.asarray(ts, float) - self.t0[idx]) / self.dt, 0, self.k)
+        j = np.clip(np.floor(s).astype(np.int64), 0, self.k - 1)
+        f = (s - j)[:, None]
+        return self.vel[idx, j] + (self.vel[idx, j + 1] - self.vel[idx, j]) * f
+
+    def hold(self, i: int, t: float, step: np.ndarray) -> None:
+        self.hold_many(np.array([i]), t, np.asarray(step, float)[None, :])
+
+    def hold_many(self, idx: np.ndarray, t: float, steps: np.ndarray) -> None:
+        """Fly agents ``idx`` from t for one control period under the commands ``steps / h``."""
+        idx = np.asarray(idx)
+        if not len(idx):
+            return
+        paths, vels = self.vehicles.fly(idx, steps)
+        self.path[idx], self.vel[idx], self.t0[idx] = paths, vels, t
+
+    def planned_speeds(self, steps: np.ndarray) -> np.ndarray:
+        """The speeds the commands ``steps`` can make (for the medium's candidate margin)."""
+        return np.minimum(np.hypot(steps[:, 0], steps[:, 1]) / self.h, self.vehicles.speed_bound)
+
+    def speeds(self) -> np.ndarray:
+        return np.full(len(self.t0), self.vehicles.speed_bound)
+
+    def period(self, t: float):
+        """Every agent's path and ground velocities over the period from t, at steps of dt."""
+        return self.path, self.vel, self.dt
+
+    def stop(self, i: int, t: float) -> None:
+        """Agent i stops at t (a crash or a landing): it stays where it is, its radio falls silent."""
+        q = self.position(i, t)
+        s = (t - self.t0[i]) / self.dt
+        after = np.arange(self.k + 1) >= s
+        self.path[i, after] = q
+        self.vel[i, after] = 0.0
+        self.vehicles.landed[i] = True
+        self.vehicles.state.q[i], self.vehicles.state.v[i], self.vehicles.state.v_air[i] = q, 0.0, 0.0
+        self.down[i] = min(self.down[i], t)
+
+    def silent(self, idx: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """Which of agents ``idx`` have stopped (and fallen silent) by ``ts``."""
+        return self.down[idx] <= ts

@@ -128,6 +128,9 @@ class Radio:
     def send_window(self, srcs: np.ndarray, ts: np.ndarray) -> None:
         """Beacons of ``srcs`` at ``ts`` (time order, each agent at most once, nothing else
         happening in between): the effects of sending each in turn, bit for bit."""
+        mute = self.motion.silent(srcs, ts)  # crashed or landed: the radio is off
+        if mute.any():
+            srcs, ts = srcs[~mute], ts[~mute]
         if not len(srcs):
             return
         self.counts["windows"] += 1

@@ -126,6 +126,8 @@ class SinrRadio:
         self.generate(src, t, "jam", report)
 
     def generate(self, i: int, t: float, kind: str, report=None) -> None:
+        if self.motion.down is not None and self.motion.down[i] <= t:  # crashed or landed: the radio is off
+            return
         delay = self.latency + (self.rng_delay.uniform(0.0, self.jitter) if self.jitter else 0.0)
         self.medium.counts["generated"] += 1
         pkt = (kind, t, report)
