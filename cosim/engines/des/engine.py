@@ -75,6 +75,7 @@ class DesEngine:
             self.vehicles = Vehicles(cfg, sc.start_positions, sc.destination, np.random.default_rng(wind_s))
             self.motion = VehicleMotion(self.vehicles, sc.start_positions, self.h)
         self.physics = Physics(cfg, rec.event)
+        self._sent = np.zeros(n, np.int64)  # packets each agent had sent at the last sample (energy per bit)
         self.tables = NeighbourTables(n)
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
@@ -196,6 +197,10 @@ class DesEngine:
                          n_table_entries=int(n_table.sum()), mean_entry_age_s=mean_age)
         ctl = self.control
         energy = None if self.vehicles is None or self.vehicles.energy_model == "none" else self.vehicles.energy_j
+        if energy is not None and self.vehicles.j_per_bit:  # the packets each sent since the last sample
+            sent = self.medium.seq.copy()
+            self.vehicles.add_transmitted((sent - self._sent) * 8.0 * self.cfg.beacon.size_bytes)
+            self._sent = sent
         self.rec.sample(t, q, self.motion.velocities(), ctl.isolated.copy(), ctl.f_terms.copy(),
                         self.knowledge.known_counts(), perceived, energy=energy)
         self.mission.check(t, q)
