@@ -4,6 +4,8 @@ and the per-link and per-agent views the engine does not write.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 from scipy.special import betaincinv
@@ -122,7 +124,9 @@ def jam_learning(run: Run) -> pd.DataFrame:
 def summary(run: Run) -> dict:
     """The numbers `cosim compare` tabulates for one run."""
     m = run.metrics
-    ev = run.tables.get("events", pd.DataFrame(columns=["kind"]))
+    # through the Run's attribute (read on first use), not its dict of tables read so far: a
+    # lazily loaded Run (cosim.load, cosim.run) has read none yet
+    ev = run.events if (Path(run.path) / "events.parquet").is_file() else pd.DataFrame(columns=["kind"])
     pc = run.info.get("packet_counts") or {}
     learned = ev[ev.kind == "jam_learned"] if len(ev) else ev
     cfg = run.config

@@ -291,3 +291,17 @@ def test_plot_formats_dpi_and_mathtext(runs, tmp_path):
     assert r.returncode == 0 and (d / "figures" / "snapshots.svg").is_file()
     r = cosim("plot", d, "--format", "bmp")
     assert r.returncode == 2 and "--format" in r.stderr
+
+
+def test_summary_is_the_same_through_every_loader(tmp_path):
+    """summary() read a lazily loaded Run's table dict before anything was loaded: 0 detections
+    and NaN latency through cosim.load and cosim.run, the right numbers through load_run."""
+    import cosim
+    from cosim.analysis.metrics import summary
+
+    run = cosim.run(ROOT / "experiments/paper/fig6_cosim.toml", out=tmp_path / "r",
+                    overrides={"time.duration_s": 120.0})
+    eager = summary(load_run(tmp_path / "r"))
+    assert eager["detections"] > 0 and eager["jam_latency_mean_s"] == eager["jam_latency_mean_s"]  # not NaN
+    for lazy in (run, cosim.load(tmp_path / "r")):
+        assert summary(lazy) == eager
