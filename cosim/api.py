@@ -26,21 +26,32 @@ __all__ = ["load_config", "run", "load", "sweep", "prepare_run_folder", "RunFold
 
 def run(config: str | Path | Mapping | RunConfig, out: str | Path | None = None, *, seed: int | None = None,
         engine: str | None = None, overrides: Mapping[str, Any] | Sequence[str] | None = None,
-        overwrite: bool = False, plot: bool = False):
+        overwrite: bool = False, plot: bool = False, allow_modules: Sequence[str] = ()):
     """Run an experiment and return it as a ``Run`` (``cosim.analysis.load.Run``).
 
     ``config``: a TOML path, a dict or a RunConfig; ``seed``/``engine``/``overrides`` as the CLI's
     ``--seed``/``--engine``/``--set``; ``out`` as ``--out`` (default runs/<name>/<stamp>-seed<N>).
-    A failed or interrupted run raises, leaving its folder marked as such.
+    A plug-in behaviour is imported only from next to the config file, the current folder, an
+    installed ``cosim.behaviours`` entry point, or a module named in ``allow_modules`` (its code
+    runs). A failed or interrupted run raises, leaving its folder marked as such.
     """
+    from cosim.plugins import trusted
+
+    places = [Path(config).resolve().parent] if isinstance(config, (str, Path)) else []
+    with trusted(places, allow_modules):
+        return _run(config, out, seed, engine, overrides, overwrite, plot)
+
+
+def _run(config, out, seed, engine, overrides, overwrite, plot):
     from cosim.analysis.load import load_run
     from cosim.runs.capacity import check_fits
-    from cosim.runs.runner import run_experiment
+    from cosim.runs.runner import check_plugins, run_experiment
 
     cfg = load_config(config, overrides)
     if seed is not None or engine is not None:
         cfg = cfg.with_values({k: v for k, v in (("seed", seed), ("engine", engine)) if v is not None})
     check_fits(cfg, str(config) if isinstance(config, (str, Path)) else "config")
+    check_plugins(cfg)
     path, _ = prepare_run_folder(out, cfg, overwrite)
     run_experiment(cfg, path)
     if plot:
@@ -60,9 +71,10 @@ def load(path: str | Path):
 
 def sweep(path: str | Path, out: str | Path | None = None, *, workers: int | None = None,
           scheduler: str | None = None, resume: bool = False, overwrite: bool = False, quiet: bool = True,
-          overrides: Sequence[str] | Mapping[str, Any] | None = None):
-    """Run a sweep file (as ``cosim sweep``); returns its summary DataFrame."""
+          overrides: Sequence[str] | Mapping[str, Any] | None = None, allow_modules: Sequence[str] = ()):
+    """Run a sweep file (as ``cosim sweep``); returns its summary DataFrame. ``allow_modules`` as in
+    ``run``."""
     from cosim.runs.sweep import run_sweep
 
     return run_sweep(path, out, workers=workers, scheduler=scheduler, resume=resume, overwrite=overwrite,
-                     quiet=quiet, overrides=overrides)
+                     quiet=quiet, overrides=overrides, allow_modules=allow_modules)

@@ -21,14 +21,14 @@ worked example.
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
 
 from cosim.models.controllers import adaptive_turn
 from cosim.models.step import AgentViews, Step, StepParams, paper_step
+from cosim.plugins import SPEC, import_trusted
 
-__all__ = ["Behaviour", "PaperBehaviour", "load_behaviour", "make_behaviour", "step_params", "BUILTIN"]
+__all__ = ["Behaviour", "PaperBehaviour", "load_behaviour", "check_behaviour_name", "make_behaviour", "step_params",
+           "BUILTIN"]
 
 
 class Behaviour:
@@ -67,6 +67,14 @@ class PaperBehaviour(Behaviour):
 BUILTIN = {"paper": PaperBehaviour}
 
 
+def check_behaviour_name(spec: str) -> None:
+    """The name's form only, importing nothing (what validating a config checks): ValueError
+    otherwise."""
+    if spec not in BUILTIN and not SPEC.match(spec):
+        raise ValueError(f"'{spec}' is neither a built-in behaviour ({', '.join(BUILTIN)}) "
+                         "nor 'package.module:Name'")
+
+
 def load_behaviour(spec: str) -> type:
     """The class a ``controller.behaviour`` value names; ValueError with the reason otherwise."""
     if spec in BUILTIN:
@@ -76,7 +84,9 @@ def load_behaviour(spec: str) -> type:
         raise ValueError(f"'{spec}' is neither a built-in behaviour ({', '.join(BUILTIN)}) "
                          "nor 'package.module:Name'")
     try:
-        mod = importlib.import_module(module)
+        mod = import_trusted(module)  # only from where the user trusts (cosim/plugins.py)
+    except ValueError:
+        raise
     except Exception as exc:  # the user's module may fail in any way on import
         raise ValueError(f"cannot import module '{module}': {type(exc).__name__}: {exc}") from None
     obj = mod

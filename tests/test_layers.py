@@ -9,6 +9,7 @@ check reads the source (``ast``), so it also sees imports that a test run never 
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -19,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = [
     ("cosim.models",),
     ("cosim.errors", "cosim"),  # ``cosim`` itself: the version; its API names are imported lazily
-    ("cosim.behaviour",),
+    ("cosim.behaviour", "cosim.plugins"),
     ("cosim.config",),
     ("cosim.recording",),
     ("cosim.engines",),
@@ -54,6 +55,15 @@ def _modules():
 
 def _imports(path: Path, module: str, is_package: bool):
     """(imported module, line, inside a function) for every import of ``path``."""
+    return _imports_of(path, path.stat().st_mtime_ns, module, is_package)
+
+
+@functools.cache
+def _imports_of(path: Path, mtime_ns: int, module: str, is_package: bool) -> tuple:
+    return tuple(_read_imports(path, module, is_package))
+
+
+def _read_imports(path: Path, module: str, is_package: bool):
     tree = ast.parse(path.read_text())
     base = module.split(".") if is_package else module.split(".")[:-1]
     funcs = [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]

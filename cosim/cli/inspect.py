@@ -141,6 +141,9 @@ def validate(config, overrides):
     except ConfigError as exc:  # valid, but `cosim run` will refuse it on this machine
         click.echo(f"cosim: warning: {exc} (cosim run refuses it here)", err=True)
     say_oracles(config, cfg.oracles())
+    if ":" in cfg.controller.behaviour:
+        click.echo(f"cosim: note: {config}: controller.behaviour names plug-in code ('{cfg.controller.behaviour}'); "
+                   "validate does not import it (a run does, from a trusted place only)", err=True)
     click.echo(json.dumps(config_to_dict(cfg), indent=2))
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import signal
 import sys
+from pathlib import Path
 
 import click
 
@@ -35,20 +36,32 @@ def _fmt(x, spec: str) -> str:
 @click.option("--overwrite", is_flag=True, help="Replace a run already in --out.")
 @click.option("--plot/--no-plot", default=True, show_default=True, help="Write figures into RUN/figures/.")
 @click.option("--quiet", is_flag=True, help="Print only the run folder's path.")
+@click.option("--allow-module", "allow_modules", multiple=True, metavar="NAME",
+              help="Run a plug-in from module NAME although it is neither next to the config, in the current "
+              "folder, nor an installed cosim.behaviours entry point (its code runs), repeatable.")
 @click.option(
     "--baseline/--no-baseline",
     default=True,
     show_default=True,
     help="For a des run, also run the same config on lockstep and report the difference.",
 )
-def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
+def run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline, allow_modules):
     """Run the experiment CONFIG (a TOML file) and print its run folder."""
+    from cosim.plugins import trusted
+
+    with trusted([Path(config).resolve().parent], allow_modules):
+        _run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline)
+
+
+def _run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline):
     from cosim.runs.capacity import check_fits
     from cosim.runs.folder_rules import prepare_run_folder
+    from cosim.runs.runner import check_plugins
 
     cfg = load(config, overrides, seed, engine)
     warn(config, cfg)
     check_fits(cfg, config)  # before a folder is made
+    check_plugins(cfg)
     path, created = prepare_run_folder(out, cfg, overwrite)
     info = _run_into(cfg, path, created, quiet)
     if info["engine"] == "des" and baseline:

@@ -35,7 +35,10 @@ from cosim.recording.signals import on_interrupt
     metavar="KEY=VALUE",
     help="Override a config key of every run (after the sweep's [set], before the grid), repeatable.",
 )
-def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrides):
+@click.option("--allow-module", "allow_modules", multiple=True, metavar="NAME",
+              help="Run a plug-in from module NAME although it is neither next to the sweep's configs, in the "
+              "current folder, nor an installed cosim.behaviours entry point (its code runs), repeatable.")
+def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrides, allow_modules):
     """Run every grid point x seed of SWEEP (a TOML sweep file)."""
     from cosim.runs.sweep import run_sweep
     from cosim.runs.sweep_file import load_sweep
@@ -55,6 +58,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
             overwrite=overwrite,
             quiet=quiet,
             overrides=list(overrides),
+            allow_modules=allow_modules,
         )
     except KeyboardInterrupt:
         click.echo(str(folder))

@@ -311,11 +311,13 @@ class ControllerConfig(_Section):
     )
 
     @model_validator(mode="after")
-    def _behaviour_importable(self):
-        from cosim.behaviour import load_behaviour
+    def _behaviour_named(self):
+        # the name's form only: a plug-in's module is imported when a run starts, from a trusted
+        # place only (cosim/plugins.py), never by validating a config
+        from cosim.behaviour import check_behaviour_name
 
         try:
-            load_behaviour(self.behaviour)
+            check_behaviour_name(self.behaviour)
         except ValueError as exc:
             raise ValueError(f"behaviour: {exc}") from None
         return self

@@ -130,10 +130,13 @@ def execute_run(task: RunTask) -> dict:
     t0 = time.time()
     info, error = None, None
     try:
+        from cosim.plugins import trusted
+
         cfg = parse_config(task.config, source=task.key)
         if out.exists():
             clear_run_folder(out)  # a rerun: cosim's files of the old attempt only
-        info = run_experiment(cfg, out)
+        with trusted(task.plugin_places, task.allow_modules):
+            info = run_experiment(cfg, out)
     except Exception as exc:  # recorded, the sweep goes on
         error = f"{type(exc).__name__}: {exc}"
         if (out / "run.json").exists():

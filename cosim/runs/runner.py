@@ -44,6 +44,7 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
     from cosim.runs.capacity import check_fits
 
     check_fits(cfg)  # refused with the estimate (ConfigError) before any file is written
+    check_plugins(cfg)  # a plug-in from a place nobody trusted: refused before any file is written
     sc = build_scenario(cfg)
     tables = TABLES[cfg.engine]
     if cfg.engine == "des" and cfg.logging.packets == "counters":
@@ -71,6 +72,18 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
                       error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", **_summary(rec, mission))
         raise
     return folder.finish("complete", t_reached, **_summary(rec, mission))
+
+
+def check_plugins(cfg: RunConfig) -> None:
+    """Import the config's plug-in behaviour now, from a trusted place only (cosim/plugins.py); a
+    ConfigError naming the key otherwise."""
+    from cosim.behaviour import load_behaviour
+    from cosim.errors import ConfigError
+
+    try:
+        load_behaviour(cfg.controller.behaviour)
+    except ValueError as exc:
+        raise ConfigError(f"controller.behaviour: {exc}") from None
 
 
 def _summary(rec: Recorder, mission: Mission) -> dict:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -41,7 +42,7 @@ class Sweep:
 
     def __init__(self, path, out=None, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
-                 connect_timeout_s: float = 10.0, overrides=None):
+                 connect_timeout_s: float = 10.0, overrides=None, allow_modules=()):
         self.path = path
         self.sw, self.base, self.base_path = load_sweep(path)
         self.out = Path(out) if out else Path("runs") / "sweeps" / self.sw.name
@@ -49,6 +50,10 @@ class Sweep:
         self.scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
         self.workers, self.resume, self.overwrite, self.quiet = workers, resume, overwrite, quiet
         self.allowed_failures, self.connect_timeout_s, self.overrides = allowed_failures, connect_timeout_s, overrides
+        #: where a plug-in may come from: next to the base config and the sweep file (and each
+        #: worker's current folder), and the modules allowed by name
+        self.plugin_places = tuple(str(p) for p in {self.base_path.parent, Path(path).resolve().parent})
+        self.allow_modules = tuple(allow_modules)
         self.client = None
         self.cluster = None
         self.skipped = 0
@@ -73,7 +78,15 @@ class Sweep:
         if self.meta_path.exists() and not (self.resume or self.overwrite):
             raise SweepProblem(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to "
                                "start over")
-        self.n_tasks, self.spec = _spec(self.tasks())
+        first: dict = {}  # the first run of each behaviour the sweep names (collected in the same pass)
+
+        def noting(tasks):
+            for t in tasks:
+                first.setdefault((t.config.get("controller") or {}).get("behaviour", "paper"), t)
+                yield t
+
+        self.n_tasks, self.spec = _spec(noting(self.tasks()))
+        self._check_plugins(first.values())
         if self.resume and self.meta_path.exists() and not self.overwrite:
             try:
                 old_spec = json.loads(self.meta_path.read_text()).get("spec_sha256")
@@ -84,6 +97,17 @@ class Sweep:
                     f"--resume: {self.path} is not the sweep {out} holds (its grid, [set], seeds, engine or base "
                     "config changed since it started, so its runs would mix configurations); pass --overwrite to "
                     "start over, or choose another --out")
+
+    def _check_plugins(self, tasks) -> None:
+        """Every plug-in the runs name (one run of each), imported here from a trusted place before
+        anything is written, so that a refused one is one line, not a failed run per task."""
+        from cosim.config import parse_config
+        from cosim.plugins import trusted
+        from cosim.runs.runner import check_plugins
+
+        with trusted(self.plugin_places, self.allow_modules):
+            for t in tasks:
+                check_plugins(parse_config(t.config, source=t.key))
 
     def connect(self) -> None:
         """A remote scheduler, before anything is written or removed: a mistyped address costs no folder."""
@@ -160,7 +184,8 @@ class Sweep:
             try:
                 while True:
                     for t in source:
-                        pending[ex.submit(execute_run, t)] = t
+                        task = replace(t, plugin_places=self.plugin_places, allow_modules=self.allow_modules)
+                        pending[ex.submit(execute_run, task)] = t
                         if len(pending) >= window:
                             break
                     bar.n = summary.rows  # the whole runs found on resume count as done
@@ -222,10 +247,10 @@ class Sweep:
 
 def run_sweep(path, out=None, workers: int | None = None, scheduler: str | None = None, resume: bool = False,
               overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
-              connect_timeout_s: float = 10.0, overrides=None) -> pd.DataFrame:
+              connect_timeout_s: float = 10.0, overrides=None, allow_modules=()) -> pd.DataFrame:
     """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet)."""
     return Sweep(path, out, workers, scheduler, resume, overwrite, quiet, allowed_failures, connect_timeout_s,
-                 overrides).run()
+                 overrides, allow_modules).run()
 
 
 def _spec(tasks) -> tuple[int, str]:

@@ -110,6 +110,10 @@ class RunTask:
     out: str  # absolute run folder
     config_sha256: str = ""  # hash of the resolved config (run.json's config_sha256 when it ran)
     keep: str = "all"  # the sweep's keep: "summary" drops the run's tables once its row is made
+    #: where a worker may import a plug-in from (the base config's and the sweep file's folders; the
+    #: worker's current folder besides) and the modules allowed by name (cosim/plugins.py)
+    plugin_places: tuple = ()
+    allow_modules: tuple = ()
 
 
 def _render(v: Any) -> str:

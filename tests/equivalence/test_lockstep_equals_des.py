@@ -15,7 +15,9 @@ IDEAL = (
 )
 
 
-@pytest.mark.parametrize("name", ["fig2", "fig3", "fig4", "fig6"])
+@pytest.mark.parametrize("name", [  # fig6 on every edit; the others in the full suite (-m "not slow" < 90 s)
+    pytest.param("fig2", marks=pytest.mark.slow), pytest.param("fig3", marks=pytest.mark.slow),
+    pytest.param("fig4", marks=pytest.mark.slow), "fig6"])
 def test_des_ideal_equals_lockstep_synchronous(paper_run, name):
     des = paper_run(name, *IDEAL)
     ls = paper_run(name, 'lockstep.update="synchronous"')

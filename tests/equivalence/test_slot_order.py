@@ -101,7 +101,7 @@ def test_the_default_keeps_a_senders_links_in_consecutive_slots(never, tmp_path,
         pd.testing.assert_frame_equal(got[name], never[1][name], check_exact=True)
 
 
-@pytest.mark.parametrize("few", [0, 10**9])
+@pytest.mark.parametrize("few", [0, pytest.param(10**9, marks=pytest.mark.slow)])  # the other in the full suite
 def test_carried_points_tested_one_by_one_or_at_once_give_the_same_files(few, never, tmp_path, monkeypatch):
     """The piggyback reader tests a beacon's carried points against what the receiver knows one
     by one (a few) or in one numpy call (more): either way for every beacon, the same files."""

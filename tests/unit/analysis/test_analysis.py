@@ -293,6 +293,7 @@ def test_plot_formats_dpi_and_mathtext(runs, tmp_path):
     assert r.returncode == 2 and "--format" in r.stderr
 
 
+@pytest.mark.slow  # a 120 s run
 def test_summary_is_the_same_through_every_loader(tmp_path):
     """summary() read a lazily loaded Run's table dict before anything was loaded: 0 detections
     and NaN latency through cosim.load and cosim.run, the right numbers through load_run."""

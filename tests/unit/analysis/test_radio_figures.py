@@ -42,6 +42,7 @@ def test_sinr_map_is_the_link_budget(sinr_run):
     assert r_ref == pytest.approx(32.065, abs=1e-3) and thr == pytest.approx(6.877, abs=1e-3)
 
 
+@pytest.mark.slow  # a few seconds: the full suite runs it
 def test_cosim_plot_writes_the_shared_channels_figures(sinr_run, capsys):
     from tests.conftest import cli_in_process
 

@@ -1,6 +1,8 @@
+
 """Property tests (hypothesis) of the pure models."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -70,6 +72,7 @@ def _on_the_rect(area, data):
 
 @settings(max_examples=400, deadline=None)
 @given(area_strategy(), st.data())
+@pytest.mark.slow  # a few seconds: the full suite runs it
 def test_touch_and_inside_is_segments_touch_and_contains(area, data):
     """The medium's one call per area and window gives the booleans of the two tests it replaces,
     element by element, flat segments, points on edges and corners included (drawn often)."""
