@@ -140,7 +140,23 @@ def stability_margin(cfg) -> tuple[float, float, float, int] | None:
 
     p = cfg.channel.params()
     q = np.asarray(cfg.swarm.positions_m, float)
-    pairs = cKDTree(q).query_pairs(communication_range(p), output_type="ndarray") if len(q) > 1 else []
+    if len(q) < 2:
+        return None
+    R = communication_range(p)
+    tree = cKDTree(q)
+    # a bounded amount of work whatever the swarm: the links of at most 2000 agents (evenly spread
+    # over the rows; beyond, lam is Gershgorin's bound over those agents), skipped when even those
+    # hold more than 2 million links (a config that size is refused for its memory anyway)
+    rows = np.arange(len(q)) if len(q) <= 2000 else np.linspace(0, len(q) - 1, 2000).astype(np.int64)
+    if int(tree.query_ball_point(q[rows], R, return_length=True).sum()) > 2_000_000:
+        return None
+    if len(q) <= 2000:
+        pairs = tree.query_pairs(R, output_type="ndarray")
+    else:
+        near = tree.query_ball_point(q[rows], R)
+        a = np.repeat(rows, [len(x) for x in near])
+        b = np.concatenate([np.asarray(x, np.int64) for x in near])
+        pairs = np.stack([a, b], -1)[a != b]
     if not len(pairs):
         return None
     i, j = pairs[:, 0], pairs[:, 1]
@@ -154,6 +170,12 @@ def stability_margin(cfg) -> tuple[float, float, float, int] | None:
     e = 1e-4 * np.maximum(r, 1.0)
     k = np.abs(force(r + e) - force(r - e)) / (2 * e)
     n = len(q)
+    if n > 2000:  # each sampled agent's links once (a, b): its weighted degree is the sum over them
+        deg = np.bincount(i, k, n)
+        lam = 2.0 * float(deg.max())
+        count = int(np.bincount(i, minlength=n).max())
+        h = cfg.time.control_period_s
+        return h * lam, h, lam, count
     deg = np.bincount(i, k, n) + np.bincount(j, k, n)
     if n <= 2000:
         lap = np.diag(deg)

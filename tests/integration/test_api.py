@@ -199,7 +199,7 @@ def test_the_readmes_python_block_runs(tmp_path):
     import sys
 
     text = (ROOT / "README.md").read_text()
-    block = re.search(r"## Usage.*?```python\n(.*?)```", text, re.S).group(1)
+    block = re.search(r"## Quickstart.*?```python\n(.*?)```", text, re.S).group(1)
     (tmp_path / "experiments").symlink_to(ROOT / "experiments")
     r = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -188,3 +188,21 @@ def test_copy_data_is_a_deep_copy_of_config_data():
     out["a"][2]["b"].append(1)
     out["c"]["d"]["e"][0].append(9)
     assert data == {"a": [1, 2.5, {"b": [True, None, "x"]}], "c": {"d": {"e": [[1], [2]]}}, "f": np.float64(0.5)}
+
+
+def test_the_point_models_step_warns_near_explicit_eulers_bound():
+    """fig6's linearised gradient has lam_max = 1.33 /s at the start: h = 1 s is under the warning
+    (1.5), h = 2 s past the bound (2.65 > 2), and the warning says what to do."""
+    from cosim.config import load_config
+    from cosim.config.warnings import config_warnings, stability_margin
+
+    cfg = load_config(PAPER / "fig6.toml")
+    hl, h, lam, m = stability_margin(cfg)
+    assert lam == pytest.approx(1.3266, abs=1e-3) and m == 6
+    assert not [w for w in config_warnings(cfg) if "explicit Euler" in w]
+    slow = load_config(PAPER / "fig6.toml", ["time.control_period_s=2.0", "time.duration_s=500.0"])
+    (w,) = [w for w in config_warnings(slow) if "explicit Euler" in w]
+    assert "2.65" in w and "below 0.754 s" in w and "vehicle.model" in w
+    flown = load_config(PAPER / "fig6.toml", ["time.control_period_s=2.0", "time.duration_s=500.0",
+                                              'vehicle.model="multirotor"'])
+    assert not [w for w in config_warnings(flown) if "explicit Euler" in w]  # a vehicle is not Euler's
