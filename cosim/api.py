@@ -43,13 +43,20 @@ def run(config: str | Path | Mapping | RunConfig, out: str | Path | None = None,
 
 
 def _run(config, out, seed, engine, overrides, overwrite, plot):
+    import warnings
+
     from cosim.analysis.load import load_run
+    from cosim.config.loading import warn_config
+    from cosim.errors import ConfigWarning
     from cosim.runs.capacity import check_fits
     from cosim.runs.runner import check_plugins, run_experiment
 
-    cfg = load_config(config, overrides)
+    with warnings.catch_warnings():  # said once below, of the config that runs
+        warnings.simplefilter("ignore", ConfigWarning)
+        cfg = load_config(config, overrides)
     if seed is not None or engine is not None:
         cfg = cfg.with_values({k: v for k, v in (("seed", seed), ("engine", engine)) if v is not None})
+    warn_config(cfg, str(config) if isinstance(config, (str, Path)) else "config", stacklevel=4)
     check_fits(cfg, str(config) if isinstance(config, (str, Path)) else "config")
     check_plugins(cfg)
     path, _ = prepare_run_folder(out, cfg, overwrite)

@@ -13,7 +13,7 @@ cannot be read as it says; also a ValueError). The one exception is
 ``cosim.recording.signals.SignalInterrupt``: a signal, not an error, and so a KeyboardInterrupt.
 """
 
-__all__ = ["CosimError", "ConfigError"]
+__all__ = ["CosimError", "ConfigError", "ConfigWarning"]
 
 
 class CosimError(Exception):
@@ -22,3 +22,8 @@ class CosimError(Exception):
 
 class ConfigError(CosimError):
     """Bad configuration: the message names the file, the key and what is allowed."""
+
+
+class ConfigWarning(UserWarning):
+    """A suspicious but legal config (``cosim.config.warnings``): ``load_config`` and ``cosim.run``
+    warn with it, the command line prints the same lines, and run.json keeps them."""

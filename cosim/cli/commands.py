@@ -46,6 +46,11 @@ def main(argv: list[str] | None = None) -> None:
     outside a run or sweep (which handle their own) into one line and 130."""
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
+    import warnings
+
+    from cosim.errors import ConfigWarning
+
+    warnings.simplefilter("ignore", ConfigWarning)  # the commands print these lines themselves
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         _main(args, debug)

@@ -30,12 +30,29 @@ def parse_config(data: dict, source: str = "<config>", given: dict[str, str] | N
 def load_config(source: str | Path | Mapping | RunConfig,
                 overrides: Mapping[str, Any] | Sequence[str] | None = None) -> RunConfig:
     """A validated, frozen config from a TOML file, a dict or a config, with overrides given as
-    {"dotted.key": value} or ["dotted.key=value", ...] (as ``--set``)."""
+    {"dotted.key": value} or ["dotted.key=value", ...] (as ``--set``). Each suspicious but legal
+    set-up is a ``cosim.errors.ConfigWarning`` (``warnings.warn``: a notebook shows it)."""
     given = given_keys(overrides)
     if isinstance(source, RunConfig):
         if not overrides:
             return source
-        return parse_config(apply_any_overrides(config_to_dict(source), overrides), "<config>", given)
-    if isinstance(source, Mapping):
-        return parse_config(apply_any_overrides(dict(source), overrides), "<dict>", given)
-    return parse_config(apply_any_overrides(read_toml(source), overrides), str(source), given)
+        cfg, where = parse_config(apply_any_overrides(config_to_dict(source), overrides), "<config>", given), "config"
+    elif isinstance(source, Mapping):
+        cfg, where = parse_config(apply_any_overrides(dict(source), overrides), "<dict>", given), "<dict>"
+    else:
+        cfg, where = parse_config(apply_any_overrides(read_toml(source), overrides), str(source), given), str(source)
+    warn_config(cfg, where, stacklevel=3)
+    return cfg
+
+
+def warn_config(cfg: RunConfig, where: str, stacklevel: int = 2) -> list[str]:
+    """Each line of ``config_warnings(cfg)`` as a ConfigWarning naming ``where``; returns them."""
+    import warnings
+
+    from cosim.config.warnings import config_warnings
+    from cosim.errors import ConfigWarning
+
+    lines = config_warnings(cfg)
+    for line in lines:
+        warnings.warn(f"{where}: {line}", ConfigWarning, stacklevel=stacklevel)
+    return lines

@@ -177,7 +177,7 @@ def stability_margin(cfg) -> tuple[float, float, float, int] | None:
         h = cfg.time.control_period_s
         return h * lam, h, lam, count
     deg = np.bincount(i, k, n) + np.bincount(j, k, n)
-    if n <= 2000:
+    if n <= 500:  # an eigenproblem of n x n: milliseconds up to 500, seconds at 2000
         lap = np.diag(deg)
         lap[i, j] -= k
         lap[j, i] -= k

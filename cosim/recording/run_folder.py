@@ -41,11 +41,11 @@ class RunFolder:
     """A run folder: run.json plus one TableWriter per Parquet file."""
 
     def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int,
-                 oracles: list[str] | None = None):
+                 oracles: list[str] | None = None, warnings: list[str] | None = None):
         with held():  # an interrupt now waits until the folder is whole, so finish() can close it
-            self._open(path, config, seed, engine, tables, row_group_rows, oracles)
+            self._open(path, config, seed, engine, tables, row_group_rows, oracles, warnings)
 
-    def _open(self, path, config, seed, engine, tables, row_group_rows, oracles) -> None:
+    def _open(self, path, config, seed, engine, tables, row_group_rows, oracles, warnings=None) -> None:
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.writer = acquire(self.path)  # one writer per run folder (FolderBusy otherwise)
@@ -66,6 +66,7 @@ class RunFolder:
             "sim_time_s": 0.0,
             "stop_rule_first_met_s": None,
             "oracles": list(oracles or []),
+            "warnings": list(warnings or []),
             "writer": self.writer,
             "config_sha256": config_sha256(config),
             "rows": {},

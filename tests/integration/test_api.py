@@ -257,3 +257,26 @@ def test_a_sweep_that_cannot_start_leaves_no_empty_folder(tmp_path, capsys):
     code, _, err = cosim_cli(capsys, "sweep", bad, "--out", out, "--quiet")
     assert code == 2 and "time.duration_s" in err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow  # two runs
+def test_config_warnings_reach_python_and_run_json(tmp_path):
+    """Config warnings reached only `cosim run`: load_config and cosim.run were silent
+    (warnings.catch_warnings(record=True) around cosim.run: [])."""
+    import warnings
+
+    import cosim
+    from cosim.errors import ConfigWarning
+
+    short = {"time.duration_s": 5.0}  # too short to arrive: a warning the config itself gives
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        cosim.load_config(ROOT / "experiments/paper/fig6_cosim.toml", short)
+    assert any(issubclass(w.category, ConfigWarning) and "cannot arrive" in str(w.message) for w in seen)
+    assert all(w.filename == __file__ for w in seen if issubclass(w.category, ConfigWarning))  # the caller's line
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        run = cosim.run(ROOT / "experiments/paper/fig6_cosim.toml", out=tmp_path / "r", overrides=short)
+    said = [str(w.message) for w in seen if issubclass(w.category, ConfigWarning)]
+    assert len(said) == 1 and "cannot arrive" in said[0]  # once, not once per load
+    assert any("cannot arrive" in w for w in run.info["warnings"])
