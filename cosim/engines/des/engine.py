@@ -67,13 +67,7 @@ class DesEngine:
         if sinr:  # five more children: fading, shadowing, MAC backoffs, Poisson beacon gaps, jammers
             fading_s, shadow_s, mac_s, timing_s, jammer_s = root.spawn(5)
         # the vehicles' gusts: a child spawned after every other (their streams are unchanged)
-        wind_s = root.spawn(1)[0]
-        self.vehicles = None
-        if cfg.vehicle.model == "point":
-            self.motion = Motion(sc.start_positions, self.h)
-        else:
-            self.vehicles = Vehicles(cfg, sc.start_positions, sc.destination, np.random.default_rng(wind_s))
-            self.motion = VehicleMotion(self.vehicles, sc.start_positions, self.h)
+        self.vehicles, self.motion = self._flight(root.spawn(1)[0])
         self.physics = Physics(cfg, rec.event)
         self._sent = np.zeros(n, np.int64)  # packets each agent had sent at the last sample (energy per bit)
         self.tables = NeighbourTables(n)
@@ -117,6 +111,14 @@ class DesEngine:
                        physics=self.physics.summary)
         self.stop = self.env.event()
         self.t_reached = 0.0
+
+    def _flight(self, wind_seed):
+        """(the vehicles or None, the motion): the point model's held displacements, or flown paths."""
+        cfg, sc = self.cfg, self.sc
+        if cfg.vehicle.model == "point":
+            return None, Motion(sc.start_positions, self.h)
+        vehicles = Vehicles(cfg, sc.start_positions, sc.destination, np.random.default_rng(wind_seed))
+        return vehicles, VehicleMotion(vehicles, sc.start_positions, self.h)
 
     # ------------------------------------------------------------ processes
     def control_loop(self):
