@@ -79,10 +79,8 @@ def load_behaviour(spec: str) -> type:
     """The class a ``controller.behaviour`` value names; ValueError with the reason otherwise."""
     if spec in BUILTIN:
         return BUILTIN[spec]
-    module, sep, name = spec.partition(":")
-    if not sep or not module or not name:
-        raise ValueError(f"'{spec}' is neither a built-in behaviour ({', '.join(BUILTIN)}) "
-                         "nor 'package.module:Name'")
+    check_behaviour_name(spec)
+    module, _, name = spec.partition(":")
     try:
         mod = import_trusted(module)  # only from where the user trusts (cosim/plugins.py)
     except ValueError:

@@ -100,36 +100,30 @@ def step_fixed_wing(speed: np.ndarray, heading: np.ndarray, cmd: np.ndarray, dt:
 def fly(state: VehicleState, cmd: np.ndarray, dt: float, steps: int, env: Envelope,
         wind: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, VehicleState]:
     """Fly ``steps`` physics steps of ``dt`` under a constant command (air-relative velocities, (n,
-    2)); ``wind``: (steps, n, 2) ground velocity of the air at each step's start, or None.
+    2)); ``wind``: (steps + 1, n, 2) ground velocity of the air at the steps' boundaries, or None.
 
     Returns (positions (n, steps + 1, 2) at the steps' boundaries, ground velocities (n, steps + 1,
     2) there, the state at the end)."""
     n = len(state.q)
+    ws = np.zeros((steps + 1, n, 2)) if wind is None else np.asarray(wind, float)
     qs = np.empty((n, steps + 1, 2))
     vs = np.empty((n, steps + 1, 2))
     q, v_air, hd = state.q.copy(), state.v_air.copy(), state.heading.copy()
-    w0 = np.zeros((n, 2)) if wind is None else wind[0]
-    v = v_air + w0
-    qs[:, 0], vs[:, 0] = q, v
+    qs[:, 0], vs[:, 0] = q, v_air + ws[0]
     for k in range(steps):
-        w = np.zeros((n, 2)) if wind is None else wind[min(k + 1, len(wind) - 1)]
         if env.model == "fixed_wing":
             speed = np.hypot(v_air[:, 0], v_air[:, 1])
             speed2, hd2 = step_fixed_wing(speed, hd, cmd, dt, env)
-            mid = 0.5 * (hd + hd2)
-            sbar = 0.5 * (speed + speed2)
+            mid, sbar = 0.5 * (hd + hd2), 0.5 * (speed + speed2)
             v_air2 = np.stack([speed2 * np.cos(hd2), speed2 * np.sin(hd2)], -1)
-            w_now = np.zeros((n, 2)) if wind is None else wind[k]
-            q = q + (np.stack([sbar * np.cos(mid), sbar * np.sin(mid)], -1) + 0.5 * (w_now + w)) * dt
+            q = q + (np.stack([sbar * np.cos(mid), sbar * np.sin(mid)], -1) + 0.5 * (ws[k] + ws[k + 1])) * dt
             hd = hd2
         else:
             v_air2 = step_multirotor(v_air, cmd, dt, env)
-            w_now = np.zeros((n, 2)) if wind is None else wind[k]
-            q = q + 0.5 * ((v_air + w_now) + (v_air2 + w)) * dt
+            q = q + 0.5 * ((v_air + ws[k]) + (v_air2 + ws[k + 1])) * dt
         v_air = v_air2
-        v = v_air + w
-        qs[:, k + 1], vs[:, k + 1] = q, v
-    return qs, vs, VehicleState(q, v, v_air, hd)
+        qs[:, k + 1], vs[:, k + 1] = q, v_air + ws[k + 1]
+    return qs, vs, VehicleState(q, vs[:, -1].copy(), v_air, hd)
 
 
 def gust_step(g: np.ndarray, dt: float, sigma_mps: float, tau_s: float, normal: np.ndarray) -> np.ndarray:
