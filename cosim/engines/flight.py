@@ -149,19 +149,21 @@ class Physics:
         np.add.at(hist, np.minimum((x / self.BIN).astype(np.int64), self.BINS - 1), 1)  # (no 100k-bin temporary)
         return float(x.max())
 
-    def period(self, t0: float, dt: float, paths: np.ndarray, vels: np.ndarray, step_s: float,
-               positions_at: Callable | None = None) -> list[tuple[float, int, int]]:
+    def period(self, t0: float, dt: float, paths: np.ndarray, vels: np.ndarray,
+               jumps: bool = False) -> list[tuple[float, int, int]]:
         """One control period of every agent from t0: paths and ground velocities (n, k + 1, 2) at
-        steps of dt. ``step_s``: the time over which the first velocity was reached from the last
-        period's (dt for a vehicle, h for the point model, whose velocity jumps). Returns the new
-        contacts (t, i, j), in time order (the caller logs them and, on crash, stops the bodies)."""
-        v = np.hypot(vels[..., 0], vels[..., 1])
-        self.speed_max = max(self.speed_max, self._tally(self.speed_hist, v[:, 1:] if vels.shape[1] > 1 else v))
-        acc = [np.hypot(*(vels[:, 1:] - vels[:, :-1]).transpose(2, 0, 1)).ravel() / dt] if vels.shape[1] > 1 else []
-        if self.v_last is not None:
-            acc.append(np.hypot(*(vels[:, 0] - self.v_last).T) / step_s)
-        if acc:
-            self.accel_max = max(self.accel_max, self._tally(self.accel_hist, np.concatenate(acc)))
+        steps of dt. ``jumps``: the point model, whose velocity is constant over a period and jumps
+        between periods (its acceleration is that jump over h = dt); a vehicle's changes within
+        the period. Returns the new contacts (t, i, j), in time order (the caller logs them and, on
+        crash, stops the bodies)."""
+        self.speed_max = max(self.speed_max, self._tally(self.speed_hist, np.hypot(*vels[:, 1:].transpose(2, 0, 1))))
+        if not jumps:
+            acc = np.hypot(*(vels[:, 1:] - vels[:, :-1]).transpose(2, 0, 1)) / dt
+        elif self.v_last is not None:
+            acc = np.hypot(*(vels[:, 0] - self.v_last).T) / dt
+        else:
+            acc = np.zeros(0)
+        self.accel_max = max(self.accel_max, self._tally(self.accel_hist, acc))
         self.v_last = vels[:, -1].copy()
         ap = closest_approaches(paths, t0, dt, self.contact_m, self.near_m)
         if len(ap.closest_m):

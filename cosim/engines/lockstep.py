@@ -138,10 +138,10 @@ class LockstepEngine:
         """The bodies on the period's paths (collisions are logged at their instants; a crash stops
         both bodies from the next period on); a battery at its reserve lands its agent."""
         if self.vehicles is None:
-            paths, vels, dt, step_s = np.stack([q_old, self.q], 1), np.stack([v, v], 1), self.h, self.h
+            paths, vels, dt = np.stack([q_old, self.q], 1), np.stack([v, v], 1), self.h
         else:
-            paths, vels, dt, step_s = self._paths, self._vels, self.vehicles.dt, self.vehicles.dt
-        for tc, i, j in self.physics.period(t0, dt, paths, vels, step_s):
+            paths, vels, dt = self._paths, self._vels, self.vehicles.dt
+        for tc, i, j in self.physics.period(t0, dt, paths, vels, jumps=self.vehicles is None):
             s = min(int((tc - t0) / dt), paths.shape[1] - 2)
             for a in (i, j):
                 q = paths[a, s] + (paths[a, s + 1] - paths[a, s]) * ((tc - t0) / dt - s)

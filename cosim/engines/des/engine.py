@@ -132,8 +132,7 @@ class DesEngine:
         """The bodies on the period's paths: each new contact is a ``collision`` at its own
         instant (a crash stops both bodies there); a battery at its reserve lands its agent."""
         paths, vels, dt = self.motion.period(t)
-        step_s = dt if self.vehicles is not None else self.h
-        for tc, i, j in self.physics.period(t, dt, paths, vels, step_s):
+        for tc, i, j in self.physics.period(t, dt, paths, vels, jumps=self.vehicles is None):
             ev = at_exact_time(self.env, max(tc, t), Priority.CONTROL)
             ev.callbacks.append(lambda _e, tc=tc, i=i, j=j: self._contact(tc, i, j))
         if self.vehicles is not None:
