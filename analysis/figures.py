@@ -31,7 +31,7 @@ from cosim.models.channel import communication_range, reception_probability  # n
 from cosim.models.links import link_state  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
-from .metrics import areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
+from .metrics import altitudes, areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
 from .plotting import _OPTS, COLORS, FORMATS, color, draw_areas, draw_destination, figure_file, save  # noqa: E402, F401
 
 __all__ = [
@@ -77,7 +77,7 @@ def _links_at(run: Run, t: float):
     g = run.agents[run.agents.t_s == t].sort_values("agent")
     q = g[["x_m", "y_m"]].to_numpy()
     ls = link_state(q, q, np.arange(len(q)), channel_params(cfg), areas_at(cfg, t),
-                    cfg["jamming"]["a_factor"], cfg["jamming"]["g_factor"])
+                    cfg["jamming"]["a_factor"], cfg["jamming"]["g_factor"], altitudes(g))
     i, j = np.nonzero(np.triu(ls.neighbor, 1))
     return q, pd.DataFrame({"t_s": t, "i": i, "j": j, "phi": ls.phi[i, j], "r_m": ls.r_m[i, j]})
 

@@ -51,6 +51,15 @@ def areas_at(cfg: dict, t: float) -> tuple:
     return tuple(a.shape_at(t) for a in jam.areas if a.window()[0] <= t < a.window()[1])
 
 
+def altitudes(g: pd.DataFrame) -> np.ndarray | None:
+    """The altitudes of one sample's agents (sorted by agent) when they differ, else None (every
+    distance is then 2-D, as the engines compute it)."""
+    if "z_m" not in g.columns:
+        return None
+    z = g["z_m"].to_numpy(float)
+    return z if len(z) and np.any(z != z[0]) else None
+
+
 def recompute_metrics(run: Run) -> pd.DataFrame:
     """metrics.parquet's true measures, recomputed from agents.parquet and the config."""
     cfg = run.config
@@ -58,13 +67,16 @@ def recompute_metrics(run: Run) -> pd.DataFrame:
     af, gf = cfg["jamming"]["a_factor"], cfg["jamming"]["g_factor"]
     rows = []
     for t, g in run.agents.groupby("t_s", sort=True):
-        q = g.sort_values("agent")[["x_m", "y_m"]].to_numpy()
-        ls = link_state(q, q, np.arange(len(q)), p, areas_at(cfg, t), af, gf)
+        g = g.sort_values("agent")
+        q = g[["x_m", "y_m"]].to_numpy()
+        z = altitudes(g)
+        ls = link_state(q, q, np.arange(len(q)), p, areas_at(cfg, t), af, gf, z)
         jn, rn = jn_rn(ls.phi, ls.r_m, ls.neighbor)
         n_links, n_comp, ac = graph_measures(ls.neighbor)
         c = centroid(q)
         rows.append(dict(t_s=t, J_n=jn, r_n=rn, n_links=n_links, n_components=n_comp, algebraic_connectivity=ac,
-                         centroid_x_m=c[0], centroid_y_m=c[1], min_pair_distance_m=min_pair_distance(q)))
+                         centroid_x_m=c[0], centroid_y_m=c[1],
+                         min_pair_distance_m=min_pair_distance(q if z is None else np.column_stack([q, z]))))
     return pd.DataFrame(rows)
 
 

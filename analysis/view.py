@@ -73,7 +73,7 @@ def _jammers(cfg: dict, frames) -> list[dict]:
     return out
 
 
-def _true_links(sc, q: np.ndarray, t: float):
+def _true_links(sc, q: np.ndarray, t: float, z: np.ndarray | None = None):
     """The true links at t (a_ij >= P_T after jamming), as the recorder finds them."""
     from scipy.spatial import cKDTree
 
@@ -81,11 +81,12 @@ def _true_links(sc, q: np.ndarray, t: float):
     from cosim.models.links import pair_links
 
     rng = communication_range(sc.channel) * (1 + 1e-9)
-    pairs = cKDTree(q).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
+    pts = q if z is None else np.column_stack([q, z])
+    pairs = cKDTree(pts).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
     if not len(pairs):
         return np.zeros((0, 3))
     pi, pj = pairs[:, 0], pairs[:, 1]
-    _, _, _, _, phi, nb = pair_links(q, pi, pj, sc.channel, sc.areas_at(t), sc.a_factor, sc.g_factor)
+    _, _, _, _, phi, nb = pair_links(q, pi, pj, sc.channel, sc.areas_at(t), sc.a_factor, sc.g_factor, z)
     return np.column_stack([pi[nb], pj[nb], phi[nb]])
 
 
@@ -115,7 +116,10 @@ def view_data(
     xy = a[["x_m", "y_m"]].to_numpy().reshape(len(frames), n, 2)
     cols = {c: a[c].to_numpy().reshape(len(frames), n) for c in ("n_neighbors", "n_table", "known_jams")}
     iso = a["isolated"].to_numpy().reshape(len(frames), n)
-    links, step = _link_frames(cfg, xy, frames, max_link_rows)
+    zs = None
+    if "z_m" in a.columns and a["z_m"].nunique() > 1:  # altitudes that differ: 3-D distances
+        zs = a["z_m"].to_numpy(float).reshape(len(frames), n)
+    links, step = _link_frames(cfg, xy, frames, max_link_rows, zs)
     m = metrics.sort_values("t_s")
     series = {"t": m.t_s.round(3).tolist(), "J_n": _nan_none(m.J_n), "r_n": _nan_none(m.r_n)}
     perceived, note_perceived = _from_packets(run, Path(run_dir), cfg, frames, series, max_perceived_rows)
@@ -146,19 +150,23 @@ def view_data(
     }
 
 
-def _link_frames(cfg: dict, xy: np.ndarray, frames: np.ndarray, max_link_rows: int) -> tuple[dict, int]:
+def _link_frames(cfg: dict, xy: np.ndarray, frames: np.ndarray, max_link_rows: int,
+                 zs: np.ndarray | None = None) -> tuple[dict, int]:
     """The true links of every ``step``-th frame, ``step`` chosen so that the rows stay within
     ``max_link_rows`` (the densest of the first, middle and last frames sets it)."""
     from cosim.config import RunConfig
     from cosim.engines.scenario import build_scenario
 
     sc = build_scenario(RunConfig.model_validate(cfg))
-    probe = {k: _true_links(sc, xy[k], float(frames[k])) for k in sorted({0, len(frames) // 2, len(frames) - 1})}
+    def z(k):
+        return None if zs is None else zs[k]
+
+    probe = {k: _true_links(sc, xy[k], float(frames[k]), z(k)) for k in sorted({0, len(frames) // 2, len(frames) - 1})}
     per_frame = max(max(len(v) for v in probe.values()), 1)
     step = max(1, int(np.ceil(per_frame * len(frames) / max_link_rows)))
     links = {}
     for k in range(0, len(frames), step):
-        lk = probe[k] if k in probe else _true_links(sc, xy[k], float(frames[k]))
+        lk = probe[k] if k in probe else _true_links(sc, xy[k], float(frames[k]), z(k))
         links[str(k)] = [[int(i), int(j), round(float(p), 3)] for i, j, p in lk]
     return links, step
 

@@ -2,7 +2,8 @@
 segments; pure numpy (scipy's k-d tree for the candidate pairs).
 
 Each agent's path over a period is given at the boundaries of its physics steps, positions
-(n, k + 1, 2) at times t0 + j dt, and is straight in between. For a pair (a, b) the relative
+(n, k + 1, 2), or (n, k + 1, 3) with altitudes,
+at times t0 + j dt, and is straight in between. For a pair (a, b) the relative
 position over step j is p(s) = p0 + s d, s in [0, 1], so the closest approach of the step is at
 s* = clip(-p0.d / |d|^2, 0, 1) and the first contact (|p| = 2 r) the smaller root of
 |d|^2 s^2 + 2 p0.d s + |p0|^2 - (2 r)^2 = 0 in [0, 1]: found between samples, not only at them.
@@ -23,7 +24,13 @@ def segment_closest(p0: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarr
     dd = (d * d).sum(-1)
     s = np.where(dd > 0, np.clip(-(p0 * d).sum(-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0), 0.0)
     c = p0 + s[..., None] * d
-    return s, np.hypot(c[..., 0], c[..., 1])
+    return s, _norm(c)
+
+
+def _norm(c: np.ndarray) -> np.ndarray:
+    """|c| over the last axis (2 or 3 components)."""
+    n = np.hypot(c[..., 0], c[..., 1])
+    return n if c.shape[-1] == 2 else np.hypot(n, c[..., 2])
 
 
 def first_contact(p0: np.ndarray, d: np.ndarray, radius: float) -> np.ndarray:
@@ -60,7 +67,7 @@ def closest_approaches(paths: np.ndarray, t0: float, dt: float, contact_m: float
     empty = Approaches(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
     if n < 2:
         return empty
-    reach = np.hypot(*(paths - paths[:, :1]).transpose(2, 0, 1)).max()  # farthest any agent goes
+    reach = _norm(paths - paths[:, :1]).max()  # farthest any agent goes
     pairs = cKDTree(paths[:, 0]).query_pairs(max(watch_m, contact_m) + 2.0 * reach, output_type="ndarray")
     if not len(pairs):
         return empty

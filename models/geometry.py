@@ -22,6 +22,8 @@ __all__ = [
     "Rect",
     "Disc",
     "Polygon",
+    "Prism",
+    "z_interval",
     "inside_any",
     "touch_any",
     "pair_touch_matrix",
@@ -235,25 +237,85 @@ class Polygon:
     touch_and_inside = _touch_and_inside
 
 
-Area = Rect | Disc | Polygon
+def z_interval(zp, zq, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """(s0, s1): the part [s0, s1] of each segment p + s (q - p), s in [0, 1], whose altitude
+    zp + s (zq - zp) lies in [lo, hi] (closed); s0 > s1 where none does."""
+    zp, zq = np.broadcast_arrays(np.asarray(zp, float), np.asarray(zq, float))
+    dz = zq - zp
+    flat = dz == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sa, sb = (lo - zp) / dz, (hi - zp) / dz
+    inside = (zp >= lo) & (zp <= hi)
+    s0 = np.where(flat, np.where(inside, 0.0, 1.0), np.maximum(0.0, np.minimum(sa, sb)))
+    s1 = np.where(flat, np.where(inside, 1.0, 0.0), np.minimum(1.0, np.maximum(sa, sb)))
+    s0 = np.where(flat & ~inside, 1.0, s0)
+    s1 = np.where(flat & ~inside, -1.0, s1)
+    return s0, s1
 
 
-def inside_any(areas: Sequence[Area], pts) -> np.ndarray:
-    """Boolean (...,): each point inside at least one area."""
+@dataclass(frozen=True)
+class Prism:
+    """An area between two altitudes (``z_range_m``): a vertical prism over ``base`` (a Rect, Disc
+    or Polygon), closed. A point is inside when it is over the base and its altitude is in
+    [z_lo, z_hi]; a 3-D segment touches it when the part of the segment inside the altitude band
+    (``z_interval``) touches the base. Every test needs the altitudes of the points."""
+
+    base: Rect | Disc | Polygon
+    z_lo: float
+    z_hi: float
+
+    def bbox(self) -> tuple[float, float, float, float]:
+        return self.base.bbox()
+
+    def shifted(self, dx: float, dy: float) -> Prism:
+        return Prism(self.base.shifted(dx, dy), self.z_lo, self.z_hi)
+
+    @staticmethod
+    def _need(z):
+        if z is None:
+            raise ValueError("a jamming area with z_range_m needs the agents' altitudes")
+
+    def contains(self, pts, z=None) -> np.ndarray:
+        self._need(z)
+        z = np.asarray(z, float)
+        return self.base.contains(pts) & (z >= self.z_lo) & (z <= self.z_hi)
+
+    def segments_touch(self, p, q, zp=None, zq=None) -> np.ndarray:
+        self._need(zp)
+        p, q = np.asarray(p, float), np.asarray(q, float)
+        s0, s1 = z_interval(zp, zq, self.z_lo, self.z_hi)
+        a = p + np.clip(s0, 0, 1)[..., None] * (q - p)
+        b = p + np.clip(s1, 0, 1)[..., None] * (q - p)
+        return (s0 <= s1) & self.base.segments_touch(a, b)
+
+    def touch_and_inside(self, px, py, qx, qy, zp=None, zq=None) -> tuple[np.ndarray, np.ndarray]:
+        self._need(zp)
+        p, q = np.stack([px, py], -1), np.stack([qx, qy], -1)
+        touch = self.segments_touch(p, q, zp, zq)
+        return touch, self.contains(p, zp) | self.contains(q, zq)
+
+
+Area = Rect | Disc | Polygon | Prism
+
+
+def inside_any(areas: Sequence[Area], pts, z=None) -> np.ndarray:
+    """Boolean (...,): each point inside at least one area (``z``: the points' altitudes, needed by
+    prisms only)."""
     pts = np.asarray(pts, dtype=float)
     out = np.zeros(pts.shape[:-1], dtype=bool)
     for area in areas:
-        out |= area.contains(pts)
+        out |= area.contains(pts, z) if isinstance(area, Prism) else area.contains(pts)
     return out
 
 
-def touch_any(areas: Sequence[Area], p, q) -> np.ndarray:
-    """Boolean (broadcast shape): each segment p->q touches at least one area."""
+def touch_any(areas: Sequence[Area], p, q, zp=None, zq=None) -> np.ndarray:
+    """Boolean (broadcast shape): each segment p->q touches at least one area (``zp``, ``zq``: the
+    ends' altitudes, needed by prisms only)."""
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
     out = np.zeros(np.broadcast_shapes(p.shape, q.shape)[:-1], dtype=bool)
     for area in areas:
-        out |= area.segments_touch(p, q)
+        out |= area.segments_touch(p, q, zp, zq) if isinstance(area, Prism) else area.segments_touch(p, q)
     return out
 
 

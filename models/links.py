@@ -44,17 +44,24 @@ def link_state(
     areas: Sequence[Area] = (),
     a_factor: float = 0.5,
     g_factor: float = 0.5,
+    z_all=None,
 ) -> LinkState:
     """Link state from agents ``rows`` (positions q_rows, (m, 2)) to all agents q_all (n, 2).
 
     ``rows`` gives the column index of each row agent, so that the link of an
-    agent to itself is never a neighbour.
+    agent to itself is never a neighbour. ``z_all`` (n,): the agents' altitudes, for 3-D
+    distances and the prisms of areas with an altitude range (None: every distance is 2-D).
     """
     q_rows = np.asarray(q_rows, dtype=float)
     q_all = np.asarray(q_all, dtype=float)
     d = q_rows[:, None, :] - q_all[None, :, :]
     r = np.hypot(d[..., 0], d[..., 1])
-    jammed = touch_any(areas, q_rows[:, None, :], q_all[None, :, :]) if areas else np.zeros(r.shape, bool)
+    zr = za = None
+    if z_all is not None:
+        za = np.asarray(z_all, float)[None, :]
+        zr = np.asarray(z_all, float)[np.asarray(rows)][:, None]
+        r = np.hypot(r, zr - za)
+    jammed = touch_any(areas, q_rows[:, None, :], q_all[None, :, :], zr, za) if areas else np.zeros(r.shape, bool)
     a, g, phi = _attenuated(r, jammed, p, bool(areas), a_factor, g_factor)
     not_self = np.ones(r.shape, dtype=bool)
     not_self[np.arange(len(rows)), np.asarray(rows)] = False
@@ -63,16 +70,22 @@ def link_state(
     return LinkState(r, jammed, a, g, phi, neighbor, rho, not_self)
 
 
-def pair_links(q, i, j, p: ChannelParams, areas: Sequence[Area] = (), a_factor: float = 0.5, g_factor: float = 0.5):
+def pair_links(q, i, j, p: ChannelParams, areas: Sequence[Area] = (), a_factor: float = 0.5, g_factor: float = 0.5,
+               z=None):
     """Link quantities for the listed pairs (i[k], j[k]) of positions q (n, 2): (r, jammed, a, g, phi, neighbor).
 
     The same arithmetic as ``link_state`` element by element, for a sparse set
-    of pairs (the recorder passes the pairs a k-d tree found within range).
+    of pairs (the recorder passes the pairs a k-d tree found within range); ``z`` as there.
     """
     q = np.asarray(q, dtype=float)
     d = q[i] - q[j]
     r = np.hypot(d[:, 0], d[:, 1])
-    jammed = touch_any(areas, q[i], q[j]) if areas else np.zeros(r.shape, bool)
+    zi = zj = None
+    if z is not None:
+        z = np.asarray(z, float)
+        zi, zj = z[i], z[j]
+        r = np.hypot(r, zi - zj)
+    jammed = touch_any(areas, q[i], q[j], zi, zj) if areas else np.zeros(r.shape, bool)
     a, g, phi = _attenuated(r, jammed, p, bool(areas), a_factor, g_factor)
     return r, jammed, a, g, phi, a >= p.p_t
 

@@ -162,4 +162,6 @@ def min_pair_distance(q) -> float:
     if len(q) < 2:
         return float("nan")
     d = np.hypot(q[:, None, 0] - q[None, :, 0], q[:, None, 1] - q[None, :, 1])
+    if q.shape[1] > 2:  # (n, 3): with altitudes
+        d = np.hypot(d, q[:, None, 2] - q[None, :, 2])
     return float(d[_upper(np.ones_like(d, dtype=bool))].min())

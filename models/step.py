@@ -41,6 +41,7 @@ from .channel import ChannelParams, near_field, rho_printed
 from .controllers import MovementParams, movement_to
 
 __all__ = ["StepParams", "AgentViews", "Step", "paper_step", "gradient_over_links", "isolated_over_links",
+           "climb_over_links", "link_dz",
            "link_centroids", "link_offsets"]
 
 
@@ -102,6 +103,12 @@ class AgentViews:
     last_linked_step: np.ndarray | None = None  # (m, 2): the last step taken while linked (NaN: never)
     last_linked_peers: np.ndarray | None = None  # (m, 2): where its neighbours were, as known, when last linked
     agent: np.ndarray | None = None  # (m,): which agent each row is (None: rows 0..m-1 are agents 0..m-1)
+    # altitudes (controller.dimensions, swarm.altitude_m): the agent's own (m,) and each link's as
+    # known (k,: as the beacons carried them); None: every distance is horizontal. ``vertical``:
+    # the gradient acts in 3-D (dimensions = 3), else in the horizontal plane
+    altitude: np.ndarray | None = None
+    link_altitude: np.ndarray | None = None
+    vertical: bool = False
 
     @property
     def m(self) -> int:
@@ -127,6 +134,7 @@ class Step:
     taken: np.ndarray
     isolated: np.ndarray
     f: np.ndarray = field(default_factory=lambda: np.zeros((3, 0)))
+    climb: np.ndarray | None = None  # (m,): the vertical step taken (m; dimensions = 3), else None
 
 
 def link_offsets(views: AgentViews) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -136,7 +144,34 @@ def link_offsets(views: AgentViews) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     q, ri, pos = views.position, views.link_agent, views.link_position
     dx = q[:, 0].take(ri) - pos[:, 0]  # q[ri, 0], without numpy's mixed-index path
     dy = q[:, 1].take(ri) - pos[:, 1]
-    return dx, dy, np.hypot(dx, dy)
+    r = np.hypot(dx, dy)
+    if views.altitude is not None:  # the link's 3-D length; its direction stays as the mode says
+        r = np.hypot(r, link_dz(views))
+    return dx, dy, r
+
+
+def link_dz(views: AgentViews) -> np.ndarray:
+    """The agent's altitude minus the peer's as known, per link (zeros without altitudes)."""
+    if views.altitude is None:
+        return np.zeros(len(views.link_agent))
+    return views.altitude.take(views.link_agent) - views.link_altitude
+
+
+def climb_over_links(views: AgentViews, p: StepParams, offsets=None) -> np.ndarray:
+    """The vertical component of G_i (eq. 13 in 3-D: gain * sum rho_ij (z_i - z_j) / sqrt(1 + r_ij),
+    or over r_ij with unit vectors), shape (m,), over the same neighbours as ``gradient_over_links``."""
+    m = views.m
+    ri = views.link_agent
+    use = views.link_quality >= p.channel.p_t
+    r = (offsets if offsets is not None else link_offsets(views))[2]
+    dz = link_dz(views)
+    ri, dz, r = ri[use], dz[use], r[use]
+    rho = rho_printed(r, p.channel)
+    if p.direction == "paper":
+        ez = dz / np.sqrt(1.0 + r)
+    else:
+        ez = np.where(r > 0, dz / np.where(r > 0, r, 1.0), 0.0)
+    return p.gain * np.bincount(ri, rho * ez, m) if len(ri) else np.zeros(m)
 
 
 def gradient_over_links(views: AgentViews, p: StepParams, offsets=None) -> np.ndarray:
@@ -230,7 +265,10 @@ def paper_step(views: AgentViews, p: StepParams, turn: np.ndarray | None = None)
         taken = np.where(iso[:, None], _retrace(views, p, taken), taken)
     if p.backoff == "rejoin" and views.last_linked_peers is not None and iso.any():
         taken = np.where(iso[:, None], _rejoin(views, p, taken), taken)
-    return Step(computed=computed, taken=taken, isolated=iso, f=f)
+    climb = None
+    if views.vertical:  # the gradient's vertical step; an isolated agent holds its altitude as it backs off
+        climb = np.where(iso, 0.0, climb_over_links(views, p, offsets) * p.h_s)
+    return Step(computed=computed, taken=taken, isolated=iso, f=f, climb=climb)
 
 
 def link_centroids(views: AgentViews) -> np.ndarray:

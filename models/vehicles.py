@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Envelope", "VehicleState", "step_multirotor", "step_fixed_wing", "fly", "gust_step",
+__all__ = ["Envelope", "VehicleState", "step_multirotor", "step_fixed_wing", "fly", "step_vertical", "fly_vertical",
+           "gust_step",
            "rotary_wing_power", "RotaryWing", "G_MPS2"]
 
 G_MPS2 = 9.80665
@@ -124,6 +125,34 @@ def fly(state: VehicleState, cmd: np.ndarray, dt: float, steps: int, env: Envelo
         v_air = v_air2
         qs[:, k + 1], vs[:, k + 1] = q, v_air + ws[k + 1]
     return qs, vs, VehicleState(q, vs[:, -1].copy(), v_air, hd)
+
+
+def step_vertical(vz: np.ndarray, cmd: np.ndarray, dt: float, max_climb: float, max_vaccel: float,
+                  response_time_s: float = 0.0) -> np.ndarray:
+    """The vertical air speed after one step (both vehicle models, ``controller.dimensions = 3``):
+    towards the commanded climb rate (within +-max_climb) through the lag, its change at most
+    max_vaccel per second (ArduCopter limits the vertical apart from the horizontal: WPNAV_SPEED_UP,
+    WPNAV_ACCEL_Z)."""
+    target = np.clip(cmd, -max_climb, max_climb)
+    gain = 1.0 if response_time_s <= 0 else min(1.0, dt / response_time_s)
+    want = np.clip((target - vz) * gain, -max_vaccel * dt, max_vaccel * dt)
+    return np.clip(vz + want, -max_climb, max_climb)
+
+
+def fly_vertical(z: np.ndarray, vz: np.ndarray, cmd: np.ndarray, dt: float, steps: int, max_climb: float,
+                 max_vaccel: float, response_time_s: float = 0.0, wind_z: float = 0.0):
+    """Fly ``steps`` vertical physics steps under the constant climb command ``cmd`` (n,): returns
+    (altitudes (n, steps + 1), vertical ground speeds (n, steps + 1), the air's vertical speed at
+    the end). Trapezoid rule, as ``fly``."""
+    n = len(z)
+    zs, vs = np.empty((n, steps + 1)), np.empty((n, steps + 1))
+    zs[:, 0], vs[:, 0] = z, vz + wind_z
+    for k in range(steps):
+        vz2 = step_vertical(vz, cmd, dt, max_climb, max_vaccel, response_time_s)
+        z = z + (0.5 * (vz + vz2) + wind_z) * dt
+        vz = vz2
+        zs[:, k + 1], vs[:, k + 1] = z, vz + wind_z
+    return zs, vs, vz
 
 
 def gust_step(g: np.ndarray, dt: float, sigma_mps: float, tau_s: float, normal: np.ndarray) -> np.ndarray:

@@ -22,11 +22,16 @@ class _AreaBase(_Section):
         "t = 0, at the first point, and it translates with the path")
     speed_mps: float = Field(0.0, ge=0, description="speed along path_m (m/s)")
     loop: bool = Field(False, description="path_m: back to the first point after the last (else it stays at the last)")
+    z_range_m: Point | None = Field(
+        None, description="[bottom, top] altitudes of the area (m): a vertical prism; absent: unbounded (every "
+        "altitude)")
 
     @model_validator(mode="after")
     def _window(self):
         if self.active_s is not None and not self.active_s[1] > self.active_s[0]:
             raise ValueError(f"active_s: end must be after start (got {list(self.active_s)})")
+        if self.z_range_m is not None and not self.z_range_m[1] > self.z_range_m[0]:
+            raise ValueError(f"z_range_m: top must be above bottom (got {list(self.z_range_m)})")
         if self.velocity_mps is not None and self.path_m:
             raise ValueError("velocity_mps: give velocity_mps or path_m, not both")
         if len(self.path_m) >= 2 and self.speed_mps <= 0:
@@ -51,9 +56,18 @@ class _AreaBase(_Section):
             out = np.zeros((len(ts), 2))
         return out[0] if np.ndim(t) == 0 else out
 
+    def solid(self):
+        """The shape, as a vertical prism when ``z_range_m`` bounds it (``cosim.models.geometry.Prism``)."""
+        sh = self.shape()
+        if self.z_range_m is None:
+            return sh
+        from cosim.models.geometry import Prism
+
+        return Prism(sh, float(self.z_range_m[0]), float(self.z_range_m[1]))
+
     def shape_at(self, t: float):
         """The shape where the area is at time t."""
-        sh = self.shape()
+        sh = self.solid()
         if not self.moves:
             return sh
         dx, dy = self.offsets(float(t))

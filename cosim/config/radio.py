@@ -98,6 +98,8 @@ class JammerConfig(_Section):
     waypoints_m: list[Point] = Field(
         [], description="a trajectory: the jammer flies through these points in order at speed_mps"
     )
+    altitude_m: float = Field(0.0, ge=-1e6, le=1e6, description="the jammer's altitude (m; the agents' datum): "
+                              "distances to it are 3-D")
     speed_mps: float = Field(0.0, ge=0, description="speed along waypoints_m")
     loop: bool = Field(False, description="back to the first waypoint after the last (else it stays at the last)")
     power_dbm: float = Field(..., ge=-100, le=90, description="emitted power (dBm), seen through the same path loss")

@@ -10,6 +10,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from cosim.config.areas import JammingConfig
 from cosim.config.base import _Section
+from cosim.config.flight import CollisionConfig, EnergyConfig, VehicleConfig, WindConfig
 from cosim.config.messages import config_error
 from cosim.config.radio import JammerConfig
 from cosim.config.raw import config_to_dict, copy_data, set_dotted
@@ -17,11 +18,9 @@ from cosim.config.sections import (
     SPEED_OF_LIGHT_MPS,
     BeaconConfig,
     ChannelConfig,
-    CollisionConfig,
     ControllerConfig,
     DestinationConfig,
     DetectionConfig,
-    EnergyConfig,
     LocalisationConfig,
     LockstepConfig,
     LoggingConfig,
@@ -32,8 +31,6 @@ from cosim.config.sections import (
     SharingConfig,
     SwarmConfig,
     TimeConfig,
-    VehicleConfig,
-    WindConfig,
     folder_name,
 )
 

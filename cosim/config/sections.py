@@ -68,92 +68,6 @@ class TimeConfig(_Section):
         return self
 
 
-#: each vehicle model's envelope when its keys are not set, with the source of each value
-#: (docs/model.md): ArduCopter's AC_WPNav defaults (WPNAV_SPEED 1000 cm/s, WPNAV_ACCEL 250 cm/s^2,
-#: WPNAV_SPEED_UP 250 cm/s) for the multirotor; ArduPlane's (AIRSPEED_MIN 9 m/s, AIRSPEED_MAX
-#: 22 m/s, ROLL_LIMIT_DEG 45) for the fixed wing
-VEHICLE_DEFAULTS = {
-    "multirotor": {"max_speed_mps": 10.0, "max_accel_mps2": 2.5, "max_climb_mps": 2.5, "response_time_s": 0.2,
-                   "min_speed_mps": 0.0, "max_bank_deg": 45.0},
-    "fixed_wing": {"max_speed_mps": 22.0, "max_accel_mps2": 2.5, "max_climb_mps": 2.5, "response_time_s": 0.5,
-                   "min_speed_mps": 9.0, "max_bank_deg": 45.0},
-}
-
-
-class VehicleConfig(_Section):
-    """What flies the controller's command. ``point``: the paper's single integrator (a position
-    moved by the controller's step once per control period, no limits); ``multirotor`` and
-    ``fixed_wing``: the command is a velocity the vehicle tracks within its envelope on the
-    physics step (cosim.models.vehicles). An envelope key left out takes the model's default."""
-
-    model: Literal["point", "multirotor", "fixed_wing"] = Field(
-        "point", description="point (the paper's model), multirotor or fixed_wing")
-    max_speed_mps: float | None = Field(None, gt=0, description="largest airspeed (m/s; multirotor 10, fixed wing 22)")
-    max_accel_mps2: float | None = Field(None, gt=0, description="largest acceleration (m/s^2; 2.5)")
-    max_climb_mps: float | None = Field(None, gt=0, description="largest climb rate (m/s; 2.5; the flight is planar)")
-    response_time_s: float | None = Field(
-        None, ge=0, description="first-order lag of the velocity behind the command (s; 0: none; multirotor 0.2, "
-        "fixed wing 0.5)")
-    min_speed_mps: float | None = Field(None, ge=0, description="fixed wing: smallest airspeed (m/s; 9)")
-    max_bank_deg: float | None = Field(
-        None, gt=0, lt=90, description="fixed wing: largest bank angle (deg; 45): turn radius V^2 / (g tan(bank))")
-    body_radius_m: float = Field(0.5, ge=0, description="radius of each agent's body (m): two bodies touch at twice it")
-
-    def envelope(self) -> dict:
-        """Every envelope key with its value (the model's default where not set)."""
-        base = VEHICLE_DEFAULTS.get(self.model, VEHICLE_DEFAULTS["multirotor"])
-        return {k: (getattr(self, k) if getattr(self, k) is not None else v) for k, v in base.items()}
-
-    @model_validator(mode="after")
-    def _speeds(self):
-        if self.model == "fixed_wing":
-            e = self.envelope()
-            if e["min_speed_mps"] >= e["max_speed_mps"]:
-                raise ValueError(f"min_speed_mps: must be below max_speed_mps ({e['max_speed_mps']:g}), got "
-                                 f"{e['min_speed_mps']:g}")
-        return self
-
-
-class CollisionConfig(_Section):
-    """What happens when two bodies overlap (found between physics steps, at the closest approach of
-    their straight segments)."""
-
-    response: Literal["record", "crash"] = Field(
-        "record", description="record: a collision event, both fly on; crash: both stop moving and transmitting "
-        "from the contact on, and count as lost")
-    near_miss_m: float = Field(2.0, ge=0, description="a pair closer than this (centre to centre) without touching "
-                               "is a near miss (m)")
-
-
-class WindConfig(_Section):
-    """The air's ground velocity: a steady wind plus an Ornstein-Uhlenbeck gust per agent, drawn from
-    the run's seed. The vehicle flies its command relative to the air (the point model is not
-    blown)."""
-
-    velocity_mps: Point = Field((0.0, 0.0), description="steady wind [vx, vy] (m/s)")
-    gust_sigma_mps: float = Field(0.0, ge=0, description="standard deviation of each gust component (m/s; 0: none)")
-    gust_time_s: float = Field(2.0, gt=0, description="correlation time of the gust (s)")
-
-
-class EnergyConfig(_Section):
-    """Energy on board: the rotary-wing propulsion power P(V) of Zeng, Xu and Zhang (2019) over the
-    flown airspeed, plus an energy per transmitted bit; a battery whose reserve ends the flight."""
-
-    model: Literal["none", "rotary_wing"] = Field("none", description="none, or rotary_wing (agents.parquet energy_j)")
-    blade_profile_w: float = Field(79.8563, gt=0, description="P0, blade profile power in hover (W)")
-    induced_w: float = Field(88.6279, gt=0, description="Pi, induced power in hover (W)")
-    tip_speed_mps: float = Field(120.0, gt=0, description="U_tip, rotor blade tip speed (m/s)")
-    induced_velocity_mps: float = Field(4.03, gt=0, description="v0, mean rotor induced velocity in hover (m/s)")
-    fuselage_drag_ratio: float = Field(0.6, ge=0, description="d0, fuselage drag ratio")
-    air_density_kgpm3: float = Field(1.225, gt=0, description="rho, air density (kg/m^3)")
-    rotor_solidity: float = Field(0.05, gt=0, description="s, rotor solidity")
-    rotor_area_m2: float = Field(0.503, gt=0, description="A, rotor disc area (m^2)")
-    j_per_bit: float = Field(0.0, ge=0, description="energy per transmitted bit (J)")
-    battery_j: float | None = Field(None, gt=0, description="battery energy at the start (J; none: unlimited)")
-    reserve_j: float = Field(0.0, ge=0, description="at this energy left the agent lands: it stops moving and "
-                             "transmitting (a battery_reserve event)")
-
-
 class FormationConfig(_Section):
     """A seeded start formation (``cosim.models.formation``) instead of listing positions_m."""
 
@@ -177,6 +91,29 @@ class SwarmConfig(_Section):
     positions_m: list[Point] = Field(..., min_length=1, description="start position of each agent (m)")
     formation: FormationConfig | None = Field(
         None, description="a seeded formation that gives positions_m (give one of the two)")
+    altitude_m: float | list[float] = Field(
+        0.0, description="start altitude (m): one value for every agent, or one per agent; with "
+        "controller.dimensions = 2 each agent holds it (altitude layering)")
+
+    def altitudes(self) -> np.ndarray:
+        """Each agent's start altitude (n,)."""
+        n = len(self.positions_m)
+        return np.full(n, float(self.altitude_m)) if isinstance(self.altitude_m, float | int) else \
+            np.asarray(self.altitude_m, float)
+
+    @model_validator(mode="after")
+    def _altitudes(self):
+        a = self.altitude_m
+        if isinstance(a, list):
+            if len(a) != len(self.positions_m):
+                raise ValueError(f"altitude_m: give one value, or one per agent ({len(self.positions_m)}), "
+                                 f"got {len(a)}")
+            bad = [x for x in a if not abs(x) <= 1e6]
+        else:
+            bad = [] if abs(a) <= 1e6 else [a]
+        if bad:
+            raise ValueError(f"altitude_m: altitudes must be finite and within +-1e6 m, got {bad[0]}")
+        return self
 
     @model_validator(mode="before")
     @classmethod
@@ -300,6 +237,9 @@ class MovementConfig(_Section):
 class ControllerConfig(_Section):
     gradient: GradientConfig = GradientConfig()
     movement: MovementConfig = MovementConfig()
+    dimensions: Literal[2, 3] = Field(
+        2, description="2: the controller acts in the horizontal plane and each agent holds its altitude; 3: the "
+        "gradient acts in 3-D too (docs/model.md, Altitude)")
     behaviour: str = Field(
         "paper",
         description="the controller: 'paper' (the paper's gradient + movement controller) or your own "

@@ -66,7 +66,11 @@ def _start_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
     for k, a in enumerate(cfg.jamming.areas):
         if a.active_s is not None and not (a.active_s[0] <= 0.0 < a.active_s[1]):
             continue
-        inside = np.nonzero(a.shape().contains(q))[0]
+        over = a.shape().contains(q)
+        if a.z_range_m is not None:  # a prism: at the agents' start altitudes
+            z = cfg.swarm.altitudes()
+            over &= (z >= a.z_range_m[0]) & (z <= a.z_range_m[1])
+        inside = np.nonzero(over)[0]
         if len(inside) == 1:
             i = int(inside[0])
             out.append(f"swarm.positions_m[{i}]: agent {i} starts inside jamming.areas[{k}]; it has no link "

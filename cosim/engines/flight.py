@@ -39,7 +39,7 @@ class Vehicles:
         if vc.model == "fixed_wing":  # it cannot hover: it starts at its smallest speed, heading home
             v_air = e["min_speed_mps"] * np.stack([np.cos(heading), np.sin(heading)], -1)
         w = cfg.wind
-        self.wind0 = np.asarray(w.velocity_mps, float)
+        self.wind0 = np.asarray(w.velocity_mps, float)[:2]  # the vertical part: cosim.engines.altitude
         self.gust_sigma, self.gust_tau = w.gust_sigma_mps, w.gust_time_s
         self.gust = np.zeros((n, 2))
         self.rng = rng
@@ -139,7 +139,7 @@ class Physics:
         self.crashed: dict[int, float] = {}
         self.speed_hist = np.zeros(self.BINS, np.int64)
         self.accel_hist = np.zeros(self.BINS, np.int64)
-        self.speed_max = self.accel_max = 0.0
+        self.speed_max = self.accel_max = self.climb_max = 0.0
         self.v_last: np.ndarray | None = None
 
     def _tally(self, hist: np.ndarray, x: np.ndarray) -> float:
@@ -150,7 +150,7 @@ class Physics:
         return float(x.max())
 
     def period(self, t0: float, dt: float, paths: np.ndarray, vels: np.ndarray,
-               jumps: bool = False) -> list[tuple[float, int, int]]:
+               jumps: bool = False, alt=None) -> list[tuple[float, int, int]]:
         """One control period of every agent from t0: paths and ground velocities (n, k + 1, 2) at
         steps of dt. ``jumps``: the point model, whose velocity is constant over a period and jumps
         between periods (its acceleration is that jump over h = dt); a vehicle's changes within
@@ -165,6 +165,11 @@ class Physics:
             acc = np.zeros(0)
         self.accel_max = max(self.accel_max, self._tally(self.accel_hist, acc))
         self.v_last = vels[:, -1].copy()
+        if alt is not None and alt.matters:  # the bodies in 3-D: the altitudes at the same instants
+            if alt.moving:
+                self.climb_max = max(self.climb_max, float(np.abs(alt.vel).max()) if alt.vel.size else 0.0)
+            zs = alt.path if alt.path.shape[1] == paths.shape[1] else np.repeat(alt.path[:, -1:], paths.shape[1], 1)
+            paths = np.concatenate([paths, zs[:, :, None]], axis=2)
         ap = closest_approaches(paths, t0, dt, self.contact_m, self.near_m)
         if len(ap.closest_m):
             self.min_separation = min(self.min_separation, float(ap.closest_m.min()))
@@ -193,4 +198,5 @@ class Physics:
             "crashed": sorted(self.crashed), "speed_p50_mps": sp[0], "speed_p90_mps": sp[1], "speed_p99_mps": sp[2],
             "speed_max_mps": round(self.speed_max, 3), "accel_p50_mps2": ac[0], "accel_p90_mps2": ac[1],
             "accel_p99_mps2": ac[2], "accel_max_mps2": round(self.accel_max, 3),
+            "climb_max_mps": round(self.climb_max, 3),
         }

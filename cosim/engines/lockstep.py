@@ -27,6 +27,7 @@ import numpy as np
 
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
+from cosim.engines.altitude import Altitude
 from cosim.engines.flight import Physics, Vehicles
 from cosim.engines.mission import Mission
 from cosim.engines.scenario import Scenario
@@ -72,6 +73,9 @@ class LockstepEngine:
         self.in_isolation = np.zeros(self.n, bool)
         self.physics = Physics(cfg, rec.event)
         rec.count_from(physics=self.physics.summary)
+        self.alt = Altitude(cfg, self.n)
+        rec.altitude = self.alt
+        self.z = self.alt.z0.copy()  # each agent's altitude now (Gauss-Seidel: the moved ones' new one)
 
     def live_jams(self, t: float) -> list:
         """The global list, without the points older than detection.jam_point_ttl_s at t."""
@@ -85,8 +89,16 @@ class LockstepEngine:
         target = self.waypoints[self.mission.next_waypoint]
         views = oracle_views(rows, q_now, t, areas, v_now, self.prev_step[rows], self.live_jams(t), self.sc,
                              self.last_linked[rows], target,
-                             None if self.last_peers is None else self.last_peers[rows])
+                             None if self.last_peers is None else self.last_peers[rows],
+                             self.z if self.alt.matters else None, self.alt.moving)
         return self.behaviour.step(views), views
+
+    def climb(self, rows: np.ndarray, t: float, st) -> None:
+        """Agents ``rows`` fly their vertical steps from t (controller.dimensions = 3)."""
+        if self.alt.moving:
+            c = np.zeros(len(rows)) if st.climb is None else np.asarray(st.climb, float)
+            self.alt.fly(rows, t, np.where(self.stopped[rows], 0.0, c))
+            self.z[rows] = self.alt.path[rows, -1]
 
     def sample(self, t: float, v: np.ndarray, isolated: np.ndarray, fs: np.ndarray) -> None:
         n, q = self.n, self.q
@@ -141,7 +153,7 @@ class LockstepEngine:
             paths, vels, dt = np.stack([q_old, self.q], 1), np.stack([v, v], 1), self.h
         else:
             paths, vels, dt = self._paths, self._vels, self.vehicles.dt
-        for tc, i, j in self.physics.period(t0, dt, paths, vels, jumps=self.vehicles is None):
+        for tc, i, j in self.physics.period(t0, dt, paths, vels, jumps=self.vehicles is None, alt=self.alt):
             s = min(int((tc - t0) / dt), paths.shape[1] - 2)
             for a in (i, j):
                 q = paths[a, s] + (paths[a, s + 1] - paths[a, s]) * ((tc - t0) / dt - s)
@@ -150,6 +162,8 @@ class LockstepEngine:
                 if self.physics.crash and a not in self.physics.crashed:
                     self.physics.crashed[a] = tc
                     self.q[a] = q
+                    self.alt.stop(a, tc)
+                    self.z[a] = self.alt.at(np.array([a]), np.array([tc]))[0]
                     self.stopped[a] = True
                     if self.vehicles is not None:
                         self.vehicles.landed[a] = True
@@ -158,6 +172,7 @@ class LockstepEngine:
             for i in self.vehicles.newly_empty().tolist():
                 self.rec.event(t0 + self.h, i, "battery_reserve", float(self.q[i, 0]), float(self.q[i, 1]))
                 self.stopped[i] = True
+                self.alt.stop(i, t0 + self.h)
 
     def one_after_another(self, t_start: float, v: np.ndarray):
         """The authors' Gauss-Seidel update: each agent sees the already-moved earlier ones."""
@@ -182,6 +197,7 @@ class LockstepEngine:
                 if self.last_peers is not None:
                     self.last_peers[i] = link_centroids(views)[0]
             q[i] = q[i] + st.taken[0] if self.vehicles is None else self.move(np.array([i]), st.taken)[0]
+            self.climb(np.array([i]), t_start, st)
             self.prev_step[i] = st.computed[0]
         return iso_all, fs
 
@@ -203,6 +219,7 @@ class LockstepEngine:
         if self.last_peers is not None:
             self.last_peers = np.where(st.isolated[:, None], self.last_peers, link_centroids(views))
         self.q = self.q + st.taken if self.vehicles is None else self.move(np.arange(n), st.taken)
+        self.climb(np.arange(n), t_start, st)
         self.prev_step = st.computed
         return st.isolated, fs
 
@@ -214,11 +231,12 @@ def run_lockstep(cfg: RunConfig, sc: Scenario, rec: Recorder, mission: Mission |
 
 def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.ndarray, prev_step: np.ndarray,
                  jams: list, sc: Scenario, last_linked: np.ndarray | None = None,
-                 destination: np.ndarray | None = None, last_peers: np.ndarray | None = None) -> AgentViews:
+                 destination: np.ndarray | None = None, last_peers: np.ndarray | None = None,
+                 z: np.ndarray | None = None, vertical: bool = False) -> AgentViews:
     """The views of agents ``rows`` with oracle knowledge: every true neighbour (a_ij >= P_T
-    after jamming) at its true position with its true a_ij and phi_ij, the one global jam
-    list."""
-    ls = link_state(q[rows], q, rows, sc.channel, areas, sc.a_factor, sc.g_factor)
+    after jamming) at its true position (and altitude ``z``, when the altitudes matter) with its
+    true a_ij and phi_ij, the one global jam list."""
+    ls = link_state(q[rows], q, rows, sc.channel, areas, sc.a_factor, sc.g_factor, z)
     ri, cj = np.nonzero(ls.neighbor)
     near, d0 = nearest_points(q[rows], jams)
     m = len(rows)
@@ -229,7 +247,8 @@ def oracle_views(rows: np.ndarray, q: np.ndarray, t: float, areas: tuple, v: np.
         nearest_jam=near, nearest_jam_distance_m=d0, known_jams=np.full(m, len(jams)),
         destination=sc.destination if destination is None else destination,
         may_isolate=np.full(m, len(q) >= 2), last_linked_step=last_linked, agent=np.asarray(rows),
-        last_linked_peers=last_peers,
+        last_linked_peers=last_peers, altitude=None if z is None else z[rows],
+        link_altitude=None if z is None else z[cj], vertical=vertical,
     )
 
 

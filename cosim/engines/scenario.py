@@ -78,7 +78,7 @@ def build_scenario(cfg: RunConfig) -> Scenario:
             e_f=mv.edge_radius_m,
             turn=mv.turn,
         ),
-        areas=tuple(a.shape() for a in cfg.jamming.areas),
+        areas=tuple(a.solid() for a in cfg.jamming.areas),
         a_factor=cfg.jamming.a_factor,
         g_factor=cfg.jamming.g_factor,
         start_positions=np.array(cfg.swarm.positions_m, dtype=float).reshape(-1, 2),

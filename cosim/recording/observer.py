@@ -21,7 +21,7 @@ class Observer:
         self.sc = scenario
         self.algebraic = algebraic
 
-    def neighbour_pairs(self, q: np.ndarray, t: float):
+    def neighbour_pairs(self, q: np.ndarray, t: float, z: np.ndarray | None = None):
         """Pairs i < j within the range R (row-major order), with phi, r and the neighbour flag.
 
         Only pairs with a(r) >= P_T can be neighbours, so a k-d tree finds them instead
@@ -32,16 +32,19 @@ class Observer:
 
         p = self.sc.channel
         rng = communication_range(p) * (1 + 1e-9)
-        pairs = cKDTree(q).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
+        pts = q if z is None else np.column_stack([q, z])  # 3-D distances when the altitudes matter
+        pairs = cKDTree(pts).query_pairs(rng, output_type="ndarray") if len(q) > 1 else np.zeros((0, 2), int)
         if len(pairs):
             pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
         pi, pj = pairs[:, 0], pairs[:, 1]
-        r, _, _, _, phi, nb = pair_links(q, pi, pj, p, self.sc.areas_at(t), self.sc.a_factor, self.sc.g_factor)
+        r, _, _, _, phi, nb = pair_links(q, pi, pj, p, self.sc.areas_at(t), self.sc.a_factor, self.sc.g_factor, z)
         return pi, pj, phi, r, nb
 
-    def measure(self, t: float, q, v, isolated, fs, known_jams, perceived=None, energy=None) -> tuple[dict, dict]:
+    def measure(self, t: float, q, v, isolated, fs, known_jams, perceived=None, energy=None, z=None,
+                vz=None, z_matters: bool = False) -> tuple[dict, dict]:
         """(agents columns, metrics row) of one sample at time t: positions q (n, 2), velocities v,
-        flags, f1/f2/f3 (3, n).
+        flags, f1/f2/f3 (3, n), altitudes z and vertical speeds vz (n,; None: 0); ``z_matters``:
+        the distances and the areas' tests take the altitudes (else every distance is 2-D).
 
         ``perceived`` (des) is a dict with per-agent ``n_table`` and the swarm's
         ``J_n_perceived``, ``r_n_perceived``, ``n_table_entries``,
@@ -49,7 +52,8 @@ class Observer:
         perceived measures are the true ones.
         """
         n = len(q)
-        pi, pj, phi, r, nb = self.neighbour_pairs(q, t)
+        zd = z if z_matters else None
+        pi, pj, phi, r, nb = self.neighbour_pairs(q, t, zd)
         n_nb = (np.bincount(pi[nb], minlength=n) + np.bincount(pj[nb], minlength=n)).astype(np.int32)
         jn = float(phi[nb].mean()) if nb.any() else float("nan")
         rn = float(r[nb].mean()) if nb.any() else float("nan")
@@ -63,6 +67,8 @@ class Observer:
             known_jams=np.asarray(known_jams, dtype=np.int32),
             n_table=np.asarray(perceived["n_table"], dtype=np.int32),
             energy_j=np.full(n, np.nan) if energy is None else np.asarray(energy, float).copy(),  # NaN: null
+            z_m=np.zeros(n) if z is None else np.asarray(z, float).copy(),
+            vz_mps=np.zeros(n) if vz is None else np.asarray(vz, float).copy(),
         )
         jl, rl = _literal(n, pi[nb], pj[nb], phi[nb], r[nb])
         n_links, n_comp, ac = graph_measures_edges(n, pi[nb], pj[nb], self.algebraic)
@@ -70,7 +76,7 @@ class Observer:
         row = dict(
             t_s=t, J_n=jn, r_n=rn, J_n_literal=jl, r_n_literal=rl, n_links=n_links, n_components=n_comp,
             algebraic_connectivity=ac, centroid_x_m=float(c[0]), centroid_y_m=float(c[1]),
-            min_pair_distance_m=_closest_pair(q),
+            min_pair_distance_m=_closest_pair(q if zd is None else np.column_stack([q, zd])),
             J_n_perceived=float(perceived["J_n_perceived"]), r_n_perceived=float(perceived["r_n_perceived"]),
             n_table_entries=int(perceived["n_table_entries"]), mean_entry_age_s=float(perceived["mean_entry_age_s"]),
             known_jams_mean=float(np.mean(known_jams)),
@@ -105,4 +111,7 @@ def _closest_pair(q: np.ndarray) -> float:
 
     _, k = cKDTree(q).query(q, k=2)
     other = k[:, 1]
-    return float(np.hypot(q[:, 0] - q[other, 0], q[:, 1] - q[other, 1]).min())
+    d = np.hypot(q[:, 0] - q[other, 0], q[:, 1] - q[other, 1])
+    if q.shape[1] > 2:  # with altitudes
+        d = np.hypot(d, q[:, 2] - q[other, 2])
+    return float(d.min())

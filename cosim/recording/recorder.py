@@ -46,6 +46,9 @@ class Recorder:
         self.jammer_summary: Callable[[], list] | None = None
         #: the bodies' collisions, near misses, separation, speeds and accelerations, or None
         self.physics_summary: Callable[[], dict] | None = None
+        #: the agents' altitudes (``cosim.engines.altitude.Altitude``), set by the engine; events
+        #: take their agent's altitude from it
+        self.altitude = None
 
     def count_from(self, packets: dict | None = None, radio: dict | None = None,
                    jammers: Callable[[], list] | None = None, physics: Callable[[], dict] | None = None) -> None:
@@ -60,14 +63,25 @@ class Recorder:
               waypoint=None):
         self.counts[kind] = self.counts.get(kind, 0) + 1
         jx, jy = (None, None) if jam is None else jam
-        self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s, waypoint)
+        self.folder.tables["events"].append_row(t, agent, kind, x, y, jx, jy, peer, hops, latency_s, waypoint,
+                                                self._z(t, agent))
+
+    def _z(self, t: float, agent: int) -> float:
+        """The altitude of ``agent`` at t (agent -1: the swarm's mean altitude)."""
+        alt = self.altitude
+        if alt is None:
+            return 0.0
+        if agent < 0:
+            return float(alt.all_at(t).mean()) if len(alt.z0) else 0.0
+        return float(alt.at(np.array([agent]), np.array([t]))[0])
 
     def events(self, kind: str, rows: list[tuple]) -> None:
         """Many events of one kind at once (a beacon's learned points): each row the tuple
-        ``event`` writes, (t, agent, kind, x, y, jam x, jam y, peer, hops, latency_s, waypoint)."""
+        ``event`` writes but the altitude, (t, agent, kind, x, y, jam x, jam y, peer, hops,
+        latency_s, waypoint)."""
         if rows:
             self.counts[kind] = self.counts.get(kind, 0) + len(rows)
-            self.folder.tables["events"].append_rows(rows)
+            self.folder.tables["events"].append_rows([r + (self._z(r[0], r[1]),) for r in rows])
 
     def estimates(self, t: float, agent: int, points: np.ndarray, detected_s: np.ndarray) -> None:
         """Write agent's estimate of the jamming areas at t from the points it knows (localisation)."""
@@ -82,10 +96,16 @@ class Recorder:
                          e["n_points"], e["mean_age_s"])
 
     def sample(self, t: float, q, v, isolated, fs, known_jams, perceived=None, energy=None) -> None:
-        """One sample at time t (``Observer.measure`` has the arguments): both tables get their
-        rows together, with a signal held back in between, so an interrupted run never has an
-        agents sample without its metrics row (or the reverse)."""
-        agents_cols, row = self.observer.measure(t, q, v, isolated, fs, known_jams, perceived, energy)
+        """One sample at time t (``Observer.measure`` has the arguments; the altitudes come from
+        ``altitude``): both tables get their rows together, with a signal held back in between, so
+        an interrupted run never has an agents sample without its metrics row (or the reverse)."""
+        z = vz = None
+        if self.altitude is not None:
+            n = len(q)
+            z = self.altitude.all_at(t)
+            vz = self.altitude.speeds_at(np.arange(n), np.full(n, t))
+        agents_cols, row = self.observer.measure(t, q, v, isolated, fs, known_jams, perceived, energy, z, vz,
+                                                 self.altitude is not None and self.altitude.matters)
         with critical():
             self.folder.tables["agents"].append(**agents_cols)
             self.folder.tables["metrics"].append(**{k: [v_] for k, v_ in row.items()})

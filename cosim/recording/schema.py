@@ -36,6 +36,8 @@ AGENTS = pa.schema(
         _f("n_table", pa.int32(), "1", "neighbour-table entries the agent holds at t_s (lockstep: n_neighbors)"),
         _f("energy_j", pa.float64(), "J", "energy used since the start (energy.model; null without one)",
            nullable=True),
+        _f("z_m", pa.float64(), "m", "true altitude (swarm.altitude_m; held with controller.dimensions = 2)"),
+        _f("vz_mps", pa.float64(), "m/s", "vertical ground velocity at t_s (0 while the altitude is held)"),
     ]
 )
 
@@ -77,6 +79,7 @@ EVENTS = pa.schema(
             "true centroid; an agent: its own estimate); else null",
             nullable=True,
         ),
+        _f("z_m", pa.float64(), "m", "agent (or centroid) altitude at the event"),
     ]
 )
 

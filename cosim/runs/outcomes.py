@@ -44,20 +44,24 @@ def run_outcomes(folder: Path, cfg) -> dict:
         lost = last.agent[last.n_neighbors == 0]
         if len(a):
             out["agents_lost"] = len(lost)
-        ev = pd.read_parquet(folder / "events.parquet", columns=["t_s", "agent", "kind", "jam_x_m", "jam_y_m"])
+        ev = pd.read_parquet(folder / "events.parquet")
     except Exception:  # a half-written file of a failed run: no outcome
         return out
     det = ev[ev.kind == "jam_detected"]
     pts = det[["jam_x_m", "jam_y_m"]].to_numpy(float)
+    z = det["z_m"].to_numpy(float) if "z_m" in det.columns else np.zeros(len(det))  # the detector's altitude
     inside = np.zeros(len(det), bool)
     for area in cfg.jamming.areas:
         t0, t1 = area.window()
         on = ((det.t_s >= t0) & (det.t_s < t1)).to_numpy()
         if area.moves:  # where the area was at each detection
             rel = pts - area.offsets(det.t_s.to_numpy(float)).reshape(-1, 2)
-            inside |= on & area.shape().contains(rel)
         else:
-            inside |= on & area.shape().contains(pts)
+            rel = pts
+        hit = on & area.shape().contains(rel)
+        if area.z_range_m is not None:  # a prism: at the detector's altitude
+            hit &= (z >= area.z_range_m[0]) & (z <= area.z_range_m[1])
+        inside |= hit
     out["detections_outside"] = int((~inside).sum())
     out["detections_by_lost"] = int(det.agent.isin(lost).sum())
     if cfg.localisation.enabled and (folder / "estimates.parquet").exists():

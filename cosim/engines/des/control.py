@@ -32,7 +32,7 @@ from cosim.engines.des.knowledge import JamKnowledge
 from cosim.engines.des.motion import Motion
 from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.sharing import Sharing
-from cosim.engines.des.tables import NeighbourTables, table_links
+from cosim.engines.des.tables import NeighbourTables, table_altitudes, table_links
 from cosim.models.step import AgentViews, Step, link_centroids
 
 __all__ = ["Control"]
@@ -72,6 +72,11 @@ class Control:
         q = self.motion.positions(t)
         ri, cj, pos, vel, quality, age = table_links(self.tables, t, self.timeout, self.extrapolate)
         near, d0 = self.knowledge.nearest(q, t)
+        alt = self.motion.alt
+        z_own = z_links = None
+        if alt is not None and alt.matters:  # its own altitude, and its peers' as their beacons carried them
+            z_own = alt.all_at(t)
+            z_links = table_altitudes(self.tables, t, self.timeout, self.extrapolate)
         return AgentViews(
             t_s=t, position=q, velocity=self.motion.velocities(), prev_step=self.prev_step,
             last_linked_step=self.last_linked_step, last_linked_peers=self.last_linked_peers,
@@ -79,6 +84,7 @@ class Control:
             link_age_s=age, link_quality=quality, nearest_jam=near, nearest_jam_distance_m=d0,
             known_jams=self.knowledge.known_counts(), destination=self.destinations(t, q, ri, pos[:, 0], pos[:, 1]),
             may_isolate=np.full(self.n, self.n >= 2 and t >= self.warmup_s), jam_reach_m=self.knowledge.reach_m,
+            altitude=z_own, link_altitude=z_links, vertical=alt is not None and alt.moving,
         )
 
     def destinations(self, t: float, q: np.ndarray, ri: np.ndarray, x: np.ndarray, y: np.ndarray):
@@ -127,6 +133,8 @@ class Control:
             self._hold_range(i, i + 1, t, taken, speeds)
             pos = i + 1
         self._hold_range(pos, n, t, taken, speeds)
+        if step.climb is not None and self.motion.alt is not None:
+            self.motion.alt.fly(np.arange(n), t, step.climb)
         self.isolated[:] = iso
         self.prev_step = step.computed
         linked = ~iso & views.may_isolate  # tested and linked (not merely before the warm-up)

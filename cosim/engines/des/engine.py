@@ -25,6 +25,7 @@ import simpy
 
 from cosim.behaviour import make_behaviour
 from cosim.config import RunConfig
+from cosim.engines.altitude import Altitude
 from cosim.engines.des.control import Control
 from cosim.engines.des.events import EventSink
 from cosim.engines.des.knowledge import JamKnowledge
@@ -68,9 +69,10 @@ class DesEngine:
             fading_s, shadow_s, mac_s, timing_s, jammer_s = root.spawn(5)
         # the vehicles' gusts: a child spawned after every other (their streams are unchanged)
         self.vehicles, self.motion = self._flight(root.spawn(1)[0])
+        self.alt = self.motion.alt = rec.altitude = Altitude(cfg, n)  # the radio asks the motion
         self.physics = Physics(cfg, rec.event)
         self._sent = np.zeros(n, np.int64)  # packets each agent had sent at the last sample (energy per bit)
-        self.tables = NeighbourTables(n)
+        self.tables = NeighbourTables(n, altitude=self.alt.matters)
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
         knowledge_log = EventSink(rec.event, rec.events)  # an early reading's events are held in it
@@ -132,7 +134,7 @@ class DesEngine:
         """The bodies on the period's paths: each new contact is a ``collision`` at its own
         instant (a crash stops both bodies there); a battery at its reserve lands its agent."""
         paths, vels, dt = self.motion.period(t)
-        for tc, i, j in self.physics.period(t, dt, paths, vels, jumps=self.vehicles is None):
+        for tc, i, j in self.physics.period(t, dt, paths, vels, jumps=self.vehicles is None, alt=self.alt):
             ev = at_exact_time(self.env, max(tc, t), Priority.CONTROL)
             ev.callbacks.append(lambda _e, tc=tc, i=i, j=j: self._contact(tc, i, j))
         if self.vehicles is not None:
@@ -140,6 +142,7 @@ class DesEngine:
                 q = self.motion.position(i, t + self.h)
                 self.rec.event(t + self.h, i, "battery_reserve", float(q[0]), float(q[1]))
                 self.motion.stop(i, t + self.h)
+                self.alt.stop(i, t + self.h)
 
     def _contact(self, t: float, i: int, j: int) -> None:
         qi = self.motion.position(i, t)
@@ -149,6 +152,7 @@ class DesEngine:
                 if a not in self.physics.crashed:
                     self.physics.crashed[a] = t
                     self.motion.stop(a, t)
+                    self.alt.stop(a, t)
 
     def waypoints(self, i: int):
         """Random waypoint mobility for agent i (communication-only workloads)."""

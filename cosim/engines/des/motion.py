@@ -18,6 +18,9 @@ __all__ = ["Motion", "VehicleMotion"]
 class Motion:
     """Held displacements: agent i is at q0[i] + disp[i] (t - t0[i]) / h."""
 
+    #: the agents' altitudes (``cosim.engines.altitude.Altitude``), set by the engine
+    alt = None
+
     def __init__(self, q: np.ndarray, h: float):
         q = np.asarray(q, dtype=float)
         # one row per agent (x0, y0, dx, dy, t0), so that the positions of many links at their own
@@ -104,6 +107,8 @@ class VehicleMotion:
     current control period at the physics steps' boundaries (``Vehicles.fly``), straight between
     them, so anyone's position is known at any instant; past the path's end an agent goes on at
     its last velocity. The same interface as ``Motion``."""
+
+    alt = None  # as Motion's
 
     def __init__(self, vehicles, q: np.ndarray, h: float):
         q = np.asarray(q, dtype=float)

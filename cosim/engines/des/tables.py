@@ -41,12 +41,13 @@ import numpy as np
 from cosim.engines.des.linkstore import LinkStore, split_keys
 from cosim.engines.des.rows import put_col, put_rows, take_col, take_rows
 
-__all__ = ["NeighbourTables", "table_entries", "table_links"]
+__all__ = ["NeighbourTables", "table_entries", "table_links", "table_altitudes"]
 
 #: fields of an entry, in slot order; a pending beacon has one more, ``carried``
 FIELDS = ("t_rx", "t_tx", "x", "y", "vx", "vy", "quality")
 N_ENTRY = len(FIELDS)
 CARRIED = N_ENTRY  # slot of the carried jam-point count in a pending beacon
+Z, VZ = N_ENTRY + 1, N_ENTRY + 2  # slots of the carried altitude and vertical speed (tables with altitude)
 
 
 class NeighbourTables:
@@ -54,15 +55,19 @@ class NeighbourTables:
 
     FIELDS = FIELDS
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, altitude: bool = False):
         self.n = n
         self.store = st = LinkStore(n, row_index=True)  # rows are read on their own (arrived_at)
         # an entry's row has a pending beacon's width (its last field unused): 64-byte rows, and a
-        # pending beacon becomes the entry as one row copy
-        self.entry = st.field("entry", (N_ENTRY + 1,))
-        pend = np.zeros(N_ENTRY + 1)
+        # pending beacon becomes the entry as one row copy; with ``altitude`` (the altitudes
+        # matter) two more fields after the carried count: the altitude and the vertical speed
+        # the beacon carried (``Z``, ``VZ``)
+        self.altitude = altitude
+        self.width = N_ENTRY + 1 + (2 if altitude else 0)
+        self.entry = st.field("entry", (self.width,))
+        pend = np.zeros(self.width)
         pend[0] = np.inf  # nothing pending
-        self.pending = st.field("pending", (N_ENTRY + 1,), default=pend)
+        self.pending = st.field("pending", (self.width,), default=pend)
         # named views of the slots: entry_t_rx, entry_x, ..., pending_t_rx, ..., pending_carried
         for k, name in enumerate(FIELDS):
             setattr(self, f"entry_{name}", self.entry.col(k))
@@ -250,6 +255,17 @@ def table_links(tables: NeighbourTables, t: float, timeout_s: float, extrapolate
     if extrapolate:
         pos = pos + vel * (t - e[:, 1])[:, None]
     return ri, cj, pos, vel, e[:, 6], t - e[:, 0]
+
+
+def table_altitudes(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):
+    """The altitudes the valid entries' beacons carried, in ``table_links``' order (moved on with
+    the carried vertical speed when ``extrapolate``); None for tables without altitudes."""
+    if not tables.altitude:
+        return None
+    _, _, s = tables.valid(t, timeout_s, with_slots=True)
+    e = take_rows(tables.store.array("entry"), s)
+    z = e[:, Z]
+    return z + e[:, VZ] * (t - e[:, 1]) if extrapolate else z.copy()
 
 
 def table_entries(tables: NeighbourTables, t: float, timeout_s: float, extrapolate: bool):

@@ -206,3 +206,21 @@ def test_the_point_models_step_warns_near_explicit_eulers_bound():
     flown = load_config(PAPER / "fig6.toml", ["time.control_period_s=2.0", "time.duration_s=500.0",
                                               'vehicle.model="multirotor"'])
     assert not [w for w in config_warnings(flown) if "explicit Euler" in w]  # a vehicle is not Euler's
+
+
+@pytest.mark.parametrize("override, says", [
+    ("swarm.altitude_m=[1.0, 2.0]", "swarm.altitude_m: give one value, or one per agent (7), got 2"),
+    ('jamming.areas=[{kind="rect", min_m=[0.0, 0.0], max_m=[1.0, 1.0], z_range_m=[5.0, 5.0]}]',
+     "z_range_m: top must be above bottom"),
+    ("controller.dimensions=4", "controller.dimensions"),
+])
+def test_altitude_keys_are_checked_with_the_key_named(override, says):
+    with pytest.raises(ConfigError) as e:
+        load_config(PAPER / "fig6.toml", [override])
+    assert says in str(e.value)
+
+
+def test_one_altitude_or_one_per_agent():
+    assert load_config(PAPER / "fig6.toml", ["swarm.altitude_m=12.5"]).swarm.altitudes().tolist() == [12.5] * 7
+    per = [float(k) for k in range(7)]
+    assert load_config(PAPER / "fig6.toml", [f"swarm.altitude_m={per}"]).swarm.altitudes().tolist() == per

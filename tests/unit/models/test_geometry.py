@@ -111,3 +111,33 @@ def test_u_polygon_touching_segments_and_the_cavity():
     # a segment across the cavity from one arm's inner face to the other's touches both
     assert U.segments_touch(np.array([189.0, 50.0]), np.array([251.0, 50.0]))
     assert not U.segments_touch(np.array([191.0, 50.0]), np.array([249.0, 50.0]))
+
+
+# ------------------------------------------------------------ prisms (jamming.areas[*].z_range_m)
+def test_a_prism_jams_a_segment_only_through_its_altitude_band():
+    from cosim.models.geometry import Prism, Rect, touch_any
+
+    pr = Prism(Rect(0.0, 0.0, 10.0, 10.0), 0.0, 50.0)
+    p, q = np.array([[-5.0, 5.0]]), np.array([[15.0, 5.0]])
+    z = lambda a, b: (np.array([a]), np.array([b]))  # noqa: E731
+    assert not pr.segments_touch(p, q, *z(60.0, 60.0))[0]  # over the top
+    assert pr.segments_touch(p, q, *z(10.0, 10.0))[0]  # through it
+    assert pr.segments_touch(p, q, *z(60.0, 40.0))[0]  # descends into the band over the area
+    assert pr.segments_touch(p, q, *z(50.0, 50.0))[0]  # along its top face: closed
+    # enters the band only beyond the area: x = -20 + 60 s, z = 200 - 300 s; z = 50 at x = 10 (the
+    # edge: touches), and shifted 1 m east it no longer does (the band is then over x in [11, 21])
+    assert pr.segments_touch(np.array([[-20.0, 5.0]]), np.array([[40.0, 5.0]]), *z(200.0, -100.0))[0]
+    assert not pr.segments_touch(np.array([[-19.0, 5.0]]), np.array([[41.0, 5.0]]), *z(200.0, -100.0))[0]
+    # touch_any passes altitudes to prisms only; a prism without them is an error, not a guess
+    assert touch_any([pr, Rect(100, 100, 110, 110)], p, q, *z(60.0, 60.0)).tolist() == [False]
+    with pytest.raises(ValueError, match="altitudes"):
+        touch_any([pr], p, q)
+
+
+def test_a_prism_contains_a_point_over_its_base_within_its_band():
+    from cosim.models.geometry import Prism, Rect
+
+    pr = Prism(Rect(0.0, 0.0, 10.0, 10.0), 5.0, 20.0)
+    pts = np.array([[5.0, 5.0]] * 4 + [[15.0, 5.0]])
+    assert pr.contains(pts, np.array([4.9, 5.0, 20.0, 20.1, 10.0])).tolist() == [False, True, True, False, False]
+    assert pr.shifted(10.0, 0.0).contains(pts[-1:], np.array([10.0])).tolist() == [True]

@@ -130,3 +130,26 @@ def test_closest_approach_and_contact_of_one_segment():
     assert s.tolist() == [0.5] and d.tolist() == [4.0]
     assert np.isnan(first_contact(np.array([[3.0, 4.0]]), np.array([[-6.0, 0.0]]), 3.9))[0]
     assert first_contact(np.array([[0.5, 0.0]]), np.array([[5.0, 0.0]]), 1.0)[0] == 0.0  # touching at the start
+
+
+def test_the_vertical_flight_never_exceeds_its_climb_rate_or_vertical_acceleration():
+    from cosim.models.vehicles import fly_vertical
+
+    rng = np.random.default_rng(3)
+    z = np.zeros(50)
+    vz = rng.uniform(-2.0, 2.0, 50)
+    for _ in range(20):
+        cmd = rng.uniform(-10.0, 10.0, 50)
+        zs, vs, vz = fly_vertical(z, vz, cmd, 0.05, 4, 2.0, 1.0, 0.2)
+        assert np.abs(vs).max() <= 2.0 + 1e-12
+        assert np.abs(np.diff(vs, axis=1)).max() <= 1.0 * 0.05 + 1e-12
+        # trapezoid: the altitude moves by the mean speed of each step
+        assert np.allclose(np.diff(zs, axis=1), 0.5 * (vs[:, 1:] + vs[:, :-1]) * 0.05, atol=1e-12)
+        z = zs[:, -1]
+
+
+def test_vertical_wind_drifts_a_vehicle_holding_its_altitude_by_the_wind_times_the_time():
+    from cosim.models.vehicles import fly_vertical
+
+    zs, vs, _ = fly_vertical(np.array([10.0]), np.array([0.0]), np.array([0.0]), 0.05, 200, 2.5, 1.0, 0.0, 0.3)
+    assert zs[0, -1] == pytest.approx(10.0 + 0.3 * 10.0, abs=1e-9)

@@ -129,7 +129,7 @@ def _event_rows(n, seed=1):
                      *jam, int(rng.integers(50)) if kind == "jam_learned" else None,
                      np.int64(rng.integers(9)) if kind in ("jam_sent", "jam_learned") else None,
                      float("nan") if k % 97 == 0 else (float(rng.random()) if kind == "jam_learned" else None),
-                     int(rng.integers(3)) if kind == "waypoint_reached" else None))
+                     int(rng.integers(3)) if kind == "waypoint_reached" else None, float(rng.random()) * 100))
     return rows
 
 

@@ -331,11 +331,14 @@ class Radio:
         sl = link_slots(tb, g, sel)
         # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending);
         # those a beacon's links share (t_tx, x, y, vx, vy, carried) are set once per beacon
-        per = np.empty((b1 - b0, N_ENTRY + 1))
+        per = np.empty((b1 - b0, tb.width))
         per[:, 1] = g.ts[b0:b1]
         per[:, 2:4] = g.q_src[b0:b1]
         per[:, 4:6] = g.v_src[b0:b1]
         per[:, 7] = carried if self.carries else 0
+        if tb.altitude:  # the altitude and vertical speed the beacon carries
+            per[:, N_ENTRY + 1] = g.z_src[b0:b1]
+            per[:, N_ENTRY + 2] = g.vz_src[b0:b1]
         block = take_rows(per, tx - b0)
         block[:, 0] = t_rx
         block[:, 6] = measured

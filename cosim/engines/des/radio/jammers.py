@@ -56,10 +56,12 @@ class Jammers:
     def positions(self, t: float) -> np.ndarray:
         return np.array([p.at(t) for p in self.paths]).reshape(-1, 2)
 
-    def power_at(self, j: int, pts: np.ndarray, t: float) -> np.ndarray:
-        """Jammer j's power (mW) at points pts while it emits at t."""
+    def power_at(self, j: int, pts: np.ndarray, t: float, z=None) -> np.ndarray:
+        """Jammer j's power (mW) at points pts (altitudes ``z``; None: the jammer's) while it emits at t."""
         q = self.position(j, t)
         d = np.hypot(pts[:, 0] - q[0], pts[:, 1] - q[1])
+        if z is not None:  # 3-D: the height between the jammer and each point
+            d = np.hypot(d, np.asarray(z, float) - self.cfgs[j].altitude_m)
         return dbm_to_mw(mean_rx_dbm(d, self.params, self.cfgs[j].power_dbm))
 
     # ------------------------------------------------------------ when
@@ -108,8 +110,9 @@ class Jammers:
             t = t + on + off
         self.generated_to[j] = t
 
-    def sense(self, t0: float, src_q: np.ndarray, tx_dbm: float) -> None:
-        """A transmission starts at t0 from src_q: reactive jammers that sense it burst."""
+    def sense(self, t0: float, src_q: np.ndarray, tx_dbm: float, z: float | None = None) -> None:
+        """A transmission starts at t0 from src_q (at altitude z; None: the jammer's): reactive
+        jammers that sense it burst."""
         for j in self.reactive:
             c = self.cfgs[j]
             if not c.active_s[0] <= t0 < c.active_s[1]:
@@ -118,6 +121,8 @@ class Jammers:
                 continue
             q = self.position(j, t0)
             d = float(np.hypot(src_q[0] - q[0], src_q[1] - q[1]))
+            if z is not None:
+                d = float(np.hypot(d, z - c.altitude_m))
             if float(mean_rx_dbm(d, self.params, tx_dbm)) >= c.sense_threshold_dbm:
                 s = t0 + c.reaction_delay_s
                 self.starts[j].append(s)

@@ -195,13 +195,16 @@ class SinrRadio:
         tb, sh = self.tables, self.sharing
         na = len(dsts)
         src = np.full(na, tx.src)
-        block = np.empty((na, N_ENTRY + 1))  # t_rx, t_tx, x, y, vx, vy, quality, carried
+        block = np.empty((na, tb.width))  # t_rx, t_tx, x, y, vx, vy, quality, carried (, z, vz)
         block[:, 0] = t_rx[admitted]
         block[:, 1] = tx.t0
         block[:, 2:4] = g.q_src[0]
         block[:, 4:6] = g.v_src[0]
         block[:, 6] = measured[admitted[delivered]]
         block[:, 7] = tx.carried
+        if tb.altitude:
+            block[:, N_ENTRY + 1] = g.z_src[0]
+            block[:, N_ENTRY + 2] = g.vz_src[0]
         # the sender's previous beacon on these links has arrived (it ended an airtime earlier)
         sl = link_slots(tb, g, admitted)
         prev = take_rows(tb.store.array("pending"), sl)

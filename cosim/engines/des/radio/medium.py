@@ -50,6 +50,7 @@ from cosim.engines.des.radio.channels import make_channel
 from cosim.engines.des.radio.receivers import make_receiver
 from cosim.engines.scenario import Scenario
 from cosim.models.channel import communication_range, reception_probability
+from cosim.models.geometry import Prism
 
 __all__ = ["Medium", "Links", "Draws", "PACKET_COUNTERS"]
 
@@ -83,6 +84,11 @@ class Links:
     beacon_no: np.ndarray | None = None  # per transmission: the sender's beacon number (beacons)
     q_dst: np.ndarray | None = None  # per link: the receiver's position at the transmission's time
     slot: np.ndarray | None = None  # per link: its slot in the neighbour tables (``Medium.link_store``)
+    # when the altitudes matter: per transmission the sender's altitude and vertical speed, per link
+    # the receiver's altitude (``r`` is then the 3-D distance)
+    z_src: np.ndarray | None = None
+    vz_src: np.ndarray | None = None
+    z_dst: np.ndarray | None = None
 
 
 @dataclass
@@ -263,8 +269,13 @@ class Medium:
         # the rows they test)
         qc = np.stack([xc, yc], -1) if self.channel.shared else None
         r = np.hypot(xc - xs[tx], yc - ys[tx])
+        alt = getattr(mo, "alt", None)
+        zs = vzs = zc = None
+        if alt is not None and alt.matters:
+            zs, vzs, zc = alt.at(srcs, ts), alt.speeds_at(srcs, ts), alt.at(dst, t)
+            r = np.hypot(r, zc - zs[tx])
         a = reception_probability(r, sc.channel)
-        touch, inside, jam = self._jamming(ts, xs, ys, xc, yc, r, tx, off, lens)
+        touch, inside, jam = self._jamming(ts, xs, ys, xc, yc, r, tx, off, lens, zs, zc)
         if jam:
             factor = np.where(touch, sc.a_factor, 1.0)
             factor[inside] = 0.0
@@ -274,9 +285,10 @@ class Medium:
         p = self.channel.probability(r, lq, factor)
         return Links(srcs=srcs, ts=ts, q_src=qs, v_src=mo.velocities(srcs), off=off, tx=tx, src=srcs[tx],
                      dst=dst, t=t, r=r, jammed=touch | inside, inside=inside, quality=lq, p=p,
-                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc, slot=slot)
+                     in_range=r <= self.comm_range, beacon_no=self.beacon_no[srcs].copy(), q_dst=qc, slot=slot,
+                     z_src=zs, vz_src=vzs, z_dst=zc)
 
-    def _jamming(self, ts, xs, ys, xc, yc, r, tx, off, lens):
+    def _jamming(self, ts, xs, ys, xc, yc, r, tx, off, lens, zs=None, zc=None):
         """(each link touches an area, each link has an end inside one, some link may touch one):
         every area that is on at each transmission's time, where it is then, tested only on the
         transmissions whose longest link could reach its box."""
@@ -306,7 +318,10 @@ class Medium:
             cx, cy = xc[m], yc[m]
             if shift is not None:
                 cx, cy = cx - shift[tm, 0], cy - shift[tm, 1]
-            hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy)
+            if isinstance(area, Prism):  # bounded in altitude: the link's ends' altitudes
+                hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy, zs[tm], zc[m])
+            else:
+                hit, ends_in = area.touch_and_inside(ox[tm], oy[tm], cx, cy)
             touch[m] |= hit
             inside[m] |= ends_in
         return touch, inside, jam

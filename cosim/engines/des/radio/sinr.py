@@ -142,7 +142,8 @@ class SinrMedium(Medium):
         self.waiting_carried = max(self.waiting_carried, carried)
         self.counts["transmissions"] += 1
         if self.jammers is not None and self.jammers.reactive:
-            self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm)
+            z = None if g.z_src is None else float(g.z_src[0])
+            self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm, z)
         return tx
 
     def _shadowing(self, src: int, dst: np.ndarray, t: float) -> np.ndarray:
@@ -193,7 +194,9 @@ class SinrMedium(Medium):
                 if jm.intervals(j, a, b):
                     if q is None:
                         q = self.motion.positions_at(np.array([i]), np.array([a]))
-                    total += float(jm.power_at(j, q, a)[0])
+                        alt = getattr(self.motion, "alt", None)
+                        z = alt.at(np.array([i]), np.array([a])) if alt is not None and alt.matters else None
+                    total += float(jm.power_at(j, q, a, z)[0])
         return total
 
     # ------------------------------------------------------------ resolution
@@ -325,12 +328,14 @@ class SinrMedium(Medium):
         if len(j_k):
             jm = self.jammers
             qd = np.concatenate([tx.g.q_dst for tx in due])
+            zd = None if due[0].g.z_dst is None else np.concatenate([tx.g.z_dst for tx in due])
             jl_pair = np.repeat(np.arange(len(j_k)), dk[j_k])
             jl_link = ragged(loff[j_k], dk[j_k])
             jv = np.empty(len(jl_link))
             for i in range(len(j_k)):
                 sl = slice(int(np.searchsorted(jl_pair, i)), int(np.searchsorted(jl_pair, i, side="right")))
-                jv[sl] = jm.power_at(int(j_j[i]), qd[jl_link[sl]], float(t0[j_k[i]]))
+                jv[sl] = jm.power_at(int(j_j[i]), qd[jl_link[sl]], float(t0[j_k[i]]),
+                                     None if zd is None else zd[jl_link[sl]])
             tl_link = np.concatenate([tl_link, jl_link])
             tl_v = np.concatenate([tl_v, jv])
             tl_src = np.concatenate([tl_src, np.full(len(jl_link), np.nan)])
