@@ -2,9 +2,10 @@
 experiments/scenarios/ on both engines under each back-off variant, and the scenario sweeps, and
 prints what the README quotes.
 
-    python tools/scenario_findings.py OUT_DIR [--big] [--jobs 2]   # runs (or reuses) under OUT_DIR
+    python tools/scenario_findings.py OUT_DIR [--big] [--jobs 2] [--variants shipped,retrace,...] [--turns]
 
-``--big`` adds swarm1000_hex (about 12 minutes a run). Everything it prints is measured by it.
+runs (or reuses) under OUT_DIR; the default is every scenario as shipped, on both engines.
+``--big`` adds swarm1000_hex. Everything it prints is measured by it.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ sys.path.insert(0, str(ROOT))
 SCEN = ROOT / "experiments" / "scenarios"
 #: the variants compared: the overrides each applies to a scenario as shipped
 VARIANTS = {
+    "shipped": [],
     "retrace": ['detection.backoff="retrace"', 'controller.gradient.direction="paper"'],
     "rejoin": ['detection.backoff="rejoin"', 'controller.gradient.direction="paper"'],
     "rejoin_unit": ['detection.backoff="rejoin"', 'controller.gradient.direction="unit"'],
@@ -49,6 +51,10 @@ def _one(args) -> dict:
            "detections": int(info["event_counts"].get("jam_detected", 0)),
            "wall_s": info.get("wall_time_s"), **run_outcomes(folder, cfg)}
     row["max_speed_mps"] = float(np.hypot(run.agents.vx_mps, run.agents.vy_mps).max())
+    ph = info.get("physics") or {}
+    for k in ("collisions", "near_misses", "min_separation_m", "speed_p50_mps", "speed_p99_mps", "speed_max_mps",
+              "accel_max_mps2"):
+        row[k] = ph.get(k)
     return row
 
 
@@ -193,7 +199,8 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     ap.add_argument("--big", action="store_true", help="also swarm1000_hex")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--variants", default="shipped", help=f"comma-separated, of {', '.join(VARIANTS)}")
+    ap.add_argument("--turns", action="store_true", help="also u_trap under each turn rule")
     ap.add_argument("--sweeps", action="store_true", help="also the scenario sweeps (scenario_backoff, moving_area)")
     a = ap.parse_args()
     names = sorted(p.stem for p in SCEN.glob("*.toml") if a.big or p.stem != "swarm1000_hex")
@@ -213,13 +220,23 @@ def main() -> None:
         "detections_outside",
         "detections_by_lost",
         "agents_lost",
-        "max_speed_mps",
+        "collisions",
+        "near_misses",
+        "min_separation_m",
+        "speed_p50_mps",
+        "speed_p99_mps",
+        "speed_max_mps",
+        "accel_max_mps2",
         "loc_centre_error_m",
         "loc_iou",
         "loc_within_10m_s",
         "wall_s",
     ]
     print(df[[c for c in cols if c in df]].to_string(index=False))
+    if a.sweeps:
+        _sweeps(a.out)
+    if not a.turns:
+        return
     with ProcessPoolExecutor(a.jobs) as ex:
         turns = list(
             ex.map(
@@ -234,8 +251,6 @@ def main() -> None:
     print("\n## u_trap: the turn direction")
     print(pd.DataFrame(turns).drop(columns="folder").to_string(index=False))
     _u_trap_figure(turns)
-    if a.sweeps:
-        _sweeps(a.out)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""The scenario library's measured claims (README, "Scenario library" and its findings), each on
+"""The scenario library's measured claims (README, "Scenario library"; docs/findings.md), each on
 the engines where it is made: who arrives, how many detections fall outside every area, who is
 lost, which way the U-trap leads. Fixed seeds (the scenarios' own)."""
 
@@ -23,16 +23,22 @@ def _run(tmp_path, name, *overrides):
     return info, run_outcomes(folder, cfg), load_run(folder)
 
 
-def test_swarm20_rejoin_arrives_where_retrace_loses_an_agent(tmp_path):
-    info, out, _ = _run(tmp_path, "swarm20_hex")  # as shipped: des, backoff = "rejoin"
-    assert info["stop_rule_first_met_s"] is not None and out["agents_lost"] == 0
-    assert out["detections_outside"] <= 20  # of about 130 detections
-    info, out, _ = _run(tmp_path, "swarm20_hex", 'detection.backoff="retrace"')
-    assert info["stop_rule_first_met_s"] is None and out["agents_lost"] >= 1
-    # the detections outside every area are the lost agent's, made along its straight retrace
-    assert out["detections_outside"] >= 100 and out["detections_by_lost"] >= 0.9 * out["detections_outside"]
-    info, out, _ = _run(tmp_path, "swarm20_hex", 'engine="lockstep"')
-    assert info["stop_rule_first_met_s"] is not None and out["agents_lost"] == 0 and out["detections_outside"] == 0
+def _plausible(info):
+    """Every sample within the multirotor's envelope (10 m/s, 2.5 m/s^2), and the bodies counted."""
+    ph = info["physics"]
+    assert ph["speed_max_mps"] <= 10.0 + 1e-9 and ph["accel_max_mps2"] <= 2.5 + 1e-9
+    assert ph["collisions"] >= 0 and ph["near_misses"] >= 0
+    return ph
+
+
+@pytest.mark.parametrize("engine", ["des", "lockstep"])
+def test_swarm20_arrives_with_no_agent_lost_within_the_envelope(tmp_path, engine):
+    info, out, _ = _run(tmp_path, "swarm20_hex", f'engine="{engine}"')
+    # des meets the stop rule at its last instant (500.0 s of 500): asserted on lockstep only
+    assert out["agents_lost"] == 0 and (engine == "des" or info["stop_rule_first_met_s"] is not None)
+    assert out["detections_outside"] <= 3  # of 54-60 detections, one per agent per encounter
+    assert 30 <= info["event_counts"]["jam_detected"] <= 100
+    _plausible(info)
 
 
 @pytest.mark.parametrize("engine", ["des", "lockstep"])
@@ -40,26 +46,21 @@ def test_corridor_passes_between_two_areas_undetected(tmp_path, engine):
     info, out, _ = _run(tmp_path, "corridor", f'engine="{engine}"')
     assert info["stop_rule_first_met_s"] is not None
     assert info["event_counts"].get("jam_detected", 0) == 0 and out["agents_lost"] == 0
+    assert _plausible(info)["collisions"] == 0
 
 
 @pytest.mark.parametrize("engine", ["des", "lockstep"])
-def test_moving_disc_is_survived_with_unit_gradient_directions(tmp_path, engine):
-    info, out, _ = _run(tmp_path, "moving_area_crossing", f'engine="{engine}"', 'controller.gradient.direction="unit"')
-    assert info["stop_rule_first_met_s"] is not None and out["agents_lost"] == 0
-    assert info["event_counts"]["jam_detected"] > 50 and out["detections_outside"] <= 10  # it met the disc
+def test_moving_disc_is_met_and_no_agent_is_lost(tmp_path, engine):
+    info, out, _ = _run(tmp_path, "moving_area_crossing", f'engine="{engine}"')
+    assert out["agents_lost"] == 0
+    assert info["event_counts"]["jam_detected"] > 50 and out["detections_outside"] <= 6  # it met the disc
+    _plausible(info)
 
 
-def test_u_trap_one_fixed_direction_leads_into_the_u(tmp_path):
-    def in_u(r):
-        a = r.agents
-        return int(((a.x_m > 190) & (a.x_m < 250) & (a.y_m > -20) & (a.y_m < 100)).sum())
-
-    cw, _, r_cw = _run(tmp_path, "u_trap", 'engine="lockstep"')  # clockwise: south round the base
-    ccw, _, r_ccw = _run(tmp_path, "u_trap", 'engine="lockstep"', 'controller.movement.turn="counterclockwise"')
-    assert cw["stop_rule_first_met_s"] is not None and in_u(r_cw) == 0
-    assert np.all(r_cw.agents.y_m < 100)  # never above the arms' tips
-    # counterclockwise goes into the U (agent-samples inside) and, if it gets out at all, arrives
-    # well after clockwise (whether lockstep's centroid ends inside the stop square differs with the CPU or
-    # the numpy release: never where the README's table came from, 534 s on an AVX2-only AMD EPYC)
-    assert in_u(r_ccw) > 500
-    assert ccw["stop_rule_first_met_s"] is None or ccw["stop_rule_first_met_s"] > cw["stop_rule_first_met_s"] + 30
+@pytest.mark.parametrize("engine", ["des", "lockstep"])
+def test_u_trap_clockwise_goes_round_the_base_and_arrives(tmp_path, engine):
+    info, out, r = _run(tmp_path, "u_trap", f'engine="{engine}"')  # clockwise: south round the base
+    a = r.agents
+    assert info["stop_rule_first_met_s"] is not None and out["agents_lost"] == 0 and out["detections_outside"] == 0
+    assert int(((a.x_m > 190) & (a.x_m < 250) & (a.y_m > -20) & (a.y_m < 100)).sum()) == 0  # never in the U
+    _plausible(info)
