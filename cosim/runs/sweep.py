@@ -221,6 +221,7 @@ class Sweep:
     def run(self) -> pd.DataFrame:
         """Every phase; returns the summary DataFrame (also in OUT/summary.parquet)."""
         import dask
+        import distributed  # noqa: F401  its config defaults first: dask.config.set's exit would drop them
 
         self.check()
         self.connect()

@@ -439,3 +439,23 @@ def test_unguarded_call_looks_at_the_scripts_own_top_level(tmp_path, monkeypatch
     assert at(1) == (str(script), 1)
     main.__spec__ = types.SimpleNamespace(name="cosim.__main__")
     assert at(1) is None
+
+
+def test_two_sweeps_in_one_python_process_both_run(tmp_path):
+    # the first sweep of a process imports distributed inside dask.config.set; its exit used to
+    # drop distributed's defaults, and the second sweep failed with KeyError: 'comm'
+    import subprocess
+    import sys
+
+    from tests.conftest import PAPER
+
+    (tmp_path / "s.toml").write_text(
+        f'name = "s"\nbase = "{PAPER / "fig6.toml"}"\nseeds = 2\n[set]\n"time.duration_s" = 2.0\n')
+    code = ("import cosim\n"
+            "if __name__ == '__main__':\n"
+            "    for k in range(2):\n"
+            f"        cosim.sweep({str(tmp_path / 's.toml')!r}, out={str(tmp_path)!r} + f'/s{{k}}', workers=1)\n"
+            "    print('ok')\n")
+    (tmp_path / "two.py").write_text(code)
+    r = subprocess.run([sys.executable, str(tmp_path / "two.py")], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr[-2000:]
