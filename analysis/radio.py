@@ -34,7 +34,7 @@ __all__ = ["cause_by_distance", "sinr_map", "plot_delivery_by_cause", "plot_sinr
 
 CAUSE_COLORS = {"received": "tab:green", "sinr": "tab:red", "below_sensitivity": "tab:gray",
                 "half_duplex": "tab:orange", "dropped_busy": "tab:purple", "dropped_queue": "tab:brown",
-                "lost": "black"}
+                "lost": "black", "receiver_busy": "tab:pink"}
 
 
 def is_sinr(run: Run) -> bool:

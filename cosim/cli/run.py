@@ -170,9 +170,10 @@ def _packet_lines(info: dict) -> list[str]:
     lines = [f"  packets: {pc['transmissions']} sent, delivery ratio {_fmt(ratio, '.4f')} over all candidates, "
              f"{_fmt(in_r, '.4f')} within the {_comm_range(info):.1f} m range; {pc['admitted']} admitted"]
     if "rx_sinr" in pc:
-        lines.append(f"  shared channel: {pc['generated']} generated; at receivers lost to the SINR {pc['rx_sinr']}, "
-                     f"half duplex {pc['rx_half_duplex']}, below sensitivity {pc['rx_below_sensitivity']}; never on "
-                     f"air: radio busy or channel access failed {pc['dropped_busy']}, queue full {pc['dropped_queue']}")
+        lines.append(f"  shared channel: {pc['generated']} generated; at receivers lost to the SINR "
+                     f"{pc['rx_sinr']}, receiver busy {pc.get('rx_receiver_busy', 0)}, half duplex "
+                     f"{pc['rx_half_duplex']}, below sensitivity {pc['rx_below_sensitivity']}; never on air: radio "
+                     f"busy or channel access failed {pc['dropped_busy']}, queue full {pc['dropped_queue']}")
     return lines
 
 

@@ -14,7 +14,8 @@ from cosim.config.base import Point, _Section
 __all__ = ["SinrConfig", "CsmaConfig", "JammerConfig", "CAUSES", "MODULATIONS"]
 
 #: what happened to a packet at a candidate receiver (packets.parquet ``cause``)
-CAUSES = ("received", "lost", "below_sensitivity", "sinr", "half_duplex", "dropped_busy", "dropped_queue")
+CAUSES = ("received", "lost", "below_sensitivity", "sinr", "half_duplex", "dropped_busy", "dropped_queue",
+          "receiver_busy")
 MODULATIONS = ("oqpsk", "bpsk")
 
 
@@ -54,6 +55,16 @@ class SinrConfig(_Section):
         "oqpsk", description="BER curve of reception = per: oqpsk (IEEE 802.15.4 2.4 GHz O-QPSK with DSSS), bpsk"
     )
     sinr_threshold_db: float = Field(5.0, ge=-30, le=60, description="SINR a packet needs (reception = threshold, dB)")
+    sync_sinr_db: float = Field(
+        -5.0, ge=-30, le=60, description="an idle receiver locks onto a frame whose SINR at its start is at least "
+        "this (dB); it then receives that frame only, every other frame that starts meanwhile is interference "
+        "to it (cause receiver_busy)")
+    capture: Literal["none", "preamble"] = Field(
+        "none", description="none: the first frame locked keeps the receiver; preamble: a frame that starts during "
+        "the locked frame's preamble (preamble_s) at least capture_db stronger takes the lock")
+    capture_db: float = Field(3.0, ge=0, le=60, description="capture = preamble: the power margin (dB)")
+    preamble_s: float = Field(
+        160e-6, ge=0, description="the synchronisation header's airtime (s; 802.15.4 2.4 GHz: 5 octets, 160 us)")
     interference_floor_db: float = Field(
         10.0,
         ge=0,

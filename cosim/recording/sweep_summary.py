@@ -34,7 +34,8 @@ SUMMARY_TYPES = {
     "final_r_n_m": "float64", "delivery_ratio": "float64", "packets_sent": "Int64",
     "jam_latency_mean_s": "float64", "agents_lost": "Int64", "detections_outside": "Int64",
     "detections_by_lost": "Int64", "loc_centre_error_m": "float64", "loc_iou": "float64", "loc_within_10m_s": "float64",
-    "packets_generated": "Int64", "lost_sinr": "Int64", "lost_half_duplex": "Int64", "lost_below_sensitivity": "Int64",
+    "packets_generated": "Int64", "lost_sinr": "Int64", "lost_half_duplex": "Int64", "lost_receiver_busy": "Int64",
+    "lost_below_sensitivity": "Int64",
     "dropped_busy": "Int64", "dropped_queue": "Int64",
 }
 

@@ -26,7 +26,8 @@ SUMMARY_COLUMNS = [
     # with localisation.enabled (null without): the agents' estimates against the truth
     "loc_centre_error_m", "loc_iou", "loc_within_10m_s",
     # the shared channel's (medium.channel = "sinr"; null on the others)
-    "packets_generated", "lost_sinr", "lost_half_duplex", "lost_below_sensitivity", "dropped_busy", "dropped_queue",
+    "packets_generated", "lost_sinr", "lost_half_duplex", "lost_receiver_busy", "lost_below_sensitivity",
+    "dropped_busy", "dropped_queue",
 ]
 
 
@@ -114,6 +115,7 @@ def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metri
             packets_generated=pc["generated"],
             lost_sinr=pc["rx_sinr"],
             lost_half_duplex=pc["rx_half_duplex"],
+            lost_receiver_busy=pc.get("rx_receiver_busy", 0),
             lost_below_sensitivity=pc["rx_below_sensitivity"],
             dropped_busy=pc["dropped_busy"],
             dropped_queue=pc["dropped_queue"],

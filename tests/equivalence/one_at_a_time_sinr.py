@@ -71,8 +71,10 @@ class OneAtATimeMedium(SinrMedium):
         cols = np.arange(nd)
         worst = np.argmin(sinr, axis=0)
         sinr_min = sinr[worst, cols]
+        hd = hd | tx.deaf  # the receiver's state at the frame's start (SinrMedium._lock, at registration)
         weak = tx.power < self.sens_mw
-        live = ~hd & ~weak  # the receivers whose outcome the SINR decides
+        busy = ~hd & ~weak & tx.busy
+        live = ~hd & ~weak & tx.locked  # the receivers whose outcome the SINR decides
         p = np.zeros(nd)
         delivered = np.zeros(nd, bool)
         if self.s.reception == "threshold":
@@ -81,12 +83,11 @@ class OneAtATimeMedium(SinrMedium):
         elif live.any():
             p[live] = success_probability(sinr[:, live].T, (dur * self.bit_rate)[None, :], self.s.modulation)
             delivered[live] = self.rng_channel.random(int(live.sum())) < p[live]
-        cause = np.where(
-            hd, "half_duplex", np.where(weak, "below_sensitivity", np.where(delivered, "received", "sinr"))
-        )
+        cause = np.where(hd, "half_duplex", np.where(weak, "below_sensitivity", np.where(
+            busy, "receiver_busy", np.where(delivered, "received", "sinr"))))
         ia = np.full(nd, np.nan)
         ij = np.full(nd, np.nan)
-        failed = np.nonzero(live & ~delivered)[0]
+        failed = np.nonzero(~hd & ~weak & ~busy & ~delivered)[0]
         if len(failed) and len(rows):
             at_worst = rows[:, failed] * act[:, worst[failed]]
             k = np.argmax(at_worst, axis=0)
@@ -115,7 +116,7 @@ class OneAtATimeMedium(SinrMedium):
         c["admitted"] += int(admitted.sum())
         c["candidates_in_range"] += int(g.in_range.sum())
         c["delivered_in_range"] += int((delivered & g.in_range).sum())
-        for name in ("below_sensitivity", "sinr", "half_duplex"):
+        for name in ("below_sensitivity", "sinr", "half_duplex", "receiver_busy"):
             c["rx_" + name] += int(np.count_nonzero(cause == name))
         q = np.full(nd, np.nan)
         q[delivered] = measured

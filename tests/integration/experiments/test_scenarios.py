@@ -4,7 +4,6 @@ lost, which way the U-trap leads. Fixed seeds (the scenarios' own)."""
 
 import pathlib
 
-import numpy as np
 import pytest
 
 from cosim.analysis.load import load_run
@@ -17,7 +16,8 @@ pytestmark = pytest.mark.slow
 
 
 def _run(tmp_path, name, *overrides):
-    cfg = load_config(SCEN / f"{name}.toml", ["localisation.enabled=false", *overrides])
+    # stopped at the stop rule: what the claims look at happens before it (and it halves the time)
+    cfg = load_config(SCEN / f"{name}.toml", ["localisation.enabled=false", "time.stop_at_rule=true", *overrides])
     folder = tmp_path / "-".join([name, *[o.split("=")[-1].strip('"') for o in overrides]])
     info = run_experiment(cfg, folder)
     return info, run_outcomes(folder, cfg), load_run(folder)

@@ -63,18 +63,23 @@ from cosim.models.radio import dbm_to_mw, mean_rx_dbm, params_from_config, quali
 __all__ = ["SinrMedium", "Transmission", "SINR_COUNTERS"]
 
 #: run.json packet counters of the sinr channel beyond the others': packets, then candidate links by cause
-SINR_COUNTERS = ("generated", "dropped_busy", "dropped_queue", "rx_below_sensitivity", "rx_sinr", "rx_half_duplex")
+SINR_COUNTERS = ("generated", "dropped_busy", "dropped_queue", "rx_below_sensitivity", "rx_sinr", "rx_half_duplex",
+                 "rx_receiver_busy")
 
 
 class Transmission:
     """One packet on air: who, when, what it carries, its links and received powers."""
 
-    __slots__ = ("id", "src", "kind", "t_gen", "t0", "t1", "seq", "carried", "report", "g", "power", "on_done")
+    __slots__ = ("id", "src", "kind", "t_gen", "t0", "t1", "seq", "carried", "report", "g", "power", "on_done",
+                 "locked", "busy", "deaf")
 
     def __init__(self, id_, src, kind, t_gen, t0, t1, seq, carried, report, g, power):
         self.id, self.src, self.kind, self.t_gen, self.t0, self.t1 = id_, src, kind, t_gen, t0, t1
         self.seq, self.carried, self.report, self.g, self.power = seq, carried, report, g, power
         self.on_done = None
+        # per link, set when it goes on air (``SinrMedium._lock``): the receiver locked onto it;
+        # the receiver was locked onto another frame; the receiver was transmitting or turning round
+        self.locked = self.busy = self.deaf = None
 
 
 class SinrMedium(Medium):
@@ -110,6 +115,18 @@ class SinrMedium(Medium):
         self.waiting: list[Transmission] = []  # registered, not resolved
         self.next_id = 0
         self.waiting_carried = 0  # largest jam-point count a waiting beacon carries
+        # each radio's receiver (one frame at a time): locked until busy_until onto lock_tx, whose
+        # power there was lock_mw; transmitting until tx_until (+ the turnaround: deaf)
+        self.sync_thr = float(10.0 ** (s.sync_sinr_db / 10.0))
+        self.capture = s.capture == "preamble"
+        self.capture_x = float(10.0 ** (s.capture_db / 10.0))
+        self.preamble_s = s.preamble_s
+        self.turnaround_s = cfg.medium.csma.turnaround_s
+        self.busy_until = np.full(self.n, -np.inf)
+        self.lock_t0 = np.full(self.n, -np.inf)
+        self.lock_mw = np.zeros(self.n)
+        self.lock_tx: list[Transmission | None] = [None] * self.n
+        self.tx_until = np.full(self.n, -np.inf)
 
     # ------------------------------------------------------------ on air
     def airtime(self, size_bytes: int) -> float:
@@ -135,6 +152,7 @@ class SinrMedium(Medium):
         power[g.inside] = 0.0
         tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + self.airtime(size_bytes), seq, carried, report,
                           g, power)
+        self._lock(tx)
         self.next_id += 1
         self.on_air.append(tx)
         self.on_air_t0.append(t0)
@@ -145,6 +163,46 @@ class SinrMedium(Medium):
             z = None if g.z_src is None else float(g.z_src[0])
             self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm, z)
         return tx
+
+    def _lock(self, tx: Transmission) -> None:
+        """Each candidate receiver's state when ``tx`` starts (before it joins the frames on air):
+        deaf (transmitting, or within the turnaround after its own transmission), busy (locked onto
+        another frame, which a frame stronger by capture_db may take over during that frame's
+        preamble), or idle, when it locks onto ``tx`` if the SINR at its start (over the frames on
+        air and the jammers emitting then) reaches sync_sinr_db and the power the sensitivity. A
+        radio that starts transmitting drops the frame it was receiving."""
+        g, t0, src = tx.g, tx.t0, tx.src
+        self.busy_until[src] = -np.inf  # a sender stops receiving
+        self.tx_until[src] = tx.t1
+        dst, pw = g.dst, tx.power
+        deaf = self.tx_until[dst] + self.turnaround_s > t0
+        busy = ~deaf & (self.busy_until[dst] > t0)
+        interference = np.full(len(dst), self.noise_mw)
+        for m in self.overlapping(t0, np.nextafter(t0, np.inf)):
+            k = np.searchsorted(m.g.dst, dst)
+            k = np.minimum(k, max(len(m.g.dst) - 1, 0))
+            if len(m.g.dst):
+                hit = m.g.dst[k] == dst
+                interference[hit] += m.power[k[hit]]
+        jm = self.jammers
+        if jm is not None and jm.m and len(dst):
+            for j in range(jm.m):
+                if jm.emitting(j, t0):
+                    interference += jm.power_at(j, g.q_dst, t0, g.z_dst)
+        sync = (pw >= self.sens_mw) & (pw >= self.sync_thr * interference) & (pw > 0)
+        if self.capture and busy.any():
+            take = busy & sync & (self.lock_t0[dst] + self.preamble_s > t0) & (pw >= self.capture_x * self.lock_mw[dst])
+            for i in dst[take].tolist():  # the old frame loses this receiver
+                old = self.lock_tx[i]
+                at = int(np.searchsorted(old.g.dst, i))
+                old.locked[at], old.busy[at] = False, True
+            busy &= ~take
+        locked = ~deaf & ~busy & sync
+        ri = dst[locked]
+        self.busy_until[ri], self.lock_t0[ri], self.lock_mw[ri] = tx.t1, t0, pw[locked]
+        for i in ri.tolist():
+            self.lock_tx[i] = tx
+        tx.locked, tx.busy, tx.deaf = locked, busy, deaf
 
     def _shadowing(self, src: int, dst: np.ndarray, t: float) -> np.ndarray:
         """The links' shadowing at t (dB): an AR(1) step from each link's last value."""
@@ -249,8 +307,10 @@ class SinrMedium(Medium):
                                                            pieces, lp_off)
         sinr = l_sig[lp_link] / interference
         sinr_min, worst = lowest_sinr(sinr, lp_link, lp_off)
+        hd |= np.concatenate([tx.deaf for tx in due])  # deaf at its start: turning round
         weak = l_sig < self.sens_mw
-        live = ~hd & ~weak
+        busy = ~hd & ~weak & np.concatenate([tx.busy for tx in due])  # locked onto another frame
+        live = ~hd & ~weak & np.concatenate([tx.locked for tx in due])
         delivered = np.zeros(L, bool)
         if self.s.reception == "threshold":
             p = np.zeros(L)
@@ -261,9 +321,11 @@ class SinrMedium(Medium):
                                               self.s.modulation)
             if live.any():
                 delivered[live] = self.rng_channel.random(int(live.sum())) < p[live]
-        cause = np.where(hd, "half_duplex", np.where(weak, "below_sensitivity",
-                                                      np.where(delivered, "received", "sinr")))
-        ia, ij = strongest_interferers(live & ~delivered, src[0], src[1], src[2], src[3], x_src, x_lp, worst)
+        cause = np.where(hd, "half_duplex", np.where(weak, "below_sensitivity", np.where(
+            busy, "receiver_busy", np.where(delivered, "received", "sinr"))))
+        # the strongest interferer of every frame lost to the SINR (over its airtime, or at its start)
+        ia, ij = strongest_interferers(~hd & ~weak & ~busy & ~delivered, src[0], src[1], src[2], src[3], x_src, x_lp,
+                                       worst)
         with np.errstate(divide="ignore"):
             sinr_db = 10.0 * np.log10(sinr_min)
         l_r = np.concatenate([tx.g.r for tx in due])
@@ -363,7 +425,7 @@ class SinrMedium(Medium):
         c["admitted"] += int(np.count_nonzero(admitted))
         c["candidates_in_range"] += int(np.count_nonzero(in_range))
         c["delivered_in_range"] += int(np.count_nonzero(delivered & in_range))
-        for name in ("below_sensitivity", "sinr", "half_duplex"):
+        for name in ("below_sensitivity", "sinr", "half_duplex", "receiver_busy"):
             c["rx_" + name] += int(np.count_nonzero(cause == name))
         if self.log_mode == "counters" or self.packets is None or not L:
             return

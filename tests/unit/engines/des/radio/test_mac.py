@@ -11,11 +11,12 @@ POISSON = {"timing": "poisson", "size_bytes": 100}  # 100 bytes at 250 kbit/s: 3
 
 
 def collisions(pk, dst=None):
-    """Fraction of packets on air that a receiver lost to the SINR (half duplex left out)."""
-    on_air = pk[pk.cause.isin(["received", "sinr"])]
+    """Fraction of packets on air that a receiver lost to another frame: to the SINR, or because it
+    was locked onto another (half duplex left out)."""
+    on_air = pk[pk.cause.isin(["received", "sinr", "receiver_busy"])]
     if dst is not None:
         on_air = on_air[on_air.dst == dst]
-    return float((on_air.cause == "sinr").mean()), len(on_air)
+    return float((on_air.cause != "received").mean()), len(on_air)
 
 
 def cluster(n, seed=0):
@@ -40,20 +41,24 @@ def test_csma_with_everyone_in_range_has_almost_no_collisions_aloha_has_many(tmp
     assert n > 50000 and m > 50000
     # pure ALOHA at G = 0.5: 1 - e^{-1} = 63% of packets overlap another (fewer are lost: the
     # nearer sender of two captures a receiver 3 dB closer to it); CSMA only when two channel
-    # assessments end within a CCA + turnaround (320 us) of each other
+    # assessments end within a CCA + turnaround (320 us) of each other (and a receiver locked onto
+    # a weaker frame loses the stronger one that follows: 8.2% measured)
     assert a > 0.3, a
-    assert c < 0.08 and c < a / 5, (c, a)
+    assert c < 0.1 and c < a / 5, (c, a)
     assert not (csma.cause == "dropped_busy").all()
 
 
 @pytest.mark.slow
-def test_csma_hidden_terminals_collide(tmp_path):
+@pytest.mark.parametrize("reception", ["threshold", "per"])
+def test_csma_hidden_terminals_collide(tmp_path, reception):
     # A and C both reach B (25 m, -82 dBm) but sense each other at -91 dBm, below the -85 dBm
     # CCA threshold: they cannot defer to each other and collide at B; packed closer (10 m
-    # apart) they sense each other and do not
+    # apart) they sense each other and do not. Under the packet error curve (per) too: B locks
+    # onto the first frame, and the other, starting while B is locked, is lost to it
     def run(d, name):
         cfg = load_config_for("csma", [[-d, 0], [0, 0], [d, 0]], 0.02, 40.0,
                               medium={"csma": {"cca_threshold_dbm": -85.0}})
+        cfg = cfg.with_values({"medium.sinr.reception": reception})
         pk = packets_of(cfg, tmp_path, name)
         return pk[(pk.dst == 1) & (pk.src != 1)]
 
@@ -65,6 +70,8 @@ def test_csma_hidden_terminals_collide(tmp_path):
     assert h > 0.15, h  # about 1 - e^{-2 x 0.16}: the other's load over twice the airtime
     assert c < 0.08 and c < h / 4, (c, h)
     assert (hidden[hidden.cause == "sinr"].interferer_agent.isin([0, 2])).all()
+    if reception == "per":  # the lock, not the SINR, loses most of them
+        assert (hidden.cause == "receiver_busy").sum() > (hidden.cause == "sinr").sum()
 
 
 def test_constant_jammer_silences_carrier_sensing_senders(tmp_path):
@@ -114,7 +121,8 @@ def test_random_jammer_duty_cycle(tmp_path):
     expect = (0.2 + T) / 0.8  # on periods, widened by a packet's airtime at their start
     n = len(on_air)
     # on/off periods are few (75), so the spread is that of the jammer's schedule, not of the packets
-    assert n > 5000 and abs(jammed - expect) < 0.1, (jammed, expect)
+    # (about 2% of the 6000 land in a receiver's turnaround after its own frame: half duplex)
+    assert n > 4500 and abs(jammed - expect) < 0.1, (jammed, expect)
 
 
 def test_transmit_queue_overflows_when_the_channel_cannot_carry_the_load(tmp_path):
