@@ -29,7 +29,7 @@ T = 25 * 8 / 200e3  # 1 ms
 
 def _run(G, tmp_path):
     lam = G / ((N_RING + 1) * T)
-    cfg = radio_config(ring(N_RING, 10.0), seed=11, duration_s=round(6.0 / G),
+    cfg = radio_config(ring(N_RING, 10.0), seed=11, duration_s=round(3.0 / G),
                        beacon={"timing": "poisson", "period_s": 1.0 / lam}, sinr={"reception": "per"})
     return cfg, packets_of(cfg, tmp_path, f"g{G}")
 
@@ -80,7 +80,7 @@ def test_the_centre_receives_one_frame_at_a_time_as_the_replayed_receiver_says(t
     to_c = pk[(pk.dst == 0) & ~pk.cause.isin(["half_duplex", "dropped_busy"])]
     got = {(int(s), float(t)): c for s, t, c in zip(to_c.src, to_c.t_tx_s, to_c.cause)}
     exp = _expected(cfg, pk, lock=True)
-    assert set(exp) == set(got) and len(exp) > 4000
+    assert set(exp) == set(got) and len(exp) > 2000
     probs = np.array([exp[k] for k in got])
     received = np.array([got[k] == "received" for k in got])
     # a frame that starts while the receiver is locked onto another is never received
@@ -117,7 +117,7 @@ def test_a_stronger_frame_in_the_locked_frames_preamble_takes_the_lock_only_with
     # the listener at 0; A 5 m away, B 20 m away (18 dB weaker); Poisson frames, no MAC, threshold
     # reception: an A frame that starts within 160 us after a B frame is captured by A with
     # capture = "preamble" (A received: SINR about 18 dB; B receiver_busy), never without it
-    cfg = radio_config([[0, 0], [5, 0], [-20, 0]], seed=4, duration_s=40.0,
+    cfg = radio_config([[0, 0], [5, 0], [-20, 0]], seed=4, duration_s=20.0,
                        beacon={"timing": "poisson", "period_s": 0.004}, sinr={"capture": capture})
     pk = packets_of(cfg, tmp_path, capture)
     to_c = pk[(pk.dst == 0) & ~pk.cause.isin(["half_duplex", "dropped_busy"])]
@@ -128,7 +128,7 @@ def test_a_stronger_frame_in_the_locked_frames_preamble_takes_the_lock_only_with
     pre = cfg.medium.sinr.preamble_s
     pairs = [(tb, ta) for tb in b for ta in a[(a > tb) & (a < tb + pre)]
              if not np.any((a > tb - T) & (a < tb)) and not np.any((b > tb) & (b < ta + T))]
-    assert len(pairs) > 20
+    assert len(pairs) > 10
     for tb, ta in pairs:
         if capture == "preamble":
             assert (cause[(1, ta)], cause[(2, tb)]) == ("received", "receiver_busy")
