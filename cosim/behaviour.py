@@ -13,7 +13,9 @@ agent's own table.
 The default, ``"paper"``, is the paper's controller (``cosim.models.step.paper_step``).
 A config names another with ``controller.behaviour = "package.module:Name"``:
 ``Name`` is a subclass of ``Behaviour`` (or any class with the same
-constructor and ``step``), imported when the config is validated. The engine
+constructor and ``step``), imported from a trusted place when a run starts
+(``cosim.plugins``); it gets the agents' view of the config (``AgentConfig``)
+unless its class declares ``oracle = True``. The engine
 does what the step says: it records a jam point where an agent is isolated,
 shares it, and moves every agent by ``taken``. docs/behaviours.md has a
 worked example.
@@ -27,13 +29,50 @@ from cosim.models.controllers import adaptive_turn
 from cosim.models.step import AgentViews, Step, StepParams, paper_step
 from cosim.plugins import SPEC, import_trusted
 
-__all__ = ["Behaviour", "PaperBehaviour", "load_behaviour", "check_behaviour_name", "make_behaviour", "step_params",
-           "BUILTIN"]
+__all__ = ["Behaviour", "PaperBehaviour", "AgentConfig", "load_behaviour", "check_behaviour_name", "make_behaviour",
+           "behaviour_oracle", "step_params", "BUILTIN"]
+
+
+class AgentConfig:
+    """What a behaviour may read of the run's config: what an agent knows by design (its
+    controller and options, the control period, its vehicle, the destination and mission, the
+    detection and receiver settings, its beacon, the paper's channel constants, the swarm's size
+    and the jam points given to it in advance), and nothing an agent could not know: not the
+    jamming areas or the jammers, not the other agents' start positions, not the seed or the
+    medium. Reading anything else raises AttributeError naming the way out: a behaviour class
+    with ``oracle = True`` gets the whole config, and run.json lists it among the oracles."""
+
+    SECTIONS = ("controller", "time", "vehicle", "destination", "detection", "receiver", "beacon", "channel")
+
+    def __init__(self, config):
+        object.__setattr__(self, "_cfg", config)
+
+    def __getattr__(self, name):
+        if name in AgentConfig.SECTIONS:
+            return getattr(self._cfg, name)
+        if name == "n_agents":
+            return self._cfg.n_agents
+        if name == "known_jam_points_m":
+            return tuple(self._cfg.jamming.known_points_m)
+        raise AttributeError(
+            f"config.{name}: a behaviour sees what an agent knows ({', '.join(AgentConfig.SECTIONS)}, n_agents, "
+            "known_jam_points_m), not the ground truth; a behaviour class with oracle = True gets the whole config "
+            "(run.json lists it as an oracle)")
+
+    def __setattr__(self, name, value):
+        raise AttributeError("the config a behaviour gets is read-only")
+
+    def __dir__(self):
+        return [*AgentConfig.SECTIONS, "n_agents", "known_jam_points_m"]
 
 
 class Behaviour:
     """Base class of behaviours. ``params`` are the paper's constants from the config
-    (``cosim.models.step.StepParams``); ``config`` is the whole frozen run config."""
+    (``cosim.models.step.StepParams``); ``config`` what an agent may know of the run's config
+    (``AgentConfig``), or the whole frozen run config when the class says ``oracle = True``."""
+
+    #: True: this behaviour reads the whole config (the ground truth too); run.json lists it
+    oracle = False
 
     def __init__(self, params: StepParams, config):
         self.params = params
@@ -119,5 +158,16 @@ def step_params(cfg, sc) -> StepParams:
 
 
 def make_behaviour(cfg, sc) -> Behaviour:
-    """The run's behaviour object."""
-    return load_behaviour(cfg.controller.behaviour)(step_params(cfg, sc), cfg)
+    """The run's behaviour object: given the agents' view of the config, or the whole config if
+    its class declares ``oracle = True``."""
+    cls = load_behaviour(cfg.controller.behaviour)
+    return cls(step_params(cfg, sc), cfg if getattr(cls, "oracle", False) else AgentConfig(cfg))
+
+
+def behaviour_oracle(cfg) -> list[str]:
+    """run.json's oracle line for a behaviour that declares itself one (``oracle = True``)."""
+    cls = load_behaviour(cfg.controller.behaviour)
+    if not getattr(cls, "oracle", False):
+        return []
+    return [f"controller.behaviour = \"{cfg.controller.behaviour}\" declares oracle = True: it reads the whole "
+            "config (jamming geometry, jammers, every start position)"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import traceback
 from pathlib import Path
 
+from cosim.behaviour import behaviour_oracle
 from cosim.config import RunConfig, config_to_dict
 from cosim.config.warnings import config_warnings
 from cosim.engines.mission import Mission
@@ -54,7 +55,7 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
         tables = (*tables, "estimates")
     with held():  # a signal here waits for the try below, which closes the folder
         folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
-                           oracles=cfg.oracles(), warnings=config_warnings(cfg))
+                           oracles=cfg.oracles() + behaviour_oracle(cfg), warnings=config_warnings(cfg))
         rec = Recorder(folder, Observer(sc, cfg.output.algebraic_connectivity),
                        localisation=cfg.localisation if cfg.localisation.enabled else None, progress=progress)
         mission = Mission(sc, cfg.time.stop_at_rule, rec.event)
