@@ -384,6 +384,16 @@ class ReceiverConfig(_Section):
     prr_window: int = Field(
         20, ge=1, le=64, description="prr: beacons over which the reception ratio is estimated (sequence numbers)"
     )
+    prr_prior: tuple[float, float] = Field(
+        (1.0, 1.0), description="prr: a Beta prior [heard, missed] in pseudo-beacons: the estimate is (k + heard) / "
+        "(n + heard + missed) over the n beacon numbers of the window since the first heard, k of them heard "
+        "([1, 1]: Laplace's rule; a link is not admitted on one packet; [0, 0]: the plain fraction)")
+
+    @model_validator(mode="after")
+    def _prior(self):
+        if min(self.prr_prior) < 0:
+            raise ValueError(f"prr_prior: pseudo-counts must be >= 0, got {list(self.prr_prior)}")
+        return self
 
 
 class SharingConfig(_Section):

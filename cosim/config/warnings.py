@@ -88,7 +88,8 @@ def _start_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
 
 
 def _timing_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
-    """A destination out of reach in the run's time; a table entry that one lost beacon empties."""
+    """A destination out of reach in the run's time; a table entry that one late beacon empties; a prr
+    prior that never admits a link."""
     out = []
     mv = cfg.controller.movement
     speed = mv.destination_speed_mps * cfg.movement_repeat
@@ -98,9 +99,19 @@ def _timing_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
         out.append(f"controller.movement.destination_speed_mps: the destination is {dist:.1f} m from the swarm's "
                    f"centroid, but at {speed:g} m/s for {moving_s:g} s the swarm covers at most "
                    f"{speed * moving_s:.1f} m; it cannot arrive before time.duration_s")
-    if cfg.engine == "des" and cfg.receiver.entry_timeout_s <= cfg.beacon.period_s:
-        out.append(f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is not longer than "
-                   f"beacon.period_s ({cfg.beacon.period_s:g} s): one lost beacon empties a table entry")
+    if cfg.engine == "des" and cfg.receiver.entry_timeout_s < 1.5 * cfg.beacon.period_s * (1 - 1e-9):
+        out.append(f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is shorter than 1.5 x "
+                   f"beacon.period_s ({cfg.beacon.period_s:g} s): one late or lost beacon empties a table entry, and "
+                   f"agents are lost for that alone; use at least {1.5 * cfg.beacon.period_s:g} s")
+    rx = cfg.receiver
+    if cfg.engine == "des" and rx.quality == "prr":
+        a, b = rx.prr_prior
+        best = (rx.prr_window + a) / (rx.prr_window + a + b)
+        if best < cfg.channel.reception_threshold:
+            out.append(f"receiver.prr_prior: a link that delivers every beacon measures at most "
+                       f"({rx.prr_window} + {a:g}) / ({rx.prr_window} + {a:g} + {b:g}) = {best:.3f}, below P_T = "
+                       f"{cfg.channel.reception_threshold:g}: no link is ever admitted; widen receiver.prr_window "
+                       "or lower the prior")
     return out
 
 

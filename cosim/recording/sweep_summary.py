@@ -37,6 +37,9 @@ SUMMARY_TYPES = {
     "packets_generated": "Int64", "lost_sinr": "Int64", "lost_half_duplex": "Int64", "lost_receiver_busy": "Int64",
     "lost_below_sensitivity": "Int64",
     "dropped_busy": "Int64", "dropped_queue": "Int64",
+    "collisions": "Int64", "near_misses": "Int64", "min_separation_m": "float64", "speed_p50_mps": "float64",
+    "speed_p99_mps": "float64", "speed_max_mps": "float64", "accel_p50_mps2": "float64", "accel_p99_mps2": "float64",
+    "accel_max_mps2": "float64",
 }
 
 

@@ -28,7 +28,12 @@ SUMMARY_COLUMNS = [
     # the shared channel's (medium.channel = "sinr"; null on the others)
     "packets_generated", "lost_sinr", "lost_half_duplex", "lost_receiver_busy", "lost_below_sensitivity",
     "dropped_busy", "dropped_queue",
+    # the run's physical plausibility (run.json physics)
+    "collisions", "near_misses", "min_separation_m", "speed_p50_mps", "speed_p99_mps", "speed_max_mps",
+    "accel_p50_mps2", "accel_p99_mps2", "accel_max_mps2",
 ]
+#: summary columns copied from run.json ``physics``
+PHYSICS_COLUMNS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("collisions"):]
 
 
 def run_outcomes(folder: Path, cfg) -> dict:
@@ -110,6 +115,9 @@ def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metri
         pc["delivered_in_range"] / pc["candidates_in_range"] if pc.get("candidates_in_range") else None
     )
     row["packets_sent"] = int(pc.get("transmissions", 0))
+    ph = info.get("physics") or {}
+    for k in PHYSICS_COLUMNS:
+        row[k] = ph.get(k)
     if "generated" in pc:
         row.update(
             packets_generated=pc["generated"],

@@ -459,3 +459,16 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
     (tmp_path / "two.py").write_text(code)
     r = subprocess.run([sys.executable, str(tmp_path / "two.py")], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr[-2000:]
+    # and the summary states every run's physical plausibility, as its run.json does
+    import json
+
+    from cosim.runs.outcomes import PHYSICS_COLUMNS
+
+    summary = pd.read_parquet(tmp_path / "s0" / "summary.parquet")
+    infos = {json.loads(f.read_text())["seed"]: json.loads(f.read_text()) for f in (tmp_path / "s0").rglob("run.json")}
+    assert len(summary) == 2 and len(infos) == 2
+    for _, row in summary.iterrows():
+        ph = infos[row.seed]["physics"]
+        for c in PHYSICS_COLUMNS:
+            assert (pd.isna(row[c]) and ph[c] is None) or row[c] == ph[c], c
+    assert summary.speed_max_mps.notna().all()

@@ -224,3 +224,21 @@ def test_one_altitude_or_one_per_agent():
     assert load_config(PAPER / "fig6.toml", ["swarm.altitude_m=12.5"]).swarm.altitudes().tolist() == [12.5] * 7
     per = [float(k) for k in range(7)]
     assert load_config(PAPER / "fig6.toml", [f"swarm.altitude_m={per}"]).swarm.altitudes().tolist() == per
+
+
+def test_a_short_entry_timeout_and_a_prior_that_never_admits_warn_from_python():
+    import warnings
+
+    from cosim.errors import ConfigWarning
+
+    def said(*sets):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            load_config(PAPER / "fig6_cosim.toml", list(sets))
+        return " ".join(str(x.message) for x in w if issubclass(x.category, ConfigWarning))
+
+    assert "1.5 x beacon.period_s" in said("beacon.period_s=1.0", "receiver.entry_timeout_s=1.2")
+    assert "1.5 x beacon.period_s" not in said("beacon.period_s=1.0", "receiver.entry_timeout_s=1.5")
+    assert "1.5 x beacon.period_s" not in said()  # the shipped 0.3 s at 0.2 s beacons: exactly 1.5
+    assert "no link is ever admitted" in said('receiver.quality="prr"', "receiver.prr_window=5")
+    assert "no link is ever admitted" not in said('receiver.quality="prr"')

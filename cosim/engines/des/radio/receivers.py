@@ -8,8 +8,11 @@ oracle ``exact``:
 - ``RssiReceiver``: the quality of an SNR (an RSSI/LQI report) measured with a log-normal error
   of ``receiver.rssi_sigma_db``: q^(10^(-X/10)), X ~ N(0, sigma); on the shared channel the SNR is
   the packet's lowest SINR, q = exp(-c / SINR);
-- ``PrrReceiver``: the fraction of the sender's last ``receiver.prr_window`` beacon numbers heard
-  (per link, in a ``LinkStore``: first and last number heard, a bit per number).
+- ``PrrReceiver``: the reception ratio of the sender's last ``receiver.prr_window`` beacon numbers
+  (per link, in a ``LinkStore``: first and last number heard, a bit per number), with the Beta
+  prior ``receiver.prr_prior`` = (a, b): (k + a) / (n + a + b), k heard of the n numbers of the
+  window since the first heard (a first packet measures (1 + a) / (1 + a + b), 2/3 with the
+  default, so one packet does not admit a link).
 
 ``make_receiver`` is the one place that reads the kind's name.
 """
@@ -81,6 +84,7 @@ class PrrReceiver(Receiver):
     def __init__(self, rx, n, rng_measure):
         super().__init__(rx, n, rng_measure)
         self.window = rx.prr_window
+        self.a, self.b = map(float, rx.prr_prior)
         # kept per link heard (cosim.engines.des.linkstore), read like (n, n) arrays
         self.store = LinkStore(n)
         self.first = self.store.field("first", (), np.int64, 0)
@@ -96,7 +100,8 @@ class PrrReceiver(Receiver):
         keep = np.uint64((1 << w) - 1)
         if kind != "beacon":  # a report is not numbered: the estimate as it stands
             heard = np.minimum(w, last - first + 1)
-            return np.where(last >= 0, np.bitwise_count(bits & keep) / np.maximum(heard, 1), 0.0), None
+            est = self._ratio(np.bitwise_count(bits & keep), np.maximum(heard, 1))
+            return np.where(last >= 0, est, 0.0), None
         b = g.beacon_no[g.tx[l0:l1][delivered]]
         gap = b - last
         fresh = (last < 0) | (gap >= w)
@@ -104,7 +109,12 @@ class PrrReceiver(Receiver):
         bits = np.where(fresh, np.uint64(1), shifted) & keep
         first = np.where(last < 0, b, first)
         heard = np.minimum(w, b - first + 1)
-        return np.bitwise_count(bits) / heard, (d_, s_, b, first, bits)
+        return self._ratio(np.bitwise_count(bits), heard), (d_, s_, b, first, bits)
+
+    def _ratio(self, k, n):
+        if self.a == 0 and self.b == 0:
+            return k / n
+        return (k + self.a) / (n + self.a + self.b)
 
     def commit(self, update) -> None:
         if update is not None:

@@ -123,7 +123,7 @@ def test_prr_is_the_fraction_of_the_last_w_beacon_numbers_heard(window):
                 continue
             first = min(k for k, v in h.items() if v)
             nums = range(max(first, b - window + 1), b + 1)
-            want = sum(h.get(k, False) for k in nums) / len(nums)
+            want = (sum(h.get(k, False) for k in nums) + 1.0) / (len(nums) + 2.0)  # the Beta(1, 1) prior
             assert m == pytest.approx(want, abs=1e-15), (j, b)
             assert a == (m >= 0.94)
 
@@ -138,9 +138,23 @@ def test_prr_estimates_the_reception_probability():
                 est.setdefault(j, []).append(m)
     for j, ms in est.items():
         p = _true_q(0, j)
-        # a measurement is a reception ratio over 64 beacons given that the last one was heard:
-        # E = (1 + 63 p) / 64
-        mean_given_heard = (1 + 63 * p) / 64
+        # a measurement is a reception ratio over 64 beacons given that the last one was heard,
+        # with the Beta(1, 1) prior: E = (1 + 63 p + 1) / (64 + 2)
+        mean_given_heard = (2 + 63 * p) / 66
         # every draw enters 64 windows with weight 1/64: the mean's sd is about that of the draws' mean
         tol = Z * math.sqrt(p * (1 - p) / len(ms))
         assert abs(np.mean(ms) - mean_given_heard) < tol, (j, np.mean(ms), mean_given_heard, tol)
+
+
+def test_prr_does_not_admit_a_link_on_its_first_packet():
+    # Laplace's rule: the first beacon heard measures 2/3, and P_T = 0.94 needs 15 in a row;
+    # the plain fraction ([0, 0]) measured 1.0 and admitted every link at once
+    for prior, first_value in (((1.0, 1.0), 2 / 3), ((0.0, 0.0), 1.0)):
+        md = _medium("prr", prr_window=20, prr_prior=list(prior))
+        seen = {}
+        for dst, dlv, meas, adm, _q in _beacons(md, 0, 60):
+            for j, ok, m, a in zip(dst.tolist(), dlv, meas, adm):
+                if ok and j not in seen:
+                    seen[j] = (m, a)
+        assert seen and all(m == pytest.approx(first_value) for m, _ in seen.values())
+        assert all(a == (first_value >= 0.94) for _, a in seen.values())
