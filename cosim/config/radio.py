@@ -122,8 +122,11 @@ class JammerConfig(_Section):
     sense_threshold_dbm: float = Field(
         -90.0, ge=-200, le=60, description="reactive: a transmission received at or above this triggers a burst"
     )
+    sense_time_s: float = Field(
+        160e-6, ge=0, description="reactive: how much of a frame it must hear before it knows it is one (s; "
+        "160 us: an 802.15.4 synchronisation header); a shorter frame is not sensed")
     reaction_delay_s: float = Field(
-        50e-6, ge=0, description="reactive: from the start of a sensed transmission to the burst"
+        50e-6, ge=0, description="reactive: from the end of the sensing to the burst"
     )
     burst_s: float = Field(2e-3, gt=0, description="reactive: length of a burst (s)")
     active_s: tuple[float, float] = Field((0.0, 1e300), description="[start, end) of the jammer's life (s)")

@@ -110,21 +110,24 @@ class Jammers:
             t = t + on + off
         self.generated_to[j] = t
 
-    def sense(self, t0: float, src_q: np.ndarray, tx_dbm: float, z: float | None = None) -> None:
-        """A transmission starts at t0 from src_q (at altitude z; None: the jammer's): reactive
-        jammers that sense it burst."""
+    def sense(self, t0: float, src_q: np.ndarray, tx_dbm: float, z: float | None = None,
+              t1: float | None = None) -> None:
+        """A transmission on air over [t0, t1) from src_q (at altitude z; None: the jammer's):
+        reactive jammers that hear sense_time_s of it burst reaction_delay_s later."""
         for j in self.reactive:
             c = self.cfgs[j]
             if not c.active_s[0] <= t0 < c.active_s[1]:
                 continue
             if self.ends[j] and self.ends[j][-1] > t0:  # emitting (or about to): it senses nothing
                 continue
+            if t1 is not None and t1 - t0 < c.sense_time_s:  # over before it could tell it is a frame
+                continue
             q = self.position(j, t0)
             d = float(np.hypot(src_q[0] - q[0], src_q[1] - q[1]))
             if z is not None:
                 d = float(np.hypot(d, z - c.altitude_m))
             if float(mean_rx_dbm(d, self.params, tx_dbm)) >= c.sense_threshold_dbm:
-                s = t0 + c.reaction_delay_s
+                s = t0 + c.sense_time_s + c.reaction_delay_s
                 self.starts[j].append(s)
                 self.ends[j].append(min(s + c.burst_s, c.active_s[1]))
                 self.bursts[j] += 1

@@ -161,7 +161,7 @@ class SinrMedium(Medium):
         self.counts["transmissions"] += 1
         if self.jammers is not None and self.jammers.reactive:
             z = None if g.z_src is None else float(g.z_src[0])
-            self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm, z)
+            self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm, z, tx.t1)
         return tx
 
     def _lock(self, tx: Transmission) -> None:

@@ -141,7 +141,7 @@ def test_reactive_jammer_hits_only_packets_it_could_sense(tmp_path):
     # it; F (60 m: -93 dBm) does not. Both their receivers are within the jammer's reach.
     pos = [[20, 0], [25, 0], [0, 60], [0, 55]]  # N, its receiver, F, its receiver
     jam = {"position_m": [0, 0], "power_dbm": 30.0, "behaviour": "reactive", "sense_threshold_dbm": -80.0,
-           "reaction_delay_s": 50e-6, "burst_s": 4e-3}
+           "sense_time_s": 160e-6, "reaction_delay_s": 50e-6, "burst_s": 4e-3}
     cfg = load_config_for("none", pos, 0.05, 40.0, jammers=[jam])
     pk = packets_of(cfg, tmp_path)
     airtime = 100 * 8 / 250e3
@@ -149,9 +149,9 @@ def test_reactive_jammer_hits_only_packets_it_could_sense(tmp_path):
     # the bursts the jammer must emit: from each sensed start, unless it is still emitting
     bursts, busy_until = [], -1.0
     for t in n_tx:
-        if t >= busy_until:
-            bursts.append(t + 50e-6)
-            busy_until = t + 50e-6 + 4e-3
+        if t >= busy_until:  # it hears 160 us of the frame, then reacts in 50 us
+            bursts.append(t + 160e-6 + 50e-6)
+            busy_until = t + 160e-6 + 50e-6 + 4e-3
     bursts = np.array(bursts)
 
     def overlaps_burst(t0):
@@ -169,3 +169,18 @@ def test_reactive_jammer_hits_only_packets_it_could_sense(tmp_path):
     jam_info = json.loads((tmp_path / "run" / "run.json").read_text())["jammers"][0]
     assert jam_info["bursts"] == len(bursts) and jam_info["behaviour"] == "reactive"
     assert jam_info["emitting_s"] == pytest.approx(len(bursts) * 4e-3, rel=1e-6, abs=4e-3)
+
+
+def test_a_reactive_jammer_needs_to_hear_sense_time_of_a_frame(tmp_path):
+    # 3.2 ms frames: a jammer that must hear 4 ms of one never bursts; one that needs 1 ms does
+    def bursts(sense):
+        jam = {"position_m": [0, 0], "power_dbm": 30.0, "behaviour": "reactive", "sense_threshold_dbm": -80.0,
+               "sense_time_s": sense, "burst_s": 1e-3}
+        cfg = load_config_for("none", [[20, 0], [25, 0]], 0.05, 5.0, jammers=[jam])
+        packets_of(cfg, tmp_path, f"s{sense}")
+        import json
+
+        return json.loads((tmp_path / f"s{sense}" / "run.json").read_text())["jammers"][0]["bursts"]
+
+    assert bursts(4e-3) == 0
+    assert bursts(1e-3) > 50
