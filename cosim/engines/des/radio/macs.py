@@ -103,7 +103,7 @@ class Csma(Mac):
 
     def _cca(self, i: int, t: float, nb: int, be: int) -> None:
         c, radio = self.c, self.radio
-        if radio.medium.sensed_mw(i, t - c.cca_s, t) < self.cca_thr:
+        if radio.medium.channel_clear(i, t - c.cca_s, t, c.cca_mode, self.cca_thr):
             pkt = self.queue[i].popleft()
             if c.turnaround_s > 0:
                 ev = at_heap_time(radio.env, t + c.turnaround_s, Priority.RADIO)

@@ -257,6 +257,14 @@ class SinrMedium(Medium):
                     total += float(jm.power_at(j, q, a, z)[0])
         return total
 
+    def channel_clear(self, i: int, a: float, b: float, mode: str, threshold_mw: float) -> bool:
+        """A clear channel assessment of radio i over [a, b): ``energy``, the energy it senses stays
+        below the threshold; ``carrier``, it was not receiving a frame (locked onto one) during it;
+        ``energy_or_carrier``, both."""
+        if mode != "energy" and self.lock_t0[i] < b and self.busy_until[i] > a:
+            return False
+        return mode == "carrier" or self.sensed_mw(i, a, b) < threshold_mw
+
     # ------------------------------------------------------------ resolution
     def resolve(self, t: float, deliver) -> None:
         """Resolve every waiting transmission that ended by t, in order of end; ``deliver(tx,

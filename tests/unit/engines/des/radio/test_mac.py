@@ -57,7 +57,7 @@ def test_csma_hidden_terminals_collide(tmp_path, reception):
     # onto the first frame, and the other, starting while B is locked, is lost to it
     def run(d, name):
         cfg = load_config_for("csma", [[-d, 0], [0, 0], [d, 0]], 0.02, 40.0,
-                              medium={"csma": {"cca_threshold_dbm": -85.0}})
+                              medium={"csma": {"cca_threshold_dbm": -85.0, "cca_mode": "energy"}})
         cfg = cfg.with_values({"medium.sinr.reception": reception})
         pk = packets_of(cfg, tmp_path, name)
         return pk[(pk.dst == 1) & (pk.src != 1)]
@@ -184,3 +184,16 @@ def test_a_reactive_jammer_needs_to_hear_sense_time_of_a_frame(tmp_path):
 
     assert bursts(4e-3) == 0
     assert bursts(1e-3) > 50
+
+
+@pytest.mark.parametrize("mode, hidden", [("energy", True), ("carrier", False), ("energy_or_carrier", False)])
+def test_carrier_sense_finds_a_frame_the_energy_threshold_misses(tmp_path, mode, hidden):
+    # A and C 50 m apart hear each other at -91 dBm: below the -85 dBm energy threshold, above the
+    # -95 dBm sensitivity, so each can decode (lock onto) the other's frame. Energy detection
+    # (CCA mode 1) leaves them hidden and they collide at B; carrier sense (modes 2 and 3) defers
+    cfg = load_config_for("csma", [[-25, 0], [0, 0], [25, 0]], 0.02, 20.0,
+                          medium={"csma": {"cca_threshold_dbm": -85.0, "cca_mode": mode}})
+    pk = packets_of(cfg, tmp_path, mode)
+    lost, n = collisions(pk[(pk.dst == 1) & (pk.src != 1)])
+    assert n > 1500
+    assert (lost > 0.15) if hidden else (lost < 0.05), (mode, lost)
