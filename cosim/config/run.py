@@ -107,7 +107,7 @@ class RunConfig(_Section):
         md = self.medium
         if md.channel == "ideal":
             return 0.0
-        size = max(self.beacon.size_bytes, self.sharing.report_bytes)
+        size = max(self.beacon.size_bytes, self.sharing.report_bytes) + md.overhead_bytes
         d = md.latency_s + (size * 8 / md.bit_rate_bps if md.airtime else 0.0)
         if md.propagation_delay:
             d += max_distance_m / SPEED_OF_LIGHT_MPS
@@ -164,7 +164,7 @@ def _sinr_checks(cfg: RunConfig) -> None:
     if not md.airtime:
         raise ValueError("medium.airtime: a shared channel carries every packet for its airtime; "
                          "false is allowed only on the paper, ideal and unit_disk channels")
-    airtime = min(cfg.beacon.size_bytes, cfg.sharing.report_bytes) * 8.0 / md.bit_rate_bps
+    airtime = (min(cfg.beacon.size_bytes, cfg.sharing.report_bytes) + md.overhead_bytes) * 8.0 / md.bit_rate_bps
     if md.propagation_delay and reach_m(p) / SPEED_OF_LIGHT_MPS >= airtime:
         raise ValueError(
             f"medium.sinr: the interference reach ({reach_m(p):.4g} m) takes longer to cross at the speed of "

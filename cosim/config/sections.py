@@ -316,6 +316,13 @@ class LockstepConfig(_Section):
     )
 
 
+#: the physical layers ``medium.phy`` names: IEEE 802.15.4-2020, O-QPSK PHY at 2.4 GHz (sec. 12:
+#: 250 kbit/s, 62.5 ksymbol/s; SHR = 4-octet preamble + SFD, PHR = 1 octet: 6 octets, 192 us;
+#: aCcaTime 8 symbols = 128 us; aTurnaroundTime 12 symbols = 192 us; preamble + SFD 160 us)
+PHYS = {"802.15.4-2.4ghz": {"bit_rate_bps": 250e3, "overhead_bytes": 6, "sinr.bandwidth_hz": 2e6,
+                            "csma.cca_s": 128e-6, "csma.turnaround_s": 192e-6, "sinr.preamble_s": 160e-6}}
+
+
 class MediumConfig(_Section):
     """The radio medium of the ``des`` engine: loss and delay of every packet."""
 
@@ -327,7 +334,13 @@ class MediumConfig(_Section):
     )
     unit_disk_range_m: float = Field(100.0, gt=0, description="range of the unit_disk channel (m)")
     latency_s: float = Field(0.0, ge=0, description="fixed latency added to every delivery (s)")
-    bit_rate_bps: float = Field(1e6, gt=0, description="bit rate; airtime = packet bytes x 8 / bit rate")
+    phy: Literal["802.15.4-2.4ghz", "none"] | None = Field(
+        None, description="the physical layer whose numbers the radio takes: 802.15.4-2.4ghz (default with "
+        "channel = sinr: 250 kbit/s, a 6-byte synchronisation header and length field on every frame, 2 MHz, "
+        "CCA 128 us, turnaround 192 us, preamble 160 us) or none (default otherwise: frames are their bytes)")
+    bit_rate_bps: float | None = Field(
+        None, gt=0, description="bit rate; airtime = bytes on air x 8 / bit rate (default: the phy's, 250 kbit/s; "
+        "1 Mbit/s without one)")
     airtime: bool = Field(True, description="add the airtime to every delay (off: no transmission time)")
     propagation_delay: bool = Field(True, description="add distance / c to every delay")
     jitter: Literal["none", "uniform"] = Field("none", description="random extra delay")
@@ -350,6 +363,35 @@ class MediumConfig(_Section):
         description="sinr, aloha and csma: transmit queue per agent "
         "(the packet on air not counted); a packet arriving at a full queue is dropped",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _phy_defaults(cls, data):
+        """The phy (802.15.4 on the sinr channel unless given) and the bit rate it implies."""
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        if data.get("phy") is None:
+            data["phy"] = "802.15.4-2.4ghz" if data.get("channel") == "sinr" else "none"
+        if data.get("bit_rate_bps") is None:
+            data["bit_rate_bps"] = PHYS[data["phy"]]["bit_rate_bps"] if data["phy"] in PHYS else 1e6
+        return data
+
+    @property
+    def overhead_bytes(self) -> int:
+        """Bytes every frame carries on air besides its own (the PHY's synchronisation header and length)."""
+        return PHYS[self.phy]["overhead_bytes"] if self.phy in PHYS else 0
+
+    def phy_mismatches(self) -> list[str]:
+        """The keys set away from the phy's numbers (a set that no longer matches a real PHY)."""
+        ref = PHYS.get(self.phy)
+        if ref is None:
+            return []
+        have = {"bit_rate_bps": self.bit_rate_bps, "sinr.bandwidth_hz": self.sinr.bandwidth_hz,
+                "csma.cca_s": self.csma.cca_s, "csma.turnaround_s": self.csma.turnaround_s,
+                "sinr.preamble_s": self.sinr.preamble_s}
+        return [f"medium.{k} = {have[k]:g} (the phy's: {ref[k]:g})" for k in have
+                if abs(have[k] - ref[k]) > 1e-9 * abs(ref[k])]
 
 
 class BeaconConfig(_Section):

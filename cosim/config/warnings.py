@@ -103,6 +103,11 @@ def _timing_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
         out.append(f"receiver.entry_timeout_s: {cfg.receiver.entry_timeout_s:g} s is shorter than 1.5 x "
                    f"beacon.period_s ({cfg.beacon.period_s:g} s): one late or lost beacon empties a table entry, and "
                    f"agents are lost for that alone; use at least {1.5 * cfg.beacon.period_s:g} s")
+    md = cfg.medium
+    off = md.phy_mismatches() if md.channel == "sinr" and cfg.engine == "des" else []
+    if off:
+        out.append(f"medium.phy = \"{md.phy}\", but {'; '.join(off)}: the set no longer matches a real PHY "
+                   "(say medium.phy = \"none\" if that is meant)")
     rx = cfg.receiver
     if cfg.engine == "des" and rx.quality == "prr":
         a, b = rx.prr_prior

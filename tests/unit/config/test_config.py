@@ -242,3 +242,38 @@ def test_a_short_entry_timeout_and_a_prior_that_never_admits_warn_from_python():
     assert "1.5 x beacon.period_s" not in said()  # the shipped 0.3 s at 0.2 s beacons: exactly 1.5
     assert "no link is ever admitted" in said('receiver.quality="prr"', "receiver.prr_window=5")
     assert "no link is ever admitted" not in said('receiver.quality="prr"')
+
+
+def test_the_sinr_channel_takes_the_802_15_4_phy_and_says_when_a_key_leaves_it():
+    import warnings
+
+    from cosim.errors import ConfigWarning
+
+    cfg = load_config(PAPER / "fig6.toml", ['medium.channel="sinr"'])
+    assert (cfg.medium.phy, cfg.medium.bit_rate_bps, cfg.medium.overhead_bytes) == ("802.15.4-2.4ghz", 250e3, 6)
+    paper = load_config(PAPER / "fig6.toml")
+    assert (paper.medium.phy, paper.medium.bit_rate_bps, paper.medium.overhead_bytes) == ("none", 1e6, 0)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        load_config(PAPER / "fig6_cosim.toml", ['medium.channel="sinr"', "medium.bit_rate_bps=1e6"])
+    said = " ".join(str(x.message) for x in w if issubclass(x.category, ConfigWarning))
+    assert "no longer matches a real PHY" in said and "medium.bit_rate_bps = 1e+06 (the phy's: 250000)" in said
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        load_config(PAPER / "fig6_cosim.toml", ['medium.channel="sinr"', 'medium.phy="none"',
+                                                "medium.bit_rate_bps=1e6"])
+    assert not any("real PHY" in str(x.message) for x in w)
+
+
+def test_a_frame_on_air_is_its_bytes_and_the_phys_header(tmp_path):
+    from cosim.analysis.load import load_run
+    from cosim.runs.runner import run_experiment
+
+    cfg = load_config(PAPER / "fig6_cosim.toml", ['medium.channel="sinr"', "time.duration_s=3.0",
+                                                  'logging.packets="all"', "medium.propagation_delay=false",
+                                                  "medium.latency_s=0.0", 'medium.jitter="none"'])
+    run_experiment(cfg, tmp_path / "r")
+    pk = load_run(tmp_path / "r").packets
+    got = pk[pk.cause == "received"]
+    # a 30-byte beacon is 36 bytes on air: 1.152 ms at 250 kbit/s (it was 0.96 ms, 17 % short)
+    assert len(got) and ((got.t_rx_s - got.t_tx_s) - (30 + 6) * 8 / 250e3).abs().max() < 1e-12

@@ -98,6 +98,7 @@ class SinrMedium(Medium):
         self.sens_mw = float(dbm_to_mw(s.sensitivity_dbm))
         self.thr = float(10.0 ** (s.sinr_threshold_db / 10.0))
         self.bit_rate = cfg.medium.bit_rate_bps
+        self.overhead = cfg.medium.overhead_bytes  # the phy's synchronisation header and length field
         self.c_quality = quality_constant(sc.channel.beta, self.params, sc.channel.r0_m)
         self.rng_fading, self.rng_shadow = rng_fading, rng_shadow
         self.fading = make_fading(s)  # small-scale fading per (packet, receiver): radio/fading.py
@@ -130,7 +131,8 @@ class SinrMedium(Medium):
 
     # ------------------------------------------------------------ on air
     def airtime(self, size_bytes: int) -> float:
-        return size_bytes * 8.0 / self.bit_rate
+        """A frame's time on air: its bytes and the phy's header (``medium.phy``) at the bit rate."""
+        return (size_bytes + self.overhead) * 8.0 / self.bit_rate
 
     def take_seq(self, i: int) -> int:
         """Agent i's next packet sequence number (every packet it generates has one)."""
