@@ -68,11 +68,78 @@ def run_outcomes(folder: Path, cfg) -> dict:
         if area.z_range_m is not None:  # a prism: at the detector's altitude
             hit &= (z >= area.z_range_m[0]) & (z <= area.z_range_m[1])
         inside |= hit
+    if cfg.medium.channel == "sinr" and cfg.engine == "des" and cfg.jammers:  # the radio's own view
+        inside |= in_denied_region(cfg, pts, det.t_s.to_numpy(float), z)
+        lost = radio_lost(cfg, folder)
+        if lost is not None:
+            out["agents_lost"] = len(lost)
     out["detections_outside"] = int((~inside).sum())
     out["detections_by_lost"] = int(det.agent.isin(lost).sum())
     if cfg.localisation.enabled and (folder / "estimates.parquet").exists():
         out.update(localisation_outcomes(folder))
     return out
+
+
+def _admission(cfg):
+    """(radio params, the power a neighbour at the paper's best distance r* puts at a receiver
+    (mW), the SINR the receiver needs to admit a packet (linear), the noise (mW))."""
+    from cosim.models.channel import optimal_distance
+    from cosim.models.radio import admission_sinr, dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant
+
+    ch = cfg.channel.params()
+    p = params_from_config(cfg.medium.sinr)
+    c = quality_constant(ch.beta, p, ch.r0_m)
+    thr = admission_sinr(c, ch.p_t) if cfg.receiver.quality != "exact" else float(10 ** (
+        cfg.medium.sinr.sinr_threshold_db / 10))
+    return p, float(dbm_to_mw(mean_rx_dbm(optimal_distance(ch), p))), thr, float(dbm_to_mw(p.noise_dbm))
+
+
+def _jammer_mw(cfg, pts: np.ndarray, ts: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Every jammer's mean power (mW) at points pts (altitudes z) at times ts, summed over the
+    jammers alive then (``active_s``; a pulsed or random one counted as emitting)."""
+    from cosim.models.radio import JammerPath, dbm_to_mw, mean_rx_dbm, params_from_config
+
+    p = params_from_config(cfg.medium.sinr)
+    total = np.zeros(len(pts))
+    for jc in cfg.jammers:
+        q = JammerPath.of(jc).at(ts).reshape(-1, 2)
+        d = np.hypot(np.hypot(pts[:, 0] - q[:, 0], pts[:, 1] - q[:, 1]), z - jc.altitude_m)
+        alive = (ts >= jc.active_s[0]) & (ts < jc.active_s[1])
+        total += np.where(alive, dbm_to_mw(mean_rx_dbm(d, p, jc.power_dbm)), 0.0)
+    return total
+
+
+def in_denied_region(cfg, pts: np.ndarray, ts: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The shared channel's jamming areas: points where the jammers' power alone keeps a receiver
+    from admitting a neighbour at the paper's best distance r* (its mean SINR below the
+    admission SINR): S(r*) / (N + J) < SINR_adm (docs/radio.md)."""
+    if not len(pts):
+        return np.zeros(0, bool)
+    _, s_best, thr, noise = _admission(cfg)
+    return s_best / (noise + _jammer_mw(cfg, pts, ts, z)) < thr
+
+
+def radio_lost(cfg, folder: Path):
+    """Agents with no other agent within decodable reach at the last sample, under the jammers'
+    power where they are: no j with S(r_ij) / (N + J_i) >= SINR_adm (the receiver's own view of
+    being cut off, not the paper's geometric neighbours). None without agents.parquet."""
+    from cosim.models.radio import dbm_to_mw, mean_rx_dbm
+
+    try:
+        a = pd.read_parquet(folder / "agents.parquet")
+    except Exception:
+        return None
+    last = a[a.t_s == a.t_s.max()].sort_values("agent")
+    if len(last) < 2:
+        return last.agent[[]]
+    q = last[["x_m", "y_m"]].to_numpy(float)
+    z = last["z_m"].to_numpy(float) if "z_m" in last else np.zeros(len(q))
+    p, _, thr, noise = _admission(cfg)
+    jam = _jammer_mw(cfg, q, np.full(len(q), float(last.t_s.iloc[0])), z)
+    r = np.hypot(np.hypot(q[:, None, 0] - q[None, :, 0], q[:, None, 1] - q[None, :, 1]), z[:, None] - z[None, :])
+    sinr = dbm_to_mw(mean_rx_dbm(r, p)) / (noise + jam[:, None])
+    np.fill_diagonal(sinr, 0.0)
+    return last.agent[~(sinr >= thr).any(axis=1)]
 
 
 def localisation_outcomes(folder: Path) -> dict:
