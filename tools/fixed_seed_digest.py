@@ -118,7 +118,7 @@ def cases():
 #: events.parquet's waypoint index (null without waypoint missions). Left out of the digest with
 #: ``--without-new-columns``, so that the files of commits before and after them compare.
 NEW_COLUMNS = ("t_gen_s", "cause", "sinr_db", "interferer_agent", "interferer_jammer", "waypoint", "energy_j",
-               "z_m", "vz_mps")
+               "z_m", "vz_mps", "bytes_on_air")
 WITHOUT_NEW = "--without-new-columns" in sys.argv
 #: ``--content``: the rows only, whatever their split into Parquet row groups (each column as one
 #: chunk, dictionary columns as their values), so that a change of the split alone compares equal

@@ -44,7 +44,8 @@ class SinrConfig(_Section):
     bandwidth_hz: float = Field(2e6, gt=0, description="receiver bandwidth (for the thermal noise floor)")
     noise_figure_db: float = Field(10.0, ge=0, le=40, description="receiver noise figure (dB)")
     sensitivity_dbm: float = Field(
-        -95.0, ge=-200, le=60, description="a packet whose received power is below this is not received"
+        -106.58, ge=-200, le=60, description="a packet whose received power is below this is not received (dBm; "
+        "ns-3 LrWpanPhy's default: below the O-QPSK curve, so a link fades along it, no hard disc)"
     )
     reception: Literal["per", "threshold"] = Field(
         "per",

@@ -166,6 +166,8 @@ PACKETS = pa.schema(
             "sinr, cause sinr: the strongest jammer (index into [[jammers]]) where the SINR was lowest, else null",
             nullable=True,
         ),
+        _f("bytes_on_air", pa.int32(), "B", "the frame's length on air: its bytes and the phy's header (medium.phy; "
+           "dropped packets: the length they would have had)"),
     ]
 )
 

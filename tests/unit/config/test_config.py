@@ -277,3 +277,4 @@ def test_a_frame_on_air_is_its_bytes_and_the_phys_header(tmp_path):
     got = pk[pk.cause == "received"]
     # a 30-byte beacon is 36 bytes on air: 1.152 ms at 250 kbit/s (it was 0.96 ms, 17 % short)
     assert len(got) and ((got.t_rx_s - got.t_tx_s) - (30 + 6) * 8 / 250e3).abs().max() < 1e-12
+    assert (pk[pk.kind == "beacon"].bytes_on_air == 36).all()

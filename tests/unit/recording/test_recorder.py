@@ -99,7 +99,7 @@ def test_row_groups_hold_exactly_row_group_rows_whatever_the_appends(tmp_path):
                 delivered=rng.random(n) < 0.5, admitted=rng.random(n) < 0.5, delay_s=rng.random(n),
                 quality_measured=np.where(rng.random(n) < 0.2, np.nan, rng.random(n)), t_gen_s=rng.random(n),
                 cause=causes, sinr_db=np.full(n, np.nan), interferer_agent=np.full(n, np.nan),
-                interferer_jammer=np.full(n, np.nan))
+                interferer_jammer=np.full(n, np.nan), bytes_on_air=np.full(n, 30, np.int32))
     files = []
     for k, sizes in enumerate(([1000], [7] * 142 + [6], [333, 1, 555, 111], [64] * 15 + [40])):
         w = TableWriter(tmp_path / f"p{k}.parquet", PACKETS, {}, 128)
@@ -199,7 +199,7 @@ def test_half_finished_append_is_dropped_and_counted_right(tmp_path):
     row = dict(t_tx_s=[0.0], t_rx_s=[0.1], src=[0], dst=[1], kind=["beacon"], seq=[0], distance_m=[10.0],
                p_receive=[0.9], jammed=[False], inside=[False], delivered=[True], admitted=[True], delay_s=[0.1],
                quality_measured=[0.95], t_gen_s=[0.0], cause=["received"], sinr_db=[float("nan")],
-               interferer_agent=[float("nan")], interferer_jammer=[float("nan")])
+               interferer_agent=[float("nan")], interferer_jammer=[float("nan")], bytes_on_air=[30])
     w.append(**row)
     # an interrupted second append: some columns got their batch, the count did not move
     for name in list(row)[:5]:

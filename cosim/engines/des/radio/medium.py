@@ -136,6 +136,8 @@ class Medium:
         self.log_mode = cfg.logging.packets
         self.fraction = cfg.logging.packet_sample_fraction
         self.fixed_delay = {"beacon": self._fixed(cfg.beacon.size_bytes), "jam": self._fixed(cfg.sharing.report_bytes)}
+        self.frame_bytes = {"beacon": cfg.beacon.size_bytes + cfg.medium.overhead_bytes,
+                            "jam": cfg.sharing.report_bytes + cfg.medium.overhead_bytes}
         #: every delay is exactly 0 (ideal channel, or no latency, airtime, propagation, jitter)
         self.no_delay = not self.channel.delays or (
             self.fixed_delay["beacon"] == 0.0 and not md.propagation_delay and not self.jitter)
@@ -395,7 +397,7 @@ class Medium:
                     quality_measured=measured if keep is None else measured[keep],
                     t_gen_s=t, cause=np.where(delivered if keep is None else delivered[keep], "received", "lost"),
                     sinr_db=np.full(m, np.nan), interferer_agent=np.full(m, np.nan),
-                    interferer_jammer=np.full(m, np.nan),
+                    interferer_jammer=np.full(m, np.nan), bytes_on_air=np.full(m, self.frame_bytes[kind], np.int32),
                 )
         if not na:
             return np.zeros(0), np.zeros(0)

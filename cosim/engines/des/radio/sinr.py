@@ -71,7 +71,7 @@ class Transmission:
     """One packet on air: who, when, what it carries, its links and received powers."""
 
     __slots__ = ("id", "src", "kind", "t_gen", "t0", "t1", "seq", "carried", "report", "g", "power", "on_done",
-                 "locked", "busy", "deaf")
+                 "locked", "busy", "deaf", "nbytes")
 
     def __init__(self, id_, src, kind, t_gen, t0, t1, seq, carried, report, g, power):
         self.id, self.src, self.kind, self.t_gen, self.t0, self.t1 = id_, src, kind, t_gen, t0, t1
@@ -80,6 +80,7 @@ class Transmission:
         # per link, set when it goes on air (``SinrMedium._lock``): the receiver locked onto it;
         # the receiver was locked onto another frame; the receiver was transmitting or turning round
         self.locked = self.busy = self.deaf = None
+        self.nbytes = 0  # its length on air (bytes and the phy's header)
 
 
 class SinrMedium(Medium):
@@ -99,6 +100,7 @@ class SinrMedium(Medium):
         self.thr = float(10.0 ** (s.sinr_threshold_db / 10.0))
         self.bit_rate = cfg.medium.bit_rate_bps
         self.overhead = cfg.medium.overhead_bytes  # the phy's synchronisation header and length field
+        self.sizes = {"beacon": cfg.beacon.size_bytes, "jam": cfg.sharing.report_bytes}
         self.c_quality = quality_constant(sc.channel.beta, self.params, sc.channel.r0_m)
         self.rng_fading, self.rng_shadow = rng_fading, rng_shadow
         self.fading = make_fading(s)  # small-scale fading per (packet, receiver): radio/fading.py
@@ -154,6 +156,7 @@ class SinrMedium(Medium):
         power[g.inside] = 0.0
         tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + self.airtime(size_bytes), seq, carried, report,
                           g, power)
+        tx.nbytes = size_bytes + self.overhead
         self._lock(tx)
         self.next_id += 1
         self.on_air.append(tx)
@@ -457,6 +460,7 @@ class SinrMedium(Medium):
             delay_s=t_rx[sl] - t0, quality_measured=q[sl],
             t_gen_s=np.fromiter((tx.t_gen for tx in due), float, len(due))[lk], cause=cause[sl],
             sinr_db=sinr_db[sl], interferer_agent=ia[sl], interferer_jammer=ij[sl],
+            bytes_on_air=np.fromiter((tx.nbytes for tx in due), np.int32, len(due))[lk],
         )
 
     def _log(self, tx, g: Links, cause, p, delivered, admitted, t_rx, q, sinr_db, ia, ij) -> None:
@@ -475,6 +479,7 @@ class SinrMedium(Medium):
             jammed=g.jammed[sl], inside=g.inside[sl], delivered=delivered[sl], admitted=admitted[sl],
             delay_s=t_rx[sl] - tx.t0, quality_measured=q[sl], t_gen_s=np.full(m, tx.t_gen), cause=cause[sl],
             sinr_db=sinr_db[sl], interferer_agent=ia[sl], interferer_jammer=ij[sl],
+            bytes_on_air=np.full(m, tx.nbytes, np.int32),
         )
 
     def dropped(self, src: int, t: float, kind: str, t_gen: float, seq: int, cause: str) -> None:
@@ -487,4 +492,5 @@ class SinrMedium(Medium):
         nan = np.full(nd, np.nan)
         no = np.zeros(nd, bool)
         tx = Transmission(-1, src, kind, t_gen, t, t, seq, 0, None, g, None)
+        tx.nbytes = self.sizes[kind] + self.overhead
         self._log(tx, g, np.full(nd, cause), np.zeros(nd), no, no, nan, nan, nan, nan, nan)

@@ -79,8 +79,8 @@ def test_threshold_reception_with_rayleigh_fading(tmp_path):
 
 
 def test_below_sensitivity_is_never_received(tmp_path):
-    d = 10 ** ((0 - 40 - (-95.5)) / 30)  # 0.5 dB below the default -95 dBm sensitivity
-    cfg = radio_config([[0, 0], [d, 0]], duration_s=5.0, sinr={"reception": "per"})
+    d = 10 ** ((0 - 40 - (-95.5)) / 30)  # 0.5 dB below a -95 dBm sensitivity (SNR 5.5 dB: the curve delivers)
+    cfg = radio_config([[0, 0], [d, 0]], duration_s=5.0, sinr={"reception": "per", "sensitivity_dbm": -95.0})
     pk = packets_of(cfg, tmp_path)
     assert len(pk) > 50 and set(pk.cause) <= {"below_sensitivity", "half_duplex"}
     assert (pk.cause == "below_sensitivity").sum() > 0.9 * len(pk)
@@ -150,3 +150,13 @@ def test_poisson_gaps_are_exponential(tmp_path):
     assert len(gaps) > 2500
     assert stats.kstest(gaps, "expon", args=(0, 0.2)).pvalue > 1e-4
     assert stats.kstest(gaps, "expon", args=(0, 0.22)).pvalue < 1e-4  # 10% wrong mean rejected
+
+
+def test_with_the_default_sensitivity_a_link_fades_along_the_curve(tmp_path):
+    # the default (-106.58 dBm, ns-3's) lies below the curve: at -96 dBm (SNR 5 dB), where a
+    # -95 dBm cut would deliver nothing, the packet error curve delivers almost everything
+    d = 10 ** ((0 - 40 - (-96.0)) / 30)
+    cfg = radio_config([[0, 0], [d, 0]], duration_s=5.0, sinr={"reception": "per"})
+    pk = packets_of(cfg, tmp_path)
+    on_air = pk[pk.cause != "half_duplex"]
+    assert len(on_air) > 50 and (on_air.cause == "received").mean() > 0.9
