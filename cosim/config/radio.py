@@ -32,10 +32,14 @@ class SinrConfig(_Section):
         3.0, gt=0, le=10, description="log-distance exponent n: PL = PL0 + 10 n log10(d / d0)"
     )
     shadowing_sigma_db: float = Field(0.0, ge=0, le=30, description="log-normal shadowing per link (dB; 0: none)")
+    shadowing_decorrelation_m: float | None = Field(
+        20.0, gt=0, description="shadowing correlation exp(-d / d_corr) over the distance d the link's two ends "
+        "moved since its last value (Gudmundson 1991; m); none: correlated in time instead "
+        "(shadowing_correlation_s)")
     shadowing_correlation_s: float = Field(
         10.0,
         gt=0,
-        description="shadowing autocorrelation exp(-dt / tau) (Gudmundson's decorrelation distance over speed)",
+        description="with shadowing_decorrelation_m = none: the autocorrelation exp(-dt / tau) in time",
     )
     fading: Literal["none", "rayleigh", "nakagami"] = Field(
         "none", description="per-packet fading of the received power at each receiver"

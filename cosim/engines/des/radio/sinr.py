@@ -5,7 +5,8 @@ links to every candidate receiver (the k-d tree candidates out to the
 interference reach: where an agent's mean power falls ``interference_floor_db``
 below the noise floor), and the power each candidate receives:
 transmit power - log-distance path loss, + the link's log-normal shadowing
-(symmetric, an AR(1) in time with correlation exp(-dt / tau), updated when the
+(symmetric, an AR(1) in the distance its ends moved, correlation exp(-d / d_corr), or in
+time, exp(-dt / tau); updated when the
 link is used), x a per-packet fading draw (Rayleigh: Exp(1); Nakagami-m:
 Gamma(m, 1/m)), x the paper's jamming factor when the link touches an area
 (0 when an end is inside one). The same received power is this transmission's
@@ -111,6 +112,8 @@ class SinrMedium(Medium):
             self.shadow_store = LinkStore(self.n)  # per link drawn (cosim.engines.des.linkstore)
             self.shadow = self.shadow_store.field("db", (), float, 0.0)
             self.shadow_t = self.shadow_store.field("t", (), float, -np.inf)
+            # where the link's two ends (lower id first) were at its last value (the distance model)
+            self.shadow_q = self.shadow_store.field("q", (4,), float, 0.0)
         self.on_air: list[Transmission] = []  # registered, in start order; kept while they can matter
         self.on_air_t0: list[float] = []  # their starts (nondecreasing: a transmission registers at its start)
         self.max_air = self.airtime(max(cfg.beacon.size_bytes, cfg.sharing.report_bytes))
@@ -149,7 +152,7 @@ class SinrMedium(Medium):
         r = g.r
         p_dbm = mean_rx_dbm(r, self.params)
         if self.s.shadowing_sigma_db > 0 and len(r):
-            p_dbm = p_dbm + self._shadowing(src, g.dst, t0)
+            p_dbm = p_dbm + self._shadowing(src, g.dst, t0, np.broadcast_to(g.q_src[0], g.q_dst.shape), g.q_dst)
         power = dbm_to_mw(p_dbm)
         power = self.fading.apply(power, self.rng_fading)
         power = power * np.where(g.jammed, self.sc.a_factor, 1.0)
@@ -209,8 +212,10 @@ class SinrMedium(Medium):
             self.lock_tx[i] = tx
         tx.locked, tx.busy, tx.deaf = locked, busy, deaf
 
-    def _shadowing(self, src: int, dst: np.ndarray, t: float) -> np.ndarray:
-        """The links' shadowing at t (dB): an AR(1) step from each link's last value."""
+    def _shadowing(self, src: int, dst: np.ndarray, t: float, q_src=None, q_dst=None) -> np.ndarray:
+        """The links' shadowing at t (dB): an AR(1) step from each link's last value, with the
+        correlation exp(-d / d_corr) of the distance d its two ends moved since (Gudmundson), or
+        exp(-dt / tau) in time (``shadowing_decorrelation_m = none``)."""
         a, b = np.minimum(src, dst), np.maximum(src, dst)
         sigma, tau = self.s.shadowing_sigma_db, self.s.shadowing_correlation_s
         st = self.shadow_store
@@ -218,7 +223,17 @@ class SinrMedium(Medium):
         # then the fields read and written there (as ``self.shadow[a, b]`` would, four look-ups fewer)
         sl = st.slots(a, b, create=True)
         db, tt = st.array("db"), st.array("t")  # after a possible growth
-        rho = np.exp(-(t - tt[sl]) / tau)  # 0 for a link never drawn
+        d_corr = self.s.shadowing_decorrelation_m
+        if d_corr is None or q_src is None:
+            rho = np.exp(-(t - tt[sl]) / tau)  # 0 for a link never drawn
+        else:
+            qq = st.array("q")
+            lo = (src < dst)[:, None]  # the sender is the link's first end
+            ends = np.concatenate([np.where(lo, q_src, q_dst), np.where(lo, q_dst, q_src)], axis=1)
+            old = qq[sl]
+            moved = np.hypot(*(ends[:, :2] - old[:, :2]).T) + np.hypot(*(ends[:, 2:] - old[:, 2:]).T)
+            rho = np.where(np.isfinite(tt[sl]), np.exp(-moved / d_corr), 0.0)
+            qq[sl] = ends
         x = rho * db[sl] + np.sqrt(1.0 - rho * rho) * sigma * self.rng_shadow.standard_normal(len(dst))
         db[sl] = x
         tt[sl] = t

@@ -24,7 +24,8 @@ def one_link(tmp_path, sinr, duration=200.0, period=0.05, name="run", **kw):
 @pytest.mark.slow
 def test_shadowing_is_log_normal_symmetric_and_correlated_in_time(tmp_path):
     tau, sigma = 0.5, 6.0
-    pk = one_link(tmp_path, {"shadowing_sigma_db": sigma, "shadowing_correlation_s": tau})
+    pk = one_link(tmp_path, {"shadowing_sigma_db": sigma, "shadowing_correlation_s": tau,
+                             "shadowing_decorrelation_m": None})
     x = pk.sinr_db.to_numpy() - SNR_DB
     t = pk.t_tx_s.to_numpy()
     n = len(x)
@@ -65,3 +66,44 @@ def test_a_moving_jammer_is_where_its_waypoints_put_it(tmp_path):
     expect = 10 * np.log10(mw(rx_dbm(D)) / (mw(noise_dbm()) + mw(rx_dbm(d_j))))
     assert len(pk) > 500
     assert np.allclose(pk.sinr_db.to_numpy(), expect, atol=1e-6)
+
+
+class Mover:
+    """Agent 1 flies +y at V m/s, whatever it hears; the others stand still."""
+
+    V = 0.5
+
+    def __init__(self, params, config):
+        self.h = params.h_s
+
+    def step(self, views):
+        from cosim.models.step import Step
+
+        ids = np.arange(views.m) if views.agent is None else np.asarray(views.agent)
+        s = np.where((ids == 1)[:, None], [0.0, self.V * self.h], [0.0, 0.0])
+        return Step(computed=s, taken=s, isolated=np.zeros(views.m, bool), f=np.zeros((3, views.m)))
+
+
+def test_shadowing_decorrelates_with_the_distance_moved_not_with_time(tmp_path):
+    sigma, d_corr = 6.0, 2.0
+    sh = {"shadowing_sigma_db": sigma, "shadowing_decorrelation_m": d_corr}
+    # standing still, a link keeps its one value however long it waits
+    still = one_link(tmp_path, sh, duration=20.0, name="still")
+    x = still.sinr_db.to_numpy() - SNR_DB
+    assert len(x) > 500 and np.ptp(x) < 1e-9 and abs(x[0]) > 0
+    # one end flying at 0.5 m/s: successive values are an AR(1) in the distance moved, v dt
+    pk = one_link(tmp_path, sh, duration=100.0, name="moving",
+                  controller={"behaviour": "tests.unit.engines.des.radio.test_propagation_models:Mover"})
+    snr = rx_dbm(pk.distance_m.to_numpy()) - noise_dbm()
+    x = pk.sinr_db.to_numpy() - snr
+    dd = Mover.V * np.diff(pk.t_tx_s.to_numpy())
+    n = len(x)
+    assert n > 1500 and abs(x.std() / sigma - 1) < 0.25
+
+    def resid(corr):
+        r = np.exp(-dd / corr)
+        return (x[1:] - r * x[:-1]) / (sigma * np.sqrt(1 - r * r))
+
+    good = resid(d_corr)
+    assert abs(good.mean()) < Z / math.sqrt(n) and abs(good.std() - 1) < 0.06
+    assert abs(resid(3 * d_corr).std() - 1) > 0.06  # a wrong decorrelation distance fails
