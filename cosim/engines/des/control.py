@@ -71,6 +71,7 @@ class Control:
         self.sharing.read_arrived_beacons(None, t)
         q = self.motion.positions(t)
         ri, cj, pos, vel, quality, age = table_links(self.tables, t, self.timeout, self.extrapolate)
+        quality = self.medium.receiver.as_read(ri, cj, quality, age)  # prr: decays while nothing arrives
         near, d0 = self.knowledge.nearest(q, t)
         alt = self.motion.alt
         z_own = z_links = None

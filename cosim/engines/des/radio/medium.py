@@ -120,6 +120,8 @@ class Medium:
         self._streams = (rng_channel, rng_delay, rng_log, rng_measure)
         #: what a receiver measures of a delivered packet (cosim/engines/des/radio/receivers.py)
         self.receiver = make_receiver(cfg.receiver, self.n, rng_measure)
+        if hasattr(self.receiver, "period"):  # prr: a silence of one period skips one beacon number
+            self.receiver.period = cfg.beacon.period_s
         self.beacon_no = np.zeros(self.n, dtype=np.int64)  # each sender's next beacon number
         #: the neighbour tables' store: candidate links carry their table slots (None: no slots)
         self.link_store = link_store

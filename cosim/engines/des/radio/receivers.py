@@ -49,6 +49,11 @@ class Receiver:
     def commit(self, update) -> None:
         """Keep the state measured links leave behind (nothing for a memoryless receiver)."""
 
+    def as_read(self, rows: np.ndarray, cols: np.ndarray, quality: np.ndarray, age_s: np.ndarray) -> np.ndarray:
+        """The quality table entries (receiver ``rows``, sender ``cols``) stand for when read
+        ``age_s`` after they arrived: what was measured (a packet's measurement does not age)."""
+        return quality
+
 
 class ExactReceiver(Receiver):
     name = "exact"
@@ -85,6 +90,7 @@ class PrrReceiver(Receiver):
         super().__init__(rx, n, rng_measure)
         self.window = rx.prr_window
         self.a, self.b = map(float, rx.prr_prior)
+        self.period = None  # the beacon period (set by the medium): how many numbers a silence skips
         # kept per link heard (cosim.engines.des.linkstore), read like (n, n) arrays
         self.store = LinkStore(n)
         self.first = self.store.field("first", (), np.int64, 0)
@@ -110,6 +116,23 @@ class PrrReceiver(Receiver):
         first = np.where(last < 0, b, first)
         heard = np.minimum(w, b - first + 1)
         return self._ratio(np.bitwise_count(bits), heard), (d_, s_, b, first, bits)
+
+    def as_read(self, rows, cols, quality, age_s):
+        """The reception ratio decays while nothing arrives: an entry read age_s after its beacon
+        arrived counts the floor(age_s / beacon period) beacon numbers since as missed (shifted
+        out of the window like lost ones)."""
+        if self.period is None or not len(rows):
+            return quality
+        missed = np.floor(np.asarray(age_s, float) / self.period + 1e-9).astype(np.int64)
+        if not missed.any():
+            return quality
+        last, first, bits = self.last[rows, cols], self.first[rows, cols], self.bits[rows, cols]
+        w = self.window
+        keep = np.uint64((1 << w) - 1)
+        bits = np.where(missed >= w, np.uint64(0), np.left_shift(bits, np.minimum(missed, 63).astype(np.uint64))) & keep
+        heard = np.minimum(w, last + missed - first + 1)
+        est = self._ratio(np.bitwise_count(bits), np.maximum(heard, 1))
+        return np.where((missed > 0) & (last >= 0), est, quality)
 
     def _ratio(self, k, n):
         if self.a == 0 and self.b == 0:

@@ -158,3 +158,28 @@ def test_prr_does_not_admit_a_link_on_its_first_packet():
                     seen[j] = (m, a)
         assert seen and all(m == pytest.approx(first_value) for m, _ in seen.values())
         assert all(a == (first_value >= 0.94) for _, a in seen.values())
+
+
+def test_prr_decays_while_nothing_arrives():
+    # agent 1 (a = 0.998) hears agent 0's beacons; read k beacon periods after the last one
+    # arrived, the k numbers since count as missed: with W = 20 and the [1, 1] prior, after a run
+    # of 20 heard the estimate is (20 - k + 1) / (20 + 2), and 1 / 22 once W numbers are missed
+    md = _medium("prr", prr_window=20)
+    period = md.receiver.period
+    assert period == 1.0  # the config's beacon period
+    _beacons(md, 0, 40)
+    rx = md.receiver
+    row, col = np.array([1]), np.array([0])
+    heard = int(np.bitwise_count(rx.bits[row, col])[0])
+    now = float(rx.as_read(row, col, np.array([0.5]), np.array([0.3 * period]))[0])
+    assert now == 0.5  # within a period: what was measured
+    for k in (1, 5, 19, 20, 30):
+        got = float(rx.as_read(row, col, np.array([0.5]), np.array([k * period + 0.01]))[0])
+        # the last k numbers missed: the bits of the window shifted by k
+        left = int(np.bitwise_count(np.left_shift(rx.bits[row, col], np.uint64(k)) & np.uint64((1 << 20) - 1))[0]) \
+            if k < 20 else 0
+        assert got == pytest.approx((left + 1) / 22), k
+        assert left <= max(heard - k, 0) + 1
+    # an exact receiver's entries do not age
+    ex = _medium("exact").receiver
+    assert ex.as_read(row, col, np.array([0.7]), np.array([100.0]))[0] == 0.7
