@@ -71,7 +71,7 @@ class OneAtATimeMedium(SinrMedium):
         cols = np.arange(nd)
         worst = np.argmin(sinr, axis=0)
         sinr_min = sinr[worst, cols]
-        hd = hd | tx.deaf  # the receiver's state at the frame's start (SinrMedium._lock, at registration)
+        hd = hd | tx.deaf  # the receiver's state at the frame's start (ReceiverStates.start, at registration)
         weak = tx.power < self.sens_mw
         busy = ~hd & ~weak & tx.busy
         live = ~hd & ~weak & tx.locked  # the receivers whose outcome the SINR decides

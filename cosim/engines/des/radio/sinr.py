@@ -49,6 +49,7 @@ from cosim.config import SPEED_OF_LIGHT_MPS
 from cosim.engines.des.linkstore import LinkStore
 from cosim.engines.des.radio.fading import make_fading
 from cosim.engines.des.radio.medium import Links, Medium
+from cosim.engines.des.radio.receiver_state import ReceiverStates
 from cosim.models.interference import (
     constant_pieces,
     interference_on_pieces,
@@ -78,7 +79,7 @@ class Transmission:
         self.id, self.src, self.kind, self.t_gen, self.t0, self.t1 = id_, src, kind, t_gen, t0, t1
         self.seq, self.carried, self.report, self.g, self.power = seq, carried, report, g, power
         self.on_done = None
-        # per link, set when it goes on air (``SinrMedium._lock``): the receiver locked onto it;
+        # per link, set when it goes on air (``ReceiverStates.start``): the receiver locked onto it;
         # the receiver was locked onto another frame; the receiver was transmitting or turning round
         self.locked = self.busy = self.deaf = None
         self.nbytes = 0  # its length on air (bytes and the phy's header)
@@ -121,18 +122,8 @@ class SinrMedium(Medium):
         self.waiting: list[Transmission] = []  # registered, not resolved
         self.next_id = 0
         self.waiting_carried = 0  # largest jam-point count a waiting beacon carries
-        # each radio's receiver (one frame at a time): locked until busy_until onto lock_tx, whose
-        # power there was lock_mw; transmitting until tx_until (+ the turnaround: deaf)
-        self.sync_thr = float(10.0 ** (s.sync_sinr_db / 10.0))
-        self.capture = s.capture == "preamble"
-        self.capture_x = float(10.0 ** (s.capture_db / 10.0))
-        self.preamble_s = s.preamble_s
-        self.turnaround_s = cfg.medium.csma.turnaround_s
-        self.busy_until = np.full(self.n, -np.inf)
-        self.lock_t0 = np.full(self.n, -np.inf)
-        self.lock_mw = np.zeros(self.n)
-        self.lock_tx: list[Transmission | None] = [None] * self.n
-        self.tx_until = np.full(self.n, -np.inf)
+        # each radio's receiver, one frame at a time (radio/receiver_state.py)
+        self.rx_state = ReceiverStates(self.n, s, cfg.medium.csma.turnaround_s, self.noise_mw, self.sens_mw)
 
     # ------------------------------------------------------------ on air
     def airtime(self, size_bytes: int) -> float:
@@ -160,7 +151,7 @@ class SinrMedium(Medium):
         tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + self.airtime(size_bytes), seq, carried, report,
                           g, power)
         tx.nbytes = size_bytes + self.overhead
-        self._lock(tx)
+        self.rx_state.start(tx, self.overlapping(t0, np.nextafter(t0, np.inf)), self.jammers)
         self.next_id += 1
         self.on_air.append(tx)
         self.on_air_t0.append(t0)
@@ -171,46 +162,6 @@ class SinrMedium(Medium):
             z = None if g.z_src is None else float(g.z_src[0])
             self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm, z, tx.t1)
         return tx
-
-    def _lock(self, tx: Transmission) -> None:
-        """Each candidate receiver's state when ``tx`` starts (before it joins the frames on air):
-        deaf (transmitting, or within the turnaround after its own transmission), busy (locked onto
-        another frame, which a frame stronger by capture_db may take over during that frame's
-        preamble), or idle, when it locks onto ``tx`` if the SINR at its start (over the frames on
-        air and the jammers emitting then) reaches sync_sinr_db and the power the sensitivity. A
-        radio that starts transmitting drops the frame it was receiving."""
-        g, t0, src = tx.g, tx.t0, tx.src
-        self.busy_until[src] = -np.inf  # a sender stops receiving
-        self.tx_until[src] = tx.t1
-        dst, pw = g.dst, tx.power
-        deaf = self.tx_until[dst] + self.turnaround_s > t0
-        busy = ~deaf & (self.busy_until[dst] > t0)
-        interference = np.full(len(dst), self.noise_mw)
-        for m in self.overlapping(t0, np.nextafter(t0, np.inf)):
-            k = np.searchsorted(m.g.dst, dst)
-            k = np.minimum(k, max(len(m.g.dst) - 1, 0))
-            if len(m.g.dst):
-                hit = m.g.dst[k] == dst
-                interference[hit] += m.power[k[hit]]
-        jm = self.jammers
-        if jm is not None and jm.m and len(dst):
-            for j in range(jm.m):
-                if jm.emitting(j, t0):
-                    interference += jm.power_at(j, g.q_dst, t0, g.z_dst)
-        sync = (pw >= self.sens_mw) & (pw >= self.sync_thr * interference) & (pw > 0)
-        if self.capture and busy.any():
-            take = busy & sync & (self.lock_t0[dst] + self.preamble_s > t0) & (pw >= self.capture_x * self.lock_mw[dst])
-            for i in dst[take].tolist():  # the old frame loses this receiver
-                old = self.lock_tx[i]
-                at = int(np.searchsorted(old.g.dst, i))
-                old.locked[at], old.busy[at] = False, True
-            busy &= ~take
-        locked = ~deaf & ~busy & sync
-        ri = dst[locked]
-        self.busy_until[ri], self.lock_t0[ri], self.lock_mw[ri] = tx.t1, t0, pw[locked]
-        for i in ri.tolist():
-            self.lock_tx[i] = tx
-        tx.locked, tx.busy, tx.deaf = locked, busy, deaf
 
     def _shadowing(self, src: int, dst: np.ndarray, t: float, q_src=None, q_dst=None) -> np.ndarray:
         """The links' shadowing at t (dB): an AR(1) step from each link's last value, with the
@@ -281,7 +232,7 @@ class SinrMedium(Medium):
         """A clear channel assessment of radio i over [a, b): ``energy``, the energy it senses stays
         below the threshold; ``carrier``, it was not receiving a frame (locked onto one) during it;
         ``energy_or_carrier``, both."""
-        if mode != "energy" and self.lock_t0[i] < b and self.busy_until[i] > a:
+        if mode != "energy" and self.rx_state.carrier(i, a, b):
             return False
         return mode == "carrier" or self.sensed_mw(i, a, b) < threshold_mw
 
