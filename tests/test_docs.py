@@ -67,3 +67,13 @@ def test_every_config_key_the_model_names_exists():
     for k in ("destination_speed_mps", "slowdown_radius_m", "avoid_speed_mps", "avoid_outer_m", "avoid_inner_m",
               "edge_speed_mps", "edge_radius_m"):
         assert f"`controller.movement.{k}`" in reference, k
+
+
+def test_the_sweep_reference_is_current_and_names_every_summary_column():
+    from cosim.runs.outcomes import SUMMARY_COLUMNS, SUMMARY_MEANINGS
+    from cosim.runs.sweep_reference import reference
+
+    assert (ROOT / "docs" / "sweeps.md").read_text() == reference()
+    assert set(SUMMARY_MEANINGS) == set(SUMMARY_COLUMNS)
+    for c in SUMMARY_COLUMNS:
+        assert f"| `{c}` |" in reference()

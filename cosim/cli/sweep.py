@@ -75,6 +75,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
         return
     ok = int((df.status == "complete").sum())
     click.echo(f"  {len(df)} runs: {ok} complete, {len(df) - ok} failed; summary in {folder / 'summary.parquet'}")
+    click.echo("  " + sweep_outcome(df))
     try:
         meta = json.loads((folder / "sweep.json").read_text())
     except (OSError, ValueError):
@@ -84,3 +85,20 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
         click.echo(f"  rerun {meta['rerun_not_whole']} finished run(s) that were not whole; first: {first}")
     for _, r in df[df.status != "complete"].iterrows():
         click.echo(f"  failed {r['run']}: {r['error']}")
+
+
+def sweep_outcome(df) -> str:
+    """One line of what the sweep's runs did: how many arrived, the median arrival, detections,
+    lost agents and collisions (the summary's columns; a column no run filled is left out)."""
+    done = df[df.status == "complete"]
+    n = len(done)
+    if not n:
+        return "outcome: no run completed"
+    parts = [f"arrived {int(done.reached.sum())}/{n}"]
+    if done.reached.any():
+        parts.append(f"median arrival {float(done.stop_rule_s.dropna().median()):.1f} s")
+    parts.append(f"detections median {float(done.detections.median()):g}")
+    for col, name in (("agents_lost", "agents lost"), ("collisions", "collisions")):
+        if col in done and done[col].notna().any():
+            parts.append(f"{name} {int(done[col].fillna(0).sum())} in {int((done[col].fillna(0) > 0).sum())} runs")
+    return "outcome: " + ", ".join(parts)

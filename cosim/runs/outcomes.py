@@ -35,6 +35,51 @@ SUMMARY_COLUMNS = [
 #: summary columns copied from run.json ``physics``
 PHYSICS_COLUMNS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("collisions"):]
 
+#: what each summary column holds (docs/sweeps.md is generated from this, ``python -m cosim.runs.sweep_reference``)
+SUMMARY_MEANINGS = {
+    "run": "the run's folder name under the sweep (its grid point and replicate)",
+    "rep": "the replicate number at its grid point (0 .. seeds - 1)",
+    "seed": "the run's seed (from the sweep seed, the replicate and the grid point)",
+    "status": "run.json status: complete, failed or interrupted",
+    "error": "the error line of a failed run, else null",
+    "wall_time_s": "wall-clock seconds the run took (s)",
+    "sim_time_s": "simulated time reached (s; run.json sim_time_s)",
+    "stop_rule_s": "when the stop rule first held (s; run.json stop_rule_first_met_s), null if never",
+    "reached": "the stop rule held at some time",
+    "detections": "jam_detected events (run.json event_counts)",
+    "min_J_n": "the smallest J_n of metrics.parquet",
+    "mean_J_n": "the mean J_n of metrics.parquet",
+    "final_J_n": "J_n at the last sample",
+    "final_r_n_m": "r_n at the last sample (m)",
+    "delivery_ratio": "delivered / candidate links within the range R (des; run.json packet_counts)",
+    "packets_sent": "transmissions (des)",
+    "jam_latency_mean_s": "mean latency of jam_learned events (s; des)",
+    "agents_lost": "agents cut off at the last sample: no true neighbour (a_ij >= P_T); on the shared channel "
+                   "with jammers, no agent within decodable reach under the jamming (docs/radio.md)",
+    "detections_outside": "jam detections in no jamming area on at the time (shared channel with jammers: in no "
+                          "jammer's denied region)",
+    "detections_by_lost": "of the detections, those made by agents lost at the end",
+    "loc_centre_error_m": "localisation: median over agents of the best cluster's centre error at the end (m)",
+    "loc_iou": "localisation: median over agents of the best cluster's IoU with the truth at the end",
+    "loc_within_10m_s": "localisation: first time the median centre error is 10 m or less (s)",
+    "packets_generated": "shared channel: packets generated (run.json packet_counts generated)",
+    "lost_sinr": "shared channel: receptions lost to the SINR (rx_sinr)",
+    "lost_half_duplex": "shared channel: receptions lost because the receiver transmitted or was turning round",
+    "lost_receiver_busy": "shared channel: receptions lost because the receiver was locked onto another frame",
+    "lost_below_sensitivity": "shared channel: receptions below the sensitivity",
+    "dropped_busy": "shared channel: packets never on air (radio busy, or CSMA/CA gave up)",
+    "dropped_queue": "shared channel: packets never on air (transmit queue full)",
+    "collisions": "bodies that touched (run.json physics)",
+    "near_misses": "pairs closer than collision.near_miss_m without touching, once per encounter",
+    "min_separation_m": "the smallest centre-to-centre distance (m)",
+    "speed_p50_mps": "median ground speed over every flown sample (m/s)",
+    "speed_p99_mps": "99th percentile of the ground speed (m/s)",
+    "speed_max_mps": "the largest ground speed (m/s)",
+    "accel_p50_mps2": "median acceleration (m/s^2)",
+    "accel_p99_mps2": "99th percentile of the acceleration (m/s^2)",
+    "accel_max_mps2": "the largest acceleration (m/s^2)",
+}
+
 
 def run_outcomes(folder: Path, cfg) -> dict:
     """What a run's files say about lost agents and false detections.

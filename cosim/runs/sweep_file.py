@@ -83,14 +83,16 @@ class RangeSpec(_Section):
 
 
 class SweepFile(_Section):
-    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
-    description: str = ""
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="the sweep's folder name: letters, digits, _ . -")
+    description: str = Field("", description="free text for the file's reader")
 
     _name_is_a_folder = field_validator("name")(lambda cls, v: folder_name(v))
     base: str = Field(..., description="experiment config, relative to the sweep file")
     seed: int = Field(0, ge=0, description="the sweep seed")
     seeds: int = Field(1, ge=1, description="runs per grid point")
-    engine: str | None = Field(None, pattern="^(lockstep|des)$")
+    engine: str | None = Field(None, pattern="^(lockstep|des)$", description="lockstep or des for every run "
+                               "(default: the base config's)")
     set: dict[str, Any] = Field(default_factory=dict, description="overrides applied to every run")
     grid: dict[str, list[Any] | RangeSpec] = Field(default_factory=dict, description="dotted key -> values")
     keep: Literal["all", "summary"] = Field(

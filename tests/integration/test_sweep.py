@@ -201,6 +201,10 @@ def test_cli_sweep_and_plot(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "4 runs: 4 complete, 0 failed" in r.stdout
+    summary = pd.read_parquet(out / "summary.parquet")
+    k = int(summary.reached.sum())
+    assert f"outcome: arrived {k}/4" in r.stdout and "detections median" in r.stdout
+    assert f"median arrival {summary.stop_rule_s.dropna().median():.1f} s" in r.stdout or k == 0
     # the rest through cosim.cli.main in this process (the same code, without a new interpreter)
     r = cosim_in_process("plot", out, cwd=ROOT)
     assert r.returncode == 0, r.stderr
