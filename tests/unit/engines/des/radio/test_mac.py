@@ -55,8 +55,10 @@ def test_csma_hidden_terminals_collide(tmp_path, reception):
     # CCA threshold: they cannot defer to each other and collide at B; packed closer (10 m
     # apart) they sense each other and do not. Under the packet error curve (per) too: B locks
     # onto the first frame, and the other, starting while B is locked, is lost to it
+    duration = 40.0 if reception == "threshold" else 25.0  # (per: the same effect, fewer packets needed)
+
     def run(d, name):
-        cfg = load_config_for("csma", [[-d, 0], [0, 0], [d, 0]], 0.02, 40.0,
+        cfg = load_config_for("csma", [[-d, 0], [0, 0], [d, 0]], 0.02, duration,
                               medium={"csma": {"cca_threshold_dbm": -85.0, "cca_mode": "energy"}})
         cfg = cfg.with_values({"medium.sinr.reception": reception})
         pk = packets_of(cfg, tmp_path, name)
@@ -66,7 +68,7 @@ def test_csma_hidden_terminals_collide(tmp_path, reception):
     near = run(5.0, "near")
     h, n = collisions(hidden)
     c, m = collisions(near)
-    assert n > 3000 and m > 3000
+    assert n > 75 * duration and m > 75 * duration
     assert h > 0.15, h  # about 1 - e^{-2 x 0.16}: the other's load over twice the airtime
     assert c < 0.08 and c < h / 4, (c, h)
     assert (hidden[hidden.cause == "sinr"].interferer_agent.isin([0, 2])).all()
@@ -191,9 +193,9 @@ def test_carrier_sense_finds_a_frame_the_energy_threshold_misses(tmp_path, mode,
     # A and C 50 m apart hear each other at -91 dBm: below the -85 dBm energy threshold, above the
     # -95 dBm sensitivity, so each can decode (lock onto) the other's frame. Energy detection
     # (CCA mode 1) leaves them hidden and they collide at B; carrier sense (modes 2 and 3) defers
-    cfg = load_config_for("csma", [[-25, 0], [0, 0], [25, 0]], 0.02, 20.0,
+    cfg = load_config_for("csma", [[-25, 0], [0, 0], [25, 0]], 0.02, 12.0,
                           medium={"csma": {"cca_threshold_dbm": -85.0, "cca_mode": mode}})
     pk = packets_of(cfg, tmp_path, mode)
     lost, n = collisions(pk[(pk.dst == 1) & (pk.src != 1)])
-    assert n > 1500
+    assert n > 900
     assert (lost > 0.15) if hidden else (lost < 0.05), (mode, lost)

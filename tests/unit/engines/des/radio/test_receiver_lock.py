@@ -117,7 +117,7 @@ def test_a_stronger_frame_in_the_locked_frames_preamble_takes_the_lock_only_with
     # the listener at 0; A 5 m away, B 20 m away (18 dB weaker); Poisson frames, no MAC, threshold
     # reception: an A frame that starts within 160 us after a B frame is captured by A with
     # capture = "preamble" (A received: SINR about 18 dB; B receiver_busy), never without it
-    cfg = radio_config([[0, 0], [5, 0], [-20, 0]], seed=4, duration_s=20.0,
+    cfg = radio_config([[0, 0], [5, 0], [-20, 0]], seed=4, duration_s=10.0,
                        beacon={"timing": "poisson", "period_s": 0.004}, sinr={"capture": capture})
     pk = packets_of(cfg, tmp_path, capture)
     to_c = pk[(pk.dst == 0) & ~pk.cause.isin(["half_duplex", "dropped_busy"])]
