@@ -51,7 +51,8 @@ def test_corridor_passes_between_two_areas_undetected(tmp_path, engine):
 
 @pytest.mark.parametrize("engine", ["des", "lockstep"])
 def test_moving_disc_is_met_and_no_agent_is_lost(tmp_path, engine):
-    info, out, _ = _run(tmp_path, "moving_area_crossing", f'engine="{engine}"')
+    # its 75-84 detections all fall by 278 s (seed 1): 300 s of the 500 are enough for the claim
+    info, out, _ = _run(tmp_path, "moving_area_crossing", f'engine="{engine}"', "time.duration_s=300.0")
     assert out["agents_lost"] == 0
     assert info["event_counts"]["jam_detected"] > 50 and out["detections_outside"] <= 6  # it met the disc
     _plausible(info)
