@@ -71,6 +71,8 @@ class Recorder:
         alt = self.altitude
         if alt is None:
             return 0.0
+        if not alt.moving:  # held altitudes: a look-up (events are many; no array per row)
+            return float(alt.z0[agent]) if agent >= 0 else (float(alt.z0.mean()) if len(alt.z0) else 0.0)
         if agent < 0:
             return float(alt.all_at(t).mean()) if len(alt.z0) else 0.0
         return float(alt.at(np.array([agent]), np.array([t]))[0])
