@@ -3,7 +3,10 @@ numpy, pandas, pyarrow, SimPy and the rest takes about a second) ends it with on
 status 130 instead of a traceback out of an import. Nothing has been written by then."""
 
 import os
-import signal
+
+# the interpreter's own signal module (built in, already loaded): ``signal`` itself builds its enums
+# on import, long enough for a signal to land in it
+import _signal as signal
 
 
 def _interrupted_while_starting(signum, frame):
