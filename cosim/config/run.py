@@ -15,6 +15,7 @@ from cosim.config.messages import config_error
 from cosim.config.radio import JammerConfig
 from cosim.config.raw import config_to_dict, copy_data, set_dotted
 from cosim.config.sections import (
+    FRAGMENT_HEADER_BYTES,
     SPEED_OF_LIGHT_MPS,
     BeaconConfig,
     ChannelConfig,
@@ -97,6 +98,20 @@ class RunConfig(_Section):
         first = self.beacon.period_s if self.beacon.phase == "random" else 0.0
         return first + self.max_delay_s(communication_range(self.channel.params()))
 
+    def beacon_frames(self, carried: int) -> tuple[int, int]:
+        """(bytes without the phy headers, frames) of a beacon whose sender knows ``carried`` jam
+        points. On the shared channel each point adds ``beacon.jam_point_bytes``; what does not fit
+        one ``beacon.max_bytes`` frame goes on in more frames back to back, each with its own MAC
+        header and checksum (FRAGMENT_HEADER_BYTES). Elsewhere (links, not frames) the fixed size."""
+        b = self.beacon
+        if self.medium.channel != "sinr" or not carried or b.jam_point_bytes == 0:
+            return b.size_bytes, 1
+        first = (b.max_bytes - b.size_bytes) // b.jam_point_bytes
+        more = max(0, carried - first)
+        per = (b.max_bytes - FRAGMENT_HEADER_BYTES) // b.jam_point_bytes
+        extra = -(-more // per)
+        return b.size_bytes + carried * b.jam_point_bytes + extra * FRAGMENT_HEADER_BYTES, 1 + extra
+
     @property
     def movement_repeat(self) -> int:
         """How many times M_i is applied per step (controller.movement.repeat)."""
@@ -161,6 +176,13 @@ def _sinr_checks(cfg: RunConfig) -> None:
 
     md = cfg.medium
     p = params_from_config(md.sinr)
+    b = cfg.beacon
+    if b.size_bytes > b.max_bytes or cfg.sharing.report_bytes > b.max_bytes:
+        raise ValueError(f"beacon.max_bytes: the largest frame ({b.max_bytes}) must hold beacon.size_bytes "
+                         f"({b.size_bytes}) and sharing.report_bytes ({cfg.sharing.report_bytes})")
+    if b.jam_point_bytes and b.max_bytes < max(b.size_bytes, FRAGMENT_HEADER_BYTES) + b.jam_point_bytes:
+        raise ValueError(f"beacon.max_bytes: a frame ({b.max_bytes}) must hold at least one jam point "
+                         f"({b.jam_point_bytes} bytes) after the beacon's fixed part ({b.size_bytes})")
     if not md.airtime:
         raise ValueError("medium.airtime: a shared channel carries every packet for its airtime; "
                          "false is allowed only on the paper, ideal and unit_disk channels")

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import AliasChoices, Field, model_validator
 
 from cosim.config.base import Point, _Section
 from cosim.config.radio import CsmaConfig, SinrConfig
@@ -394,12 +394,25 @@ class MediumConfig(_Section):
                 if abs(have[k] - ref[k]) > 1e-9 * abs(ref[k])]
 
 
+#: a beacon's MAC header and checksum (802.15.4 data frame, short addresses, PAN id compression:
+#: 2 + 1 + 2 + 2 + 2 and 2), which every further frame of a beacon too long for one repeats
+FRAGMENT_HEADER_BYTES = 11
+
+
 class BeaconConfig(_Section):
     period_s: float = Field(1.0, gt=0, description="beacon period per agent (s)")
     phase: Literal["random", "zero"] = Field(
         "random", description="first beacon at a uniform random time in [0, period_s) or at t = 0"
     )
-    size_bytes: int = Field(30, ge=1, description="beacon size (for airtime)")
+    size_bytes: int = Field(
+        30, ge=1, description="a beacon's fixed part: MAC header and checksum (11), sender and sequence number (3), "
+        "position and velocity as float32 (16); the phy's header is added on air, carried jam points on sinr")
+    jam_point_bytes: int = Field(
+        8, ge=0, description='medium.channel = "sinr": bytes each carried jam point adds to a beacon (two float32)')
+    max_bytes: int = Field(
+        127, ge=1, description='medium.channel = "sinr": the largest frame (without the phy header; 802.15.4\'s '
+        "aMaxPHYPacketSize): a beacon carrying more jam points than fit goes on in further frames back to back, "
+        "each with its own 11-byte MAC header, one transmission a receiver decodes whole")
     timing: Literal["periodic", "poisson"] = Field(
         "periodic",
         description="periodic (every period_s from the phase) or poisson (exponential gaps of mean "
@@ -419,10 +432,13 @@ class ReceiverConfig(_Section):
         "rssi",
         description="what the receiver measures as a packet's link quality (used for admission, the "
         "neighbour rule and the phi test): 'exact' the true a x jamming factor (an oracle), 'rssi' the "
-        "quality of an SNR measured with log-normal noise of rssi_sigma_db, 'prr' the fraction of the "
+        "quality of an SNR measured with log-normal noise of rssi_error_db, 'prr' the fraction of the "
         "sender's last prr_window beacons received",
     )
-    rssi_sigma_db: float = Field(1.0, ge=0, description="rssi: standard deviation of the SNR measurement error (dB)")
+    rssi_error_db: float = Field(
+        1.0, ge=0, validation_alias=AliasChoices("rssi_error_db", "rssi_sigma_db"),
+        description="rssi: standard deviation of the error of the SNR the radio reports for a decoded packet (dB; "
+        "rssi_sigma_db, its earlier name, is read too)")
     prr_window: int = Field(
         20, ge=1, le=64, description="prr: beacons over which the reception ratio is estimated (sequence numbers)"
     )

@@ -15,7 +15,7 @@ ROOT_RADIO = ROOT / "experiments" / "radio"
 
 def run(tmp_path, name, *sets):
     cfg = load_config(PAPER / f"{name}.toml", list(sets))
-    out = tmp_path / "_".join([name, *[s.split("=")[0] for s in sets]]).replace(".", "_")
+    out = tmp_path / "_".join([name, *sets]).replace(".", "_").replace('"', "").replace("=", "-")
     run_experiment(cfg, out)
     return load_run(out)
 
@@ -107,3 +107,19 @@ def test_flooded_reports_travel_as_packets_on_the_shared_channel(tmp_path):
         hit = jam[(jam.src == e.peer) & (jam.dst == e.agent) & ((jam.t_rx_s - e.t_s).abs() < 1e-9)]
         assert len(hit) == 1, e
         assert hit.t_rx_s.iloc[0] >= hit.t_tx_s.iloc[0] + 40 * 8 / 250e3  # after the report's airtime
+
+
+def test_radio_energy_is_the_bits_each_agent_put_on_air(tmp_path):
+    # energy per bit on the shared channel counts every frame's bytes on air (its phy header and the
+    # jam points it carried included): the difference from the same run without it is j x 8 x bytes
+    j = 1e-6
+    sets = ['medium.channel="sinr"', "time.duration_s=20.0", 'vehicle.model="multirotor"', 'energy.model="rotary_wing"', 'logging.packets="all"']
+    with_bits = run(tmp_path, "fig6_cosim", *sets, f"energy.j_per_bit={j}")
+    without = run(tmp_path, "fig6_cosim", *sets, "energy.j_per_bit=0.0")
+    a, b = with_bits.agents, without.agents
+    t_last = float(a.t_s.max())
+    got = (a[a.t_s == t_last].set_index("agent").energy_j - b[b.t_s == t_last].set_index("agent").energy_j)
+    frames = with_bits.packets.drop_duplicates(["src", "seq"])
+    sent = frames[frames.t_tx_s <= t_last].groupby("src").bytes_on_air.sum().reindex(got.index, fill_value=0)
+    assert sent.min() > 0
+    assert (got - j * 8 * sent).abs().max() < 1e-9 * got.abs().max(), (got - j * 8 * sent).abs().max()

@@ -71,7 +71,7 @@ class DesEngine:
         self.vehicles, self.motion = self._flight(root.spawn(1)[0])
         self.alt = self.motion.alt = rec.altitude = Altitude(cfg, n)  # the radio asks the motion
         self.physics = Physics(cfg, rec.event)
-        self._sent = np.zeros(n, np.int64)  # packets each agent had sent at the last sample (energy per bit)
+        self._sent = np.zeros(n, np.int64)  # bytes each agent had sent at the last sample (energy per bit)
         self.tables = NeighbourTables(n, altitude=self.alt.matters)
         mp = sc.movement
         reach = max(mp.b_0, mp.e_f) * (1 + 1e-6) + 1e-6  # f2 and f3 are 0 beyond it
@@ -203,8 +203,8 @@ class DesEngine:
         ctl = self.control
         energy = None if self.vehicles is None or self.vehicles.energy_model == "none" else self.vehicles.energy_j
         if energy is not None and self.vehicles.j_per_bit:  # the packets each sent since the last sample
-            sent = self.medium.seq.copy()
-            self.vehicles.add_transmitted((sent - self._sent) * 8.0 * self.cfg.beacon.size_bytes)
+            sent = self.medium.sent_bytes().copy()
+            self.vehicles.add_transmitted((sent - self._sent) * 8.0)
             self._sent = sent
         self.rec.sample(t, q, self.motion.velocities(), ctl.isolated.copy(), ctl.f_terms.copy(),
                         self.knowledge.known_counts(), perceived, energy=energy)

@@ -278,3 +278,45 @@ def test_a_frame_on_air_is_its_bytes_and_the_phys_header(tmp_path):
     # a 30-byte beacon is 36 bytes on air: 1.152 ms at 250 kbit/s (it was 0.96 ms, 17 % short)
     assert len(got) and ((got.t_rx_s - got.t_tx_s) - (30 + 6) * 8 / 250e3).abs().max() < 1e-12
     assert (pk[pk.kind == "beacon"].bytes_on_air == 36).all()
+
+
+@pytest.mark.parametrize("known, on_air", [(3, 30 + 3 * 8 + 6), (20, 30 + 20 * 8 + 11 + 2 * 6)])
+def test_a_beacon_grows_with_the_jam_points_it_carries_in_frames_the_phy_allows(tmp_path, known, on_air):
+    # agent 0 alone knows `known` points from the start: its beacons carry them, 8 bytes each, and
+    # their airtime grows with them; what does not fit a 127-byte frame ((127 - 30) // 8 = 12 points)
+    # goes on in a second frame with its own MAC header (11 bytes) and phy header (6): the others
+    # learn every point
+    from cosim.analysis.load import load_run
+    from cosim.engines.des import DesEngine
+    from cosim.runs.runner import run_experiment
+
+    pts = [(1000.0 + 10 * k, 1000.0) for k in range(known)]
+
+    class Told(DesEngine):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            for x, y in pts:
+                self.knowledge.add_known([0], self.knowledge.add_point(x, y, 0.0, 0), 0)
+
+    cfg = load_config(PAPER / "fig6_cosim.toml", ['medium.channel="sinr"', "time.duration_s=3.0",
+                                                  'logging.packets="all"', "medium.propagation_delay=false",
+                                                  "medium.latency_s=0.0", 'medium.jitter="none"',
+                                                  'sharing.mode="piggyback"', "detection.enabled=false"])
+    run_experiment(cfg, tmp_path / "r", engine=Told)
+    run = load_run(tmp_path / "r")
+    pk, ev = run.packets, run.events
+    first = pk[(pk.kind == "beacon") & (pk.src == 0)]
+    assert len(first) and (first.bytes_on_air == on_air).all(), first.bytes_on_air.unique()
+    got = first[first.cause == "received"]
+    assert len(got) and ((got.t_rx_s - got.t_tx_s) - on_air * 8 / 250e3).abs().max() < 1e-12
+    learned = ev[ev.kind == "jam_learned"]
+    assert set(zip(learned.jam_x_m, learned.jam_y_m)) == set(pts)
+    assert learned.agent.nunique() == cfg.n_agents - 1
+    # the paper's channel models links, not frames: its beacons carry every point at their size
+    paper = load_config(PAPER / "fig6_cosim.toml")
+    assert paper.beacon_frames(known) == (30, 1)
+
+
+def test_a_frame_that_cannot_hold_a_beacon_is_refused():
+    with pytest.raises(ConfigError, match="beacon.max_bytes"):
+        load_config(PAPER / "fig6_cosim.toml", ['medium.channel="sinr"', "beacon.size_bytes=200"])

@@ -78,6 +78,7 @@ class SinrRadio:
         self.jitter = md.jitter_max_s if md.jitter == "uniform" and md.jitter_max_s > 0 else 0.0
         self.rng_delay = medium.rng_delay
         self.size = {"beacon": bc.size_bytes, "jam": cfg.sharing.report_bytes}
+        self.beacon_frames = cfg.beacon_frames
         self.period = bc.period_s
         self.phases = phases
         self.end = end_s
@@ -153,7 +154,8 @@ class SinrRadio:
                 if sh.announce_due(np.array([i]), counts)[0]:
                     sh.announce(i, t, self.motion.position)
         seq = md.take_seq(i)
-        tx = md.register(i, t, kind, self.size[kind], t_gen, seq, carried, report)
+        size, frames = (self.size[kind], 1) if not carried else self.beacon_frames(carried)  # grows with its points
+        tx = md.register(i, t, kind, size, t_gen, seq, carried, report, frames)
         if kind == "beacon":
             md.beacon_no[i] += 1
         self.on_air_until[i] = tx.t1

@@ -20,7 +20,7 @@ The receiver's measurement (the only link quality an agent ever knows):
 - ``rssi``: the quality the receiver's measured signal-to-noise ratio gives.
   The paper's a(r) = exp(-beta (r/r0)^v) is exp(-c / SNR) for a mean SNR
   falling as r^-v, and a jammer's factor lowers it the same way; an SNR (an
-  RSSI/LQI report) measured with a log-normal error X ~ N(0, rssi_sigma_db)
+  RSSI/LQI report) measured with a log-normal error X ~ N(0, rssi_error_db)
   dB gives q^(10^(-X/10)) for a true quality q (0 and 1 stay 0 and 1);
 - ``prr``: the fraction of the sender's beacons the receiver heard among the
   last ``prr_window`` beacon numbers (the sender numbers its beacons; the
@@ -138,6 +138,7 @@ class Medium:
         self.log_mode = cfg.logging.packets
         self.fraction = cfg.logging.packet_sample_fraction
         self.fixed_delay = {"beacon": self._fixed(cfg.beacon.size_bytes), "jam": self._fixed(cfg.sharing.report_bytes)}
+        self.beacon_size = cfg.beacon.size_bytes
         self.frame_bytes = {"beacon": cfg.beacon.size_bytes + cfg.medium.overhead_bytes,
                             "jam": cfg.sharing.report_bytes + cfg.medium.overhead_bytes}
         #: every delay is exactly 0 (ideal channel, or no latency, airtime, propagation, jitter)
@@ -230,6 +231,10 @@ class Medium:
         for i in range(self.n):
             g.add_edges_from((i, int(j)) for j in self.candidates(i) if j > i)
         return g
+
+    def sent_bytes(self) -> np.ndarray:
+        """Bytes each agent has put on air so far (every packet at the beacon's size: links, not frames)."""
+        return self.seq * self.beacon_size
 
     # ------------------------------------------------------------ a batch of transmissions
     def next_seqs(self, srcs: np.ndarray, beacon: bool = False) -> np.ndarray:

@@ -6,7 +6,7 @@ oracle ``exact``:
 
 - ``ExactReceiver`` (oracle): the link's true quality, a x jamming factor;
 - ``RssiReceiver``: the quality of an SNR (an RSSI/LQI report) measured with a log-normal error
-  of ``receiver.rssi_sigma_db``: q^(10^(-X/10)), X ~ N(0, sigma); on the shared channel the SNR is
+  of ``receiver.rssi_error_db``: q^(10^(-X/10)), X ~ N(0, sigma); on the shared channel the SNR is
   the packet's lowest SINR, q = exp(-c / SINR);
 - ``PrrReceiver``: the reception ratio of the sender's last ``receiver.prr_window`` beacon numbers
   (per link, in a ``LinkStore``: first and last number heard, a bit per number), with the Beta
@@ -67,7 +67,7 @@ class RssiReceiver(Receiver):
 
     def __init__(self, rx, n, rng_measure):
         super().__init__(rx, n, rng_measure)
-        self.sigma_db = rx.rssi_sigma_db
+        self.sigma_db = rx.rssi_error_db
 
     def _noisy(self, true_q: np.ndarray) -> np.ndarray:
         # q = exp(-c / SNR): an SNR measured with a log-normal error of sigma dB gives q^(10^(-X/10))

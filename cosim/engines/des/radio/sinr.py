@@ -33,7 +33,7 @@ overlapping powers). The cause, in this order:
 Overlap is judged on the senders' clock (a receiver's propagation delays,
 microseconds, are not shifted in). What the receiver measures of a received
 packet (``receiver.quality``): ``rssi``: q = exp(-c / SINR) with the lowest
-SINR and a log-normal error of ``rssi_sigma_db`` (c = beta x this radio's
+SINR and a log-normal error of ``rssi_error_db`` (c = beta x this radio's
 mean SNR at the paper's r0, so that a noise-limited link measures the
 paper's a(r) when the path-loss exponents agree); ``prr`` and ``exact`` as
 on the other channels.
@@ -117,7 +117,10 @@ class SinrMedium(Medium):
             self.shadow_q = self.shadow_store.field("q", (4,), float, 0.0)
         self.on_air: list[Transmission] = []  # registered, in start order; kept while they can matter
         self.on_air_t0: list[float] = []  # their starts (nondecreasing: a transmission registers at its start)
+        # the longest transmission so far (a beacon grows with the points it carries): how far back
+        # a transmission on air at some time can have started
         self.max_air = self.airtime(max(cfg.beacon.size_bytes, cfg.sharing.report_bytes))
+        self.tx_bytes = np.zeros(self.n, np.int64)  # bytes each agent has put on air
         self.cca_s = cfg.medium.csma.cca_s  # how far back a channel assessment looks
         self.waiting: list[Transmission] = []  # registered, not resolved
         self.next_id = 0
@@ -126,9 +129,14 @@ class SinrMedium(Medium):
         self.rx_state = ReceiverStates(self.n, s, cfg.medium.csma.turnaround_s, self.noise_mw, self.sens_mw)
 
     # ------------------------------------------------------------ on air
-    def airtime(self, size_bytes: int) -> float:
-        """A frame's time on air: its bytes and the phy's header (``medium.phy``) at the bit rate."""
-        return (size_bytes + self.overhead) * 8.0 / self.bit_rate
+    def airtime(self, size_bytes: int, frames: int = 1) -> float:
+        """Time on air of ``frames`` frames back to back holding ``size_bytes``: those bytes and each
+        frame's phy header (``medium.phy``) at the bit rate."""
+        return (size_bytes + frames * self.overhead) * 8.0 / self.bit_rate
+
+    def sent_bytes(self) -> np.ndarray:
+        """Bytes each agent has put on air so far (the phy's header included)."""
+        return self.tx_bytes
 
     def take_seq(self, i: int) -> int:
         """Agent i's next packet sequence number (every packet it generates has one)."""
@@ -137,7 +145,7 @@ class SinrMedium(Medium):
         return seq
 
     def register(self, src: int, t0: float, kind: str, size_bytes: int, t_gen: float, seq: int, carried: int = 0,
-                 report=None) -> Transmission:
+                 report=None, frames: int = 1) -> Transmission:
         """Transmission from src on air from t0: its links and received powers."""
         g = self.links(np.array([src]), np.array([t0]))
         r = g.r
@@ -148,9 +156,11 @@ class SinrMedium(Medium):
         power = self.fading.apply(power, self.rng_fading)
         power = power * np.where(g.jammed, self.sc.a_factor, 1.0)
         power[g.inside] = 0.0
-        tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + self.airtime(size_bytes), seq, carried, report,
-                          g, power)
-        tx.nbytes = size_bytes + self.overhead
+        air = self.airtime(size_bytes, frames)
+        self.max_air = max(self.max_air, air)
+        tx = Transmission(self.next_id, src, kind, t_gen, t0, t0 + air, seq, carried, report, g, power)
+        tx.nbytes = size_bytes + frames * self.overhead
+        self.tx_bytes[src] += tx.nbytes
         self.rx_state.start(tx, self.overlapping(t0, np.nextafter(t0, np.inf)), self.jammers)
         self.next_id += 1
         self.on_air.append(tx)

@@ -73,7 +73,7 @@ def test_exact_measures_the_true_quality():
 
 
 def _rssi_errors(n=20_000, sigma=2.0):
-    md = _medium("rssi", rssi_sigma_db=sigma)
+    md = _medium("rssi", rssi_error_db=sigma)
     xs = []
     for dst, dlv, meas, _adm, _q in _beacons(md, 0, n):
         for j, ok, m in zip(dst, dlv, meas):
@@ -100,7 +100,7 @@ def test_rssi_noise_is_log_normal_with_the_configured_sigma_and_a_wrong_sigma_fa
 
 
 def test_rssi_keeps_zero_and_one_and_admits_on_the_measurement():
-    md = _medium("rssi", rssi_sigma_db=3.0)
+    md = _medium("rssi", rssi_error_db=3.0)
     below_pt_admitted = above_pt_refused = 0
     for _dst, dlv, meas, adm, q in _beacons(md, 0, 3000):
         np.testing.assert_array_equal(adm, dlv & (np.nan_to_num(meas, nan=-1.0) >= 0.94))
