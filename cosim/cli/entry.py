@@ -2,11 +2,10 @@
 numpy, pandas, pyarrow, SimPy and the rest takes about a second) ends it with one line and exit
 status 130 instead of a traceback out of an import. Nothing has been written by then."""
 
-import os
-
 # the interpreter's own signal module (built in, already loaded): ``signal`` itself builds its enums
 # on import, long enough for a signal to land in it
 import _signal as signal
+import os
 
 
 def _interrupted_while_starting(signum, frame):

@@ -113,7 +113,8 @@ def test_radio_energy_is_the_bits_each_agent_put_on_air(tmp_path):
     # energy per bit on the shared channel counts every frame's bytes on air (its phy header and the
     # jam points it carried included): the difference from the same run without it is j x 8 x bytes
     j = 1e-6
-    sets = ['medium.channel="sinr"', "time.duration_s=20.0", 'vehicle.model="multirotor"', 'energy.model="rotary_wing"', 'logging.packets="all"']
+    sets = ['medium.channel="sinr"', "time.duration_s=20.0", 'vehicle.model="multirotor"',
+            'energy.model="rotary_wing"', 'logging.packets="all"']
     with_bits = run(tmp_path, "fig6_cosim", *sets, f"energy.j_per_bit={j}")
     without = run(tmp_path, "fig6_cosim", *sets, "energy.j_per_bit=0.0")
     a, b = with_bits.agents, without.agents
