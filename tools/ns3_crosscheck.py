@@ -14,7 +14,9 @@ CCA mode ``energy_or_carrier``, the receiver lock) except two numbers matched to
 ties them together: ns-3 sets its noise through its sensitivity (noise factor = sensitivity /
 -106.58 dBm), so -101 dBm of noise is a sensitivity of -100.59 dBm, and its energy detection
 threshold is the sensitivity + 10 dB, -90.59 dBm, which cosim's ``medium.csma.cca_threshold_dbm``
-is set to here.
+is set to here. Each case runs cosim twice: as it ships, and with ``medium.csma.cca_sense =
+"end"``, ns-3's way of assessing the channel (what is on air as the 128 us assessment ends; cosim
+by default senses everything present during it, which defers more under load).
 
 The delivery ratio of a case is the fraction of (packet, receiver) trials delivered, over the
 packets generated in [0.5 s, duration - 0.5 s] and the case's (sender, receiver) pairs. Every
@@ -61,6 +63,7 @@ def cases(quick: bool = False) -> list[dict]:
     ``quick``: the subset the fast test runs."""
     out = []
     n_pkts = 3000  # packets per seed and point (in the counted window)
+    n_link = 1000 if quick else n_pkts  # (the fast test's two-node cases: fewer, their spread is small)
     for n in (20, 40):
         for g in (0.05, 0.2, 0.5, 1.0, 2.0):
             if quick and (n, g) not in ((20, 0.2), (20, 1.0)):
@@ -71,23 +74,23 @@ def cases(quick: bool = False) -> list[dict]:
                             rates=[rate] * n, pairs=[(i, j) for i in range(n) for j in range(n) if i != j],
                             duration=_whole(n_pkts / (n * rate) + 2 * WARM_S), jammer=None))
     for d in (70.0, 85.0, 95.0, 105.0, 115.0, 125.0, 135.0):
-        if quick and d not in (95.0, 115.0):
+        if quick and d != 115.0:
             continue
         out.append(dict(case="per_curve", label=f"one link, {d:g} m", x=d, positions=[[0.0, 0.0], [d, 0.0]],
-                        rates=[20.0, 20.0], pairs=[(0, 1)], duration=_whole(n_pkts / 20.0 + 2 * WARM_S), jammer=None))
+                        rates=[20.0, 20.0], pairs=[(0, 1)], duration=_whole(n_link / 20.0 + 2 * WARM_S), jammer=None))
     line = [[85.0 * k, 0.0] for k in range(5)]
     rate = 0.3 / (3 * AIRTIME_S)  # G = 0.3 within each node's reach (itself and two neighbours)
     out.append(dict(case="hidden_line", label="5 nodes 85 m apart, G = 0.3", x=85.0, positions=line,
                     rates=[rate] * 5, pairs=[(i, j) for i in range(5) for j in (i - 1, i + 1) if 0 <= j < 5],
                     duration=_whole(n_pkts / (5 * rate) + 2 * WARM_S), jammer=None))
-    for p in (-20.0, -10.0):
-        if quick and p != -10.0:
+    for p in (-10.0, -5.0, 0.0):
+        if quick and p != -5.0:
             continue
         jam = dict(position=[-30.0, 0.0], power_dbm=p)
         for s, r, who in ((0, 1, "A -> B (A beside the jammer)"), (1, 0, "B -> A")):
             out.append(dict(case="jammer", label=f"jammer {p:g} dBm, {who}", x=p,
                             positions=[[0.0, 0.0], [40.0, 0.0]], rates=[20.0, 20.0], pairs=[(s, r)],
-                            duration=_whole(n_pkts / 20.0 + 2 * WARM_S), jammer=jam))
+                            duration=_whole(n_link / 20.0 + 2 * WARM_S), jammer=jam))
     return out
 
 
@@ -100,7 +103,11 @@ def key(c: dict) -> str:
 
 
 # ------------------------------------------------------------------ cosim
-def cosim_config(c: dict, seed: int):
+#: cosim as it ships, and with ns-3's way of assessing the channel (what is on air as the CCA ends)
+VARIANTS = {"cosim": {}, "cosim_cca_end": {"medium.csma.cca_sense": "end"}}
+
+
+def cosim_config(c: dict, seed: int, sets: dict | None = None):
     from cosim.config import parse_config
 
     if len(set(c["rates"])) != 1:
@@ -122,16 +129,17 @@ def cosim_config(c: dict, seed: int):
         "jammers": ([{"position_m": c["jammer"]["position"], "power_dbm": c["jammer"]["power_dbm"],
                       "behaviour": "constant"}] if c["jammer"] else []),
     }
-    return parse_config(cfg)
+    cfg = parse_config(cfg)
+    return cfg.with_values(sets) if sets else cfg
 
 
-def cosim_run(c: dict, seed: int, work: Path):
-    """(delivery ratio, {sender: its generation instants}) of case c on cosim."""
+def cosim_run(c: dict, seed: int, work: Path, sets: dict | None = None):
+    """(delivery ratio, {sender: its generation instants}) of case c on cosim (with ``sets``)."""
     from cosim.analysis.load import load_run
     from cosim.runs.runner import run_experiment
 
     out = work / f"{c['case']}_{abs(hash(c['label'])) % 10**8}_{seed}"
-    run_experiment(cosim_config(c, seed), out, overwrite=True)
+    run_experiment(cosim_config(c, seed, sets), out, overwrite=True)
     pk = load_run(out).packets
     beacons = pk[pk.kind == "beacon"]
     times = {int(s): sorted(g.t_gen_s.tolist()) for s, g in beacons.drop_duplicates(["src", "seq"]).groupby("src")}
@@ -297,26 +305,45 @@ def ns3_run(c: dict, seed: int, times: dict | None = None) -> float:
 
 
 # ------------------------------------------------------------------ the table
+def _sd(x: list) -> float:
+    return float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--replay", action="store_true", help="ns-3 sends at cosim's generation instants")
     ap.add_argument("--quick", action="store_true", help="the fast test's subset only")
+    ap.add_argument("--only", help="the cases whose label contains this")
     ap.add_argument("--write", type=Path, help="keep ns-3's numbers in this JSON file")
     a = ap.parse_args(argv)
     rows = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         for c in cases(a.quick):
-            cs, ns = [], []
+            if a.only and a.only not in c["label"]:
+                continue
+            got = {v: [] for v in VARIANTS}
+            ns = []
             for seed in range(1, a.seeds + 1):
-                r, times = cosim_run(c, seed, Path(tmp))
-                cs.append(r)
+                times = None
+                for v, sets in VARIANTS.items():
+                    r, t = cosim_run(c, seed, Path(tmp), sets)
+                    got[v].append(r)
+                    times = times or t
                 ns.append(ns3_run(c, seed, times if a.replay else None))
-            rows.append(dict(key=key(c), case=c["case"], label=c["label"], cosim=cs, ns3=ns))
-            print(f"{c['label']:<40} cosim {np.mean(cs):.3f} (sd {np.std(cs, ddof=1) if len(cs) > 1 else 0:.3f})"
-                  f"   ns-3 {np.mean(ns):.3f} (sd {np.std(ns, ddof=1) if len(ns) > 1 else 0:.3f})"
-                  f"   difference {np.mean(cs) - np.mean(ns):+.3f}", flush=True)
+            rows.append(dict(key=key(c), case=c["case"], label=c["label"], ns3=ns, **got))
+            line = f"{c['label']:<46}" + "".join(
+                f" {v} {np.mean(x):.3f} ({_sd(x):.3f})" for v, x in [("ns-3", ns), *got.items()])
+            diffs = "  ".join(f"{v} {np.mean(x) - np.mean(ns):+.3f}" for v, x in got.items())
+            print(f"{line}   differences: {diffs}", flush=True)
+    print("\n| layout | ns-3 | cosim | difference | cosim, `cca_sense = \"end\"` | difference |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        m = np.mean(r["ns3"])
+        print(f"| {r['label']} | {m:.3f} +- {_sd(r['ns3']):.3f} | {np.mean(r['cosim']):.3f} +- {_sd(r['cosim']):.3f} | "
+              f"{np.mean(r['cosim']) - m:+.3f} | {np.mean(r['cosim_cca_end']):.3f} +- {_sd(r['cosim_cca_end']):.3f} | "
+              f"{np.mean(r['cosim_cca_end']) - m:+.3f} |")
     print(f"({len(rows)} cases x {a.seeds} seeds in {time.perf_counter() - t0:.0f} s; traffic "
           f"{'replayed from cosim' if a.replay else 'independent Poisson'})")
     if a.write:
@@ -325,7 +352,8 @@ def main(argv=None) -> int:
         data = {"ns3_version": str(ns.Version().GetVersion()) if hasattr(ns, "Version") else "3.44",
                 "traffic": "replay" if a.replay else "independent", "seeds": a.seeds,
                 "airtime_s": AIRTIME_S, "ns3_sensitivity_dbm": NS3_SENSITIVITY_DBM,
-                "cases": {r["key"]: {"ns3": r["ns3"], "cosim_at_writing": r["cosim"]} for r in rows}}
+                "cases": {r["key"]: {"ns3": r["ns3"], **{f"{v}_at_writing": r[v] for v in VARIANTS}}
+                          for r in rows}}
         a.write.parent.mkdir(parents=True, exist_ok=True)
         a.write.write_text(json.dumps(data, indent=1) + "\n")
         print(f"wrote {a.write}")

@@ -94,6 +94,9 @@ class CsmaConfig(_Section):
     cca_mode: Literal["energy", "carrier", "energy_or_carrier"] = Field(
         "energy_or_carrier", description="802.15.4's CCA modes 1, 2 and 3: busy on energy >= cca_threshold_dbm; on a "
         "frame the radio is receiving (locked onto) during the CCA; or on either (ns-3's LrWpanPhy)")
+    cca_sense: Literal["window", "end"] = Field(
+        "window", description="what a CCA senses: window, the energy and frames present at any time of its cca_s "
+        "(the standard's 8-symbol assessment); end, only those present as it ends (ns-3's LrWpanPhy)")
     min_be: int = Field(3, ge=0, le=8, description="macMinBE: first backoff exponent")
     max_be: int = Field(5, ge=0, le=8, description="macMaxBE: largest backoff exponent")
     max_backoffs: int = Field(4, ge=0, le=5, description="macMaxCSMABackoffs: busy CCAs before the packet is dropped")

@@ -90,6 +90,9 @@ class Csma(Mac):
         super().__init__(radio, md, n, rng_mac)
         self.c = md.csma
         self.cca_thr = 10.0 ** (self.c.cca_threshold_dbm / 10.0)
+        # how far back before its end an assessment senses: its whole duration, or (cca_sense =
+        # "end") an instant (1 ns: what is on air, or emitting, as it ends)
+        self.cca_look = self.c.cca_s if self.c.cca_sense == "window" else 1e-9
 
     def access(self, i: int, t: float) -> None:
         self.busy[i] = True
@@ -103,7 +106,7 @@ class Csma(Mac):
 
     def _cca(self, i: int, t: float, nb: int, be: int) -> None:
         c, radio = self.c, self.radio
-        if radio.medium.channel_clear(i, t - c.cca_s, t, c.cca_mode, self.cca_thr):
+        if radio.medium.channel_clear(i, t - self.cca_look, t, c.cca_mode, self.cca_thr):
             pkt = self.queue[i].popleft()
             if c.turnaround_s > 0:
                 ev = at_heap_time(radio.env, t + c.turnaround_s, Priority.RADIO)
