@@ -76,10 +76,11 @@ def load(path: str | Path):
     return load_run(path, tables=())
 
 
-def sweep(path: str | Path, out: str | Path | None = None, *, workers: int | None = None,
+def sweep(path: str | Path | Mapping[str, Any], out: str | Path | None = None, *, workers: int | None = None,
           scheduler: str | None = None, resume: bool = False, overwrite: bool = False, quiet: bool = True,
           overrides: Sequence[str] | Mapping[str, Any] | None = None, allow_modules: Sequence[str] = ()):
-    """Run a sweep file (as ``cosim sweep``); returns its summary DataFrame. ``allow_modules`` as in
+    """Run a sweep file (as ``cosim sweep``), or a sweep given as a dict of the same keys (``base``
+    relative to the current folder); returns its summary DataFrame. ``allow_modules`` as in
     ``run``."""
     from cosim.runs.sweep import run_sweep
 

@@ -164,11 +164,12 @@ def _validate_sweep(path: str, overrides) -> None:
     sw, base, base_path = load_sweep(path)
     tasks = expand(sw, base, base_path, Path("runs") / "sweeps" / sw.name, list(overrides))
     grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
+    sizes = ([f"{len(sw.cases)} cases"] if sw.cases else []) + [str(len(v)) for v in grid.values()]
     from cosim.config import parse_config
 
     warn(f"{path} (first run)", parse_config(tasks[0].config, source=tasks[0].key))
     click.echo(
-        f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(str(len(v)) for v in grid.values()) or '1'} "
+        f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(sizes) or '1'} "
         f"grid points x {sw.seeds} seeds), every config valid",
         err=True,
     )
@@ -182,6 +183,7 @@ def _validate_sweep(path: str, overrides) -> None:
                 "set": sw.set,
                 "overrides": list(overrides),
                 "grid": grid,
+                "cases": sw.cases,
                 "first_run": tasks[0].key,
             },
             indent=2,

@@ -209,6 +209,7 @@ def localisation_outcomes(folder: Path) -> dict:
 def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metrics: pd.DataFrame | None,
          events: pd.DataFrame | None) -> dict:
     row: dict[str, Any] = {k: v for k, v in task.params}
+    row.update(task.fixed)  # what every run set ([set], --set): a column too (a list or table as JSON)
     row.update(run=task.key, rep=task.rep, seed=task.seed, error=error, wall_time_s=wall)
     info = info or {}
     row["status"] = info.get("status", "failed")

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from cosim.analysis.load import error_line
 from cosim.recording.signals import critical, held, raise_pending
 from cosim.recording.sweep_summary import SummaryWriter
 from cosim.runs.outcomes import SUMMARY_COLUMNS, execute_run, failed_row, finished_row
-from cosim.runs.sweep_file import RangeSpec, SweepProblem, iter_tasks, load_sweep
+from cosim.runs.sweep_file import SweepProblem, iter_tasks, load_sweep, point_values, sweep_columns
 
 __all__ = ["Sweep", "run_sweep"]
 
@@ -43,8 +44,10 @@ class Sweep:
     def __init__(self, path, out=None, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
                  connect_timeout_s: float = 10.0, overrides=None, allow_modules=()):
-        self.path = path
+        #: a sweep given as a dict is a sweep file in the current folder (its base is relative to it)
+        self.path = path if not isinstance(path, Mapping) else "<sweep dict>"
         self.sw, self.base, self.base_path = load_sweep(path)
+        where = Path.cwd() if isinstance(path, Mapping) else Path(path).resolve().parent
         self.out = Path(out) if out else Path("runs") / "sweeps" / self.sw.name
         self.meta_path = self.out / "sweep.json"
         self.scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
@@ -52,7 +55,7 @@ class Sweep:
         self.allowed_failures, self.connect_timeout_s, self.overrides = allowed_failures, connect_timeout_s, overrides
         #: where a plug-in may come from: next to the base config and the sweep file (and each
         #: worker's current folder), and the modules allowed by name
-        self.plugin_places = tuple(str(p) for p in {self.base_path.parent, Path(path).resolve().parent})
+        self.plugin_places = tuple(str(p) for p in {self.base_path.parent, where})
         self.allow_modules = tuple(allow_modules)
         self.client = None
         self.cluster = None
@@ -122,10 +125,13 @@ class Sweep:
 
     def open(self) -> None:
         sw = self.sw
-        grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
+        grid = point_values(sw)  # (a case's keys too: every key a run's folder path names)
+        columns = sweep_columns(sw, self.overrides)
         self.n_workers = self.workers or os.cpu_count() or 1
-        self.meta = {"name": sw.name, "sweep_file": str(Path(self.path).resolve()), "base": str(self.base_path),
-                     "status": "running", "grid": grid, "seeds": sw.seeds, "seed": sw.seed, "runs": self.n_tasks,
+        self.meta = {"name": sw.name, "sweep_file": self.path if isinstance(self.path, str) and self.path.startswith("<") else
+                     str(Path(self.path).resolve()), "base": str(self.base_path),
+                     "status": "running", "grid": grid, "cases": sw.cases, "seeds": sw.seeds, "seed": sw.seed,
+                     "runs": self.n_tasks,
                      "spec_sha256": self.spec, "keep": sw.keep,
                      "executor": self.scheduler or f"local:{self.n_workers}",
                      "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
@@ -133,7 +139,7 @@ class Sweep:
             _prepare_folder(self.out, self.meta_path, self.overwrite)
             with held():  # sweep.json says running only inside run()'s try, which always updates it
                 _write_json(self.meta_path, self.meta)
-                self.summary = SummaryWriter(self.out, list(sw.grid), SUMMARY_COLUMNS, grid)
+                self.summary = SummaryWriter(self.out, list(columns), SUMMARY_COLUMNS, columns)
                 self.summary.merge()
         except BaseException:
             if self.client is not None:  # closed by close() otherwise

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
@@ -48,7 +49,7 @@ from cosim.config.messages import format_error
 from cosim.recording.folders import config_sha256
 
 __all__ = ["SweepFile", "RangeSpec", "RunTask", "SweepProblem", "load_sweep", "expand", "iter_tasks", "run_seed",
-           "MAX_RUNS"]
+           "sweep_columns", "point_values", "MAX_RUNS"]
 
 
 #: the most runs one sweep may have (each is a task in the client's memory and a folder on disk)
@@ -95,6 +96,9 @@ class SweepFile(_Section):
                                "(default: the base config's)")
     set: dict[str, Any] = Field(default_factory=dict, description="overrides applied to every run")
     grid: dict[str, list[Any] | RangeSpec] = Field(default_factory=dict, description="dotted key -> values")
+    cases: list[dict[str, Any]] = Field(
+        default_factory=list, description="[[cases]]: points whose keys vary together (each a table of dotted "
+        "key -> value), crossed with the grid")
     keep: Literal["all", "summary"] = Field(
         "all", description="what each run folder keeps once its summary row is made: every file ('all'), or "
         "only run.json and row.json, its counters and outcome ('summary': for campaigns of many runs)")
@@ -116,6 +120,8 @@ class RunTask:
     #: worker's current folder besides) and the modules allowed by name (cosim/plugins.py)
     plugin_places: tuple = ()
     allow_modules: tuple = ()
+    #: ((dotted key, value), ...) every run of the sweep has set: its [set] and --set (summary columns)
+    fixed: tuple = ()
 
 
 def _render(v: Any) -> str:
@@ -131,35 +137,50 @@ def run_seed(sweep_seed: int, rep: int, params: dict) -> int:
     return int(np.random.SeedSequence([sweep_seed, rep, word]).generate_state(1)[0])
 
 
-def load_sweep(path: str | Path) -> tuple[SweepFile, dict, Path]:
-    """Read and validate a sweep file; returns (sweep, base config dict, base path)."""
-    p = Path(path)
-    data = read_toml(p)
+def load_sweep(path) -> tuple[SweepFile, dict, Path]:
+    """Read and validate a sweep file, or a sweep given as a dict (its ``base`` relative to the
+    current folder); returns (sweep, base config dict, base path)."""
+    if isinstance(path, Mapping):
+        p, data = Path.cwd() / "<sweep dict>", copy_data(dict(path))
+    else:
+        p = Path(path)
+        data = read_toml(p)
+    src = "the sweep dict" if isinstance(path, Mapping) else str(p)
     if "base" not in data and "swarm" in data:
-        raise ConfigError(f"{p}: is an experiment config, not a sweep file (a sweep file names its base = "
+        raise ConfigError(f"{src}: is an experiment config, not a sweep file (a sweep file names its base = "
                           f"\"config.toml\" and a [grid]); run it with 'cosim run {p}'")
     try:
         sw = SweepFile.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError("\n".join(format_error(str(p), e) for e in exc.errors())) from None
-    total = sw.seeds
+        raise ConfigError("\n".join(format_error(src, e) for e in exc.errors())) from None
+    both = sorted({k for case in sw.cases for k in case} & set(sw.grid))
+    if both:
+        raise ConfigError(f"{src}: cases: {', '.join(both)} also in [grid]; a key varies in one of them")
+    for i, case in enumerate(sw.cases):
+        if not case:
+            raise ConfigError(f"{src}: cases.{i}: an empty case; give each [[cases]] at least one dotted key")
+        if set(case) != set(sw.cases[0]):
+            raise ConfigError(f"{src}: cases.{i}: keys {sorted(case)}, but cases.0 has {sorted(sw.cases[0])}; every "
+                              "case sets the same keys (they vary together)")
+    total = sw.seeds * max(1, len(sw.cases))
     for k, spec in sw.grid.items():
         try:
             count = spec.count() if isinstance(spec, RangeSpec) else len(spec)
         except ValueError as exc:
-            raise ConfigError(f"{p}: grid.{k}: {exc}") from None
+            raise ConfigError(f"{src}: grid.{k}: {exc}") from None
         if not count:
-            raise ConfigError(f"{p}: grid.{k}: no values")
+            raise ConfigError(f"{src}: grid.{k}: no values")
         total *= count
         if total > MAX_RUNS:
             break
     if total > MAX_RUNS:
-        sizes = " x ".join([f"{s.count() if isinstance(s, RangeSpec) else len(s):,}" for s in sw.grid.values()]
+        sizes = " x ".join(([f"{len(sw.cases):,} cases"] if sw.cases else [])
+                           + [f"{s.count() if isinstance(s, RangeSpec) else len(s):,}" for s in sw.grid.values()]
                            + [f"{sw.seeds:,} seeds"])
-        raise ConfigError(f"{p}: grid: {sizes} is more than {MAX_RUNS:,} runs, the most one sweep may have")
+        raise ConfigError(f"{src}: grid: {sizes} is more than {MAX_RUNS:,} runs, the most one sweep may have")
     base = (p.parent / sw.base).resolve()
     if not base.is_file():
-        raise ConfigError(f"{p}: base: no such file {base}")
+        raise ConfigError(f"{src}: base: no such file {base}")
     return sw, read_toml(base), base
 
 
@@ -177,14 +198,16 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
     if overrides:
 
         for k in overridden:
-            if k in sw.grid:
+            if k in sw.grid or any(k in case for case in sw.cases):
                 raise ConfigError(f"--set {k}: is a grid key of this sweep; change the grid instead")
     keys = list(sw.grid)
     values = [spec.values() if isinstance(spec, RangeSpec) else list(spec) for spec in sw.grid.values()]
     # a problem in a value the base file does not hold names what gave it (the later wins)
     given = {**{k: f"the sweep's [set] {k}" for k in sw.set}, **overridden}
-    for combo in product(*values) if keys else [()]:
-        params = dict(zip(keys, combo))
+    # what every run of the sweep has set (its [set], then --set): summary columns too
+    fixed = {**sw.set, **_override_values(overrides)}
+    for case, combo in product(sw.cases or [{}], product(*values) if keys else [()]):
+        params = {**case, **dict(zip(keys, combo))}
         for rep in range(sw.seeds):
             cfg = copy_data(base)
             # deep copies: a [set] value is one object, and a grid key may write into it
@@ -200,4 +223,38 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
             cfg["seed"] = seed
             resolved = config_to_dict(parse_config(cfg, f"{base_path} with grid point {params}", given))
             rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
-            yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep)
+            yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep,
+                          fixed=tuple((k, v) for k, v in fixed.items() if k not in params))
+
+
+def point_values(sw: SweepFile) -> dict[str, list]:
+    """Each key that varies (the cases' keys, then the grid's: the order of a run's folder path)
+    and its values, one per case for a case key."""
+    cols: dict[str, list] = {k: [case[k] for case in sw.cases] for k in (sw.cases[0] if sw.cases else {})}
+    for k, spec in sw.grid.items():
+        cols[k] = spec.values() if isinstance(spec, RangeSpec) else list(spec)
+    return cols
+
+
+def sweep_columns(sw: SweepFile, overrides=None) -> dict[str, list]:
+    """The summary's parameter columns and the values each takes: the cases' keys, the grid's,
+    then what every run set ([set], --set), in that order."""
+    cols = point_values(sw)
+    for k, v in {**sw.set, **_override_values(overrides)}.items():
+        cols.setdefault(k, [v])
+    return cols
+
+
+def _override_values(overrides) -> dict:
+    """--set as {dotted key: value} (a list of "key=value" strings is parsed as the config is)."""
+    if not overrides:
+        return {}
+    if isinstance(overrides, dict):
+        return dict(overrides)
+    from cosim.config.raw import _parse_value
+
+    out = {}
+    for item in overrides:  # (already checked by the expansion that applied them)
+        key, _, text = str(item).partition("=")
+        out[key.strip()] = _parse_value(text.strip())
+    return out

@@ -30,6 +30,24 @@ seeds = 2                              # runs per grid point
 "medium.latency_s" = { start = 0.0, stop = 0.02, num = 3 }   # or step = 0.01
 ```
 
+Keys that vary together (a zip, not a product) are `[[cases]]`, each a table of dotted keys
+(every case sets the same keys); the cases are crossed with the grid, and a key is in one of
+them:
+
+```toml
+[[cases]]                              # 2 cases x 3 grid values x seeds
+"beacon.period_s" = 0.2
+"receiver.entry_timeout_s" = 0.5
+[[cases]]
+"beacon.period_s" = 1.0
+"receiver.entry_timeout_s" = 2.5
+[grid]
+"medium.latency_s" = [0.0, 0.01, 0.02]
+```
+
+`cosim.sweep` takes the same keys as a dict (`base` then relative to the current folder).
+`cosim sweep FILE --set key=value` (or `overrides=`) applies to every run.
+
 Replicate k of a grid point has the seed made from `SeedSequence([sweep seed, k, crc32(point)])`:
 reproducible, and unchanged when other points join the grid.
 
@@ -45,7 +63,8 @@ or `{start, stop, num}` (num values from start to stop, both included).
 
 ## summary.parquet: one row per run
 
-The grid's keys come first (one column each, named by the dotted key), then:
+The cases' keys and the grid's come first (one column each, named by the dotted key), then
+every key the sweep set for all its runs (`[set]`, then `--set`: a list or table as JSON), then:
 
 | column | meaning |
 |---|---|

@@ -55,9 +55,24 @@ def test_grid_into_a_list_set_for_every_run(tmp_path):
     assert sw.set["jamming.areas"][0]["radius_m"] == 25.0
 
 
+def test_cases_vary_keys_together_crossed_with_the_grid(tmp_path):
+    f = write_sweep(tmp_path, 'seeds = 2\n[[cases]]\n"beacon.period_s" = 0.2\n"receiver.entry_timeout_s" = 0.5\n'
+                              '[[cases]]\n"beacon.period_s" = 1.0\n"receiver.entry_timeout_s" = 2.5\n'
+                              '[grid]\n"medium.latency_s" = [0.0, 0.01, 0.02]\n')
+    sw, base, bp = load_sweep(f)
+    tasks = expand(sw, base, bp, tmp_path / "out")
+    assert len(tasks) == 2 * 3 * 2
+    pairs = {(t.config["beacon"]["period_s"], t.config["receiver"]["entry_timeout_s"]) for t in tasks}
+    assert pairs == {(0.2, 0.5), (1.0, 2.5)}  # together, never crossed
+    assert tasks[0].key.startswith("beacon.period_s=0.2/receiver.entry_timeout_s=0.5/medium.latency_s=0.0/seed=")
+    assert {t.config["medium"]["latency_s"] for t in tasks} == {0.0, 0.01, 0.02}
+
+
 @pytest.mark.parametrize(
     "body,needle",
     [
+        ('[[cases]]\n"beacon.period_s" = 0.2\n[grid]\n"beacon.period_s" = [0.1]\n', "also in \\[grid\\]"),
+        ('[[cases]]\n"beacon.period_s" = 0.2\n[[cases]]\n"medium.latency_s" = 0.0\n', "every case sets the same"),
         ('[grid]\n"beacon.perod_s" = [0.1]\n', "beacon.perod_s"),
         ('[grid]\n"beacon.period_s" = [-1.0]\n', "beacon.period_s"),
         ('[grid]\n"beacon.period_s" = []\n', "no values"),
@@ -67,7 +82,7 @@ def test_grid_into_a_list_set_for_every_run(tmp_path):
     ],
 )
 def test_bad_sweep_files(tmp_path, body, needle):
-    with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
+    with pytest.raises(ConfigError, match=needle if "\\" in needle else needle.replace(".", r"\.")):
         f = write_sweep(tmp_path, body)
         sw, base, bp = load_sweep(f)
         expand(sw, base, bp, tmp_path / "out")
@@ -455,10 +470,15 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
 
     (tmp_path / "s.toml").write_text(
         f'name = "s"\nbase = "{PAPER / "fig6.toml"}"\nseeds = 2\n[set]\n"time.duration_s" = 2.0\n')
+    # the second is given as a dict, with [[cases]] and an override: both become summary columns
+    as_dict = {"name": "d", "base": str(PAPER / "fig6.toml"), "seeds": 1, "set": {"time.duration_s": 2.0},
+               "cases": [{"beacon.period_s": 0.5, "receiver.entry_timeout_s": 1.0},
+                         {"beacon.period_s": 1.0, "receiver.entry_timeout_s": 2.0}]}
     code = ("import cosim\n"
             "if __name__ == '__main__':\n"
-            "    for k in range(2):\n"
-            f"        cosim.sweep({str(tmp_path / 's.toml')!r}, out={str(tmp_path)!r} + f'/s{{k}}', workers=1)\n"
+            f"    cosim.sweep({str(tmp_path / 's.toml')!r}, out={str(tmp_path)!r} + '/s0', workers=1)\n"
+            f"    cosim.sweep({as_dict!r}, out={str(tmp_path)!r} + '/s1', workers=1,\n"
+            "                overrides=['medium.latency_s=0.002'])\n"
             "    print('ok')\n")
     (tmp_path / "two.py").write_text(code)
     r = subprocess.run([sys.executable, str(tmp_path / "two.py")], capture_output=True, text=True, cwd=tmp_path)
@@ -476,3 +496,9 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
         for c in PHYSICS_COLUMNS:
             assert (pd.isna(row[c]) and ph[c] is None) or row[c] == ph[c], c
     assert summary.speed_max_mps.notna().all()
+    d = pd.read_parquet(tmp_path / "s1" / "summary.parquet").sort_values("beacon.period_s")
+    assert d[["beacon.period_s", "receiver.entry_timeout_s"]].values.tolist() == [[0.5, 1.0], [1.0, 2.0]]
+    assert (d["medium.latency_s"] == 0.002).all() and (d["time.duration_s"] == 2.0).all()
+    assert (d.status == "complete").all()
+    meta = json.loads((tmp_path / "s1" / "sweep.json").read_text())
+    assert meta["sweep_file"] == "<sweep dict>" and len(meta["cases"]) == 2
