@@ -128,7 +128,7 @@ class Sweep:
         grid = point_values(sw)  # (a case's keys too: every key a run's folder path names)
         columns = sweep_columns(sw, self.overrides)
         self.n_workers = self.workers or os.cpu_count() or 1
-        given = self.path if isinstance(self.path, str) and self.path.startswith("<") else str(Path(self.path).resolve())
+        given = str(self.path) if str(self.path).startswith("<") else str(Path(self.path).resolve())
         self.meta = {"name": sw.name, "sweep_file": given, "base": str(self.base_path),
                      "status": "running", "grid": grid, "cases": sw.cases, "seeds": sw.seeds, "seed": sw.seed,
                      "runs": self.n_tasks,
