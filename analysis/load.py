@@ -87,6 +87,15 @@ class Run:
         """Write the run's figures into RUN/figures/; returns name -> path."""
         return _upper("figures").plot_run(self.path, at=at, animate_gif=animate)
 
+    def graph(self, t: float, kind: str = "true", agent: int | None = None):
+        """Who hears whom at t as a networkx graph: the true links, or (``kind="perceived"``) what
+        the neighbour tables held (cosim.analysis.graphs)."""
+        return _upper("graphs").graph(self, t, kind, agent)
+
+    def graphs(self, every_s: float, kind: str = "true") -> list:
+        """``graph`` every ``every_s`` seconds of the run."""
+        return _upper("graphs").graphs(self, every_s, kind)
+
     def view(self, out: str | Path | None = None) -> Path:
         """Write the run's viewer, one self-contained HTML file (default RUN/figures/view.html)."""
         return _upper("view").render(self.path, out)[0]
