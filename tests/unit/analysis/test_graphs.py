@@ -4,7 +4,6 @@ paper's range, the packet log) and against what the engine recorded (its tables'
 from __future__ import annotations
 
 import networkx as nx
-import numpy as np
 import pytest
 from scipy.spatial.distance import pdist, squareform
 
