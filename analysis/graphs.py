@@ -90,7 +90,8 @@ def _perceived_edges(run, g, t: float) -> None:
 
     logging = (run.config.get("logging") or {}).get("packets", "all")
     f = Path(run.path) / "packets.parquet"
-    if run.info.get("engine") != "des" or logging != "all" or not f.is_file() or not pq.ParquetFile(f).metadata.num_rows:
+    whole = f.is_file() and pq.ParquetFile(f).metadata.num_rows > 0
+    if run.info.get("engine") != "des" or logging != "all" or not whole:
         raise ValueError(f"{run.path}: kind = \"perceived\" needs a des run with logging.packets = \"all\" "
                          f"(this one: engine {run.info.get('engine')}, logging.packets = {logging!r})")
     timeout = float(run.config["receiver"]["entry_timeout_s"])
