@@ -53,7 +53,7 @@ def plot(run_dir, at, animate, fmt, dpi):
     type=click.IntRange(min=2),
     default=1000,
     show_default=True,
-    help="Samples kept (evenly spaced); links are also capped at 2,000,000 rows.",
+    help="Samples kept (evenly spaced); true links are also capped at 500,000 rows.",
 )
 def view(run_dir, out, max_frames):
     """Write RUN's interactive viewer: one self-contained HTML file (no server, works offline)."""
