@@ -165,9 +165,11 @@ def _validate_sweep(path: str, overrides) -> None:
     tasks = expand(sw, base, base_path, Path("runs") / "sweeps" / sw.name, list(overrides))
     grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
     sizes = ([f"{len(sw.cases)} cases"] if sw.cases else []) + [str(len(v)) for v in grid.values()]
-    from cosim.config import parse_config
 
-    warn(f"{path} (first run)", parse_config(tasks[0].config, source=tasks[0].key))
+    from cosim.runs.sweep_file import warning_lines
+
+    for line in warning_lines([t for t in tasks if t.rep == 0 and t.warnings], sum(t.rep == 0 for t in tasks)):
+        click.echo(f"cosim: warning: {path}: {line}", err=True)
     click.echo(
         f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(sizes) or '1'} "
         f"grid points x {sw.seeds} seeds), every config valid",

@@ -59,6 +59,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
             quiet=quiet,
             overrides=list(overrides),
             allow_modules=allow_modules,
+            on_warning=lambda line: click.echo(f"cosim: warning: {line}", err=True),
         )
     except KeyboardInterrupt:
         click.echo(str(folder))

@@ -13,6 +13,7 @@ from pydantic import ValidationError
 from cosim.config.messages import config_error
 from cosim.config.raw import apply_any_overrides, config_to_dict, given_keys, read_toml
 from cosim.config.run import RunConfig
+from cosim.errors import ConfigError
 
 __all__ = ["load_config", "parse_config"]
 
@@ -40,7 +41,12 @@ def load_config(source: str | Path | Mapping | RunConfig,
     elif isinstance(source, Mapping):
         cfg, where = parse_config(apply_any_overrides(dict(source), overrides), "<dict>", given), "<dict>"
     else:
-        cfg, where = parse_config(apply_any_overrides(read_toml(source), overrides), str(source), given), str(source)
+        data = read_toml(source)
+        if "base" in data and "swarm" not in data:  # (the reverse mistake: cosim.runs.sweep_file.load_sweep)
+            raise ConfigError(f"{source}: is a sweep file, not an experiment config (it names a base config "
+                              f"and what to vary); run it with 'cosim sweep {source}' or validate it with "
+                              f"'cosim validate {source}'")
+        cfg, where = parse_config(apply_any_overrides(data, overrides), str(source), given), str(source)
     warn_config(cfg, where, stacklevel=3)
     return cfg
 

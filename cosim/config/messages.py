@@ -20,17 +20,32 @@ def _known_keys(model: type[BaseModel]) -> list[str]:
 
 
 def _section_model(root: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
-    """The pydantic model under ``root`` that owns the field at ``loc`` (for suggestions)."""
-    model: Any = root
+    """The pydantic model under ``root`` that owns the field at ``loc`` (for suggestions): through
+    sections, list items (an index) and tagged unions (the tag pydantic adds: a rect's keys)."""
+    import types
+    import typing
+
+    cur: Any = root
     for part in loc[:-1]:
-        if isinstance(part, int) or model is None:
+        while typing.get_origin(cur) is typing.Annotated:
+            cur = typing.get_args(cur)[0]
+        if isinstance(part, int):
+            args = typing.get_args(cur)
+            cur = args[0] if typing.get_origin(cur) in (list, tuple) and args else None
+            continue
+        if typing.get_origin(cur) in (typing.Union, types.UnionType):  # the member whose kind is the tag
+            cur = next((m for m in typing.get_args(cur) if isinstance(m, type) and issubclass(m, BaseModel)
+                        and getattr(m.model_fields.get("kind"), "default", None) == part), None)
+            continue
+        if not (isinstance(cur, type) and issubclass(cur, BaseModel)):
             return None
-        field = model.model_fields.get(part)
+        field = cur.model_fields.get(part)
         if field is None:
             return None
-        ann = field.annotation
-        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-    return model
+        cur = field.annotation
+    while typing.get_origin(cur) is typing.Annotated:
+        cur = typing.get_args(cur)[0]
+    return cur if isinstance(cur, type) and issubclass(cur, BaseModel) else None
 
 
 def dotted_key(parts) -> str:
@@ -65,7 +80,9 @@ def format_error(source: str, err: dict, given: dict[str, str] | None = None,
             if near:
                 hint = f"; did you mean '{near[0]}'?"
             allowed = ", ".join(_known_keys(model))
-            return f"{source}: unknown key '{key}'{hint} (allowed here: {allowed})"
+            kind = getattr(model.model_fields.get("kind"), "default", None)
+            what = f"a {kind} area: " if isinstance(kind, str) and "areas" in key else ""
+            return f"{source}: unknown key '{key}'{hint} ({what}allowed here: {allowed})"
         return f"{source}: unknown key '{key}'"
     msg = err.get("msg", "invalid")
     if msg.startswith("Value error, "):

@@ -28,7 +28,7 @@ __all__ = ["SummaryWriter", "SUMMARY_TYPES", "grid_dtype", "summary_frame"]
 #: summary.parquet's column types, the same whether or not any run finished (pandas nullable
 #: integers and booleans, so a missing value does not turn a column into floats or objects)
 SUMMARY_TYPES = {
-    "run": "string", "rep": "Int64", "seed": "Int64", "status": "string", "error": "string",
+    "run": "string", "rep": "Int64", "seed": "Int64", "status": "string", "error": "string", "warnings": "string",
     "wall_time_s": "float64", "sim_time_s": "float64", "stop_rule_s": "float64", "reached": "boolean",
     "detections": "Int64", "min_J_n": "float64", "mean_J_n": "float64", "final_J_n": "float64",
     "final_r_n_m": "float64", "delivery_ratio": "float64", "packets_sent": "Int64",

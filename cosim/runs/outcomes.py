@@ -20,7 +20,7 @@ __all__ = ["SUMMARY_COLUMNS", "run_outcomes", "execute_run", "finished_row", "fa
 
 
 SUMMARY_COLUMNS = [
-    "run", "rep", "seed", "status", "error", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
+    "run", "rep", "seed", "status", "error", "warnings", "wall_time_s", "sim_time_s", "stop_rule_s", "reached",
     "detections", "min_J_n", "mean_J_n", "final_J_n", "final_r_n_m", "delivery_ratio", "packets_sent",
     "jam_latency_mean_s", "agents_lost", "detections_outside", "detections_by_lost",
     # with localisation.enabled (null without): the agents' estimates against the truth
@@ -42,6 +42,7 @@ SUMMARY_MEANINGS = {
     "seed": "the run's seed (from the sweep seed, the replicate and the grid point)",
     "status": "run.json status: complete, failed or interrupted",
     "error": "the error line of a failed run, else null",
+    "warnings": "the run's config warnings (run.json warnings), joined by ' | '; null if none",
     "wall_time_s": "wall-clock seconds the run took (s)",
     "sim_time_s": "simulated time reached (s; run.json sim_time_s)",
     "stop_rule_s": "when the stop rule first held (s; run.json stop_rule_first_met_s), null if never",
@@ -213,6 +214,7 @@ def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metri
     row.update(run=task.key, rep=task.rep, seed=task.seed, error=error, wall_time_s=wall)
     info = info or {}
     row["status"] = info.get("status", "failed")
+    row["warnings"] = " | ".join(info.get("warnings") or []) or None
     row["sim_time_s"] = info.get("sim_time_s")
     row["stop_rule_s"] = info.get("stop_rule_first_met_s")
     row["reached"] = row["stop_rule_s"] is not None

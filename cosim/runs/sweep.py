@@ -29,7 +29,7 @@ from cosim.analysis.load import error_line
 from cosim.recording.signals import critical, held, raise_pending
 from cosim.recording.sweep_summary import SummaryWriter
 from cosim.runs.outcomes import SUMMARY_COLUMNS, execute_run, failed_row, finished_row
-from cosim.runs.sweep_file import SweepProblem, iter_tasks, load_sweep, point_values, sweep_columns
+from cosim.runs.sweep_file import SweepProblem, iter_tasks, load_sweep, point_values, sweep_columns, warning_lines
 
 __all__ = ["Sweep", "run_sweep"]
 
@@ -43,7 +43,9 @@ class Sweep:
 
     def __init__(self, path, out=None, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
-                 connect_timeout_s: float = 10.0, overrides=None, allow_modules=()):
+                 connect_timeout_s: float = 10.0, overrides=None, allow_modules=(), on_warning=None):
+        #: what hears the grid points' config warnings (one line each): a ConfigWarning by default
+        self.on_warning = on_warning or _config_warning
         #: a sweep given as a dict is a sweep file in the current folder (its base is relative to it)
         self.path = path if not isinstance(path, Mapping) else "<sweep dict>"
         self.sw, self.base, self.base_path = load_sweep(path)
@@ -83,12 +85,21 @@ class Sweep:
                                "start over")
         first: dict = {}  # the first run of each behaviour the sweep names (collected in the same pass)
 
+        warned, points = [], 0
+
         def noting(tasks):
+            nonlocal points
             for t in tasks:
                 first.setdefault((t.config.get("controller") or {}).get("behaviour", "paper"), t)
+                if t.rep == 0:
+                    points += 1
+                    if t.warnings:
+                        warned.append(t)
                 yield t
 
         self.n_tasks, self.spec = _spec(noting(self.tasks()))
+        for line in warning_lines(warned, points):  # before any run: the CLI prints them, Python warns
+            self.on_warning(f"{self.path}: {line}")
         self._check_plugins(first.values())
         if self.resume and self.meta_path.exists() and not self.overwrite:
             try:
@@ -254,10 +265,19 @@ class Sweep:
 
 def run_sweep(path, out=None, workers: int | None = None, scheduler: str | None = None, resume: bool = False,
               overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
-              connect_timeout_s: float = 10.0, overrides=None, allow_modules=()) -> pd.DataFrame:
-    """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet)."""
+              connect_timeout_s: float = 10.0, overrides=None, allow_modules=(), on_warning=None) -> pd.DataFrame:
+    """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet). ``on_warning``
+    hears each config warning line of its grid points (default: ``warnings.warn`` a ConfigWarning)."""
     return Sweep(path, out, workers, scheduler, resume, overwrite, quiet, allowed_failures, connect_timeout_s,
-                 overrides, allow_modules).run()
+                 overrides, allow_modules, on_warning).run()
+
+
+def _config_warning(line: str) -> None:
+    import warnings
+
+    from cosim.errors import ConfigWarning
+
+    warnings.warn(line, ConfigWarning, stacklevel=4)
 
 
 def _spec(tasks) -> tuple[int, str]:

@@ -46,10 +46,11 @@ from cosim.config import (
     set_dotted,
 )
 from cosim.config.messages import format_error
+from cosim.config.warnings import config_warnings
 from cosim.recording.folders import config_sha256
 
 __all__ = ["SweepFile", "RangeSpec", "RunTask", "SweepProblem", "load_sweep", "expand", "iter_tasks", "run_seed",
-           "sweep_columns", "point_values", "MAX_RUNS"]
+           "sweep_columns", "point_values", "warning_lines", "MAX_RUNS"]
 
 
 #: the most runs one sweep may have (each is a task in the client's memory and a folder on disk)
@@ -122,6 +123,8 @@ class RunTask:
     allow_modules: tuple = ()
     #: ((dotted key, value), ...) every run of the sweep has set: its [set] and --set (summary columns)
     fixed: tuple = ()
+    #: the config's warnings (cosim.config.warnings), for the first replicate of each grid point
+    warnings: tuple = ()
 
 
 def _render(v: Any) -> str:
@@ -221,10 +224,29 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
                 cfg["engine"] = sw.engine
             seed = run_seed(sw.seed, rep, params)
             cfg["seed"] = seed
-            resolved = config_to_dict(parse_config(cfg, f"{base_path} with grid point {params}", given))
+            parsed = parse_config(cfg, f"{base_path} with grid point {params}", given)
+            resolved = config_to_dict(parsed)
+            warns = tuple(config_warnings(parsed)) if rep == 0 else ()  # (the seed changes none)
             rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
             yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep,
-                          fixed=tuple((k, v) for k, v in fixed.items() if k not in params))
+                          fixed=tuple((k, v) for k, v in fixed.items() if k not in params), warnings=warns)
+
+
+def warning_lines(warned, points: int) -> list[str]:
+    """The config warnings of the ``warned`` tasks (first replicates, of ``points`` grid points),
+    each text once: at how many grid points, and the first of them."""
+    seen: dict[str, list] = {}
+    for t in warned:
+        for w in t.warnings:
+            seen.setdefault(w, []).append(t.params)
+    out = []
+    for w, where in seen.items():
+        if points <= 1:
+            out.append(w)
+            continue
+        first = ", ".join(f"{k}={v}" for k, v in where[0]) or "every run"
+        out.append(f"at {len(where)} of {points} grid points ({first}{', ...' if len(where) > 1 else ''}): {w}")
+    return out
 
 
 def point_values(sw: SweepFile) -> dict[str, list]:

@@ -157,6 +157,13 @@ def test_validate_checks_a_sweep_file_and_sweep_refuses_a_run_config(tmp_path, c
     code, out, err = cosim_cli(capsys, "validate", ROOT / "experiments/sweeps/smoke.toml")
     assert code == 0, err
     assert json.loads(out)["runs"] == 4 and "every config valid" in err
+    # each grid point's config warnings, once per text, naming how many points and the first
+    warned = tmp_path / "warned.toml"
+    warned.write_text(f'name = "w"\nbase = "{FIG6.parent / "fig6_cosim.toml"}"\nseeds = 2\n'
+                      '[grid]\n"beacon.period_s" = [0.1, 1.0]\n')
+    code, out, err = cosim_cli(capsys, "validate", warned)
+    assert code == 0 and "at 1 of 2 grid points (beacon.period_s=1.0): receiver.entry_timeout_s" in err, err
+    assert "beacon.period_s=0.1): receiver" not in err
     bad = tmp_path / "bad.toml"
     bad.write_text(f'name = "bad"\nbase = "{FIG6}"\n[grid]\n"time.duration_s" = [3.0, -1.0]\n')
     code, _, err = cosim_cli(capsys, "validate", bad)
@@ -251,6 +258,13 @@ def test_a_progress_bar_on_a_terminal_only(tmp_path):
 
 
 def test_a_sweep_that_cannot_start_leaves_no_empty_folder(tmp_path, capsys):
+    # each grid point's config warnings, once per text, naming how many points and the first
+    warned = tmp_path / "warned.toml"
+    warned.write_text(f'name = "w"\nbase = "{FIG6.parent / "fig6_cosim.toml"}"\nseeds = 2\n'
+                      '[grid]\n"beacon.period_s" = [0.1, 1.0]\n')
+    code, out, err = cosim_cli(capsys, "validate", warned)
+    assert code == 0 and "at 1 of 2 grid points (beacon.period_s=1.0): receiver.entry_timeout_s" in err, err
+    assert "beacon.period_s=0.1): receiver" not in err
     bad = tmp_path / "bad.toml"
     bad.write_text(f'name = "bad"\nbase = "{FIG6}"\n[grid]\n"time.duration_s" = [3.0, -1.0]\n')
     out = tmp_path / "out" / "sw"

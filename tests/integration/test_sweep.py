@@ -502,3 +502,6 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
     assert (d.status == "complete").all()
     meta = json.loads((tmp_path / "s1" / "sweep.json").read_text())
     assert meta["sweep_file"] == "<sweep dict>" and len(meta["cases"]) == 2
+    # the grid points' config warnings: once each, before the runs, and in every run's row
+    assert "ConfigWarning: <sweep dict>: at 2 of 2 grid points (beacon.period_s=0.5" in r.stderr, r.stderr[-3000:]
+    assert d.warnings.str.contains("cannot arrive before time.duration_s").all()

@@ -320,3 +320,22 @@ def test_a_beacon_grows_with_the_jam_points_it_carries_in_frames_the_phy_allows(
 def test_a_frame_that_cannot_hold_a_beacon_is_refused():
     with pytest.raises(ConfigError, match="beacon.max_bytes"):
         load_config(PAPER / "fig6_cosim.toml", ['medium.channel="sinr"', "beacon.size_bytes=200"])
+
+
+@pytest.mark.parametrize("sets, needle", [
+    (["jamming.areas.0.radius_m=30"], "unknown key 'jamming.areas[0].radius_m' (a rect area: allowed here: "),
+    (['medium.channel="sinr"', "jammers=[{position_m=[0,0],power_dbm=0,powr=1}]"],
+     "unknown key 'jammers[0].powr'; did you mean 'power_dbm'?"),
+])
+def test_an_unknown_key_inside_a_list_item_names_what_the_item_is_and_its_keys(sets, needle):
+    with pytest.raises(ConfigError) as e:
+        load_config(PAPER / "fig6_cosim.toml", sets)
+    assert needle in str(e.value), str(e.value)
+    if "rect" in needle:
+        assert "min_m, max_m" in str(e.value)
+
+
+def test_a_sweep_file_given_as_an_experiment_config_says_so():
+    sweep = pathlib.Path(__file__).resolve().parents[3] / "experiments" / "sweeps" / "smoke.toml"
+    with pytest.raises(ConfigError, match="is a sweep file, not an experiment config.*cosim sweep"):
+        load_config(sweep)
