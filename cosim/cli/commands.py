@@ -1,4 +1,4 @@
-"""The ``cosim`` command line: run, validate, plot, compare, view, sweep, bench and export.
+"""The ``cosim`` command line: run, validate, plot, compare, view, sweep, bench, export, list and init.
 
 Bad input (config files, arguments) ends with one line on stderr naming the
 file, the key and what is allowed, and exit status 2; ``--debug`` shows the
@@ -17,6 +17,7 @@ from cosim import __version__
 from cosim.cli.bench import bench
 from cosim.cli.common import EXIT_USAGE, UsageProblem, fail
 from cosim.cli.export import export
+from cosim.cli.scenarios import init, list_
 from cosim.cli.inspect import compare, plot, validate, view
 from cosim.cli.run import run
 from cosim.cli.sweep import sweep
@@ -34,7 +35,7 @@ def cli(ctx: click.Context, debug: bool) -> None:
     ctx.obj["debug"] = debug
 
 
-for _command in (run, validate, plot, compare, view, sweep, bench, export):
+for _command in (run, validate, plot, compare, view, sweep, bench, export, list_, init):
     cli.add_command(_command)
 
 
