@@ -17,9 +17,9 @@ from cosim import __version__
 from cosim.cli.bench import bench
 from cosim.cli.common import EXIT_USAGE, UsageProblem, fail
 from cosim.cli.export import export
-from cosim.cli.scenarios import init, list_
 from cosim.cli.inspect import compare, plot, validate, view
 from cosim.cli.run import run
+from cosim.cli.scenarios import init, list_
 from cosim.cli.sweep import sweep
 from cosim.config import ConfigError
 from cosim.recording.signals import SignalInterrupt, forget_caught_interrupts
