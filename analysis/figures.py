@@ -32,7 +32,17 @@ from cosim.models.links import link_state  # noqa: E402
 
 from .load import Run, load_run  # noqa: E402
 from .metrics import altitudes, areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
-from .plotting import _OPTS, COLORS, FORMATS, color, draw_areas, draw_destination, figure_file, save  # noqa: E402, F401
+from .plotting import (  # noqa: E402, F401
+    _OPTS,
+    COLORS,
+    FORMATS,
+    color,
+    draw_areas,
+    draw_destination,
+    figure_file,
+    save,
+    subplots,
+)
 
 __all__ = [
     "plot_run",
@@ -45,11 +55,11 @@ __all__ = [
     "animate",
 ]
 
-def plot_trajectories(run: Run, out: Path):
+def plot_trajectories(run: Run, out: Path | None = None, *, fig=None, ax=None):
     """Agents' paths with the jamming areas, the destination square and jam detections (paper Fig 6)."""
     cfg = run.config
     ag = run.agents.sort_values(["agent", "t_s"])
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig, ax = subplots(fig=fig, ax=ax, figsize=(7, 6))
     draw_areas(ax, cfg)
     draw_destination(ax, cfg)
     for a, g in ag.groupby("agent"):
@@ -118,7 +128,8 @@ def default_times(run: Run) -> list[tuple[float, str]]:
     return sorted(seen.items())
 
 
-def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
+def plot_snapshots(run: Run, out: Path | None = None, at: list[float] | None = None, *, fig=None,
+                   ax=None):
     """The formation at chosen sample times, each link drawn and coloured by its quality phi."""
     cfg = run.config
     ts_all = np.sort(run.agents.t_s.unique())
@@ -131,7 +142,8 @@ def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
     n = len(times)
     rows = int(np.ceil(n / 3))
     cols = int(np.ceil(n / rows))  # 4 panels: 2 x 2; 5: 3 + 2; 6: 3 x 2
-    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols + 1.0, 4.1 * rows), squeeze=False, layout="constrained")
+    fig, axes = subplots(rows, cols, fig=fig, ax=ax, figsize=(4.4 * cols + 1.0, 4.1 * rows), squeeze=False,
+                         layout="constrained")
     p_t = cfg["channel"]["reception_threshold"]
     norm = plt.Normalize(p_t, 1.0)
     cmap = plt.get_cmap("viridis")
@@ -165,10 +177,10 @@ def plot_snapshots(run: Run, out: Path, at: list[float] | None = None):
     return save(fig, figure_file(out, "snapshots"), tight=False), pd.concat(all_links, ignore_index=True)
 
 
-def plot_metrics(run: Run, out: Path):
+def plot_metrics(run: Run, out: Path | None = None, *, fig=None, ax=None):
     """J_n and r_n over time (paper Fig 7): true, and as the agents perceive them from their tables."""
     m = run.metrics
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (a1, a2) = subplots(1, 2, fig=fig, ax=ax, figsize=(11, 4))
     a1.plot(m.t_s, m.J_n, color="tab:blue", lw=1.4, label=r"$J_n$, true positions")
     a2.plot(m.t_s, m.r_n, color="tab:green", lw=1.4, label=r"$r_n$, true positions")
     if run.info.get("engine") == "des":
@@ -189,12 +201,12 @@ def plot_metrics(run: Run, out: Path):
     return save(fig, figure_file(out, "metrics")), m[cols]
 
 
-def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
+def plot_delivery(run: Run, out: Path | None = None, bin_m: float = 10.0, *, fig=None, ax=None):
     """Delivered fraction against distance, jammed and unjammed links apart, with the model curve."""
     cfg = run.config
     p = channel_params(cfg)
     d = delivery_by_distance(run, bin_m)
-    fig, ax = plt.subplots(figsize=(7.5, 5.6))
+    fig, ax = subplots(fig=fig, ax=ax, figsize=(7.5, 5.6))
     r = np.linspace(0, max(d.distance_lo_m.max() + bin_m, 10), 400)
     a = reception_probability(r, p)
     af = cfg["jamming"]["a_factor"]
@@ -233,13 +245,13 @@ def plot_delivery(run: Run, out: Path, bin_m: float = 10.0):
     return save(fig, figure_file(out, "delivery")), d
 
 
-def plot_jam_knowledge(run: Run, out: Path):
+def plot_jam_knowledge(run: Run, out: Path | None = None, *, fig=None, ax=None):
     """For each agent, when it detected or learned each jam point, and after how many hops."""
     ev = run.events
     det = ev[ev.kind == "jam_detected"].reset_index(drop=True)
     learned = jam_learning(run)
     key = {xy: k for k, xy in enumerate(zip(det.jam_x_m, det.jam_y_m))}
-    fig, ax = plt.subplots(figsize=(8, 4.6))
+    fig, ax = subplots(fig=fig, ax=ax, figsize=(8, 4.6))
     if len(learned):
         pid = np.array([key.get(xy, -1) for xy in zip(learned.jam_x_m, learned.jam_y_m)])
         hops = learned.hops.fillna(0).to_numpy()
@@ -277,10 +289,10 @@ def plot_jam_knowledge(run: Run, out: Path):
     return save(fig, figure_file(out, "jam_knowledge")), learned
 
 
-def plot_connectivity(run: Run, out: Path):
+def plot_connectivity(run: Run, out: Path | None = None, *, fig=None, ax=None):
     """Links, connected components and algebraic connectivity of the true link graph over time."""
     m = run.metrics
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig, (a1, a2) = subplots(2, 1, fig=fig, ax=ax, figsize=(8, 5.5), sharex=True)
     a1.plot(m.t_s, m.n_links, color="tab:blue", label=r"links ($a_{ij} \geq P_T$)")
     if run.info.get("engine") == "des":
         a1.plot(m.t_s, m.n_table_entries / 2, color="tab:orange", ls="--", lw=1, label="table entries / 2 (perceived)")

@@ -84,8 +84,10 @@ class Run:
         raise AttributeError(name)
 
     def plot(self, at: list[float] | None = None, animate: bool = False) -> dict[str, Path]:
-        """Write the run's figures into RUN/figures/; returns name -> path."""
-        return _upper("figures").plot_run(self.path, at=at, animate_gif=animate)
+        """Write the run's figures into RUN/figures/; returns name -> path (a dict that a notebook
+        shows as the images themselves). One figure into your own axes: cosim.analysis.figures'
+        ``plot_*(run, ax=...)`` or ``fig=...``, which return the Figure without ``out``."""
+        return FigureFiles(_upper("figures").plot_run(self.path, at=at, animate_gif=animate))
 
     def graph(self, t: float, kind: str = "true", agent: int | None = None):
         """Who hears whom at t as a networkx graph: the true links, or (``kind="perceived"``) what
@@ -100,11 +102,57 @@ class Run:
         """Write the run's viewer, one self-contained HTML file (default RUN/figures/view.html)."""
         return _upper("view").render(self.path, out)[0]
 
+    def _repr_html_(self) -> str:
+        """A run in a notebook: what it is, what it did, its files."""
+        from html import escape
+
+        i, cfg = self.info, self.config
+        stop = i.get("stop_rule_first_met_s")
+        ev = i.get("event_counts") or {}
+        ph = i.get("physics") or {}
+        rows = [("folder", str(self.path)), ("config", f"{cfg.get('name', '?')} ({cfg.get('description', '')})"),
+                ("engine, seed", f"{i.get('engine')}, {i.get('seed')}"), ("status", str(self.status)),
+                ("simulated", f"{i.get('sim_time_s')} of {(cfg.get('time') or {}).get('duration_s')} s "
+                              f"in {i.get('wall_time_s', float('nan')):.1f} s wall"),
+                ("outcome", (f"stop rule met at {stop:g} s" if stop is not None else "stop rule never met")
+                 + f"; {ev.get('jam_detected', 0)} detections; {ph.get('collisions', 0) or 0} collisions"),
+                ("files", ", ".join(f"{k}.parquet ({v:,} rows)" for k, v in (i.get("rows") or {}).items()))]
+        if i.get("oracles"):
+            rows.append(("oracles", ", ".join(map(str, i["oracles"]))))
+        if i.get("warnings"):
+            rows.append(("warnings", "; ".join(map(str, i["warnings"]))))
+        if i.get("error"):
+            rows.append(("error", str(i["error"])))
+        body = "".join(f"<tr><th style='text-align:left'>{escape(k)}</th><td style='text-align:left'>{escape(v)}"
+                       "</td></tr>" for k, v in rows)
+        return f"<table><caption style='text-align:left'><b>cosim run</b></caption>{body}</table>"
+
     def __repr__(self) -> str:
         return (
             f"Run({str(self.path)!r}, {self.info.get('engine')}, seed {self.info.get('seed')}, "
             f"{self.status}, {self.info.get('sim_time_s')} s)"
         )
+
+
+class FigureFiles(dict):
+    """name -> figure file, shown in a notebook as the images (PNG and GIF inline, others linked)."""
+
+    def _repr_html_(self) -> str:
+        import base64
+        from html import escape
+
+        parts = []
+        for name, p in self.items():
+            p = Path(p)
+            kind = {".png": "png", ".gif": "gif"}.get(p.suffix.lower())
+            if kind and p.is_file():
+                data = base64.b64encode(p.read_bytes()).decode()
+                parts.append(f"<figure style='display:inline-block;margin:4px'><img style='max-width:480px' "
+                             f"src='data:image/{kind};base64,{data}'/><figcaption>{escape(name)}: "
+                             f"{escape(str(p))}</figcaption></figure>")
+            else:
+                parts.append(f"<div>{escape(name)}: <a href='{escape(str(p))}'>{escape(str(p))}</a></div>")
+        return "".join(parts)
 
 
 def _upper(module: str):

@@ -60,14 +60,13 @@ def localisation_error(run: Run) -> pd.DataFrame:
     return est.join(m)
 
 
-def plot_localisation(run: Run, out: Path):
+def plot_localisation(run: Run, out: Path | None = None, *, fig=None, ax=None):
     """Centre error and IoU of the agents' estimates over time (median, and the range over agents)."""
-    import matplotlib.pyplot as plt
 
-    from .plotting import figure_file, save
+    from .plotting import figure_file, save, subplots
 
     err = localisation_error(run)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True, layout="constrained")
+    fig, (a1, a2) = subplots(2, 1, fig=fig, ax=ax, figsize=(7.5, 6.0), sharex=True, layout="constrained")
     for name, g in err.dropna(subset=["truth"]).groupby("truth"):
         s = g.groupby("t_s")
         a1.plot(s.centre_error_m.median(), label=f"{name}: median over estimates")

@@ -1,22 +1,33 @@
-"""What every figure of cosim shares: matplotlib on the Agg backend, the agents' colours, the
-jamming areas, jammers and destination drawn into an axes, and where and how a figure file is
-written (format and resolution, ``plot_run(fmt=..., dpi=...)`` sets them). Imports nothing of
-the analysis, so every figure module may import it."""
+"""What every figure of cosim shares: matplotlib (on the Agg backend, except in a Jupyter kernel,
+whose inline backend is left alone), the agents' colours, the jamming areas, jammers and
+destination drawn into an axes, the figure a function draws into (its own, or the user's
+``fig=`` / ``ax=``), and where and how a figure file is written (format and resolution,
+``plot_run(fmt=..., dpi=...)`` sets them); without a file the Figure itself is returned. Imports
+nothing of the analysis, so every figure module may import it."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
+
+def _in_kernel() -> bool:
+    ip = sys.modules.get("IPython")
+    shell = ip.get_ipython() if ip is not None and hasattr(ip, "get_ipython") else None
+    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
+
+
+if not _in_kernel():  # files only: no display needed (a notebook keeps its inline backend)
+    matplotlib.use("Agg")
 import matplotlib.patches as mpatches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cosim.models.radio import JammerPath  # noqa: E402
 
-__all__ = ["COLORS", "FORMATS", "color", "draw_areas", "draw_destination", "figure_file", "save"]
+__all__ = ["COLORS", "FORMATS", "color", "draw_areas", "draw_destination", "figure_file", "save", "subplots"]
 
 
 COLORS = plt.get_cmap("tab10").colors
@@ -102,13 +113,38 @@ FORMATS = ("png", "pdf", "svg")
 _OPTS = {"fmt": "png", "dpi": 150}
 
 
-def figure_file(out: Path, name: str) -> Path:
-    return Path(out) / f"{name}.{_OPTS['fmt']}"
+def figure_file(out: Path | None, name: str) -> Path | None:
+    """Where figure ``name`` goes in folder ``out`` (None: nowhere, the Figure is returned)."""
+    return None if out is None else Path(out) / f"{name}.{_OPTS['fmt']}"
 
 
-def save(fig, path: Path, tight: bool = True) -> Path:
-    if tight:
+def subplots(nrows: int = 1, ncols: int = 1, *, fig=None, ax=None, **kw):
+    """(figure, axes) to draw into: the user's axes ``ax`` (a one-panel figure only), the user's
+    figure ``fig`` (cleared, its panels made as ``plt.subplots`` would), or a new figure."""
+    if ax is not None:
+        if (nrows, ncols) != (1, 1):
+            raise ValueError(f"this figure has {nrows} x {ncols} panels: pass fig= (a Figure to draw into), not ax=")
+        return ax.figure, ax
+    kw.pop("figsize", None) if fig is not None else None
+    if fig is not None:
+        layout = kw.pop("layout", None)
+        fig.clear()
+        if layout is not None:
+            fig.set_layout_engine(layout)
+        return fig, fig.subplots(nrows, ncols, **kw)
+    made, axes = plt.subplots(nrows, ncols, **kw)
+    made._cosim_own = True  # (a figure of ours: closed once saved)
+    return made, axes
+
+
+def save(fig, path: Path | None, tight: bool = True):
+    """Write ``fig`` to ``path`` and return the path; without a path return the Figure."""
+    own = getattr(fig, "_cosim_own", False)
+    if tight and own:
         fig.tight_layout()
+    if path is None:
+        return fig
     fig.savefig(path, dpi=_OPTS["dpi"])
-    plt.close(fig)
+    if own:
+        plt.close(fig)
     return path

@@ -90,19 +90,18 @@ def sinr_map(cfg: dict, t: float, extent, r_ref_m: float | None = None, step_m: 
     return xs, ys, 10 * np.log10(sig / interference), float(10 * np.log10(admission_sinr(c, ch.p_t))), r_ref
 
 
-def plot_delivery_by_cause(run: Run, out: Path, bin_m: float = 10.0):
+def plot_delivery_by_cause(run: Run, out: Path | None = None, bin_m: float = 10.0, *, fig=None, ax=None):
     """The fate of every (packet, candidate receiver) pair against distance, by cause, stacked;
     with the noise-limited delivery the link budget predicts (no interference, no jammer)."""
-    import matplotlib.pyplot as plt
 
-    from .plotting import figure_file, save
+    from .plotting import figure_file, save, subplots
 
     d = cause_by_distance(run, bin_m)
     cfg = parse_config(run.config)
     s = cfg.medium.sinr
     p = params_from_config(s)
     wide = d.pivot(index="distance_mid_m", columns="cause", values="fraction").fillna(0.0)
-    fig, ax = plt.subplots(figsize=(8.0, 5.6))
+    fig, ax = subplots(fig=fig, ax=ax, figsize=(8.0, 5.6))
     bottom = np.zeros(len(wide))
     for cause in CAUSES:
         if cause in wide:
@@ -128,12 +127,11 @@ def plot_delivery_by_cause(run: Run, out: Path, bin_m: float = 10.0):
     return save(fig, figure_file(out, "delivery_by_cause")), d
 
 
-def plot_sinr_map(run: Run, out: Path, t: float | None = None):
+def plot_sinr_map(run: Run, out: Path | None = None, t: float | None = None, *, fig=None, ax=None):
     """The SINR map at t (default: the first jam detection, else the middle of the run), the
     agents there and then, the jammers, and the admission contour."""
-    import matplotlib.pyplot as plt
 
-    from .plotting import draw_destination, figure_file, save
+    from .plotting import draw_destination, figure_file, save, subplots
 
     cfg = run.config
     ag = run.agents
@@ -149,7 +147,7 @@ def plot_sinr_map(run: Run, out: Path, t: float | None = None):
     lo, hi = pts.min(axis=0) - 40, pts.max(axis=0) + 40
     side = max(hi - lo)
     xs, ys, m, thr, r_ref = sinr_map(cfg, t, ((lo[0], lo[0] + side), (lo[1], lo[1] + side)), step_m=side / 300)
-    fig, ax = plt.subplots(figsize=(7.4, 6.4), layout="constrained")
+    fig, ax = subplots(fig=fig, ax=ax, figsize=(7.4, 6.4), layout="constrained")
     im = ax.pcolormesh(xs, ys, m, cmap="RdYlGn", vmin=thr - 20, vmax=thr + 20, shading="auto")
     ax.contour(xs, ys, m, levels=[thr], colors="black", linewidths=1.2)
     fig.colorbar(im, ax=ax, label=f"SINR of a beacon from {r_ref:.1f} m away (dB)")

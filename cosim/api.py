@@ -26,23 +26,47 @@ __all__ = ["load_config", "run", "load", "sweep", "prepare_run_folder", "RunFold
 
 def run(config: str | Path | Mapping | RunConfig, out: str | Path | None = None, *, seed: int | None = None,
         engine: str | None = None, overrides: Mapping[str, Any] | Sequence[str] | None = None,
-        overwrite: bool = False, plot: bool = False, allow_modules: Sequence[str] = ()):
+        overwrite: bool = False, plot: bool = False, allow_modules: Sequence[str] = (),
+        progress: bool | None = None):
     """Run an experiment and return it as a ``Run`` (``cosim.analysis.load.Run``).
 
     ``config``: a TOML path, a dict or a RunConfig; ``seed``/``engine``/``overrides`` as the CLI's
     ``--seed``/``--engine``/``--set``; ``out`` as ``--out`` (default runs/<name>/<stamp>-seed<N>).
     A plug-in behaviour is imported only from next to the config file, the current folder, an
     installed ``cosim.behaviours`` entry point, or a module named in ``allow_modules`` (its code
-    runs). A failed or interrupted run raises, leaving its folder marked as such.
+    runs). A failed or interrupted run raises, leaving its folder marked as such. ``progress``: a
+    bar of simulated time (``tqdm.auto``: a widget in Jupyter) once the run has taken 3 s, in a
+    notebook or on a terminal (None, the default); always (True); never (False).
     """
     from cosim.plugins import trusted
 
     places = [Path(config).resolve().parent] if isinstance(config, (str, Path)) else []
     with trusted(places, allow_modules):
-        return _run(config, out, seed, engine, overrides, overwrite, plot)
+        return _run(config, out, seed, engine, overrides, overwrite, plot, progress)
 
 
-def _run(config, out, seed, engine, overrides, overwrite, plot):
+def in_notebook() -> bool:
+    """Running in a Jupyter kernel (where stderr is not a terminal, but a bar shows)."""
+    import sys
+
+    ip = sys.modules.get("IPython")
+    shell = ip.get_ipython() if ip is not None and hasattr(ip, "get_ipython") else None
+    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
+
+
+def progress_bar(total: float, progress: bool | None, unit: str, desc: str | None = None, delay_s: float = 3.0):
+    """A ``tqdm.auto`` bar for the Python API, or None (``progress``: see ``run``)."""
+    if progress is False:
+        return None
+    from tqdm.auto import tqdm
+
+    shown = progress is True or in_notebook()
+    fmt = "{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}]"
+    return tqdm(total=total, unit=unit, desc=desc, delay=0.0 if progress is True else delay_s,
+                disable=False if shown else None, leave=shown, bar_format=fmt)
+
+
+def _run(config, out, seed, engine, overrides, overwrite, plot, progress=None):
     import warnings
 
     from cosim.analysis.load import load_run
@@ -60,7 +84,12 @@ def _run(config, out, seed, engine, overrides, overwrite, plot):
     check_fits(cfg, str(config) if isinstance(config, (str, Path)) else "config")
     check_plugins(cfg)
     path, _ = prepare_run_folder(out, cfg, overwrite)
-    run_experiment(cfg, path)
+    bar = progress_bar(cfg.time.duration_s, progress, "sim s", cfg.name)
+    try:
+        run_experiment(cfg, path, progress=None if bar is None else (lambda t: bar.update(t - bar.n)))
+    finally:
+        if bar is not None:
+            bar.close()
     if plot:
         from cosim.analysis.figures import plot_run
 
@@ -78,11 +107,13 @@ def load(path: str | Path):
 
 def sweep(path: str | Path | Mapping[str, Any], out: str | Path | None = None, *, workers: int | None = None,
           scheduler: str | None = None, resume: bool = False, overwrite: bool = False, quiet: bool = True,
-          overrides: Sequence[str] | Mapping[str, Any] | None = None, allow_modules: Sequence[str] = ()):
+          overrides: Sequence[str] | Mapping[str, Any] | None = None, allow_modules: Sequence[str] = (),
+          progress: bool | None = None):
     """Run a sweep file (as ``cosim sweep``), or a sweep given as a dict of the same keys (``base``
     relative to the current folder); returns its summary DataFrame. ``allow_modules`` as in
-    ``run``."""
+    ``run``. ``progress``: a bar of finished runs (``tqdm.auto``) in a notebook or on a terminal
+    (None), always (True) or never (False; ``quiet=False`` also prints the sweep's closing lines)."""
     from cosim.runs.sweep import run_sweep
 
     return run_sweep(path, out, workers=workers, scheduler=scheduler, resume=resume, overwrite=overwrite,
-                     quiet=quiet, overrides=overrides, allow_modules=allow_modules)
+                     quiet=quiet, overrides=overrides, allow_modules=allow_modules, progress=progress)

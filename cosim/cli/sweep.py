@@ -60,6 +60,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
             overrides=list(overrides),
             allow_modules=allow_modules,
             on_warning=lambda line: click.echo(f"cosim: warning: {line}", err=True),
+            progress=False if quiet else None,
         )
     except KeyboardInterrupt:
         click.echo(str(folder))

@@ -43,9 +43,12 @@ class Sweep:
 
     def __init__(self, path, out=None, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
-                 connect_timeout_s: float = 10.0, overrides=None, allow_modules=(), on_warning=None):
+                 connect_timeout_s: float = 10.0, overrides=None, allow_modules=(), on_warning=None,
+                 progress: bool | None = None):
         #: what hears the grid points' config warnings (one line each): a ConfigWarning by default
         self.on_warning = on_warning or _config_warning
+        #: the bar of finished runs: in a notebook or on a terminal (None), always (True), never (False)
+        self.progress = progress
         #: a sweep given as a dict is a sweep file in the current folder (its base is relative to it)
         self.path = path if not isinstance(path, Mapping) else "<sweep dict>"
         self.sw, self.base, self.base_path = load_sweep(path)
@@ -189,13 +192,18 @@ class Sweep:
         from concurrent.futures import as_completed
 
         from distributed.scheduler import KilledWorker
-        from tqdm import tqdm
+
+        from cosim.api import progress_bar
 
         client, summary = self.client, self.summary
         with client:
             ex = client.get_executor(pure=False)
             window = max(8, 4 * (sum(client.nthreads().values()) or self.n_workers))
-            bar = tqdm(total=self.n_tasks, disable=True if self.quiet else None, unit="run", desc=self.sw.name)
+            bar = progress_bar(self.n_tasks, self.progress, "run", self.sw.name, delay_s=0.0)
+            if bar is None:
+                from tqdm import tqdm
+
+                bar = tqdm(total=self.n_tasks, disable=True)
             pending: dict = {}
             source = self.todo()
             try:
@@ -265,11 +273,12 @@ class Sweep:
 
 def run_sweep(path, out=None, workers: int | None = None, scheduler: str | None = None, resume: bool = False,
               overwrite: bool = False, quiet: bool = False, allowed_failures: int = 2,
-              connect_timeout_s: float = 10.0, overrides=None, allow_modules=(), on_warning=None) -> pd.DataFrame:
+              connect_timeout_s: float = 10.0, overrides=None, allow_modules=(), on_warning=None,
+              progress: bool | None = None) -> pd.DataFrame:
     """Run a sweep; returns its summary DataFrame (also in OUT/summary.parquet). ``on_warning``
     hears each config warning line of its grid points (default: ``warnings.warn`` a ConfigWarning)."""
     return Sweep(path, out, workers, scheduler, resume, overwrite, quiet, allowed_failures, connect_timeout_s,
-                 overrides, allow_modules, on_warning).run()
+                 overrides, allow_modules, on_warning, progress).run()
 
 
 def _config_warning(line: str) -> None:

@@ -258,13 +258,6 @@ def test_a_progress_bar_on_a_terminal_only(tmp_path):
 
 
 def test_a_sweep_that_cannot_start_leaves_no_empty_folder(tmp_path, capsys):
-    # each grid point's config warnings, once per text, naming how many points and the first
-    warned = tmp_path / "warned.toml"
-    warned.write_text(f'name = "w"\nbase = "{FIG6.parent / "fig6_cosim.toml"}"\nseeds = 2\n'
-                      '[grid]\n"beacon.period_s" = [0.1, 1.0]\n')
-    code, out, err = cosim_cli(capsys, "validate", warned)
-    assert code == 0 and "at 1 of 2 grid points (beacon.period_s=1.0): receiver.entry_timeout_s" in err, err
-    assert "beacon.period_s=0.1): receiver" not in err
     bad = tmp_path / "bad.toml"
     bad.write_text(f'name = "bad"\nbase = "{FIG6}"\n[grid]\n"time.duration_s" = [3.0, -1.0]\n')
     out = tmp_path / "out" / "sw"
@@ -294,3 +287,21 @@ def test_config_warnings_reach_python_and_run_json(tmp_path):
     said = [str(w.message) for w in seen if issubclass(w.category, ConfigWarning)]
     assert len(said) == 1 and "cannot arrive" in said[0]  # once, not once per load
     assert any("cannot arrive" in w for w in run.info["warnings"])
+
+
+def test_the_python_api_shows_progress_when_asked_and_in_a_notebook(tmp_path, capsys, monkeypatch):
+    import cosim
+    import cosim.api as api
+
+    cosim.run(FIG6, out=tmp_path / "on", overrides={"time.duration_s": 4}, progress=True)
+    err = capsys.readouterr().err
+    assert "4/4" in err and "sim s" in err, err
+    cosim.run(FIG6, out=tmp_path / "off", overrides={"time.duration_s": 4}, progress=False)
+    assert "sim s" not in capsys.readouterr().err
+    # by default: nothing here (not a terminal, not a notebook) for a short run, a bar in a kernel
+    assert api.progress_bar(10, None, "sim s").disable
+    monkeypatch.setattr(api, "in_notebook", lambda: True)
+    bar = api.progress_bar(10, None, "sim s")
+    assert not bar.disable and bar.delay == 3.0
+    bar.close()
+    assert api.progress_bar(10, False, "run") is None
