@@ -64,7 +64,7 @@ def _run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline)
     check_plugins(cfg)
     path, created = prepare_run_folder(out, cfg, overwrite)
     info = _run_into(cfg, path, created, quiet)
-    if info["engine"] == "des" and baseline:
+    if info["engine"] == "des" and baseline and cfg.mobility.model == "controller":  # (the baseline flies it)
         from cosim.recording.run_folder import update_run_json
         from cosim.runs.runner import lockstep_baseline
 

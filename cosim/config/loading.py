@@ -46,7 +46,12 @@ def load_config(source: str | Path | Mapping | RunConfig,
             raise ConfigError(f"{source}: is a sweep file, not an experiment config (it names a base config "
                               f"and what to vary); run it with 'cosim sweep {source}' or validate it with "
                               f"'cosim validate {source}'")
-        cfg, where = parse_config(apply_any_overrides(data, overrides), str(source), given), str(source)
+        data = apply_any_overrides(data, overrides)
+        mob = data.get("mobility")
+        if isinstance(mob, dict) and isinstance(mob.get("trace_path"), str) and mob["trace_path"] and \
+                not Path(mob["trace_path"]).is_absolute():  # relative to the config file
+            data["mobility"] = {**mob, "trace_path": str((Path(source).parent / mob["trace_path"]).resolve())}
+        cfg, where = parse_config(data, str(source), given), str(source)
     warn_config(cfg, where, stacklevel=3)
     return cfg
 

@@ -145,10 +145,38 @@ class RunConfig(_Section):
         except ValidationError as exc:
             raise config_error(exc, RunConfig, "with_values") from None
 
+    @model_validator(mode="before")
+    @classmethod
+    def _trace_starts(cls, data):
+        """mobility.model = "trace": the swarm starts where the trace does (each agent's first row),
+        and the trace has one agent per position."""
+        mob = data.get("mobility") if isinstance(data, dict) else None
+        if not (isinstance(mob, dict) and mob.get("model") == "trace" and mob.get("trace_path")):
+            return data
+        from cosim.engines.trace import read_trace
+
+        try:
+            tr = read_trace(mob["trace_path"])
+        except ValueError as exc:
+            raise ValueError(f"mobility.trace_path: {exc}") from None
+        swarm = dict(data.get("swarm") or {})
+        if swarm.get("positions_m") is None and swarm.get("formation") is None:
+            swarm["positions_m"] = tr.starts().tolist()
+        elif len(swarm.get("positions_m") or []) not in (0, tr.n):
+            raise ValueError(f"mobility.trace_path: {tr.n} agents in {mob['trace_path']}, "
+                             f"{len(swarm['positions_m'])} in swarm.positions_m")
+        return {**data, "swarm": swarm}
+
     @model_validator(mode="after")
     def _delays_shorter_than_beacon_period(self):
         # The des engine keeps one in-flight beacon per link (cosim/engines/des/tables.py): a beacon
         # must arrive before the same sender's next one is sent.
+        if self.mobility.model == "trace" and self.vehicle.model != "point":
+            raise ValueError(f'mobility.model: a "trace" is the flight itself; vehicle.model must be "point", not '
+                             f'"{self.vehicle.model}"')
+        if self.mobility.model in ("trace", "random_waypoint") and self.engine != "des":
+            raise ValueError(f'mobility.model: "{self.mobility.model}" moves agents in the des engine only '
+                             '(engine = "des")')
         if self.medium.channel != "sinr":
             if self.jammers:
                 raise ValueError("jammers: emitters need medium.channel = \"sinr\" (the other channels know "

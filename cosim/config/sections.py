@@ -472,18 +472,26 @@ class LoggingConfig(_Section):
 
 
 class MobilityConfig(_Section):
-    """How agents move: the paper's controller, or random waypoint (communication-only workloads)."""
+    """How agents move: the paper's controller, random waypoint or a recorded trace (the last two
+    for communication-only workloads, des engine)."""
 
-    model: Literal["controller", "random_waypoint"] = Field(
-        "controller", description="the paper's controller (G_i + M_i), or random waypoint inside arena_m"
+    model: Literal["controller", "random_waypoint", "trace"] = Field(
+        "controller", description="the paper's controller (G_i + M_i), random waypoint inside arena_m, or "
+        "trace: the trajectories of trace_path, replayed"
     )
     speed_mps: float = Field(10.0, gt=0, description="random waypoint speed")
     arena_m: Point = Field((300.0, 300.0), description="random waypoint arena [0, x] x [0, y] (m)")
+    trace_path: str | None = Field(
+        None, description="trace: a CSV of t_s, agent, x_m, y_m (agents.csv of cosim export replays a run), "
+        "relative to the config file; straight lines between an agent's rows; swarm.positions_m defaults to "
+        "each agent's first row")
 
     @model_validator(mode="after")
     def _arena(self):
         if not (self.arena_m[0] > 0 and self.arena_m[1] > 0):
             raise ValueError(f"arena_m: both sides must be > 0 (got {list(self.arena_m)})")
+        if self.model == "trace" and not self.trace_path:
+            raise ValueError('trace_path: mobility.model = "trace" needs the CSV to replay')
         return self
 
 

@@ -169,6 +169,26 @@ class DesEngine:
             t = t + dt
             yield at_heap_time(self.env, t, Priority.CONTROL)
 
+    def replay(self, i: int, ts: np.ndarray, ps: np.ndarray):
+        """Agent i along its recorded trace (mobility.model = "trace"): a straight line at constant
+        speed from each row to the next; still before the first and after the last."""
+        for k in range(len(ts) - 1):
+            if ts[k] > self.end:
+                return
+            if ts[k + 1] <= 0.0:
+                continue
+            t = max(float(ts[k]), 0.0)
+            if t > self.env.now:
+                yield at_heap_time(self.env, t, Priority.CONTROL)
+            v = (ps[k + 1] - ps[k]) / (ts[k + 1] - ts[k])
+            # from where the trace says it is now (no drift from the previous leg's arithmetic)
+            self.motion.q0[i], self.motion.t0[i], self.motion.disp[i] = ps[k] + v * (t - ts[k]), t, v * self.h
+            if float(np.hypot(*v)) > self.medium.speed_bound:
+                self.medium.rebuild(t)
+        if len(ts) and 0.0 < ts[-1] <= self.end:
+            yield at_heap_time(self.env, float(ts[-1]), Priority.CONTROL)
+            self.motion.q0[i], self.motion.t0[i], self.motion.disp[i] = ps[-1], float(ts[-1]), 0.0
+
     def sampler(self):
         every = self.cfg.output.sample_every_steps
         steps = self.cfg.time.steps
@@ -257,6 +277,12 @@ class DesEngine:
             env.process(p)
         if self.cfg.mobility.model == "controller":
             env.process(self.control_loop())
+        elif self.cfg.mobility.model == "trace":
+            from cosim.engines.trace import read_trace
+
+            trace = read_trace(self.cfg.mobility.trace_path)
+            for i in range(self.n):
+                env.process(self.replay(i, trace.times[i], trace.points[i]))
         else:
             for i in range(self.n):
                 env.process(self.waypoints(i))
