@@ -45,27 +45,6 @@ def run(config: str | Path | Mapping | RunConfig, out: str | Path | None = None,
         return _run(config, out, seed, engine, overrides, overwrite, plot, progress)
 
 
-def in_notebook() -> bool:
-    """Running in a Jupyter kernel (where stderr is not a terminal, but a bar shows)."""
-    import sys
-
-    ip = sys.modules.get("IPython")
-    shell = ip.get_ipython() if ip is not None and hasattr(ip, "get_ipython") else None
-    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
-
-
-def progress_bar(total: float, progress: bool | None, unit: str, desc: str | None = None, delay_s: float = 3.0):
-    """A ``tqdm.auto`` bar for the Python API, or None (``progress``: see ``run``)."""
-    if progress is False:
-        return None
-    from tqdm.auto import tqdm
-
-    shown = progress is True or in_notebook()
-    fmt = "{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}]"
-    return tqdm(total=total, unit=unit, desc=desc, delay=0.0 if progress is True else delay_s,
-                disable=False if shown else None, leave=shown, bar_format=fmt)
-
-
 def _run(config, out, seed, engine, overrides, overwrite, plot, progress=None):
     import warnings
 
@@ -73,6 +52,7 @@ def _run(config, out, seed, engine, overrides, overwrite, plot, progress=None):
     from cosim.config.loading import warn_config
     from cosim.errors import ConfigWarning
     from cosim.runs.capacity import check_fits
+    from cosim.runs.progress import progress_bar
     from cosim.runs.runner import check_plugins, run_experiment
 
     with warnings.catch_warnings():  # said once below, of the config that runs

@@ -153,7 +153,7 @@ class RunConfig(_Section):
         mob = data.get("mobility") if isinstance(data, dict) else None
         if not (isinstance(mob, dict) and mob.get("model") == "trace" and mob.get("trace_path")):
             return data
-        from cosim.engines.trace import read_trace
+        from cosim.config.trace import read_trace
 
         try:
             tr = read_trace(mob["trace_path"])

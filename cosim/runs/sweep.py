@@ -193,7 +193,7 @@ class Sweep:
 
         from distributed.scheduler import KilledWorker
 
-        from cosim.api import progress_bar
+        from cosim.runs.progress import progress_bar
 
         client, summary = self.client, self.summary
         with client:

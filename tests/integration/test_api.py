@@ -291,7 +291,7 @@ def test_config_warnings_reach_python_and_run_json(tmp_path):
 
 def test_the_python_api_shows_progress_when_asked_and_in_a_notebook(tmp_path, capsys, monkeypatch):
     import cosim
-    import cosim.api as api
+    import cosim.runs.progress as api
 
     cosim.run(FIG6, out=tmp_path / "on", overrides={"time.duration_s": 4}, progress=True)
     err = capsys.readouterr().err

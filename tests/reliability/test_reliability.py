@@ -201,7 +201,9 @@ def test_ctrl_c_at_random_moments_of_a_sweep_start_never_shows_a_traceback(tmp_p
         if p.returncode == 0:  # it finished first
             continue
         assert p.returncode == 130, (p.returncode, err)
-        assert len(err.strip().splitlines()) == 1, err
+        # (the sweep's config warnings, printed before it starts, are lines of their own)
+        lines = [x for x in err.strip().splitlines() if not x.startswith("cosim: warning:")]
+        assert len(lines) == 1, err
         if (out / "sweep.json").exists():
             assert json.loads((out / "sweep.json").read_text())["status"] == "interrupted"
 

@@ -278,7 +278,7 @@ class DesEngine:
         if self.cfg.mobility.model == "controller":
             env.process(self.control_loop())
         elif self.cfg.mobility.model == "trace":
-            from cosim.engines.trace import read_trace
+            from cosim.config.trace import read_trace
 
             trace = read_trace(self.cfg.mobility.trace_path)
             for i in range(self.n):
