@@ -62,6 +62,23 @@ def compare_table(run_dirs, labels: list[str] | None = None) -> pd.DataFrame:
     return df
 
 
+def config_differences(configs: list[dict]) -> list[str]:
+    """The dotted keys whose values are not the same in every one of ``configs`` (sorted)."""
+
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in (d or {}).items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    flats = [flat(c) for c in configs]
+    keys = set().union(*flats) if flats else set()
+    return sorted(k for k in keys if len({repr(f.get(k)) for f in flats}) > 1)
+
+
 def compare_runs(run_dirs, out: Path | None = None, labels: list[str] | None = None) -> tuple[str, Path]:
     """The comparison table as text, and the overlay figure written to ``out`` (default:
     compare.png next to the first run folder)."""
@@ -71,9 +88,12 @@ def compare_runs(run_dirs, out: Path | None = None, labels: list[str] | None = N
         out = Path(run_dirs[0]).resolve().parent / "compare.png"
     shown = df[list(COLUMNS)].rename(columns=COLUMNS)
     text = shown.to_string(index=False, float_format=lambda x: f"{x:.4g}", na_rep="-")
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    for d, label in zip(run_dirs, df.label):
-        m = load_run(d, tables=("metrics",)).metrics
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.4))
+    runs = [load_run(d, tables=("metrics",)) for d in run_dirs]
+    diff = config_differences([r.info.get("config", {}) | {"engine": r.info.get("engine"), "seed": r.info.get("seed")}
+                               for r in runs])
+    for r, label in zip(runs, df.label):
+        m = r.metrics
         a1.plot(m.t_s, m.J_n, lw=1.2, label=label)
         a2.plot(m.t_s, m.r_n, lw=1.2, label=label)
     for ax, name in ((a1, "J_n"), (a2, "r_n (m)")):
@@ -83,6 +103,9 @@ def compare_runs(run_dirs, out: Path | None = None, labels: list[str] | None = N
         ax.legend(fontsize=8)
     a1.set_title("Average communication quality J_n")
     a2.set_title("Average neighbour distance r_n")
+    what = ("the runs differ in: " + ", ".join(diff[:6]) + (f" and {len(diff) - 6} more keys" if len(diff) > 6 else "")
+            if diff else "the runs have the same config, engine and seed")
+    fig.suptitle(what, fontsize=9)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

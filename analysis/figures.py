@@ -62,10 +62,20 @@ def plot_trajectories(run: Run, out: Path | None = None, *, fig=None, ax=None):
     fig, ax = subplots(fig=fig, ax=ax, figsize=(7, 6))
     draw_areas(ax, cfg)
     draw_destination(ax, cfg)
+    n = int(ag.agent.max()) + 1 if len(ag) else 0
+    many = n > len(COLORS)  # more agents than distinct colours: a continuous map and a colour bar
+    cmap = plt.get_cmap("viridis")
+
+    def col(a):
+        return cmap(a / max(n - 1, 1)) if many else color(a)
+
     for a, g in ag.groupby("agent"):
-        ax.plot(g.x_m, g.y_m, lw=1.2, color=color(a), label=f"agent {a}" if a < 10 else None)
-        ax.plot(g.x_m.iloc[0], g.y_m.iloc[0], "o", color=color(a), ms=5)
-        ax.plot(g.x_m.iloc[-1], g.y_m.iloc[-1], "s", color=color(a), ms=6)
+        ax.plot(g.x_m, g.y_m, lw=1.2, color=col(a), label=None if many else f"agent {a}")
+        ax.plot(g.x_m.iloc[0], g.y_m.iloc[0], "o", color=col(a), ms=5)
+        ax.plot(g.x_m.iloc[-1], g.y_m.iloc[-1], "s", color=col(a), ms=6)
+    if many:
+        sm = plt.cm.ScalarMappable(norm=plt.Normalize(0, n - 1), cmap=cmap)
+        fig.colorbar(sm, ax=ax, label="agent", shrink=0.8)
     det = pd.DataFrame()
     ev = run.tables.get("events")
     if ev is not None and len(ev):
@@ -111,9 +121,9 @@ def default_times(run: Run) -> list[tuple[float, str]]:
         picks.append((snap(det.t_s.min()), "first jam detection"))
     iso = run.agents.groupby("t_s").isolated.sum()
     if len(iso) and iso.max() > 0:
-        picks.append(
-            (snap(float(iso.idxmax())), f"most isolated ({int(iso.max())} agent{'s' if iso.max() > 1 else ''})")
-        )
+        k = int(iso.max())
+        picks.append((snap(float(iso.idxmax())),
+                      f"most isolated by their own test ({k} agent{'s' if k > 1 else ''}, ringed)"))
     if len(det) > 1:
         picks.append((snap(det.t_s.max()), "last jam detection"))
     t_stop = run.info.get("stop_rule_first_met_s")
@@ -159,6 +169,10 @@ def plot_snapshots(run: Run, out: Path | None = None, at: list[float] | None = N
             segs = [[q[a], q[b]] for a, b in zip(links.i, links.j)]
             ax.add_collection(LineCollection(segs, colors=cmap(norm(links.phi.to_numpy())), lw=1.6))
         ax.scatter(q[:, 0], q[:, 1], c=[color(a) for a in range(len(q))], s=28, zorder=3, edgecolors="black", lw=0.5)
+        iso = run.agents[run.agents.t_s == t].sort_values("agent").isolated.to_numpy(bool)
+        if iso.any():  # by the agent's own test (what it perceived), whatever the true links
+            ax.scatter(q[iso, 0], q[iso, 1], s=150, facecolors="none", edgecolors="red", lw=1.4, zorder=4,
+                       label="isolated (its own test)")
         ax.set_xlim(xs.min() - pad, xs.max() + pad)
         ax.set_ylim(ys.min() - pad, ys.max() + pad)
         ax.set_aspect("equal")
@@ -173,7 +187,9 @@ def plot_snapshots(run: Run, out: Path | None = None, at: list[float] | None = N
     fig.colorbar(
         sm, ax=axes.ravel().tolist(), shrink=0.8, label=r"link quality $\phi_{ij}$ (links have $a_{ij} \geq P_T$)"
     )
-    axes.flat[0].legend(fontsize=7, loc="upper left")
+    for ax in axes.flat[:n]:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="upper left")
     return save(fig, figure_file(out, "snapshots"), tight=False), pd.concat(all_links, ignore_index=True)
 
 
@@ -279,7 +295,7 @@ def plot_jam_knowledge(run: Run, out: Path | None = None, *, fig=None, ax=None):
     ax.set_yticks(range(n))
     ax.set_title(
         f"Jam knowledge spreading: {len(det)} points detected, {len(learned)} learnings "
-        f"({run.config.get('sharing', {}).get('mode', 'oracle')} sharing)"
+        f"({_sharing_words(run)})"
     )
     ax.grid(alpha=0.3)
     if len(det) or len(learned):
@@ -289,26 +305,35 @@ def plot_jam_knowledge(run: Run, out: Path | None = None, *, fig=None, ax=None):
     return save(fig, figure_file(out, "jam_knowledge")), learned
 
 
+def _sharing_words(run: Run) -> str:
+    """How this run's agents shared jam points, in words for a title."""
+    if run.info.get("engine") == "lockstep":
+        return "lockstep: one list shared by all at once, the authors' global list"
+    return f"{run.config.get('sharing', {}).get('mode', 'piggyback')} sharing"
+
+
 def plot_connectivity(run: Run, out: Path | None = None, *, fig=None, ax=None):
     """Links, connected components and algebraic connectivity of the true link graph over time."""
     m = run.metrics
-    fig, (a1, a2) = subplots(2, 1, fig=fig, ax=ax, figsize=(8, 5.5), sharex=True)
-    a1.plot(m.t_s, m.n_links, color="tab:blue", label=r"links ($a_{ij} \geq P_T$)")
+    fig, (a1, a3, a2) = subplots(3, 1, fig=fig, ax=ax, figsize=(8, 7.2), sharex=True)
+    a1.plot(m.t_s, m.n_links, color="tab:blue", label=r"true links ($a_{ij} \geq P_T$)")
     if run.info.get("engine") == "des":
-        a1.plot(m.t_s, m.n_table_entries / 2, color="tab:orange", ls="--", lw=1, label="table entries / 2 (perceived)")
+        filled = m.n_table_entries.to_numpy() > 0
+        first = int(np.argmax(filled)) if filled.any() else len(m)
+        a1.plot(m.t_s.iloc[first:], m.n_table_entries.iloc[first:] / 2, color="tab:orange", ls="--", lw=1,
+                label="table entries / 2 (perceived; from the first beacons on)")
     a1.set_ylabel("links")
-    a1b = a1.twinx()
-    a1b.step(m.t_s, m.n_components, color="tab:red", where="post", label="connected components")
-    a1b.set_ylabel("components", color="tab:red")
-    a1b.yaxis.set_major_locator(MaxNLocator(integer=True))
-    h1, l1 = a1.get_legend_handles_labels()
-    h2, l2 = a1b.get_legend_handles_labels()
-    a1.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower right")
+    a1.legend(fontsize=8, loc="lower right")
+    a3.step(m.t_s, m.n_components, color="tab:red", where="post", label="connected components")
+    a3.set_ylabel("components")
+    a3.yaxis.set_major_locator(MaxNLocator(integer=True))
+    a3.set_ylim(0.5, max(2, int(m.n_components.max())) + 0.5)
+    a3.legend(fontsize=8, loc="upper right")
     a2.plot(m.t_s, m.algebraic_connectivity, color="tab:purple", label="algebraic connectivity")
     a2.set_ylabel(r"$\lambda_2$ of the Laplacian")
     a2.set_xlabel("t (s)")
     a2.legend(fontsize=8)
-    for ax in (a1, a2):
+    for ax in (a1, a3, a2):
         ax.grid(alpha=0.3)
     a1.set_title("Connectivity of the true link graph")
     return save(fig, figure_file(out, "connectivity")), m[["t_s", "n_links", "n_components", "algebraic_connectivity"]]

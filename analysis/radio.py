@@ -110,7 +110,7 @@ def plot_delivery_by_cause(run: Run, out: Path | None = None, bin_m: float = 10.
             bottom += wide[cause].to_numpy()
     r = np.linspace(max(p.d0_m, 0.5), float(wide.index.max()) + bin_m / 2, 300)
     snr = dbm_to_mw(mean_rx_dbm(r, p) - p.noise_dbm)
-    bits = cfg.beacon.size_bytes * 8
+    bits = (cfg.beacon.size_bytes + cfg.medium.overhead_bytes) * 8  # a bare beacon's bits on air
     if s.reception == "per":
         model = success_probability(snr[:, None], np.array([[bits]]), s.modulation)
     else:
@@ -119,9 +119,13 @@ def plot_delivery_by_cause(run: Run, out: Path | None = None, bin_m: float = 10.
     ax.plot(r, model, color="black", lw=1.4, label="noise-limited model (no interference, no jammer)")
     ax.set_xlabel("distance at transmission (m)")
     ax.set_ylabel("fraction of (packet, candidate receiver) pairs")
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.12)
     n = int(d.n.sum())
-    ax.set_title(f"What happened to each packet at each candidate receiver ({n} pairs, {bin_m:g} m bins)")
+    per_bin = d.groupby("distance_mid_m").n.sum()
+    for x, k in per_bin.items():  # how many pairs each bar stands for
+        ax.text(x, 1.01, f"{int(k)}", ha="center", va="bottom", fontsize=6, rotation=90, color="dimgray")
+    ax.set_title(f"What happened to each packet at each candidate receiver ({n} pairs, {bin_m:g} m bins; "
+                 "pairs per bin above each bar)", fontsize=9)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4)
     ax.grid(alpha=0.3)
     return save(fig, figure_file(out, "delivery_by_cause")), d

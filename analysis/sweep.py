@@ -107,19 +107,35 @@ def summarise(df: pd.DataFrame, by: list[str], confidence: float = 0.95) -> pd.D
         t_m, t_lo, t_hi = _mean_ci(done.loc[done.reached, "stop_rule_s"], confidence)
         d_m, d_lo, d_hi = _mean_ci(done.detections, confidence)
         r_m, _, _ = _mean_ci(done.delivery_ratio, confidence)
+        lost = done.agents_lost.astype(float) if "agents_lost" in done else pd.Series(dtype=float)
+        l_m, l_lo, l_hi = _mean_ci(lost, confidence)
         t_lo, d_lo = max(0.0, t_lo) if t_lo == t_lo else t_lo, max(0.0, d_lo) if d_lo == d_lo else d_lo
         rows.append({**dict(zip(by, key)), "runs": len(g), "failed": int((g.status != "complete").sum()),
                      "success_rate": rate, "success_low": lo, "success_high": hi,
                      "time_to_destination_s": t_m, "time_low_s": t_lo, "time_high_s": t_hi,
                      "detections": d_m, "detections_low": d_lo, "detections_high": d_hi,
-                     "delivery_ratio": r_m})
+                     "delivery_ratio": r_m, "agents_lost": l_m,
+                     "agents_lost_low": max(0.0, l_lo) if l_lo == l_lo else l_lo, "agents_lost_high": l_hi})
     return pd.DataFrame(rows)
+
+
+def _key_label(key: str) -> str:
+    """A grid key for an axis: its description from the config reference, and the key."""
+    from cosim.config import RunConfig
+    from cosim.config.reference import config_fields
+
+    for dotted, f in config_fields(RunConfig):
+        if dotted == key and f.description:
+            words = f.description.split(";")[0].split(" (")[0]
+            return f"{words[:60]}\n({key})"
+    return key
 
 
 def plot_sweep(path: str | Path, fmt: str = "png", dpi: int = 150) -> tuple[Path, pd.DataFrame]:
     """SWEEP/_figures/sweep.png (a folder pyarrow's dataset discovery skips, as it skips every
-    name starting with "_" or "."): success rate, time to destination and detections against the first
-    grid key, one line per combination of the other keys, with 95% intervals."""
+    name starting with "_" or "."): success rate, time to destination, detections and lost agents
+    against the first grid key (one x range for all four), one line per combination of the other
+    keys, with 95% intervals."""
     from .load import DamagedRun
 
     meta, df = load_sweep_summary(path)
@@ -130,7 +146,7 @@ def plot_sweep(path: str | Path, fmt: str = "png", dpi: int = 150) -> tuple[Path
     table = summarise(df, keys)
     out = Path(path) / FIGURES
     out.mkdir(exist_ok=True)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4.5), sharex=True)
     x = keys[0] if keys else None
     others = keys[1:]
     series = table.groupby(others, sort=True) if others else [((), table)]
@@ -140,14 +156,15 @@ def plot_sweep(path: str | Path, fmt: str = "png", dpi: int = 150) -> tuple[Path
         xs = g[x].to_numpy() if x else np.zeros(len(g))
         for ax, col, lo, hi in ((axes[0], "success_rate", "success_low", "success_high"),
                                 (axes[1], "time_to_destination_s", "time_low_s", "time_high_s"),
-                                (axes[2], "detections", "detections_low", "detections_high")):
+                                (axes[2], "detections", "detections_low", "detections_high"),
+                                (axes[3], "agents_lost", "agents_lost_low", "agents_lost_high")):
             y = g[col].to_numpy(float)
             err = np.vstack([y - g[lo].to_numpy(float), g[hi].to_numpy(float) - y])
             ax.errorbar(xs, y, yerr=np.nan_to_num(err), marker="o", capsize=3, label=label)
     names = ("stop rule met (fraction of runs)", "time to destination (s), runs that arrived",
-             "jam detections per run")
+             "jam detections per run", "agents lost per run")
     for ax, name in zip(axes, names):
-        ax.set_xlabel(x or "")
+        ax.set_xlabel(_key_label(x) if x else "")
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     axes[0].set_ylim(-0.05, 1.05)

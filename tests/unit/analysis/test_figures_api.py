@@ -52,3 +52,28 @@ def test_run_plot_and_the_run_show_in_a_notebook(run, tmp_path):
     assert html.count("data:image/png;base64,") == sum(1 for p in made.values() if str(p).endswith(".png")) >= 4
     table = r._repr_html_()
     assert "cosim run" in table and "des, " in table and "agents.parquet" in table and "<script" not in table
+
+
+def test_figures_say_what_they_show(run, paper_run, tmp_path):
+    from cosim.analysis.compare import compare_runs, config_differences
+    from cosim.analysis.figures import plot_jam_knowledge
+
+    ls = paper_run("fig6", "time.duration_s=30")
+    fig, _ = plot_jam_knowledge(ls)
+    assert "lockstep" in fig.axes[0].get_title() and "piggyback" not in fig.axes[0].get_title()
+    plt.close(fig)
+    fig, _ = plot_connectivity(run)
+    links, comps, lam = fig.axes[:3]
+    assert comps.get_ylabel() == "components" and links.get_ylabel() == "links"
+    perceived = [ln for ln in links.lines if "table entries" in ln.get_label()][0]
+    assert perceived.get_ydata()[0] > 0  # from the first beacons on, not the empty start
+    plt.close(fig)
+    grid = [[25.0 * (k % 5), 25.0 * (k // 5)] for k in range(20)]
+    big = paper_run("fig6_cosim", "time.duration_s=5", f"swarm.positions_m={grid}")
+    fig, _ = plot_trajectories(big)
+    assert len(fig.axes) == 2 and fig.axes[1].get_ylabel() == "agent"  # a colour bar, not 10 of 20 names
+    assert not any(t.startswith("agent ") for t in fig.axes[0].get_legend_handles_labels()[1])
+    plt.close(fig)
+    assert config_differences([{"a": {"b": 1, "c": 2}}, {"a": {"b": 1, "c": 3}}]) == ["a.c"]
+    _, png = compare_runs([run.path, ls.path], out=tmp_path / "c.png")
+    assert png.is_file()
