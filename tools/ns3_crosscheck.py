@@ -25,7 +25,11 @@ in a JSON file that ``tests/integration/test_ns3_crosscheck.py`` compares cosim 
 ns-3.
 
 An ns-3 ``WaveformGenerator`` used as a jammer is held by the C++ helper below for the whole run:
-one held only by a Python temporary is disposed right after ``Start()`` and emits nothing.
+one held only by a Python temporary is disposed right after ``Start()`` and emits nothing. It
+emits one waveform for the whole run: ns-3's LrWpanPhy judges the part of a frame before an
+interferer ends without that interferer (``EndRx`` removes a signal that is not the frame being
+received before any ``CheckInterference``), so a jammer made of short emissions back to back
+(``--jammer-period-s 0.001``) counts only over the frame's last piece (docs/radio.md).
 """
 
 from __future__ import annotations
@@ -193,7 +197,8 @@ void Send(Ptr<LrWpanNetDevice> dev, long seq, int payload) {
   dev->GetMac()->McpsDataRequest(params, Create<Packet>(b.data(), payload));
 }
 void Run(std::vector<double> xs, std::vector<double> ys, std::vector<std::vector<double>> times, int payload,
-         double sensitivity, int cca_mode, double jx, double jy, double jdbm, bool jam, double stop, int seed) {
+         double sensitivity, int cca_mode, double jx, double jy, double jdbm, bool jam, double jperiod, double stop,
+         int seed) {
   rx_me.clear(); rx_src.clear(); rx_seq.clear(); held.clear();
   RngSeedManager::SetSeed(1);
   RngSeedManager::SetRun(seed);
@@ -241,7 +246,7 @@ void Run(std::vector<double> xs, std::vector<double> ys, std::vector<std::vector
     w->SetDevice(jd);
     LrWpanSpectrumValueHelper psd;
     w->SetTxPowerSpectralDensity(psd.CreateTxPowerSpectralDensity(jdbm, 11));
-    w->SetPeriod(Seconds(0.001));
+    w->SetPeriod(Seconds(jperiod));
     w->SetDutyCycle(1.0);
     held.push_back(w);
     Simulator::Schedule(Seconds(0.0), &WaveformGenerator::Start, w);
@@ -268,8 +273,10 @@ def _ns3():
     return _NS3
 
 
-def ns3_run(c: dict, seed: int, times: dict | None = None) -> float:
-    """Delivery ratio of case c on ns-3 (its own Poisson instants, or ``times``: cosim's)."""
+def ns3_run(c: dict, seed: int, times: dict | None = None, jammer_period_s: float | None = None) -> float:
+    """Delivery ratio of case c on ns-3 (its own Poisson instants, or ``times``: cosim's). The
+    jammer is one emission for the whole run, or (``jammer_period_s``) one every that many
+    seconds, back to back."""
     import cppyy
 
     xc = _ns3()
@@ -294,7 +301,7 @@ def ns3_run(c: dict, seed: int, times: dict | None = None) -> float:
     xc.Run(vec([p[0] for p in c["positions"]]), vec([p[1] for p in c["positions"]]), vv,
            PSDU_BYTES - MAC_OVERHEAD, NS3_SENSITIVITY_DBM, 1,
            j["position"][0] if j else 0.0, j["position"][1] if j else 0.0, j["power_dbm"] if j else 0.0,
-           bool(j), c["duration"] + 0.5, seed)
+           bool(j), jammer_period_s or c["duration"] + 1.0, c["duration"] + 0.5, seed)
     pairs = set(map(tuple, c["pairs"]))
     counted = {i: {k for k, tk in enumerate(send[i]) if WARM_S <= tk <= c["duration"] - WARM_S} for i in range(n)}
     receivers = {s: sum(1 for (a, _) in pairs if a == s) for s in range(n)}
@@ -314,7 +321,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--replay", action="store_true", help="ns-3 sends at cosim's generation instants")
     ap.add_argument("--quick", action="store_true", help="the fast test's subset only")
-    ap.add_argument("--only", help="the cases whose label contains this")
+    ap.add_argument("--only", help="the cases whose label contains this (with --write: those entries replaced)")
+    ap.add_argument("--jammer-period-s", type=float, default=None,
+                    help="ns-3's jammer as emissions of this length back to back (default: one for the whole run)")
     ap.add_argument("--write", type=Path, help="keep ns-3's numbers in this JSON file")
     a = ap.parse_args(argv)
     rows = []
@@ -331,7 +340,7 @@ def main(argv=None) -> int:
                     r, t = cosim_run(c, seed, Path(tmp), sets)
                     got[v].append(r)
                     times = times or t
-                ns.append(ns3_run(c, seed, times if a.replay else None))
+                ns.append(ns3_run(c, seed, times if a.replay else None, a.jammer_period_s))
             rows.append(dict(key=key(c), case=c["case"], label=c["label"], ns3=ns, **got))
             line = f"{c['label']:<46}" + "".join(
                 f" {v} {np.mean(x):.3f} ({_sd(x):.3f})" for v, x in [("ns-3", ns), *got.items()])
@@ -354,6 +363,8 @@ def main(argv=None) -> int:
                 "airtime_s": AIRTIME_S, "ns3_sensitivity_dbm": NS3_SENSITIVITY_DBM,
                 "cases": {r["key"]: {"ns3": r["ns3"], **{f"{v}_at_writing": r[v] for v in VARIANTS}}
                           for r in rows}}
+        if a.only and a.write.is_file():  # the other cases as they were
+            data["cases"] = {**json.loads(a.write.read_text())["cases"], **data["cases"]}
         a.write.parent.mkdir(parents=True, exist_ok=True)
         a.write.write_text(json.dumps(data, indent=1) + "\n")
         print(f"wrote {a.write}")

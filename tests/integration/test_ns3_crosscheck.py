@@ -31,15 +31,20 @@ def test_the_data_file_holds_every_case_of_the_script():
     assert set(XC.VARIANTS) == {"cosim", "cosim_cca_end"}
 
 
+#: the quick layouts where cosim as shipped is checked too (contention, where the two CCAs differ)
+SHIPPED_TOO = {"domain20"}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", QUICK, ids=[c["label"] for c in QUICK])
 def test_cosim_delivers_what_ns3_delivers_on_the_same_layout(case):
     ns3 = float(np.mean(DATA["cases"][XC.key(case)]["ns3"]))
     with tempfile.TemporaryDirectory() as tmp:
         end, _ = XC.cosim_run(case, 11, Path(tmp), XC.VARIANTS["cosim_cca_end"])
-        shipped, _ = XC.cosim_run(case, 11, Path(tmp), XC.VARIANTS["cosim"])
-    assert abs(end - ns3) <= TOLERANCE, (case["label"], end, ns3)
-    assert -1.5 * TOLERANCE <= shipped - ns3 <= TOLERANCE, (case["label"], shipped, ns3)
+        assert abs(end - ns3) <= TOLERANCE, (case["label"], end, ns3)
+        if case["case"] in SHIPPED_TOO:
+            shipped, _ = XC.cosim_run(case, 11, Path(tmp), XC.VARIANTS["cosim"])
+            assert -1.5 * TOLERANCE <= shipped - ns3 <= TOLERANCE, (case["label"], shipped, ns3)
 
 
 @pytest.mark.slow

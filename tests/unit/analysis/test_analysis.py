@@ -162,6 +162,11 @@ def test_jam_learning_table(runs):
 
 
 def is_image(path: pathlib.Path, min_bytes=15_000, min_px=(400, 250)):
+    """A real image: at least min_px and min_bytes at 150 dpi (scaled to the dpi the tests draw at)."""
+    from cosim.analysis.plotting import _OPTS
+
+    f = _OPTS["dpi"] / 150
+    min_bytes, min_px = min_bytes * f * f, (min_px[0] * f, min_px[1] * f)
     data = path.read_bytes()
     assert len(data) >= min_bytes, (path, len(data))
     with Image.open(path) as im:
@@ -274,21 +279,32 @@ def test_plot_formats_dpi_and_mathtext(runs, tmp_path):
 
     d = tmp_path / "r"
     shutil.copytree(runs["ls"], d)
-    small = plot_run(d, fmt="png", dpi=40)["metrics"]
+    from cosim.analysis.figures import plot_metrics
+    from cosim.analysis.plotting import _OPTS
+
+    small = plot_run(d, fmt="png", dpi=20)["metrics"]  # every figure once; one figure for the rest
     w_small = int.from_bytes(small.read_bytes()[16:20], "big")
-    big = plot_run(d, fmt="png", dpi=100)["metrics"]
+    run = load_run(d)
+    big = plot_metrics(run, d / "figures")[0]  # at the tests' 50 dpi
     w_big = int.from_bytes(big.read_bytes()[16:20], "big")
-    assert abs(w_big / w_small - 2.5) < 0.05, (w_small, w_big)
-    assert plot_run(d, fmt="pdf")["metrics"].read_bytes()[:5] == b"%PDF-"
-    with matplotlib.rc_context({"svg.fonttype": "none"}):  # keep the text as text to read it
-        svg = plot_run(d, fmt="svg")["metrics"].read_text()
+    assert _OPTS["dpi"] == 50 and abs(w_big / w_small - 2.5) < 0.05, (w_small, w_big)
+    old_fmt = _OPTS["fmt"]
+    try:
+        _OPTS["fmt"] = "pdf"
+        assert plot_metrics(run, d / "figures")[0].read_bytes()[:5] == b"%PDF-"
+        _OPTS["fmt"] = "svg"
+        with matplotlib.rc_context({"svg.fonttype": "none"}):  # keep the text as text to read it
+            svg = plot_metrics(run, d / "figures")[0].read_text()
+    finally:
+        _OPTS["fmt"] = old_fmt
     assert "Average communication quality" in svg
     import re
 
     # every J_n is mathtext (the SVG keeps the source in comments): "$J_n$", never the plain "J_n"
     assert "$J_n$" in svg and not re.search(r"(?<!\$)J_n", svg)
-    r = cosim("plot", d, "--format", "svg", "--dpi", "80")
-    assert r.returncode == 0 and (d / "figures" / "snapshots.svg").is_file()
+    (d / "figures" / "snapshots.png").unlink()
+    r = cosim("plot", d, "--format", "png", "--dpi", "30")
+    assert r.returncode == 0 and (d / "figures" / "snapshots.png").is_file()
     r = cosim("plot", d, "--format", "bmp")
     assert r.returncode == 2 and "--format" in r.stderr
 

@@ -225,3 +225,28 @@ def test_a_moving_area_is_drawn_where_it_is(tmp_path, browser):
     for t in (0.0, 33.0, 60.0):
         state = _dom(browser, page, f"t={t:g}")
         assert np.allclose(state["area_offsets"][0], [0.5 * t, -0.25 * t], atol=1e-3)
+
+
+def test_zoom_pan_and_following_the_swarm(runs, des_page, browser, chromium):
+    whole = _dom(browser, des_page, "t=60")["view"]
+    zoomed = _dom(browser, des_page, "t=60&zoom=2&cx=100&cy=80")["view"]
+    w, wz = whole[1] - whole[0], zoomed[1] - zoomed[0]
+    assert wz == pytest.approx(w / 2, rel=1e-6)
+    assert (zoomed[0] + zoomed[1]) / 2 == pytest.approx(100.0) and (zoomed[2] + zoomed[3]) / 2 == pytest.approx(80.0)
+    # following the swarm frames its agents, tighter than the whole run's box
+    state = _dom(browser, des_page, "t=60&frame=follow")
+    v, q = state["view"], np.array(state["positions"])
+    assert v[1] - v[0] < w and (q[:, 0] >= v[0]).mean() >= 0.8 and (q[:, 0] <= v[1]).mean() >= 0.8
+    # the wheel zooms about the pointer (the point under it stays put)
+    chromium().evaluate("(() => { location.hash = 't=60'; const f = document.getElementById('field'), "
+                     "r = f.getBoundingClientRect(); f.dispatchEvent(new WheelEvent('wheel', {clientX: r.left + 200, "
+                     "clientY: r.top + 300, deltaY: -400, bubbles: true, cancelable: true})); return 1; })()")
+    after = json.loads(chromium().evaluate("document.getElementById('state').textContent"))["view"]
+    assert after[1] - after[0] < w * 0.7
+
+
+def test_the_tooltip_says_what_the_isolation_test_said(runs, des_page, browser):
+    out = browser(des_page, "t=40&hover=3")
+    m = re.search(r'<div id="tip"[^>]*>(.*?)</div>', out, re.S)
+    tip = _unescape(m.group(1))
+    assert "its isolation test: " in tip and "\nlinked" not in tip
