@@ -220,8 +220,9 @@ def test_a_signal_while_the_command_starts_is_one_line(tmp_path):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
-        if err.startswith("Fatal Python error: init_"):
-            # it came while CPython itself was starting (a busy machine), before any code of ours ran
+        if err.startswith(("Fatal Python error: init_", "Could not import runpy module")):
+            # it came while CPython itself was starting (a busy machine: its init, or its import of
+            # runpy for -m), before any code of ours ran
             # (its traceback may name the editable install's path finder, which site imports)
             continue
         frames = [line for line in err.splitlines() if line.strip().startswith('File "')]
