@@ -60,7 +60,10 @@ def _run(config, out, seed, engine, overrides, overwrite, plot, progress=None):
         cfg = load_config(config, overrides)
     if seed is not None or engine is not None:
         cfg = cfg.with_values({k: v for k, v in (("seed", seed), ("engine", engine)) if v is not None})
-    warn_config(cfg, str(config) if isinstance(config, (str, Path)) else "config", stacklevel=4)
+    from cosim.config.raw import given_keys
+
+    warn_config(cfg, str(config) if isinstance(config, (str, Path)) else "config", stacklevel=4,
+                given=given_keys(overrides))
     check_fits(cfg, str(config) if isinstance(config, (str, Path)) else "config")
     check_plugins(cfg)
     path, _ = prepare_run_folder(out, cfg, overwrite)

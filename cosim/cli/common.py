@@ -44,8 +44,11 @@ def drop_if_empty(path: Path, created: bool) -> bool:
     return False
 
 
-def warn(source: str, cfg) -> None:
-    for w in config_warnings(cfg):
+def warn(source: str, cfg, overrides=()) -> None:
+    """The config's warnings on stderr (one a --set made deliberate is left out: config_warnings)."""
+    from cosim.config.raw import given_keys
+
+    for w in config_warnings(cfg, given_keys(list(overrides))):
         click.echo(f"cosim: warning: {source}: {w}", err=True)
 
 

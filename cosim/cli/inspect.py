@@ -133,7 +133,7 @@ def validate(config, overrides):
         for line in str(exc).splitlines():
             fail(line)
         sys.exit(EXIT_USAGE)
-    warn(config, cfg)
+    warn(config, cfg, overrides)
     from cosim.runs.capacity import check_fits
 
     try:

@@ -59,7 +59,7 @@ def _run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline)
     from cosim.runs.runner import check_plugins
 
     cfg = load(config, overrides, seed, engine)
-    warn(config, cfg)
+    warn(config, cfg, overrides)
     check_fits(cfg, config)  # before a folder is made
     check_plugins(cfg)
     path, created = prepare_run_folder(out, cfg, overwrite)

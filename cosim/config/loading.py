@@ -52,18 +52,18 @@ def load_config(source: str | Path | Mapping | RunConfig,
                 not Path(mob["trace_path"]).is_absolute():  # relative to the config file
             data["mobility"] = {**mob, "trace_path": str((Path(source).parent / mob["trace_path"]).resolve())}
         cfg, where = parse_config(data, str(source), given), str(source)
-    warn_config(cfg, where, stacklevel=3)
+    warn_config(cfg, where, stacklevel=3, given=given)
     return cfg
 
 
-def warn_config(cfg: RunConfig, where: str, stacklevel: int = 2) -> list[str]:
-    """Each line of ``config_warnings(cfg)`` as a ConfigWarning naming ``where``; returns them."""
+def warn_config(cfg: RunConfig, where: str, stacklevel: int = 2, given=()) -> list[str]:
+    """Each line of ``config_warnings(cfg, given)`` as a ConfigWarning naming ``where``; returns them."""
     import warnings
 
     from cosim.config.warnings import config_warnings
     from cosim.errors import ConfigWarning
 
-    lines = config_warnings(cfg)
+    lines = config_warnings(cfg, given)
     for line in lines:
         warnings.warn(f"{where}: {line}", ConfigWarning, stacklevel=stacklevel)
     return lines

@@ -33,11 +33,13 @@ def coincident_pairs(q: np.ndarray) -> tuple[int, tuple[int, int] | None]:
     return total, (i, j)
 
 
-def config_warnings(cfg: RunConfig) -> list[str]:
+def config_warnings(cfg: RunConfig, given=()) -> list[str]:
     """Suspicious but legal set-ups, one line each (not errors); many of a kind are summarised in one
-    line. Every check is vectorised: 100,000 agents are checked in well under a second."""
+    line. Every check is vectorised: 100,000 agents are checked in well under a second. ``given``:
+    the dotted keys the user set on purpose (--set, overrides): a run shortened by
+    ``time.duration_s`` is not told that it cannot arrive (run.json keeps every warning)."""
     q = np.asarray(cfg.swarm.positions_m, dtype=float)
-    return [*_start_warnings(cfg, q), *_timing_warnings(cfg, q), *_ignored_key_warnings(cfg),
+    return [*_start_warnings(cfg, q), *_timing_warnings(cfg, q, set(given)), *_ignored_key_warnings(cfg),
             *_stability_warnings(cfg)]
 
 
@@ -87,7 +89,7 @@ def _start_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
     return out
 
 
-def _timing_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
+def _timing_warnings(cfg: RunConfig, q: np.ndarray, given: set = frozenset()) -> list[str]:
     """A destination out of reach in the run's time; a table entry that one late beacon empties; a prr
     prior that never admits a link."""
     out = []
@@ -95,7 +97,7 @@ def _timing_warnings(cfg: RunConfig, q: np.ndarray) -> list[str]:
     speed = mv.destination_speed_mps * cfg.movement_repeat
     moving_s = max(0.0, cfg.time.duration_s - mv.start_s)
     dist = float(np.hypot(*(q.mean(axis=0) - np.asarray(cfg.destination.position_m))))
-    if dist > speed * moving_s + cfg.destination.square_side_m / 2:
+    if dist > speed * moving_s + cfg.destination.square_side_m / 2 and "time.duration_s" not in given:
         out.append(f"controller.movement.destination_speed_mps: the destination is {dist:.1f} m from the swarm's "
                    f"centroid, but at {speed:g} m/s for {moving_s:g} s the swarm covers at most "
                    f"{speed * moving_s:.1f} m; it cannot arrive before time.duration_s")

@@ -226,7 +226,8 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
             cfg["seed"] = seed
             parsed = parse_config(cfg, f"{base_path} with grid point {params}", given)
             resolved = config_to_dict(parsed)
-            warns = tuple(config_warnings(parsed)) if rep == 0 else ()  # (the seed changes none)
+            # (the seed changes none; a key set for every run is deliberate: [set], --set)
+            warns = tuple(config_warnings(parsed, given)) if rep == 0 else ()
             rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
             yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep,
                           fixed=tuple((k, v) for k, v in fixed.items() if k not in params), warnings=warns)

@@ -275,18 +275,22 @@ def test_config_warnings_reach_python_and_run_json(tmp_path):
     import cosim
     from cosim.errors import ConfigWarning
 
-    short = {"time.duration_s": 5.0}  # too short to arrive: a warning the config itself gives
+    # beacons every 1 s with the 0.3 s entry timeout: a warning the config gives (the short duration,
+    # set on purpose, is not warned about: the run is not told it cannot arrive)
+    short = {"time.duration_s": 5.0, "beacon.period_s": 1.0}
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         cosim.load_config(ROOT / "experiments/paper/fig6_cosim.toml", short)
-    assert any(issubclass(w.category, ConfigWarning) and "cannot arrive" in str(w.message) for w in seen)
-    assert all(w.filename == __file__ for w in seen if issubclass(w.category, ConfigWarning))  # the caller's line
+    mine = [w for w in seen if issubclass(w.category, ConfigWarning)]
+    assert any("receiver.entry_timeout_s" in str(w.message) for w in mine)
+    assert not any("cannot arrive" in str(w.message) for w in mine)
+    assert all(w.filename == __file__ for w in mine)  # the caller's line
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         run = cosim.run(ROOT / "experiments/paper/fig6_cosim.toml", out=tmp_path / "r", overrides=short)
     said = [str(w.message) for w in seen if issubclass(w.category, ConfigWarning)]
-    assert len(said) == 1 and "cannot arrive" in said[0]  # once, not once per load
-    assert any("cannot arrive" in w for w in run.info["warnings"])
+    assert len(said) == 1 and "receiver.entry_timeout_s" in said[0]  # once, not once per load
+    assert any("receiver.entry_timeout_s" in w for w in run.info["warnings"])
 
 
 def test_the_python_api_shows_progress_when_asked_and_in_a_notebook(tmp_path, capsys, monkeypatch):

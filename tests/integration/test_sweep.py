@@ -471,9 +471,9 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
     (tmp_path / "s.toml").write_text(
         f'name = "s"\nbase = "{PAPER / "fig6.toml"}"\nseeds = 2\n[set]\n"time.duration_s" = 2.0\n')
     # the second is given as a dict, with [[cases]] and an override: both become summary columns
-    as_dict = {"name": "d", "base": str(PAPER / "fig6.toml"), "seeds": 1, "set": {"time.duration_s": 2.0},
+    as_dict = {"name": "d", "base": str(PAPER / "fig6_cosim.toml"), "seeds": 1, "set": {"time.duration_s": 2.0},
                "cases": [{"beacon.period_s": 0.5, "receiver.entry_timeout_s": 1.0},
-                         {"beacon.period_s": 1.0, "receiver.entry_timeout_s": 2.0}]}
+                         {"beacon.period_s": 1.0, "receiver.entry_timeout_s": 1.2}]}
     code = ("import cosim\n"
             "if __name__ == '__main__':\n"
             f"    cosim.sweep({str(tmp_path / 's.toml')!r}, out={str(tmp_path)!r} + '/s0', workers=1)\n"
@@ -497,11 +497,15 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
             assert (pd.isna(row[c]) and ph[c] is None) or row[c] == ph[c], c
     assert summary.speed_max_mps.notna().all()
     d = pd.read_parquet(tmp_path / "s1" / "summary.parquet").sort_values("beacon.period_s")
-    assert d[["beacon.period_s", "receiver.entry_timeout_s"]].values.tolist() == [[0.5, 1.0], [1.0, 2.0]]
+    assert d[["beacon.period_s", "receiver.entry_timeout_s"]].values.tolist() == [[0.5, 1.0], [1.0, 1.2]]
     assert (d["medium.latency_s"] == 0.002).all() and (d["time.duration_s"] == 2.0).all()
     assert (d.status == "complete").all()
     meta = json.loads((tmp_path / "s1" / "sweep.json").read_text())
     assert meta["sweep_file"] == "<sweep dict>" and len(meta["cases"]) == 2
-    # the grid points' config warnings: once each, before the runs, and in every run's row
-    assert "ConfigWarning: <sweep dict>: at 2 of 2 grid points (beacon.period_s=0.5" in r.stderr, r.stderr[-3000:]
+    # the grid points' config warnings: once each, before the runs (a duration set for every run is
+    # deliberate: no "cannot arrive"), and in every run's row (run.json keeps them all)
+    assert ("ConfigWarning: <sweep dict>: at 1 of 2 grid points (beacon.period_s=1.0, receiver.entry_timeout_s=1.2)"
+            ": receiver.entry_timeout_s") in r.stderr, r.stderr[-3000:]
+    assert "cannot arrive" not in r.stderr
     assert d.warnings.str.contains("cannot arrive before time.duration_s").all()
+    assert d.set_index("beacon.period_s").warnings.str.contains("entry_timeout_s").tolist() == [False, True]

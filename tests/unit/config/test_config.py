@@ -339,3 +339,18 @@ def test_a_sweep_file_given_as_an_experiment_config_says_so():
     sweep = pathlib.Path(__file__).resolve().parents[3] / "experiments" / "sweeps" / "smoke.toml"
     with pytest.raises(ConfigError, match="is a sweep file, not an experiment config.*cosim sweep"):
         load_config(sweep)
+
+
+def test_a_run_shortened_on_purpose_is_not_told_it_cannot_arrive():
+    import warnings
+
+    from cosim.config.warnings import config_warnings
+
+    cfg = load_config(PAPER / "fig6_cosim.toml", ["time.duration_s=10"])
+    assert any("cannot arrive" in w for w in config_warnings(cfg))  # the check itself still works
+    assert not any("cannot arrive" in w for w in config_warnings(cfg, {"time.duration_s": "--set"}))
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        load_config(PAPER / "fig6_cosim.toml", ["time.duration_s=10"])
+        load_config(PAPER / "fig6_cosim.toml", {"time.duration_s": 10})
+    assert not any("cannot arrive" in str(w.message) for w in got)
