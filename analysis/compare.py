@@ -4,12 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .load import load_run  # noqa: E402
 from .metrics import summary  # noqa: E402
 

@@ -1,4 +1,5 @@
-"""Figures of one run (matplotlib, Agg backend), written as PNGs into RUN/figures/.
+"""Figures of one run (matplotlib: Agg, except in a Jupyter kernel), written into RUN/figures/ or
+returned as Figures.
 
 Each ``plot_*`` function returns (path, data): ``data`` is the DataFrame it
 drew, so tests can check that what is plotted equals what the logs say.
@@ -18,9 +19,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -30,6 +28,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from cosim.models.channel import communication_range, reception_probability  # noqa: E402
 from cosim.models.links import link_state  # noqa: E402
 
+from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .load import Run, load_run  # noqa: E402
 from .metrics import altitudes, areas_at, channel_params, delivery_by_distance, jam_learning  # noqa: E402
 from .plotting import (  # noqa: E402, F401

@@ -5,13 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .metrics import clopper_pearson  # noqa: E402
 
 __all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep", "sweep_dataset", "FIGURES"]
