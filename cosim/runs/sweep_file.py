@@ -208,7 +208,8 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
     # a problem in a value the base file does not hold names what gave it (the later wins)
     given = {**{k: f"the sweep's [set] {k}" for k in sw.set}, **overridden}
     # what every run of the sweep has set (its [set], then --set): summary columns too
-    fixed = {**sw.set, **_override_values(overrides)}
+    # ("seed" is each run's own, from the sweep seed: a set one is replaced, so it is not a column)
+    fixed = {k: v for k, v in {**sw.set, **_override_values(overrides)}.items() if k != "seed"}
     for case, combo in product(sw.cases or [{}], product(*values) if keys else [()]):
         params = {**case, **dict(zip(keys, combo))}
         for rep in range(sw.seeds):
@@ -264,7 +265,8 @@ def sweep_columns(sw: SweepFile, overrides=None) -> dict[str, list]:
     then what every run set ([set], --set), in that order."""
     cols = point_values(sw)
     for k, v in {**sw.set, **_override_values(overrides)}.items():
-        cols.setdefault(k, [v])
+        if k != "seed":  # (each run's own: the summary's seed column)
+            cols.setdefault(k, [v])
     return cols
 
 

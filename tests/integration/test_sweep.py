@@ -509,3 +509,13 @@ def test_two_sweeps_in_one_python_process_both_run(tmp_path):
     assert "cannot arrive" not in r.stderr
     assert d.warnings.str.contains("cannot arrive before time.duration_s").all()
     assert d.set_index("beacon.period_s").warnings.str.contains("entry_timeout_s").tolist() == [False, True]
+
+
+def test_a_seed_set_for_every_run_is_not_a_second_seed_column(tmp_path):
+    from cosim.runs.sweep_file import sweep_columns
+
+    f = write_sweep(tmp_path, 'seeds = 2\n[set]\n"seed" = 5\n"time.duration_s" = 2.0\n')
+    sw, base, bp = load_sweep(f)
+    tasks = expand(sw, base, bp, tmp_path / "out")
+    assert list(sweep_columns(sw)) == ["time.duration_s"]
+    assert all(dict(t.fixed) == {"time.duration_s": 2.0} for t in tasks) and len({t.seed for t in tasks}) == 2
