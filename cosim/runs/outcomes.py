@@ -316,12 +316,40 @@ def finished_row(task: RunTask) -> tuple[dict | None, str]:
         return None, f"{out / 'run.json'}: status {info.get('status')!r}"
     if info.get("config_sha256") != task.config_sha256:
         return None, f"{out / 'run.json'}: its config is not this point's"
+    why = _row_disagrees(task, row, info)
+    if why:
+        return None, f"{out / 'row.json'}: {why}"
     if task.keep == "summary":  # its tables were dropped on purpose: run.json and row.json are the run
         return row, ""
     problems = check_run(out, info)
     if problems:
         return None, problems[0]
     return row, ""
+
+
+def _row_disagrees(task: RunTask, row: dict, info: dict) -> str:
+    """Why a kept row.json cannot go into the summary as it is: a value run.json gives otherwise,
+    or a value of the wrong type (a summary column is a number, a flag or a text); "" if none."""
+    from cosim.recording.sweep_summary import SUMMARY_TYPES
+
+    expect = _row(task, info, None, 0.0, None, None)  # what run.json alone gives (the tables' are None)
+    for k, v in expect.items():
+        if k in ("wall_time_s", "error") or k not in row or (v is None and k not in ("stop_rule_s", "warnings")):
+            continue
+        got = row[k]
+        same = got == v or (got is None and v is None) or (
+            isinstance(got, float) and isinstance(v, float) and got != got and v != v)
+        if not same:
+            return f"{k} = {got!r}, but run.json gives {v!r}"
+    for k, t in SUMMARY_TYPES.items():
+        v = row.get(k)
+        if v is None:
+            continue
+        ok = isinstance(v, str) if t == "string" else isinstance(v, bool) if t == "boolean" else \
+            isinstance(v, (int, float)) and not isinstance(v, bool)
+        if not ok:
+            return f"{k} = {v!r} is not a {t.lower().replace('64', '')} value"
+    return ""
 
 
 def failed_row(task: RunTask, error: str) -> dict:

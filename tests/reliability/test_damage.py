@@ -378,6 +378,19 @@ def test_resume_reruns_damaged_runs_and_refuses_a_changed_sweep(tmp_path, capsys
     assert "rerun 2 finished run(s) that were not whole" in out_text
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["skipped_complete"] == 1 and meta["rerun_not_whole"] == 2
+    # a row.json that disagrees with its run.json, or holds a value of the wrong type, is run again
+    # (it was copied into the summary: 999 detections where run.json counted 9; a traceback)
+    for r, key, value in ((runs[0], "detections", 999), (runs[1], "min_J_n", "abc")):
+        row = json.loads((r / "row.json").read_text())
+        row[key] = value
+        (r / "row.json").write_text(json.dumps(row))
+    code, out_text, err = cosim(capsys, "sweep", f, "--out", out, "--workers", "1", "--resume")
+    assert code == 0 and "Traceback" not in err, err
+    assert "rerun 2 finished run(s) that were not whole" in out_text
+    summary = pd.read_parquet(out / "summary.parquet")
+    counted = {json.loads((r / "run.json").read_text())["seed"]:
+               json.loads((r / "run.json").read_text())["event_counts"].get("jam_detected", 0) for r in runs}
+    assert {int(s_): int(d) for s_, d in zip(summary.seed, summary.detections)} == counted
     assert whole.stat().st_mtime_ns == before  # the whole run was not touched
     for r in runs:
         assert len(pd.read_parquet(r / "metrics.parquet")) == 3 and len(pd.read_parquet(r / "agents.parquet")) == 21
