@@ -189,8 +189,6 @@ class Sweep:
     def execute(self) -> None:
         """Every run to do, through a bounded window of runs in flight (the client holds neither
         every task nor every row); each finished run's row goes into the summary."""
-        from concurrent.futures import as_completed
-
         from distributed.scheduler import KilledWorker
 
         from cosim.runs.progress import progress_bar
@@ -217,7 +215,7 @@ class Sweep:
                     bar.refresh()
                     if not pending:
                         break
-                    fut = next(as_completed(list(pending)))
+                    fut = _next_done(list(pending))
                     t = pending.pop(fut)
                     try:
                         row = fut.result()
@@ -279,6 +277,19 @@ def run_sweep(path, out=None, workers: int | None = None, scheduler: str | None 
     hears each config warning line of its grid points (default: ``warnings.warn`` a ConfigWarning)."""
     return Sweep(path, out, workers, scheduler, resume, overwrite, quiet, allowed_failures, connect_timeout_s,
                  overrides, allow_modules, on_warning, progress).run()
+
+
+def _next_done(futures, poll_s: float = 0.5):
+    """The first of ``futures`` to finish, waiting in slices of ``poll_s``: a wait without a timeout
+    blocks the main thread in the kernel, and a signal that another thread took (a dying worker's
+    pipe, distributed's own threads) would then never run its Python handler: one Ctrl-C hung the
+    sweep with sweep.json 'running'."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    while True:
+        done, _ = wait(futures, timeout=poll_s, return_when=FIRST_COMPLETED)
+        if done:
+            return next(f for f in futures if f in done)  # (the first in submission order among them)
 
 
 def _config_warning(line: str) -> None:

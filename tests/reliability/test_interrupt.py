@@ -122,3 +122,38 @@ def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path,
     r = subprocess.run([sys.executable, "-m", "probe"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert r.returncode == 130, (r.returncode, r.stderr)
     assert len(r.stderr.strip().splitlines()) == 1 and "interrupted" in r.stderr, r.stderr
+
+
+def test_waiting_for_runs_hears_a_signal_that_another_thread_took():
+    """The sweep's wait for its next finished run: a SIGINT delivered to another thread (the main
+    thread has it blocked, as when a dying worker's pipe wakes one of distributed's threads) ends
+    the wait within a poll, not never (one Ctrl-C hung a sweep with sweep.json 'running')."""
+    import os
+    import signal
+    import threading
+    import time
+    from concurrent.futures import Future
+
+    from cosim.runs.sweep import _next_done
+
+    never = Future()
+
+    def other_thread():
+        time.sleep(0.3)
+        os.kill(os.getpid(), signal.SIGINT)  # the main thread blocks it: this thread takes it
+        time.sleep(5.0)
+        if not never.done():
+            never.set_result(None)  # a wait that heard nothing ends here, and the test fails
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    th = threading.Thread(target=other_thread, daemon=True)
+    th.start()  # (before the mask: the thread keeps SIGINT unblocked)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            _next_done([never], poll_s=0.2)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, old)
+    assert time.monotonic() - t0 < 2.0
