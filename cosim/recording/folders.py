@@ -18,8 +18,8 @@ from pathlib import Path
 
 from cosim.errors import CosimError
 
-__all__ = ["RUN_FILES", "clear_run_folder", "clear_sweep_folder", "FolderBusy", "acquire", "release", "live_writer",
-           "run_state", "HEARTBEAT_S", "config_sha256"]
+__all__ = ["RUN_FILES", "FIGURE_FILES", "written_by_cosim", "clear_run_folder", "clear_sweep_folder",
+           "FolderBusy", "acquire", "release", "live_writer", "run_state", "HEARTBEAT_S", "config_sha256"]
 
 _TABLES = ("agents", "events", "metrics", "packets", "estimates")
 RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
@@ -50,23 +50,57 @@ def drop_run_tables(path: Path) -> None:
     info = json.loads((path / "run.json").read_text())
     info["tables_dropped"] = TABLES_DROPPED
     write_json_atomic(path / "run.json", info)
-    for name in (*RUN_TABLE_FILES, "figures"):
+    for name in RUN_TABLE_FILES:
         _remove(path / name)
+    _remove_figures(path / "figures")
+
+
+#: the figure files cosim writes (figures/ of a run, _figures/ of a sweep): only these are removed
+FIGURE_FILES = (*(f"{n}.{e}" for n in ("trajectories", "snapshots", "metrics", "delivery", "delivery_by_cause",
+                                       "sinr_map", "jam_knowledge", "connectivity", "localisation", "sweep")
+                  for e in ("png", "pdf", "svg")), "run.gif", "view.html")
+
+
+def written_by_cosim(path: Path) -> bool:
+    """Whether ``path`` (a run.json or sweep.json) is one cosim wrote: a JSON table with the keys
+    cosim puts there (run.json: status, engine, cosim_version; sweep.json: name, spec_sha256)."""
+    import json
+
+    keys = ("status", "engine", "cosim_version") if Path(path).name == "run.json" else ("name", "spec_sha256")
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and all(k in data for k in keys)
+
+
+def _remove_figures(d: Path) -> None:
+    """cosim's figure files in folder d, then d if nothing else is in it (a user's file keeps it)."""
+    if not d.is_dir() or d.is_symlink():
+        _remove(d) if d.is_symlink() else None
+        return
+    for name in FIGURE_FILES:
+        _remove(d / name)
+    if not any(d.iterdir()):
+        d.rmdir()
 
 
 def clear_run_folder(path: Path) -> list[Path]:
     """Remove the files cosim writes into a run folder; returns what is left (the user's)."""
     path = Path(path)
-    for name in (*RUN_FILES, "figures"):
+    for name in RUN_FILES:
         _remove(path / name)
+    _remove_figures(path / "figures")
     return sorted(path.iterdir()) if path.is_dir() else []
 
 
 def clear_sweep_folder(path: Path) -> list[Path]:
     """Remove a sweep's own files and its run folders; returns what is left (the user's)."""
     path = Path(path)
-    for name in (*SWEEP_FILES, "figures", "_figures"):
+    for name in SWEEP_FILES:
         _remove(path / name)
+    for name in ("figures", "_figures"):
+        _remove_figures(path / name)
     for child in list(path.iterdir()):
         if child.is_dir() and not child.is_symlink() and "=" in child.name:
             _clear_run_tree(child)
@@ -75,8 +109,8 @@ def clear_sweep_folder(path: Path) -> list[Path]:
 
 def _clear_run_tree(d: Path) -> None:
     """A ``key=value`` folder of a sweep: clear the run folders in it, then drop what is empty."""
-    if (d / "run.json").exists() or (d / "row.json").exists():
-        clear_run_folder(d)
+    if written_by_cosim(d / "run.json") or ((d / "row.json").exists() and not (d / "run.json").exists()):
+        clear_run_folder(d)  # (a run.json of another tool's: its folder is left as it is)
     for child in list(d.iterdir()):
         if child.is_dir() and not child.is_symlink() and "=" in child.name:
             _clear_run_tree(child)

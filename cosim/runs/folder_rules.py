@@ -10,7 +10,7 @@ from pathlib import Path
 
 from cosim.config import RunConfig
 from cosim.errors import ConfigError
-from cosim.recording.folders import clear_run_folder, describe, live_writer
+from cosim.recording.folders import clear_run_folder, describe, live_writer, written_by_cosim
 
 __all__ = ["prepare_run_folder", "default_run_dir", "RunFolderProblem"]
 
@@ -65,6 +65,9 @@ def prepare_run_folder(out: str | Path | None, cfg: RunConfig, overwrite: bool =
         if (path / "run.json").exists():
             if not overwrite:
                 raise RunFolderProblem(f"{flag}: already holds a run (run.json); pass --overwrite to replace it")
+            if not written_by_cosim(path / "run.json"):
+                raise RunFolderProblem(f"{flag}: its run.json was not written by cosim; --overwrite removes only a "
+                                       "cosim run's files, so choose another --out")
             try:
                 clear_run_folder(path)  # only what cosim wrote; the user's own files stay
             except OSError as exc:

@@ -333,6 +333,11 @@ def _prepare_folder(out: Path, meta_path: Path, overwrite: bool) -> None:
         if not meta_path.exists() and any(out.iterdir()):
             raise SweepProblem(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
                                "a sweep's own files, so choose another --out")
+        from cosim.recording.folders import written_by_cosim
+
+        if meta_path.exists() and not written_by_cosim(meta_path):
+            raise SweepProblem(f"--out {out}: its sweep.json was not written by cosim; --overwrite removes only a "
+                               "cosim sweep's files, so choose another --out")
         try:
             clear_sweep_folder(out)  # a sweep's own files only: the user's stay
         except OSError as exc:

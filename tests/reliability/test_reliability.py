@@ -306,3 +306,33 @@ def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkey
     for name, rows in info["rows"].items():
         assert len(pd.read_parquet(out / f"{name}.parquet")) == rows, name
     assert CRITICAL.requested is False  # nothing left to raise in a later run in this process
+
+
+def test_overwrite_removes_only_what_cosim_wrote_and_only_from_its_own_folders(tmp_path):
+    """--overwrite removed the user's figures/paper_fig1.pdf, a metrics.parquet of their own and a
+    folder lr=0.1/ in folders whose run.json or sweep.json another tool wrote."""
+    # a run folder of cosim's, with a figure of the user's in figures/
+    out = tmp_path / "r"
+    assert cosim("run", FIG6, "--out", out, "--set", "time.duration_s=2", "--quiet").returncode == 0
+    (out / "figures" / "paper_fig1.pdf").write_text("mine")
+    r = cosim("run", FIG6, "--out", out, "--set", "time.duration_s=2", "--quiet", "--overwrite", "--no-plot")
+    assert r.returncode == 0, r.stderr
+    assert (out / "figures" / "paper_fig1.pdf").read_text() == "mine"
+    assert not (out / "figures" / "metrics.png").exists()  # cosim's figures went (this run drew none)
+    # another tool's run.json and metrics.parquet: refused, nothing removed
+    other = tmp_path / "theirs"
+    other.mkdir()
+    (other / "run.json").write_text('{"tool": "someone else", "lr": 0.1}')
+    (other / "metrics.parquet").write_text("their data")
+    r = cosim("run", FIG6, "--out", other, "--set", "time.duration_s=2", "--quiet", "--overwrite")
+    assert r.returncode == 2 and "not written by cosim" in r.stderr and "Traceback" not in r.stderr
+    assert (other / "metrics.parquet").read_text() == "their data"
+    assert "someone else" in (other / "run.json").read_text()
+    # another tool's sweep.json beside a folder lr=0.1/ of theirs: refused, nothing removed
+    sw = tmp_path / "sweep_theirs"
+    (sw / "lr=0.1").mkdir(parents=True)
+    (sw / "sweep.json").write_text('{"experiment": "theirs"}')
+    (sw / "lr=0.1" / "run.json").write_text('{"loss": 0.3}')
+    r = cosim("sweep", _sweep(tmp_path), "--out", sw, "--overwrite", "--workers", "1", "--quiet")
+    assert r.returncode == 2 and "not written by cosim" in r.stderr
+    assert (sw / "lr=0.1" / "run.json").read_text() == '{"loss": 0.3}' and (sw / "sweep.json").exists()
