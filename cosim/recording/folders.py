@@ -25,7 +25,7 @@ _TABLES = ("agents", "events", "metrics", "packets", "estimates")
 RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
              *(f"{t}.parquet" for t in _TABLES))
 RUN_TABLE_FILES = tuple(f"{t}.parquet" for t in _TABLES)
-SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts")
+SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts", "sweep.lock")
 
 
 def _remove(p: Path) -> None:
@@ -120,6 +120,8 @@ def _clear_run_tree(d: Path) -> None:
 
 # ---------------------------------------------------------------- one writer per run folder
 LOCK = "run.lock"
+#: a sweep's folder has its own lock: one sweep writes into it at a time
+SWEEP_LOCK = "sweep.lock"
 
 
 class FolderBusy(CosimError):
@@ -159,11 +161,12 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def live_writer(path: Path) -> dict | None:
-    """The process writing into run folder ``path`` if it still runs (or runs on another host,
-    where this one cannot tell), else None (no lock, or a stale one)."""
+def live_writer(path: Path, lock: str = LOCK) -> dict | None:
+    """The process writing into run folder ``path`` (a sweep's folder with ``lock = SWEEP_LOCK``) if
+    it still runs (or runs on another host, where this one cannot tell), else None (no lock, or a
+    stale one)."""
     try:
-        w = json.loads((Path(path) / LOCK).read_text())
+        w = json.loads((Path(path) / lock).read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(w, dict) or not isinstance(w.get("pid"), int):
@@ -177,16 +180,17 @@ def describe(w: dict) -> str:
     return f"pid {w.get('pid')} on {w.get('host')}, started {w.get('started_at')}"
 
 
-def acquire(path: Path) -> dict:
-    """Take the run folder's lock (run.lock, created exclusively); a stale lock (its process is
-    gone) is taken over. FolderBusy if a live process holds it."""
-    lock = Path(path) / LOCK
+def acquire(path: Path, name: str = LOCK) -> dict:
+    """Take the run folder's lock (run.lock, or ``name``: a sweep's SWEEP_LOCK; created
+    exclusively); a stale lock (its process is gone) is taken over. FolderBusy if a live process
+    holds it."""
+    lock = Path(path) / name
     me = _this_writer()
     for _ in range(2):
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
-            w = live_writer(path)
+            w = live_writer(path, name)
             if w is not None and w.get("pid") != me["pid"]:
                 raise FolderBusy(f"{path}: another cosim run is writing there ({describe(w)})") from None
             lock.unlink(missing_ok=True)  # stale: its writer is gone
@@ -197,9 +201,9 @@ def acquire(path: Path) -> dict:
     raise FolderBusy(f"{path}: could not take the run folder's lock")
 
 
-def release(path: Path) -> None:
-    """Drop the lock if this process holds it."""
-    lock = Path(path) / LOCK
+def release(path: Path, name: str = LOCK) -> None:
+    """Drop the lock (run.lock, or ``name``) if this process holds it."""
+    lock = Path(path) / name
     try:
         if json.loads(lock.read_text()).get("pid") == os.getpid():
             lock.unlink()

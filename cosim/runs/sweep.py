@@ -83,6 +83,12 @@ class Sweep:
                     'if __name__ == "__main__":')
         if out.exists() and not out.is_dir():
             raise SweepProblem(f"--out {out}: exists and is not a directory")
+        from cosim.recording.folders import SWEEP_LOCK, describe, live_writer
+
+        w = live_writer(out, SWEEP_LOCK) if out.is_dir() else None
+        if w is not None and w.get("pid") != os.getpid():  # before anything is read, removed or written
+            raise SweepProblem(f"--out {out}: another cosim sweep is running there ({describe(w)}); wait for it "
+                               "to end, or stop it, before --resume or --overwrite")
         if self.meta_path.exists() and not (self.resume or self.overwrite):
             raise SweepProblem(f"--out {out}: already holds a sweep; pass --resume to finish it or --overwrite to "
                                "start over")
@@ -151,6 +157,12 @@ class Sweep:
                      "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         try:
             _prepare_folder(self.out, self.meta_path, self.overwrite)
+            from cosim.recording.folders import SWEEP_LOCK, FolderBusy, acquire
+
+            try:
+                acquire(self.out, SWEEP_LOCK)  # (one sweep at a time; released by close)
+            except FolderBusy as exc:
+                raise SweepProblem(f"--out {exc}") from None
             with held():  # sweep.json says running only inside run()'s try, which always updates it
                 _write_json(self.meta_path, self.meta)
                 self.summary = SummaryWriter(self.out, list(columns), SUMMARY_COLUMNS, columns)
@@ -240,6 +252,9 @@ class Sweep:
                          rerun_not_whole=len(self.rerun), rerun_reasons=self.rerun, summary=str(summary_path),
                          error=error)
         _write_json(self.meta_path, self.meta)
+        from cosim.recording.folders import SWEEP_LOCK, release
+
+        release(self.out, SWEEP_LOCK)
 
     def run(self) -> pd.DataFrame:
         """Every phase; returns the summary DataFrame (also in OUT/summary.parquet)."""

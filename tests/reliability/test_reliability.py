@@ -336,3 +336,33 @@ def test_overwrite_removes_only_what_cosim_wrote_and_only_from_its_own_folders(t
     r = cosim("sweep", _sweep(tmp_path), "--out", sw, "--overwrite", "--workers", "1", "--quiet")
     assert r.returncode == 2 and "not written by cosim" in r.stderr
     assert (sw / "lr=0.1" / "run.json").read_text() == '{"loss": 0.3}' and (sw / "sweep.json").exists()
+
+
+@pytest.mark.slow
+def test_a_second_sweep_into_a_live_sweep_is_refused_and_the_first_is_untouched(tmp_path):
+    """A second `cosim sweep --resume` or `--overwrite` into a sweep still running deleted its runs'
+    files (13 of 13 tries); it is refused now, and the first sweep ends complete."""
+    import json
+    import time
+
+    import pandas as pd
+
+    f = tmp_path / "long.toml"
+    f.write_text(f'name = "long"\nbase = "{ROOT / "experiments/paper/fig6_cosim.toml"}"\nseeds = 2\n'
+                 '[set]\n"time.duration_s" = 400.0\n"logging.packets" = "counters"\n')
+    out = tmp_path / "sw"
+    first = subprocess.Popen([sys.executable, "-m", "cosim.cli", "sweep", str(f), "--out", str(out), "--workers", "1",
+                              "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not ((out / "sweep.lock").exists() and (out / "sweep.json").exists()) and time.time() - t0 < 60:
+        time.sleep(0.05)
+    assert (out / "sweep.lock").exists(), first.communicate(timeout=120)
+    for flag in ("--resume", "--overwrite"):
+        r = cosim("sweep", f, "--out", out, flag, "--workers", "1", "--quiet")
+        assert r.returncode == 2 and "another cosim sweep is running there" in r.stderr, (flag, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    _, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["status"] == "complete" and meta["finished"] == 2 and not (out / "sweep.lock").exists()
+    assert len(pd.read_parquet(out / "summary.parquet")) == 2
