@@ -1,6 +1,6 @@
 """cosim's shared channel side by side with ns-3's lr-wpan, on the same static layouts.
 
-    pip install -e '.[crosscheck]'                    # ns-3 3.44 with Python bindings (about 300 MB)
+    pip install -e '.[crosscheck]'                    # ns-3 3.44 with Python bindings (490 MB installed)
     python tools/ns3_crosscheck.py                    # every case, 3 seeds each: the table of docs/radio.md
     python tools/ns3_crosscheck.py --replay           # ns-3 sends at cosim's own generation instants
     python tools/ns3_crosscheck.py --write tests/data/ns3_crosscheck.json   # keep ns-3's numbers for the test

@@ -26,6 +26,16 @@ from pathlib import Path
 import pandas as pd
 
 from cosim.analysis.load import error_line
+from cosim.recording.folders import (
+    SWEEP_LOCK,
+    FolderBusy,
+    acquire,
+    clear_sweep_folder,
+    describe,
+    live_writer,
+    release,
+    written_by_cosim,
+)
 from cosim.recording.signals import critical, held, raise_pending
 from cosim.recording.sweep_summary import SummaryWriter
 from cosim.runs.outcomes import SUMMARY_COLUMNS, execute_run, failed_row, finished_row
@@ -83,8 +93,6 @@ class Sweep:
                     'if __name__ == "__main__":')
         if out.exists() and not out.is_dir():
             raise SweepProblem(f"--out {out}: exists and is not a directory")
-        from cosim.recording.folders import SWEEP_LOCK, describe, live_writer
-
         w = live_writer(out, SWEEP_LOCK) if out.is_dir() else None
         if w is not None and w.get("pid") != os.getpid():  # before anything is read, removed or written
             raise SweepProblem(f"--out {out}: another cosim sweep is running there ({describe(w)}); wait for it "
@@ -157,8 +165,6 @@ class Sweep:
                      "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         try:
             _prepare_folder(self.out, self.meta_path, self.overwrite)
-            from cosim.recording.folders import SWEEP_LOCK, FolderBusy, acquire
-
             try:
                 acquire(self.out, SWEEP_LOCK)  # (one sweep at a time; released by close)
             except FolderBusy as exc:
@@ -252,8 +258,6 @@ class Sweep:
                          rerun_not_whole=len(self.rerun), rerun_reasons=self.rerun, summary=str(summary_path),
                          error=error)
         _write_json(self.meta_path, self.meta)
-        from cosim.recording.folders import SWEEP_LOCK, release
-
         release(self.out, SWEEP_LOCK)
 
     def run(self) -> pd.DataFrame:
@@ -343,13 +347,9 @@ def _prepare_folder(out: Path, meta_path: Path, overwrite: bool) -> None:
     """``out`` made ready for a sweep: with ``overwrite``, its old sweep's own files removed (the
     user's stay); then made and tested writable."""
     if overwrite and out.exists():
-        from cosim.recording.folders import clear_sweep_folder
-
         if not meta_path.exists() and any(out.iterdir()):
             raise SweepProblem(f"--out {out}: holds files but no sweep (no sweep.json); --overwrite removes only "
                                "a sweep's own files, so choose another --out")
-        from cosim.recording.folders import written_by_cosim
-
         if meta_path.exists() and not written_by_cosim(meta_path):
             raise SweepProblem(f"--out {out}: its sweep.json was not written by cosim; --overwrite removes only a "
                                "cosim sweep's files, so choose another --out")
