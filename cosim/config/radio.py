@@ -33,9 +33,9 @@ class SinrConfig(_Section):
     )
     shadowing_sigma_db: float = Field(0.0, ge=0, le=30, description="log-normal shadowing per link (dB; 0: none)")
     shadowing_decorrelation_m: float | None = Field(
-        20.0, gt=0, description="shadowing correlation exp(-d / d_corr) over the distance d the link's two ends "
-        "moved since its last value (Gudmundson 1991; m); none: correlated in time instead "
-        "(shadowing_correlation_s)")
+        20.0, gt=0, description="shadowing as a field of the link's two ends: correlation exp(-d / d_corr) in "
+        "the distance d the ends are displaced, summed over both (Gudmundson 1991 at each end; receivers 1 m "
+        "apart: 0.95 at 20 m); none: per link, correlated in time instead (shadowing_correlation_s)")
     shadowing_correlation_s: float = Field(
         10.0,
         gt=0,

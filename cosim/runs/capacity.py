@@ -85,15 +85,17 @@ SINR_HELD_TRANSMISSIONS = 1024
 
 
 def _sinr_bytes(cfg: RunConfig, links: int | None = None) -> int:
-    """The shared channel: per-link shadowing (two float64 and a hash entry per link drawn, when
-    on), and the transmissions held, each with a link per candidate (counted at the start)."""
+    """The shared channel: per-link shadowing in time (two float64 and a hash entry per link drawn,
+    with ``shadowing_decorrelation_m = none``; the field in space holds a few kB), and the
+    transmissions held, each with a link per candidate (counted at the start)."""
     from cosim.models.radio import params_from_config, reach_m
 
     n = cfg.n_agents
     if links is None:
         links = _start_links(cfg, reach_m(params_from_config(cfg.medium.sinr)))
     per_tx = max(links / max(n, 1), 1.0)
-    shadow = 100 * DES_LINK_SLACK * links if cfg.medium.sinr.shadowing_sigma_db > 0 else 0
+    s = cfg.medium.sinr
+    shadow = 100 * DES_LINK_SLACK * links if s.shadowing_sigma_db > 0 and s.shadowing_decorrelation_m is None else 0
     return int(shadow + SINR_HELD_TRANSMISSIONS * per_tx * SINR_BYTES_PER_LINK)
 
 

@@ -85,7 +85,10 @@ def test_memory_estimate_counts_the_shared_channel():
     assert (
         150 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK < held < 200 * SINR_HELD_TRANSMISSIONS * SINR_BYTES_PER_LINK
     )
-    shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
+    in_space = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0}))[0]
+    assert in_space == sinr  # the field of the ends' positions: a few kB, not per link
+    shadowed = memory_estimate(cfg.with_values({"medium.sinr.shadowing_sigma_db": 4.0,
+                                                "medium.sinr.shadowing_decorrelation_m": None}))[0]
     from cosim.models.radio import params_from_config, reach_m
     from cosim.runs.capacity import DES_LINK_SLACK, _start_links
 

@@ -5,9 +5,9 @@ links to every candidate receiver (the k-d tree candidates out to the
 interference reach: where an agent's mean power falls ``interference_floor_db``
 below the noise floor), and the power each candidate receives:
 transmit power - log-distance path loss, + the link's log-normal shadowing
-(symmetric, an AR(1) in the distance its ends moved, correlation exp(-d / d_corr), or in
-time, exp(-dt / tau); updated when the
-link is used), x a per-packet fading draw (Rayleigh: Exp(1); Nakagami-m:
+(a field of its two ends' positions, correlated exp(-d / d_corr) in each end's displacement,
+``cosim.models.shadowing``; or per link in time, an AR(1) with exp(-dt / tau), updated when
+the link is used), x a per-packet fading draw (Rayleigh: Exp(1); Nakagami-m:
 Gamma(m, 1/m)), x the paper's jamming factor when the link touches an area
 (0 when an end is inside one). The same received power is this transmission's
 signal at a receiver and its interference there for every packet it overlaps.
@@ -61,6 +61,7 @@ from cosim.models.interference import (
     success_probability_on_pieces,
 )
 from cosim.models.radio import dbm_to_mw, mean_rx_dbm, params_from_config, quality_constant
+from cosim.models.shadowing import ShadowingField
 
 __all__ = ["SinrMedium", "Transmission", "SINR_COUNTERS"]
 
@@ -109,12 +110,14 @@ class SinrMedium(Medium):
         self.jammers = jammers
         self.propagation = cfg.medium.propagation_delay
         self.counts.update(dict.fromkeys(SINR_COUNTERS, 0))
-        if s.shadowing_sigma_db > 0:  # per link (upper triangle): value (dB) and time of the last draw
-            self.shadow_store = LinkStore(self.n)  # per link drawn (cosim.engines.des.linkstore)
+        self.shadow_field = None
+        if s.shadowing_sigma_db > 0 and s.shadowing_decorrelation_m is not None:
+            # a field of the two ends' positions, drawn once (cosim.models.shadowing)
+            self.shadow_field = ShadowingField(s.shadowing_sigma_db, s.shadowing_decorrelation_m, rng_shadow)
+        elif s.shadowing_sigma_db > 0:  # in time: per link drawn, its value (dB) and the time it was drawn
+            self.shadow_store = LinkStore(self.n)  # (cosim.engines.des.linkstore)
             self.shadow = self.shadow_store.field("db", (), float, 0.0)
             self.shadow_t = self.shadow_store.field("t", (), float, -np.inf)
-            # where the link's two ends (lower id first) were at its last value (the distance model)
-            self.shadow_q = self.shadow_store.field("q", (4,), float, 0.0)
         self.on_air: list[Transmission] = []  # registered, in start order; kept while they can matter
         self.on_air_t0: list[float] = []  # their starts (nondecreasing: a transmission registers at its start)
         # the longest transmission so far (a beacon grows with the points it carries): how far back
@@ -173,10 +176,12 @@ class SinrMedium(Medium):
             self.jammers.sense(t0, g.q_src[0], self.params.tx_power_dbm, z, tx.t1)
         return tx
 
-    def _shadowing(self, src: int, dst: np.ndarray, t: float, q_src=None, q_dst=None) -> np.ndarray:
-        """The links' shadowing at t (dB): an AR(1) step from each link's last value, with the
-        correlation exp(-d / d_corr) of the distance d its two ends moved since (Gudmundson), or
-        exp(-dt / tau) in time (``shadowing_decorrelation_m = none``)."""
+    def _shadowing(self, src: int, dst: np.ndarray, t: float, q_src, q_dst) -> np.ndarray:
+        """The links' shadowing at t (dB): the field of their ends' positions, or (with
+        ``shadowing_decorrelation_m = none``) an AR(1) step in time from each link's last value,
+        correlation exp(-dt / tau)."""
+        if self.shadow_field is not None:
+            return self.shadow_field.at(q_src, q_dst)
         a, b = np.minimum(src, dst), np.maximum(src, dst)
         sigma, tau = self.s.shadowing_sigma_db, self.s.shadowing_correlation_s
         st = self.shadow_store
@@ -184,17 +189,7 @@ class SinrMedium(Medium):
         # then the fields read and written there (as ``self.shadow[a, b]`` would, four look-ups fewer)
         sl = st.slots(a, b, create=True)
         db, tt = st.array("db"), st.array("t")  # after a possible growth
-        d_corr = self.s.shadowing_decorrelation_m
-        if d_corr is None or q_src is None:
-            rho = np.exp(-(t - tt[sl]) / tau)  # 0 for a link never drawn
-        else:
-            qq = st.array("q")
-            lo = (src < dst)[:, None]  # the sender is the link's first end
-            ends = np.concatenate([np.where(lo, q_src, q_dst), np.where(lo, q_dst, q_src)], axis=1)
-            old = qq[sl]
-            moved = np.hypot(*(ends[:, :2] - old[:, :2]).T) + np.hypot(*(ends[:, 2:] - old[:, 2:]).T)
-            rho = np.where(np.isfinite(tt[sl]), np.exp(-moved / d_corr), 0.0)
-            qq[sl] = ends
+        rho = np.exp(-(t - tt[sl]) / tau)  # 0 for a link never drawn
         x = rho * db[sl] + np.sqrt(1.0 - rho * rho) * sigma * self.rng_shadow.standard_normal(len(dst))
         db[sl] = x
         tt[sl] = t

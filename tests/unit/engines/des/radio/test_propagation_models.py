@@ -84,26 +84,90 @@ class Mover:
         return Step(computed=s, taken=s, isolated=np.zeros(views.m, bool), f=np.zeros((3, views.m)))
 
 
-def test_shadowing_decorrelates_with_the_distance_moved_not_with_time(tmp_path):
-    sigma, d_corr = 6.0, 2.0
-    sh = {"shadowing_sigma_db": sigma, "shadowing_decorrelation_m": d_corr}
-    # standing still, a link keeps its one value however long it waits
+def test_a_static_link_keeps_its_shadowing_however_long_it_waits(tmp_path):
+    sh = {"shadowing_sigma_db": 6.0, "shadowing_decorrelation_m": 2.0}
     still = one_link(tmp_path, sh, duration=20.0, name="still")
     x = still.sinr_db.to_numpy() - SNR_DB
     assert len(x) > 500 and np.ptp(x) < 1e-9 and abs(x[0]) > 0
-    # one end flying at 0.5 m/s: successive values are an AR(1) in the distance moved, v dt
-    pk = one_link(tmp_path, sh, duration=100.0, name="moving",
-                  controller={"behaviour": "tests.unit.engines.des.radio.test_propagation_models:Mover"})
-    snr = rx_dbm(pk.distance_m.to_numpy()) - noise_dbm()
-    x = pk.sinr_db.to_numpy() - snr
-    dd = Mover.V * np.diff(pk.t_tx_s.to_numpy())
-    n = len(x)
-    assert n > 1500 and abs(x.std() / sigma - 1) < 0.25
 
-    def resid(corr):
-        r = np.exp(-dd / corr)
-        return (x[1:] - r * x[:-1]) / (sigma * np.sqrt(1 - r * r))
 
-    good = resid(d_corr)
-    assert abs(good.mean()) < Z / math.sqrt(n) and abs(good.std() - 1) < 0.06
-    assert abs(resid(3 * d_corr).std() - 1) > 0.06  # a wrong decorrelation distance fails
+def shadowing_of(pk):
+    """Each logged packet's shadowing (dB): its SINR less the mean SNR of its distance (the runs
+    below are noise-limited: their agents' beacons almost never overlap)."""
+    return pk.sinr_db.to_numpy() - (rx_dbm(pk.distance_m.to_numpy()) - noise_dbm())
+
+
+def test_shadowing_decorrelates_with_the_distance_moved(tmp_path):
+    # agent 1 flies +y at 0.5 m/s from the centre of a ring of 16 static agents (30 m); each of
+    # its 16 links is sampled once per metre it moved: successive samples correlate
+    # exp(-1 / d_corr), 0.61, averaged over the links (their far ends are 12 m apart: independent)
+    sigma, d_corr, duration = 6.0, 2.0, 200.0
+    ring_ = np.stack([30 * np.cos(np.arange(16) * np.pi / 8), 30 * np.sin(np.arange(16) * np.pi / 8)], 1)
+    positions = [[0.0, 0.0], [0.0, 0.0], *ring_.tolist()]  # agent 0 stands still beside the mover
+    cfg = radio_config(positions[1:2] + positions[2:], duration_s=duration,
+                       beacon={"period_s": 0.5, "timing": "poisson"},
+                       sinr={"sensitivity_dbm": -200.0, "shadowing_sigma_db": sigma,
+                             "shadowing_decorrelation_m": d_corr},
+                       controller={"behaviour": "tests.unit.engines.des.radio.test_propagation_models:Mover0"})
+    pk = packets_of(cfg, tmp_path)
+    pk = pk[pk.cause.isin(["received", "sinr"]) & ((pk.src == 0) | (pk.dst == 0))]
+    grid = np.arange(1.0, duration - 1.0, 1.0 / Mover0.V)  # a sample per metre moved
+    r, n = [], len(grid)
+    for j in range(1, 17):
+        link = pk[(pk.src == j) | (pk.dst == j)].sort_values("t_tx_s")
+        t = link.t_tx_s.to_numpy()
+        k = np.clip(np.searchsorted(t, grid), 1, len(t) - 1)
+        k = np.where(np.abs(t[k - 1] - grid) < np.abs(t[k] - grid), k - 1, k)  # the nearest packet
+        x = shadowing_of(link)[k]
+        assert abs(x.std() / sigma - 1) < 0.5
+        r.append(np.corrcoef(x[:-1], x[1:])[0, 1])
+    rho, r1 = math.exp(-1 / d_corr), math.exp(-1 / d_corr)
+    # Bartlett's variance of an AR(1)'s lag-1 autocorrelation, over 16 links; plus the field's own
+    # error within one realisation (cosim.models.shadowing: an average over 2M sinusoids)
+    from cosim.models.shadowing import SHADOWING_TERMS
+    var = (1 - r1**2) / n / 16 + (1 - rho**2) / 2 / (2 * SHADOWING_TERMS)
+    assert abs(np.mean(r) - rho) < Z * math.sqrt(var)
+    assert abs(np.mean(r) - math.exp(-1 / (3 * d_corr))) > Z * math.sqrt(var)  # a wrong d_corr fails
+    assert abs(np.mean(r)) > Z * math.sqrt(var)  # the values move with the agent, not with time alone
+
+
+class Mover0(Mover):
+    """Agent 0 flies +y at V m/s; the others stand still."""
+
+    def step(self, views):
+        from cosim.models.step import Step
+
+        ids = np.arange(views.m) if views.agent is None else np.asarray(views.agent)
+        s = np.where((ids == 0)[:, None], [0.0, self.V * self.h], [0.0, 0.0])
+        return Step(computed=s, taken=s, isolated=np.zeros(views.m, bool), f=np.zeros((3, views.m)))
+
+
+def test_receivers_a_metre_apart_hear_one_sender_through_nearly_the_same_shadowing(tmp_path):
+    # 80 triples 1 km apart (beyond each other's reach): a sender and two receivers 40 m from it,
+    # 1 m apart. The two links' shadowing correlates as exp(-1 / d_corr) (0.951 at 20 m); an
+    # independent value per link (the model before) gave 0
+    sigma, d_corr, k = 6.0, 20.0, 80
+    pos = []
+    for i in range(k):
+        x0 = 1000.0 * i
+        pos += [[x0, 0.0], [x0 + 40.0, 0.0], [x0 + 40.0, 1.0]]
+    # a sensitivity that keeps the triples out of each other's reach (the interference reach
+    # follows it), low enough for a 40 m link 3 sigma into its shadowing
+    cfg = radio_config(pos, duration_s=5.0, beacon={"period_s": 0.5, "timing": "poisson"},
+                       sinr={"sensitivity_dbm": -115.0, "shadowing_sigma_db": sigma,
+                             "shadowing_decorrelation_m": d_corr})
+    pk = packets_of(cfg, tmp_path)
+    pk = pk[pk.cause.isin(["received", "sinr"]) & (pk.src % 3 == 0) & (pk.dst == pk.src + 1)
+            | pk.cause.isin(["received", "sinr"]) & (pk.src % 3 == 0) & (pk.dst == pk.src + 2)]
+    pk = pk.assign(x=shadowing_of(pk))
+    med = pk.groupby(["src", "dst"]).x.max().unstack()  # a static link's value (interference only lowers it)
+    a = np.array([med.loc[s, s + 1] for s in med.index])
+    b = np.array([med.loc[s, s + 2] for s in med.index])
+    assert len(a) == k and abs(np.concatenate([a, b]).std() / sigma - 1) < 0.3
+    rr = np.corrcoef(a, b)[0, 1]
+    h = Z / math.sqrt(k - 3)
+    lo, hi = math.tanh(math.atanh(rr) - h), math.tanh(math.atanh(rr) + h)
+    k1, k40 = math.exp(-1 / d_corr), math.exp(-40 / d_corr)
+    expect = (k1 + k40 * math.exp(-math.hypot(40, 1) / d_corr)) / math.sqrt(
+        (1 + k40**2) * (1 + math.exp(-2 * math.hypot(40, 1) / d_corr)))
+    assert lo < expect < hi and not lo < 0.0 < hi
