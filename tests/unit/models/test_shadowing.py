@@ -92,3 +92,15 @@ def test_within_one_realisation_a_moving_link_keeps_the_exponential_correlation(
             assert abs(r - rho) < tol
             wrong = math.exp(-lag * step / (3 * d_corr))  # a decorrelation distance 3x too long
             assert abs(r - wrong) > tol
+
+
+def test_the_float32_cosines_keep_the_field_within_1e_5_db_of_float64():
+    f = ShadowingField(SIGMA, D_CORR, np.random.default_rng(4))
+    a, b = np.random.default_rng(5).uniform(-5000, 5000, (2, 3000, 2))
+
+    def f64(p, q):
+        return SIGMA * math.sqrt(2 / SHADOWING_TERMS) * np.cos(p @ f.w.T + q @ f.v.T + f.phi).sum(axis=1)
+
+    rho = np.exp(-np.hypot(*(a - b).T) / D_CORR)
+    exact = (f64(a, b) + f64(b, a)) / np.sqrt(2 * (1 + rho**2))
+    assert np.abs(f.at(a, b) - exact).max() < 1e-5
