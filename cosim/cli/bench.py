@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import click
 
 from cosim.cli.common import UsageProblem
 from cosim.config import ConfigError
+from cosim.recording.folders import path_too_long
 
 
 def _int_list(text: str) -> list[int]:
@@ -74,6 +76,7 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
             except ConfigError as exc:
                 raise UsageProblem(str(exc).replace("swarm.positions_m: ", "")) from None
     out_path = Path(out) if out else Path("runs") / "bench" / f"bench-{time.strftime('%Y%m%d-%H%M%S')}.parquet"
+    _check_writable(out_path)  # before the benchmark: its results must have somewhere to go
     rows = []
     for row in run_bench(wls, ns, duration_s, repeat, segment_s=segment_s):
         rows.append(row)
@@ -85,11 +88,38 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s):
                        f"{row['us_per_delivery']} us each, {row['us_per_reception']} us per evaluated reception, "
                        f"peak {row['peak_rss_mb']} MB", err=True)
     df = pd.DataFrame(rows)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    df.to_parquet(out_path, index=False)
     if not as_json:
         _print_medians(df, rows, repeat, segment_s)
+    tmp = out_path.with_name(out_path.name + ".tmp")
+    try:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        df.to_parquet(tmp, index=False)
+        os.replace(tmp, out_path)
+    except OSError as exc:  # the place filled up meanwhile: the rows are on stdout, not lost
+        tmp.unlink(missing_ok=True)
+        if not as_json:
+            for row in rows:
+                click.echo(json.dumps(row))
+        raise UsageProblem(f"--out {out_path}: cannot write the results ({exc.strerror or exc}); they are printed "
+                           "above as JSON lines") from None
+    if not as_json:
         click.echo(f"results: {out_path}")
+
+
+def _check_writable(out_path: Path) -> None:
+    """Refuse an --out that cannot be written, in one line, before anything is measured."""
+    if out_path.is_dir():
+        raise UsageProblem(f"--out {out_path}: is a directory; give the Parquet file to write")
+    too_long = path_too_long(out_path)
+    if too_long:
+        raise UsageProblem(f"--out {str(out_path)[:60]}...: {too_long}")
+    probe = out_path.with_name(out_path.name + ".tmp")
+    try:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageProblem(f"--out {out_path}: cannot write there ({exc.strerror or exc})") from None
 
 
 _MEDIAN_COLUMNS = ["wall_s", "sim_s", "transmissions", "deliveries", "us_per_delivery", "us_per_reception",

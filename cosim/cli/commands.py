@@ -22,7 +22,7 @@ from cosim.cli.run import run
 from cosim.cli.scenarios import init, list_
 from cosim.cli.sweep import sweep
 from cosim.config import ConfigError
-from cosim.recording.signals import SignalInterrupt, forget_caught_interrupts
+from cosim.recording.signals import STOP_SIGNALS, SignalInterrupt, forget_caught_interrupts
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     from cosim.errors import ConfigWarning
 
     warnings.simplefilter("ignore", ConfigWarning)  # the commands print these lines themselves
-    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, _interrupt) for s in STOP_SIGNALS}
     try:
         _main(args, debug)
     except SystemExit as exc:

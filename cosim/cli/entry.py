@@ -14,7 +14,8 @@ def _interrupted_while_starting(signum, frame):
 
 
 def main() -> None:
-    old = {s: signal.signal(s, _interrupted_while_starting) for s in (signal.SIGINT, signal.SIGTERM)}
+    stop = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    old = {s: signal.signal(s, _interrupted_while_starting) for s in stop}
     from cosim.cli.commands import main as cli_main  # the imports happen here
 
     for s, h in old.items():

@@ -29,6 +29,7 @@ def plot(run_dir, at, animate, fmt, dpi):
 
     try:
         if is_sweep(run_dir):
+            _say_if_stale_sweep(Path(run_dir))
             png, table = plot_sweep(run_dir, fmt=fmt, dpi=dpi)
             click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
             click.echo(str(png))
@@ -41,6 +42,18 @@ def plot(run_dir, at, animate, fmt, dpi):
         raise writing(str(Path(run_dir) / "figures"), exc) from None
     for p in made.values():
         click.echo(str(p))
+
+
+def _say_if_stale_sweep(path: Path) -> None:
+    from cosim.recording.folders import sweep_state
+
+    try:
+        meta = json.loads((path / "sweep.json").read_text())
+    except (OSError, ValueError):
+        return  # the plot says what is wrong with it
+    state, sentence = sweep_state(path, meta) if isinstance(meta, dict) else ("", "")
+    if state in ("stale", "running"):
+        click.echo(f"cosim: warning: {path}: {sentence}; the figure shows the runs finished so far", err=True)
 
 
 @click.command()
@@ -121,6 +134,9 @@ def validate(config, overrides):
     CONFIG may also be a run folder: its state is checked (run.json, whether its writer is alive,
     each Parquet file's rows against run.json); exit 0 if it is whole, 2 with the problems if not.
     """
+    if Path(config).is_dir() and (Path(config) / "sweep.json").is_file():
+        _validate_sweep_folder(Path(config), overrides)
+        return
     if Path(config).is_dir():
         _validate_run(Path(config), overrides)
         return
@@ -192,6 +208,26 @@ def _validate_sweep(path: str, overrides) -> None:
             default=str,
         )
     )
+
+
+def _validate_sweep_folder(path: Path, overrides) -> None:
+    """A sweep folder's state (complete, failed, interrupted, running, or stale: sweep.json says
+    running and no live sweep holds its lock) and its summary's rows; exit 2 if it cannot be read."""
+    from cosim.analysis.load import DamagedRun
+    from cosim.analysis.sweep import load_sweep_summary
+    from cosim.recording.folders import sweep_state
+
+    if overrides:
+        raise UsageProblem(f"{path}: --set applies to a config file, not to a sweep folder")
+    try:
+        meta, df = load_sweep_summary(path)
+    except DamagedRun as exc:
+        raise UsageProblem(str(exc)) from None
+    state, sentence = sweep_state(path, meta)
+    ok = int((df.status == "complete").sum()) if "status" in df else 0
+    click.echo(f"{path}: {sentence}; summary: {len(df)} of {meta.get('runs', '?')} runs, {ok} complete")
+    if state == "stale":
+        sys.exit(EXIT_USAGE)
 
 
 def _validate_run(path: Path, overrides) -> None:

@@ -11,7 +11,7 @@ import click
 
 from cosim.cli.common import EXIT_USAGE, STOPPING, drop_if_empty, fail, load, raise_interrupt, warn
 from cosim.config import ConfigError
-from cosim.recording.signals import CRITICAL, on_interrupt
+from cosim.recording.signals import CRITICAL, STOP_SIGNALS, on_interrupt
 
 
 def _comm_range(info: dict) -> float:
@@ -64,24 +64,48 @@ def _run(config, out, seed, overrides, engine, overwrite, plot, quiet, baseline)
     check_plugins(cfg)
     path, created = prepare_run_folder(out, cfg, overwrite)
     info = _run_into(cfg, path, created, quiet)
-    if info["engine"] == "des" and baseline and cfg.mobility.model == "controller":  # (the baseline flies it)
-        from cosim.recording.run_folder import update_run_json
-        from cosim.runs.runner import lockstep_baseline
-
-        info["lockstep_baseline"] = lockstep_baseline(cfg)
-        update_run_json(path, lockstep_baseline=info["lockstep_baseline"])
-    if plot:
-        from cosim.analysis.figures import plot_run
-
-        plot_run(path)
+    try:
+        _after_the_run(cfg, path, info, plot, baseline)
+    except KeyboardInterrupt:  # the run's files are complete: say where they are
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        click.echo(str(path))
+        fail(f"interrupted after the run completed; its files in {path} are complete"
+             + (" (its figures may be missing: cosim plot RUN draws them)" if plot else ""))
+        sys.exit(130)
     click.echo(str(path))
     if not quiet:
         for line in format_run_summary(info):
             click.echo(line)
 
 
+def _after_the_run(cfg, path, info: dict, plot: bool, baseline: bool) -> None:
+    """The lockstep baseline (a failure is a warning: the run itself is whole) and the figures."""
+    if info["engine"] == "des" and baseline and cfg.mobility.model == "controller":  # (the baseline flies it)
+        from cosim.recording.run_folder import update_run_json
+        from cosim.runs.runner import lockstep_baseline
+
+        try:
+            info["lockstep_baseline"] = lockstep_baseline(cfg)
+        except (OSError, MemoryError) as exc:  # its scratch folder, e.g. a full TMPDIR
+            click.echo(f"cosim: warning: no lockstep baseline ({type(exc).__name__}: {exc}); the run in {path} "
+                       "is complete", err=True)
+        else:
+            update_run_json(path, lockstep_baseline=info["lockstep_baseline"])
+    if plot:
+        from cosim.analysis.figures import plot_run
+
+        try:
+            plot_run(path)
+        except OSError as exc:
+            click.echo(str(path))
+            fail(f"cannot write the figures into {path / 'figures'}: {exc.strerror or exc}; the run's files are "
+                 "complete (cosim plot RUN draws them later)")
+            sys.exit(1)
+
+
 def _run_into(cfg, path, created: bool, quiet: bool) -> dict:
-    """The run itself, with the command's signal handling (SIGINT and SIGTERM end it like Ctrl-C,
+    """The run itself, with the command's signal handling (SIGINT, SIGTERM and SIGHUP end it like Ctrl-C,
     files closed and marked); every way it can end but success is one line and an exit status."""
     from cosim.cli.progress import progress_bar
     from cosim.recording.folders import FolderBusy

@@ -41,7 +41,8 @@ __all__ = ["RunConfig"]
 class RunConfig(_Section):
     """A whole experiment."""
 
-    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$", description="experiment name")
+    name: str = Field(..., min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="experiment name (a folder name: letters, digits, _ . -; up to 200)")
     description: str = Field("", description="free text, kept in run.json")
 
     _name_is_a_folder = field_validator("name")(lambda cls, v: folder_name(v))

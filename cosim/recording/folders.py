@@ -25,7 +25,8 @@ _TABLES = ("agents", "events", "metrics", "packets", "estimates")
 RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
              *(f"{t}.parquet" for t in _TABLES))
 RUN_TABLE_FILES = tuple(f"{t}.parquet" for t in _TABLES)
-SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts", "sweep.lock")
+SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts", "sweep.lock",
+               ".cosim-reserve")
 
 
 def _remove(p: Path) -> None:
@@ -195,10 +196,52 @@ def acquire(path: Path, name: str = LOCK) -> dict:
                 raise FolderBusy(f"{path}: another cosim run is writing there ({describe(w)})") from None
             lock.unlink(missing_ok=True)  # stale: its writer is gone
             continue
-        with os.fdopen(fd, "w") as f:
-            json.dump(me, f)
+        try:
+            with os.fdopen(fd, "w") as f:
+                json.dump(me, f)
+        except BaseException:  # a full disk: no empty lock left behind to refuse every later run
+            lock.unlink(missing_ok=True)
+            raise
         return me
     raise FolderBusy(f"{path}: could not take the run folder's lock")
+
+
+def path_too_long(path: Path) -> str | None:
+    """Why the file system cannot take ``path`` (a name over NAME_MAX bytes, a path over
+    PATH_MAX), or None; said before anything is written, not as a traceback from the first use."""
+    path = Path(os.path.abspath(path))
+    try:
+        name_max = os.pathconf("/", "PC_NAME_MAX")
+        path_max = os.pathconf("/", "PC_PATH_MAX")
+    except (OSError, ValueError, AttributeError):
+        name_max, path_max = 255, 4096
+    n = len(os.fsencode(str(path)))
+    if n >= path_max:
+        return f"the path is {n} bytes long; this system allows {path_max - 1}"
+    long = [p for p in path.parts if len(os.fsencode(p)) > name_max]
+    if long:
+        return f"the name {long[0][:40]!r}... is {len(os.fsencode(long[0]))} bytes long; this system allows {name_max}"
+    return None
+
+
+def drop_leftovers(path: Path) -> None:
+    """Remove what a run that never started leaves in a folder with no run.json: its stale or
+    empty lock (its process gone), its write probe and its disk reserve (cosim's own names)."""
+    path = Path(path)
+    if (path / "run.json").exists():
+        return
+    lock = path / LOCK
+    if lock.is_file() and not lock.is_symlink() and live_writer(path) is None:
+        try:
+            w = json.loads(lock.read_text() or "{}")
+        except (OSError, ValueError):
+            w = None
+        if w == {} or (isinstance(w, dict) and {"pid", "host"} <= set(w)):  # cosim's, or empty
+            lock.unlink(missing_ok=True)
+    for name in (".cosim-write-test", ".cosim-reserve", "run.json.tmp"):
+        f = path / name
+        if f.is_file() and not f.is_symlink():
+            f.unlink(missing_ok=True)
 
 
 def release(path: Path, name: str = LOCK) -> None:
@@ -209,6 +252,19 @@ def release(path: Path, name: str = LOCK) -> None:
             lock.unlink()
     except (OSError, ValueError):
         pass
+
+
+def sweep_state(path: Path, meta: dict) -> tuple[str, str]:
+    """(state, sentence) of a sweep folder from its sweep.json ``meta``, as ``run_state`` for a
+    run: ``running`` only while a live sweep holds sweep.lock, else ``stale``."""
+    status = meta.get("status")
+    if status != "running":
+        return str(status), f"sweep.json says {status}"
+    w = live_writer(path, SWEEP_LOCK)
+    if w is not None:
+        return "running", f"running ({describe(w)})"
+    return "stale", ("stale: the sweep that wrote it is gone (sweep.json says running and no live sweep holds "
+                     "sweep.lock); cosim sweep --resume finishes it")
 
 
 def run_state(path: Path, info: dict) -> tuple[str, str]:

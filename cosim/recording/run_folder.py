@@ -17,7 +17,7 @@ from cosim.recording.folders import acquire, config_sha256, now_iso, release
 from cosim.recording.provenance import provenance
 from cosim.recording.schema import SCHEMAS
 from cosim.recording.signals import critical, held
-from cosim.recording.writer import TableWriter, write_json_atomic
+from cosim.recording.writer import NoRoom, TableWriter, write_json_atomic
 
 __all__ = ["RunFolder", "update_run_json", "RESERVE"]
 
@@ -130,6 +130,9 @@ class RunFolder:
             except KeyboardInterrupt as exc:  # keep closing the others, then say so
                 interrupted = exc
                 close_errors.append(f"{name}: interrupted while closing")
+            except NoRoom as exc:  # whole, with the rows that fitted
+                close_errors.append(f"{name}.parquet: its last rows did not fit ({_reason(exc)}); it holds "
+                                    f"{w.rows} rows")
             except Exception as exc:  # keep closing the others; a file that cannot be completed goes
                 w.rows = 0
                 close_errors.append(f"{name}.parquet: could not be completed ({_reason(exc)}); removed")
@@ -154,12 +157,6 @@ class RunFolder:
         if interrupted is not None:
             raise interrupted
         return self.info
-
-
-def _reason(exc: BaseException) -> str:
-    if isinstance(exc, OSError) and exc.strerror:
-        return exc.strerror
-    return f"{type(exc).__name__}: {exc}"
 
 
 def _reason(exc: BaseException) -> str:

@@ -122,16 +122,21 @@ def forget_caught_interrupts() -> None:
     eval("None")  # noqa: S307 (a constant: the evaluation itself is what is needed)
 
 
+#: the signals that end a command like Ctrl-C: SIGINT, SIGTERM and SIGHUP (a closed terminal, a
+#: dropped ssh session), where the platform has it
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
 def on_interrupt(handler) -> dict:
-    """Install ``handler`` for SIGINT and SIGTERM and return the handlers it replaced; from then on
-    a ``SignalInterrupt`` that a finalizer dropped is delivered again, not printed (see the module
-    docstring)."""
+    """Install ``handler`` for SIGINT, SIGTERM and SIGHUP (``STOP_SIGNALS``) and return the
+    handlers it replaced; from then on a ``SignalInterrupt`` that a finalizer dropped is delivered
+    again, not printed (see the module docstring)."""
     global _previous_hook, _armed
     if sys.unraisablehook is not _again:
         _previous_hook = sys.unraisablehook
         sys.unraisablehook = _again
     _armed = handler
-    return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    return {s: signal.signal(s, handler) for s in STOP_SIGNALS}
 
 
 _previous_hook = sys.unraisablehook

@@ -10,6 +10,7 @@ not on how many rows each append brought (the radio's batching of beacons change
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 from pathlib import Path
@@ -21,7 +22,21 @@ import pyarrow.parquet as pq
 
 from cosim.recording.signals import CRITICAL, _leave, critical
 
-__all__ = ["TableWriter", "write_json_atomic"]
+__all__ = ["TableWriter", "NoRoom", "BrokenFile", "write_json_atomic"]
+
+
+class NoRoom(OSError):
+    """Rows the disk has no room for, found before any of them were written: the file stays
+    whole (its footer can still be written) and the rows stay buffered."""
+
+
+#: bytes a row group may need beyond its rows' Arrow size (page headers, column chunk metadata),
+#: per column and per group
+GROUP_OVERHEAD_PER_COLUMN = 256
+GROUP_OVERHEAD = 4096
+#: bytes every write leaves free: the footers of a run's files and its run.json (the run folder's
+#: 1 MiB reserve, freed before they are closed, is on top of this)
+KEEP_FREE = 256 * 1024
 
 
 class TableWriter:
@@ -47,6 +62,7 @@ class TableWriter:
         self._buffered = 0  # rows in _cols and _left
         self.rows = 0
         self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
+        self._broken = False  # a write failed part way: the file cannot be completed
 
     def append(self, **columns: Any) -> None:
         """Append rows: every schema column as an equal-length array or list."""
@@ -109,7 +125,15 @@ class TableWriter:
         size = self.row_group_rows
         upto = n - n % size if whole else n
         for a in range(0, upto, size):  # each row group's arrays from its own rows only
-            self._write_group(table.slice(a, size))
+            group = table.slice(a, size)
+            fit = self._rows_with_room(group)
+            if fit < group.num_rows:  # near a full disk: what fits, the rest stays buffered
+                if fit:
+                    self._write_group(group.slice(0, fit))
+                self._left, self._buffered = table.take(np.arange(a + fit, n)), n - a - fit
+                raise NoRoom(errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} (a row group of {group.num_rows} rows "
+                             f"did not fit; {fit} written)", str(self.path))
+            self._write_group(group)
         # the rest copied out (a slice would keep every flushed row's buffers)
         self._left = table.take(np.arange(upto, n)) if upto < n else None
         self._buffered = n - upto
@@ -141,24 +165,67 @@ class TableWriter:
             return self._from_columns({f.name: np.array(c, dtype=object) if f.nullable else np.asarray(list(c))
                                        for f, c in zip(self.schema, cols)})
 
+    def _rows_with_room(self, group: pa.Table) -> int:
+        """How many of the group's rows the file system has room for, keeping ``KEEP_FREE`` bytes
+        for the footers and run.json: all of them, or (near a full disk) a shorter group. A
+        Parquet file whose write fails part way has no footer and cannot be read, so a group is
+        sized before any of it is written, by its rows' Arrow size (an upper bound of what it
+        takes encoded and compressed) plus the metadata."""
+        try:
+            st = os.statvfs(self.path.parent)
+        except (OSError, AttributeError):  # no statvfs (Windows): the write itself finds out
+            return group.num_rows
+        room = st.f_bavail * st.f_frsize - KEEP_FREE - GROUP_OVERHEAD - GROUP_OVERHEAD_PER_COLUMN * group.num_columns
+        if room >= group.nbytes:
+            return group.num_rows
+        per_row = group.nbytes / max(group.num_rows, 1)
+        return max(0, min(group.num_rows, int(room // per_row))) if room > 0 else 0
+
     def _write_group(self, group: pa.Table) -> None:
         arrays = []
         for f, col in zip(self.schema, group.columns):
             a = col.combine_chunks()
             arrays.append(a.dictionary_encode().cast(f.type) if pa.types.is_dictionary(f.type) else a)
         table = pa.Table.from_arrays(arrays, schema=self.schema)
-        self._writer.write_table(table)
+        try:
+            self._writer.write_table(table)
+        except BaseException:
+            self._broken = True
+            raise
         self.rows += table.num_rows
 
     def close(self) -> None:
-        """Flush and write the footer; the file is then complete and readable."""
+        """Flush and write the footer; the file is then complete and readable.
+
+        If the disk has no room for the last rows (``NoRoom``), the footer is still written over
+        the row groups written so far and NoRoom raised (``rows`` counts what the file holds).
+        If a write failed part way, the file cannot be completed: ``BrokenFile`` is raised and
+        the caller removes it."""
         if self._writer is None:
             return
+        short = None
         try:
-            self.flush()
+            if not self._broken:
+                self.flush()
+        except NoRoom as exc:
+            short = exc
         finally:
-            self._writer.close()
-            self._writer = None
+            writer, self._writer = self._writer, None
+            if self._broken:
+                try:
+                    writer.close()
+                except Exception:  # noqa: S110 (the file is removed by the caller either way)
+                    pass
+            else:
+                writer.close()
+        if self._broken:
+            raise BrokenFile(f"a write to {self.path.name} failed part way; it has no footer")
+        if short is not None:
+            raise short
+
+
+class BrokenFile(OSError):
+    """A Parquet file whose write failed part way (it has no footer and cannot be read)."""
 
 
 def write_json_atomic(path: Path, data: dict) -> None:

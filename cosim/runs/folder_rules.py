@@ -10,7 +10,14 @@ from pathlib import Path
 
 from cosim.config import RunConfig
 from cosim.errors import ConfigError
-from cosim.recording.folders import clear_run_folder, describe, live_writer, written_by_cosim
+from cosim.recording.folders import (
+    clear_run_folder,
+    describe,
+    drop_leftovers,
+    live_writer,
+    path_too_long,
+    written_by_cosim,
+)
 
 __all__ = ["prepare_run_folder", "default_run_dir", "RunFolderProblem"]
 
@@ -48,6 +55,9 @@ def prepare_run_folder(out: str | Path | None, cfg: RunConfig, overwrite: bool =
     """
     path = Path(out) if out is not None else default_run_dir(cfg)
     flag = f"--out {path}"
+    too_long = path_too_long(path)
+    if too_long:
+        raise RunFolderProblem(f"--out {str(path)[:60]}...: {too_long}")
     if path.exists() and not path.is_dir():
         raise RunFolderProblem(f"{flag}: exists and is not a directory")
     for marker, what in (("run.json", "run"), ("sweep.json", "sweep")):
@@ -62,6 +72,10 @@ def prepare_run_folder(out: str | Path | None, cfg: RunConfig, overwrite: bool =
             raise RunFolderProblem(f"{flag}: another cosim run is writing there ({describe(w)})")
         if (path / "sweep.json").exists():
             raise RunFolderProblem(f"{flag}: holds a sweep (sweep.json); a run goes into a new or empty folder")
+        try:
+            drop_leftovers(path)  # of a run refused before it began (a full disk)
+        except OSError as exc:
+            raise RunFolderProblem(f"{flag}: cannot clear a failed start's files ({exc.strerror or exc})") from None
         if (path / "run.json").exists():
             if not overwrite:
                 raise RunFolderProblem(f"{flag}: already holds a run (run.json); pass --overwrite to replace it")

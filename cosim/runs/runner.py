@@ -2,7 +2,7 @@
 
 ``run_experiment(cfg, out_dir)`` returns the final run.json content. On an
 exception the run is marked ``failed`` with the error, on KeyboardInterrupt
-(SIGINT, and SIGTERM through the CLI) ``interrupted``; in both cases the
+(SIGINT, and SIGTERM or SIGHUP through the CLI) ``interrupted``; in both cases the
 Parquet writers are closed so every file reads, and the exception propagates.
 """
 

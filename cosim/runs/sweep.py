@@ -26,6 +26,7 @@ from pathlib import Path
 import pandas as pd
 
 from cosim.analysis.load import error_line
+from cosim.errors import CosimError
 from cosim.recording.folders import (
     SWEEP_LOCK,
     FolderBusy,
@@ -33,15 +34,21 @@ from cosim.recording.folders import (
     clear_sweep_folder,
     describe,
     live_writer,
+    path_too_long,
     release,
     written_by_cosim,
 )
+from cosim.recording.run_folder import RESERVE, RESERVE_BYTES
 from cosim.recording.signals import critical, held, raise_pending
 from cosim.recording.sweep_summary import SummaryWriter
 from cosim.runs.outcomes import SUMMARY_COLUMNS, execute_run, failed_row, finished_row
 from cosim.runs.sweep_file import SweepProblem, iter_tasks, load_sweep, point_values, sweep_columns, warning_lines
 
-__all__ = ["Sweep", "run_sweep"]
+__all__ = ["Sweep", "SweepNotWritten", "run_sweep"]
+
+
+class SweepNotWritten(CosimError):
+    """The sweep's summary or sweep.json could not be written (a full disk); its runs are kept."""
 
 
 class Sweep:
@@ -76,6 +83,7 @@ class Sweep:
         self.cluster = None
         self.skipped = 0
         self.rerun: dict[str, str] = {}
+        self.not_written: str | None = None  # the summary or sweep.json could not be written (a full disk)
 
     def tasks(self):
         return iter_tasks(self.sw, self.base, self.base_path, self.out.resolve(), self.overrides)
@@ -91,6 +99,9 @@ class Sweep:
                     f"{where[0]}, line {where[1]}: a local sweep's workers are new processes that run this "
                     "script's top level again, so they would each start the sweep; put the call under "
                     'if __name__ == "__main__":')
+        too_long = path_too_long(out)
+        if too_long:
+            raise SweepProblem(f"--out {str(out)[:60]}...: {too_long}")
         if out.exists() and not out.is_dir():
             raise SweepProblem(f"--out {out}: exists and is not a directory")
         w = live_writer(out, SWEEP_LOCK) if out.is_dir() else None
@@ -121,8 +132,13 @@ class Sweep:
         if self.resume and self.meta_path.exists() and not self.overwrite:
             try:
                 old_spec = json.loads(self.meta_path.read_text()).get("spec_sha256")
-            except (OSError, ValueError, AttributeError):
-                old_spec = None
+            except (OSError, ValueError, AttributeError) as exc:
+                why = exc.strerror if isinstance(exc, OSError) and exc.strerror else "not a JSON object"
+                raise SweepProblem(
+                    f"--resume: {self.meta_path} is damaged ({why}), so the sweep it started cannot be told; its "
+                    "finished runs are untouched. Remove that sweep.json (or put back a good copy) and --resume "
+                    "again: every finished run is checked against its own run.json before it is kept. (--overwrite "
+                    "would delete them all.)") from None
             if old_spec != self.spec:
                 raise SweepProblem(
                     f"--resume: {self.path} is not the sweep {out} holds (its grid, [set], seeds, engine or base "
@@ -169,6 +185,7 @@ class Sweep:
                 acquire(self.out, SWEEP_LOCK)  # (one sweep at a time; released by close)
             except FolderBusy as exc:
                 raise SweepProblem(f"--out {exc}") from None
+            self._set_aside()
             with held():  # sweep.json says running only inside run()'s try, which always updates it
                 _write_json(self.meta_path, self.meta)
                 self.summary = SummaryWriter(self.out, list(columns), SUMMARY_COLUMNS, columns)
@@ -177,6 +194,17 @@ class Sweep:
             if self.client is not None:  # closed by close() otherwise
                 self.client.close()
             raise
+
+    def _set_aside(self) -> None:
+        """The sweep's disk reserve (as a run's), freed by close() so that a full disk still
+        leaves room for the summary or, failing that, for sweep.json to say how it ended."""
+        try:
+            with open(self.out / RESERVE, "wb") as f:
+                f.write(b"\0" * RESERVE_BYTES)
+        except OSError as exc:
+            (self.out / RESERVE).unlink(missing_ok=True)
+            release(self.out, SWEEP_LOCK)
+            raise SweepNotWritten(f"--out {self.out}: no room to start a sweep ({exc.strerror or exc})") from None
 
     def todo(self):
         """The runs to do, one at a time; on resume, the whole ones' rows go straight to the summary."""
@@ -248,17 +276,29 @@ class Sweep:
                 bar.close()
 
     def close(self, status: str, error: str | None, wall_time_s: float) -> None:
+        """Stop the cluster, merge the summary and write sweep.json's final state. A full disk
+        here is recorded (``self.not_written``), never raised over the sweep's own ending."""
         if self.client is not None:  # closed already, unless a Ctrl-C came before its with-block
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
-        summary_path = self.summary.merge()
+        (self.out / RESERVE).unlink(missing_ok=True)
+        summary_path = self.out / "summary.parquet"
+        try:
+            summary_path = self.summary.merge()
+        except OSError as exc:
+            self.not_written = f"cannot write {summary_path}: {exc.strerror or exc}"
+            status, error = "failed", self.not_written
         self.meta.update(status=status, wall_time_s=round(wall_time_s, 3), finished=self.summary.rows,
                          failed=self.summary.failed, skipped_complete=self.skipped,
                          rerun_not_whole=len(self.rerun), rerun_reasons=self.rerun, summary=str(summary_path),
                          error=error)
-        _write_json(self.meta_path, self.meta)
-        release(self.out, SWEEP_LOCK)
+        try:
+            _write_json(self.meta_path, self.meta)
+        except OSError as exc:  # sweep.json keeps its last state; the lock's release makes it stale
+            self.not_written = self.not_written or f"cannot write {self.meta_path}: {exc.strerror or exc}"
+        finally:
+            release(self.out, SWEEP_LOCK)
 
     def run(self) -> pd.DataFrame:
         """Every phase; returns the summary DataFrame (also in OUT/summary.parquet)."""
@@ -285,6 +325,9 @@ class Sweep:
                 raise
             finally:
                 self.close(status, error, time.time() - t0)
+        if self.not_written:
+            raise SweepNotWritten(f"{self.not_written}; the finished runs are kept in their folders "
+                                  "(cosim sweep --resume makes the summary once there is room)")
         return pd.read_parquet(self.out / "summary.parquet")
 
 

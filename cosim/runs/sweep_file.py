@@ -85,7 +85,7 @@ class RangeSpec(_Section):
 
 
 class SweepFile(_Section):
-    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
+    name: str = Field(..., min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.-]+$",
                       description="the sweep's folder name: letters, digits, _ . -")
     description: str = Field("", description="free text for the file's reader")
 
@@ -133,6 +133,23 @@ def _render(v: Any) -> str:
     if isinstance(v, (int, float, str, bool)):
         return str(v).replace("/", "_")
     return json.dumps(v, separators=(",", ":")).replace("/", "_")
+
+
+#: the longest file name most file systems take (ext4, XFS, APFS, NTFS: 255 bytes)
+NAME_MAX = 255
+
+
+def _check_folder_name(key: str, value, name: str) -> None:
+    """A grid value must make a folder name the file system takes: said when the sweep is checked
+    (``cosim validate`` too), not by every run of it failing."""
+    n = len(name.encode("utf-8", "surrogateescape"))
+    if "\0" in name:
+        raise ConfigError(f"grid.{key}: the value {value!r} holds a NUL character, which no folder name can hold "
+                          "(each grid point is a folder key=value)")
+    if n > NAME_MAX:
+        raise ConfigError(f"grid.{key}: the value makes a folder name of {n} bytes ({name[:40]}...); file systems "
+                          f"take {NAME_MAX} (each grid point is a folder key=value): shorten the value, or put it "
+                          "in the base config and vary a shorter key")
 
 
 def run_seed(sweep_seed: int, rep: int, params: dict) -> int:
@@ -229,7 +246,11 @@ def iter_tasks(sw: SweepFile, base: dict, base_path: Path, out: Path, overrides=
             resolved = config_to_dict(parsed)
             # (the seed changes none; a key set for every run is deliberate: [set], --set)
             warns = tuple(config_warnings(parsed, given)) if rep == 0 else ()
-            rel = "/".join([f"{k}={_render(v)}" for k, v in params.items()] + [f"seed={seed}"])
+            names = [f"{k}={_render(v)}" for k, v in params.items()]
+            if rep == 0:
+                for (k, v), name in zip(params.items(), names):
+                    _check_folder_name(k, v, name)
+            rel = "/".join(names + [f"seed={seed}"])
             yield RunTask(rel, tuple(params.items()), rep, seed, cfg, str(out / rel), config_sha256(resolved), sw.keep,
                           fixed=tuple((k, v) for k, v in fixed.items() if k not in params), warnings=warns)
 

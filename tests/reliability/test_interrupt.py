@@ -1,4 +1,4 @@
-"""A real `cosim run` stopped by SIGINT or SIGTERM leaves readable files marked interrupted."""
+"""A real `cosim run` stopped by SIGINT, SIGTERM or SIGHUP leaves readable files marked interrupted."""
 
 import json
 import pathlib
@@ -14,7 +14,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=["SIGINT", "SIGTERM", "SIGHUP"])
 def test_signal_mid_run(tmp_path, sig):
     out = tmp_path / "run"
     proc = subprocess.Popen(
