@@ -10,6 +10,7 @@ import pandas as pd  # noqa: E402
 from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .load import load_run  # noqa: E402
 from .metrics import summary  # noqa: E402
+from .plotting import save_atomic
 
 __all__ = ["compare_table", "compare_runs"]
 
@@ -107,6 +108,6 @@ def compare_runs(run_dirs, out: Path | None = None, labels: list[str] | None = N
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    save_atomic(lambda tmp: fig.savefig(tmp, dpi=120, format=Path(out).suffix[1:] or None), out)
     plt.close(fig)
     return text, out

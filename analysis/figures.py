@@ -40,6 +40,7 @@ from .plotting import (  # noqa: E402, F401
     draw_destination,
     figure_file,
     save,
+    save_atomic,
     subplots,
 )
 
@@ -372,7 +373,7 @@ def animate(run: Run, out: Path, max_frames: int = 120, fps: int = 12):
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     path = out / "run.gif"
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=80)
+    save_atomic(lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps), dpi=80), path)
     plt.close(fig)
     return path, pd.DataFrame({"t_s": frames})
 

@@ -137,6 +137,22 @@ def subplots(nrows: int = 1, ncols: int = 1, *, fig=None, ax=None, **kw):
     return made, axes
 
 
+def save_atomic(write, path) -> Path:
+    """``write(tmp)`` into a hidden file beside ``path`` (same suffix: the format), then renamed
+    over it: a signal or a full disk mid-write leaves the previous good file, never half of one."""
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
 def save(fig, path: Path | None, tight: bool = True):
     """Write ``fig`` to ``path`` and return the path; without a path return the Figure."""
     own = getattr(fig, "_cosim_own", False)
@@ -144,7 +160,7 @@ def save(fig, path: Path | None, tight: bool = True):
         fig.tight_layout()
     if path is None:
         return fig
-    fig.savefig(path, dpi=_OPTS["dpi"])
+    save_atomic(lambda tmp: fig.savefig(tmp, dpi=_OPTS["dpi"], format=Path(path).suffix[1:] or None), path)
     if own:
         plt.close(fig)
     return path

@@ -11,6 +11,7 @@ import pandas as pd  # noqa: E402
 
 from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .metrics import clopper_pearson  # noqa: E402
+from .plotting import save_atomic
 
 __all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep", "sweep_dataset", "FIGURES"]
 
@@ -171,6 +172,6 @@ def plot_sweep(path: str | Path, fmt: str = "png", dpi: int = 150) -> tuple[Path
                  "(success: Clopper-Pearson; time, detections: t)")
     fig.tight_layout()
     path_png = out / f"sweep.{fmt}"
-    fig.savefig(path_png, dpi=dpi)
+    save_atomic(lambda tmp: fig.savefig(tmp, dpi=dpi, format=Path(path_png).suffix[1:] or None), path_png)
     plt.close(fig)
     return path_png, table

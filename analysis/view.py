@@ -24,6 +24,7 @@ page says which). ``render`` returns what it kept, and the page's footer repeats
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +91,11 @@ def _true_links(sc, q: np.ndarray, t: float, z: np.ndarray | None = None):
     return np.column_stack([pi[nb], pj[nb], phi[nb]])
 
 
+#: agent positions a page holds at most (agents x frames kept): about 23 bytes of page and 0.2 kB
+#: of memory while it is made, each; past it, fewer frames are kept (meta.frames_limited_by_agents)
+MAX_AGENT_FRAMES = 1_000_000
+
+
 def view_data(
     run_dir: str | Path,
     max_frames: int = 1000,
@@ -109,6 +115,14 @@ def view_data(
     cfg = run.config
     ts = np.sort(agents.t_s.unique())
     frames = ts
+    n_agents = int(agents.agent.max()) + 1
+    limited = max_frames * n_agents > MAX_AGENT_FRAMES and len(ts) * n_agents > MAX_AGENT_FRAMES
+    if limited:  # the page's size and memory follow agents x frames
+        max_frames = MAX_AGENT_FRAMES // n_agents
+        if max_frames < 2:
+            raise DamagedRun(f"{run_dir}: {n_agents:,} agents are too many to view: the page holds at most "
+                             f"{MAX_AGENT_FRAMES:,} agent positions (2 frames need {2 * n_agents:,}); export the "
+                             "trajectories instead (cosim export RUN --format csv)")
     if len(ts) > max_frames:
         frames = ts[np.unique(np.linspace(0, len(ts) - 1, max_frames).round().astype(int))]
     n = int(agents.agent.max()) + 1
@@ -128,6 +142,7 @@ def view_data(
             "status": run.status, "n": n, "sim_time_s": run.info.get("sim_time_s"),
             "P_T": cfg.get("channel", {}).get("reception_threshold"), "R_m": _comm_range(cfg),
             "frames_total": int(len(ts)), "frames_kept": int(len(frames)), "link_step": step,
+            "frames_limited_by_agents": bool(limited),
             "link_frames": len(links), "trail_s": trail_s, "perceived": note_perceived,
             "stop_rule_s": run.info.get("stop_rule_first_met_s")}
     return {
@@ -232,8 +247,18 @@ def render(run_dir: str | Path, out: str | Path | None = None, **options) -> tup
     data = view_data(run_dir, **options)
     out = Path(out) if out is not None else Path(run_dir) / "figures" / "view.html"
     out.parent.mkdir(parents=True, exist_ok=True)
-    page = _PAGE.replace("/*DATA*/", json.dumps(data, separators=(",", ":")).replace("</", "<\\/"))
-    out.write_text(page)
+    # inside <script>, "<" opens tags and comments ("<!--<script>" would swallow the page): every
+    # <, > and & of the data as a JSON escape, which the page's JSON.parse reads back unchanged
+    block = json.dumps(data, separators=(",", ":"))
+    block = block.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+    page = _PAGE.replace("/*DATA*/", block)
+    tmp = out.with_name(out.name + ".tmp")  # a reader (or a signal) never meets half a page
+    try:
+        tmp.write_text(page)
+        os.replace(tmp, out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     info = {**data["meta"], "bytes": out.stat().st_size}
     return out, info
 

@@ -91,7 +91,13 @@ def times(text: str | None) -> list[float] | None:
         raise UsageProblem(f"--at {text!r}: expected comma-separated times in seconds, e.g. --at 0,50,200") from None
     if not vals or any(v != v or v < 0 for v in vals):
         raise UsageProblem(f"--at {text!r}: expected one or more times >= 0 in seconds")
+    if len(vals) > MAX_AT:
+        raise UsageProblem(f"--at: {len(vals)} times given; at most {MAX_AT} (each is a figure of its own)")
     return vals
+
+
+#: snapshot times ``cosim plot --at`` takes (each is a figure: 600 took 159 s and 1.6 GB)
+MAX_AT = 50
 
 
 def say_oracles(source: str, oracles: list[str]) -> None:

@@ -27,6 +27,7 @@ def plot(run_dir, at, animate, fmt, dpi):
     from cosim.analysis.load import DamagedRun
     from cosim.analysis.sweep import is_sweep, plot_sweep
 
+    at_times = times(at)  # the arguments before the folder is read
     try:
         if is_sweep(run_dir):
             _say_if_stale_sweep(Path(run_dir))
@@ -35,7 +36,7 @@ def plot(run_dir, at, animate, fmt, dpi):
             click.echo(str(png))
             return
         path = run_folder_arg(run_dir)
-        made = plot_run(path, at=times(at), animate_gif=animate, fmt=fmt, dpi=dpi)
+        made = plot_run(path, at=at_times, animate_gif=animate, fmt=fmt, dpi=dpi)
     except DamagedRun as exc:
         raise UsageProblem(str(exc)) from None
     except OSError as exc:
@@ -91,6 +92,11 @@ def view(run_dir, out, max_frames):
         f"  {info['bytes'] / 1e6:.1f} MB; {info['frames_kept']} of {info['frames_total']} samples, true links "
         f"every {info['link_step']} frame(s); {info['perceived']}"
     )
+    if info.get("frames_limited_by_agents"):
+        from cosim.analysis.view import MAX_AGENT_FRAMES
+
+        click.echo(f"  (fewer samples kept for {info['n']:,} agents: a page holds at most {MAX_AGENT_FRAMES:,} "
+                   "agent positions)")
 
 
 @click.command()
@@ -175,19 +181,25 @@ def _is_sweep_file(path: str) -> bool:
 
 def _validate_sweep(path: str, overrides) -> None:
     """Every run of a sweep file validated, as `cosim sweep` would expand it."""
-    from cosim.runs.sweep_file import RangeSpec, expand, load_sweep
+    from cosim.runs.sweep_file import RangeSpec, iter_tasks, load_sweep, warning_lines
 
     sw, base, base_path = load_sweep(path)
-    tasks = expand(sw, base, base_path, Path("runs") / "sweeps" / sw.name, list(overrides))
+    # one task at a time (a sweep of a million runs is validated in constant memory)
+    n, points, first, warned = 0, 0, None, []
+    for t in iter_tasks(sw, base, base_path, Path("runs") / "sweeps" / sw.name, list(overrides)):
+        n += 1
+        first = first or t.key
+        if t.rep == 0:
+            points += 1
+            if t.warnings:
+                warned.append(t)
     grid = {k: (v.values() if isinstance(v, RangeSpec) else v) for k, v in sw.grid.items()}
     sizes = ([f"{len(sw.cases)} cases"] if sw.cases else []) + [str(len(v)) for v in grid.values()]
 
-    from cosim.runs.sweep_file import warning_lines
-
-    for line in warning_lines([t for t in tasks if t.rep == 0 and t.warnings], sum(t.rep == 0 for t in tasks)):
+    for line in warning_lines(warned, points):
         click.echo(f"cosim: warning: {path}: {line}", err=True)
     click.echo(
-        f"cosim: sweep {sw.name}: {len(tasks)} runs ({' x '.join(sizes) or '1'} "
+        f"cosim: sweep {sw.name}: {n} runs ({' x '.join(sizes) or '1'} "
         f"grid points x {sw.seeds} seeds), every config valid",
         err=True,
     )
@@ -196,13 +208,13 @@ def _validate_sweep(path: str, overrides) -> None:
             {
                 "name": sw.name,
                 "base": str(base_path),
-                "runs": len(tasks),
+                "runs": n,
                 "seeds": sw.seeds,
                 "set": sw.set,
                 "overrides": list(overrides),
                 "grid": grid,
                 "cases": sw.cases,
-                "first_run": tasks[0].key,
+                "first_run": first,
             },
             indent=2,
             default=str,

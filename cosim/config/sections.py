@@ -500,7 +500,8 @@ class OutputConfig(_Section):
     algebraic_connectivity: bool = Field(
         True, description="compute the Laplacian's second eigenvalue at each sample (dense; off for large swarms: NaN)"
     )
-    row_group_rows: int = Field(65536, ge=1, description="rows buffered per Parquet row group")
+    row_group_rows: int = Field(65536, ge=1, le=2**24, description="rows buffered per Parquet row group (up to "
+                                "2^24; each buffered row costs memory, counted in the run's estimate)")
 
 
 class LocalisationConfig(_Section):

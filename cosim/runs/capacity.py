@@ -21,8 +21,13 @@ from cosim.config import ConfigError, RunConfig
 
 __all__ = ["memory_estimate", "available_memory", "check_fits", "BASE_BYTES"]
 
-#: the interpreter, numpy, pandas, pyarrow, scipy and simpy imported, and the writers open
+#: the interpreter, numpy, pandas, pyarrow, scipy and simpy imported, and the writers open with
+#: the default row groups' buffers
 BASE_BYTES = 250 * 2**20
+#: a row buffered for a Parquet row group, per table (Arrow or Python data; events are tuples),
+#: and the four tables that buffer: row groups larger than the default add this per extra row
+ROW_BUFFER_BYTES = 256
+DEFAULT_ROW_GROUP_ROWS = 65536
 DES_BYTES_PER_LINK = 350  # entry + pending slots, jams_read, two listed flags, key, hash; doubling slack
 DES_LINK_SLACK = 2.0  # links ever used over a run / links at the start
 LOCKSTEP_SYNC_BYTES_PER_PAIR = 10 * 8
@@ -46,7 +51,11 @@ def memory_estimate(cfg: RunConfig) -> tuple[int, str]:
         what = "the interpreter and the libraries"
     # the sinr channel's candidate reach is its interference reach: the same links
     extra = _sinr_bytes(cfg, start) if cfg.engine == "des" and _channel(cfg).shared else 0
-    return int(BASE_BYTES + need + 2000 * n + extra), what
+    rows = max(0, cfg.output.row_group_rows - DEFAULT_ROW_GROUP_ROWS)  # the default's are in BASE_BYTES
+    buffers = 4 * ROW_BUFFER_BYTES * rows
+    if buffers > need:
+        what = f"the Parquet writers' buffers of {cfg.output.row_group_rows:,} rows per row group"
+    return int(BASE_BYTES + need + 2000 * n + extra + buffers), what
 
 
 def _candidate_reach_m(cfg: RunConfig) -> float:

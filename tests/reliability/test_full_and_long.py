@@ -224,3 +224,44 @@ def test_a_signal_after_the_run_completed_prints_its_path(tmp_path):
     assert p.returncode == 130, p.stderr
     assert str(out) in p.stdout and "interrupted after the run completed" in p.stderr and "Traceback" not in p.stderr
     assert json.loads((out / "run.json").read_text())["status"] == "complete"
+
+
+def test_plot_at_is_bounded(capsys, tmp_path):
+    from cosim.cli.common import MAX_AT
+
+    times = ",".join(str(float(t)) for t in range(MAX_AT + 1))
+    code, _, err = cosim(capsys, "plot", tmp_path, "--at", times)
+    one_line_error(code, err, f"{MAX_AT + 1} times given", f"at most {MAX_AT}")
+
+
+def test_row_groups_are_bounded_and_counted_in_the_memory_estimate(capsys):
+    from cosim.config import load_config
+    from cosim.runs.capacity import ROW_BUFFER_BYTES, memory_estimate
+
+    code, _, err = cosim(capsys, "validate", FIG6, "--set", "output.row_group_rows=1000000000000")
+    one_line_error(code, err, "output.row_group_rows", "16777216")
+    base = memory_estimate(load_config(FIG6))[0]
+    big, what = memory_estimate(load_config(FIG6, [f"output.row_group_rows={2**24}"]))
+    assert big - base == 4 * ROW_BUFFER_BYTES * (2**24 - 65536) and "row group" in what
+
+
+@pytest.mark.slow
+def test_validating_a_sweep_holds_one_task_at_a_time(tmp_path):
+    """Before, `cosim validate SWEEP` built every task first (about 4 kB each: a million runs,
+    4 GB); its peak memory now does not grow with the number of runs."""
+    import tracemalloc
+
+    from tests.conftest import cosim_in_process
+
+    def peak(seeds: int) -> int:
+        f = tmp_path / f"s{seeds}.toml"
+        f.write_text(f'name = "s"\nbase = "{FIG6}"\nseeds = {seeds}\n')
+        tracemalloc.start()
+        try:
+            assert cosim_in_process("validate", f).returncode == 0
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    peak(10)  # imports and caches first
+    assert peak(700) - peak(100) < 600 * 1000  # 600 tasks more: under 1 kB each (about 4 kB before)

@@ -9,6 +9,8 @@ import pytest
 from cosim.analysis.figures import plot_connectivity, plot_metrics, plot_trajectories
 from cosim.analysis.radio import plot_delivery_by_cause
 
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[3]
+
 
 @pytest.fixture(scope="module")
 def run(paper_run):
@@ -77,3 +79,41 @@ def test_figures_say_what_they_show(run, paper_run, tmp_path):
     assert config_differences([{"a": {"b": 1, "c": 2}}, {"a": {"b": 1, "c": 3}}]) == ["a.c"]
     _, png = compare_runs([run.path, ls.path], out=tmp_path / "c.png")
     assert png.is_file()
+
+
+def test_a_signal_while_a_figure_is_written_leaves_the_previous_one(tmp_path, monkeypatch):
+    """Figures (and the viewer's page) go to a hidden file and are renamed: a Ctrl-C mid-write
+    left the previous good file at 0 bytes before."""
+    import matplotlib.figure
+
+    import cosim
+    from cosim.analysis.figures import plot_run
+    from cosim.analysis.view import render
+
+    run = cosim.run(ROOT / "experiments" / "paper" / "fig6.toml", out=tmp_path / "r",
+                    overrides={"time.duration_s": 10}, plot=False)
+    made = plot_run(run.path)
+    page, _ = render(run.path)
+    before = {k: p.read_bytes() for k, p in made.items()}
+    page_before = page.read_bytes()
+
+    def half_then_interrupted(self, fname, *a, **k):
+        with open(fname, "wb") as f:
+            f.write(b"half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", half_then_interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        plot_run(run.path)
+    assert {k: p.read_bytes() for k, p in made.items()} == before
+    assert not list((run.path / "figures").glob(".*.tmp*"))
+
+    def half_page(self, data, *a, **k):
+        with open(self, "w") as f:
+            f.write("half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(type(page), "write_text", half_page)
+    with pytest.raises(KeyboardInterrupt):
+        render(run.path)
+    assert page.read_bytes() == page_before

@@ -250,3 +250,40 @@ def test_the_tooltip_says_what_the_isolation_test_said(runs, des_page, browser):
     m = re.search(r'<div id="tip"[^>]*>(.*?)</div>', out, re.S)
     tip = _unescape(m.group(1))
     assert "its isolation test: " in tip and "\nlinked" not in tip
+
+
+def test_a_page_keeps_fewer_frames_for_many_agents_and_refuses_past_two(tmp_path, monkeypatch):
+    """The page's size follows agents x frames (about 23 bytes each): past MAX_AGENT_FRAMES
+    fewer frames are kept and the summary says so; where not even 2 frames fit, one line."""
+    import cosim
+    import cosim.analysis.view as v
+    from cosim.analysis.load import DamagedRun
+
+    run = cosim.run(PAPER / "fig6.toml", out=tmp_path / "r", overrides={"time.duration_s": 100})
+    monkeypatch.setattr(v, "MAX_AGENT_FRAMES", 7 * 30)
+    d = v.view_data(run.path)
+    assert len(d["frames"]) == 30 and d["meta"]["frames_limited_by_agents"]
+    monkeypatch.setattr(v, "MAX_AGENT_FRAMES", 13)
+    with pytest.raises(DamagedRun, match="too many to view"):
+        v.view_data(run.path)
+
+
+def test_markup_in_a_run_string_cannot_leave_the_data_block(tmp_path, chromium):
+    """"<!--<script>" in a run.json string that reaches the page (here its engine's name) switched
+    the HTML parser into a script's escaped state, and the page came up blank; the data block now
+    holds no "<" or ">" at all, and the string reads back unchanged."""
+    import cosim
+    from cosim.analysis.view import render
+
+    evil = "lockstep<!--<script></script><b>&amp;"
+    run = cosim.run(PAPER / "fig6.toml", out=tmp_path / "r", overrides={"time.duration_s": 20})
+    info = json.loads((run.path / "run.json").read_text())
+    (run.path / "run.json").write_text(json.dumps({**info, "engine": evil}))
+    page, _ = render(run.path)
+    text = page.read_text()
+    block = text.split('<script type="application/json" id="data">', 1)[1].split("</script>", 1)[0]
+    assert "<" not in block and ">" not in block
+    assert json.loads(block)["meta"]["engine"] == evil
+    shown = chromium().show(page, "t=10", fresh=True)
+    m = re.search(r'<pre id="state">(.*?)</pre>', shown, re.S)
+    assert m and json.loads(_unescape(m.group(1)))["t"] == 10
