@@ -13,6 +13,7 @@ import json
 import os
 import shutil
 import socket
+import threading
 import time
 from pathlib import Path
 
@@ -22,11 +23,11 @@ __all__ = ["RUN_FILES", "FIGURE_FILES", "written_by_cosim", "clear_run_folder", 
            "FolderBusy", "acquire", "release", "live_writer", "run_state", "HEARTBEAT_S", "config_sha256"]
 
 _TABLES = ("agents", "events", "metrics", "packets", "estimates")
-RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", ".cosim-reserve",
+RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", "run.lock.tmp", ".cosim-reserve",
              *(f"{t}.parquet" for t in _TABLES))
 RUN_TABLE_FILES = tuple(f"{t}.parquet" for t in _TABLES)
 SWEEP_FILES = ("sweep.json", "sweep.json.tmp", "summary.parquet", "summary.parquet.tmp", "_summary_parts", "sweep.lock",
-               ".cosim-reserve")
+               "sweep.lock.tmp", ".cosim-reserve")
 
 
 def _remove(p: Path) -> None:
@@ -146,20 +147,79 @@ def config_sha256(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
+def _process_start(pid: int) -> str | None:
+    """When process ``pid`` started, as the kernel counts it (Linux: /proc/PID/stat's 22nd field,
+    clock ticks since boot), or None where that cannot be read: with the pid it names one process,
+    so a pid the system reused for another process is not taken for the writer."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[-1].split()[19]  # after the command name, which may hold spaces
+
+
 def _this_writer() -> dict:
     t = now_iso()
     return {"pid": os.getpid(), "host": socket.gethostname(), "started_at": t, "heartbeat_at": t,
-            "heartbeat_unix": time.time()}
+            "heartbeat_unix": time.time(), "process_start": _process_start(os.getpid())}
 
 
-def _alive(pid: int) -> bool:
+def _alive(pid: int, process_start: str | None = None) -> bool:
+    """Process ``pid`` exists (and, where its start is known, is the one that started then)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:  # someone else's process: it exists
-        return True
+        pass
+    if process_start is not None:
+        now = _process_start(pid)
+        if now is not None and now != process_start:  # the pid was reused by another process
+            return False
     return True
+
+
+def heartbeat_age(w: dict) -> float:
+    """Seconds since a writer's last heartbeat (its lock's, rewritten every HEARTBEAT_S)."""
+    try:
+        return time.time() - float(w.get("heartbeat_unix") or 0.0)
+    except (TypeError, ValueError):
+        return float("inf")
+
+
+class _Heartbeat:
+    """Rewrites a held lock's heartbeat every HEARTBEAT_S from a daemon thread, so a slow step
+    (a long sample, a large resolution) does not age it; ``acquire`` starts one, ``release``
+    stops it before the lock goes."""
+
+    def __init__(self, lock: Path, writer: dict):
+        self.lock, self.writer = lock, dict(writer)
+        self.stopped = threading.Event()
+        self.thread = threading.Thread(target=self._run, name=f"cosim-heartbeat-{lock.name}", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while not self.stopped.wait(HEARTBEAT_S):
+            self.beat()
+
+    def beat(self) -> None:
+        self.writer.update(heartbeat_at=now_iso(), heartbeat_unix=time.time())
+        tmp = self.lock.with_name(self.lock.name + ".tmp")
+        try:
+            if self.stopped.is_set():
+                return
+            tmp.write_text(json.dumps(self.writer))
+            os.replace(tmp, self.lock)
+        except OSError:  # a full disk: the next beat tries again; the lock itself stays
+            tmp.unlink(missing_ok=True)
+
+    def stop(self) -> None:
+        self.stopped.set()
+        if self.thread is not threading.current_thread():
+            self.thread.join(timeout=5)
+
+
+_HEARTBEATS: dict[tuple[str, str], _Heartbeat] = {}
 
 
 def live_writer(path: Path, lock: str = LOCK) -> dict | None:
@@ -172,9 +232,9 @@ def live_writer(path: Path, lock: str = LOCK) -> dict | None:
         return None
     if not isinstance(w, dict) or not isinstance(w.get("pid"), int):
         return None
-    if w.get("host") != socket.gethostname():
-        return w
-    return w if _alive(w["pid"]) else None
+    if w.get("host") != socket.gethostname():  # another host's: alive while its heartbeat is fresh
+        return w if heartbeat_age(w) <= STALE_AFTER_S else None
+    return w if _alive(w["pid"], w.get("process_start")) else None
 
 
 def describe(w: dict) -> str:
@@ -202,6 +262,10 @@ def acquire(path: Path, name: str = LOCK) -> dict:
         except BaseException:  # a full disk: no empty lock left behind to refuse every later run
             lock.unlink(missing_ok=True)
             raise
+        key = (str(Path(path).resolve()), name)
+        if key in _HEARTBEATS:
+            _HEARTBEATS.pop(key).stop()
+        _HEARTBEATS[key] = _Heartbeat(lock, me)
         return me
     raise FolderBusy(f"{path}: could not take the run folder's lock")
 
@@ -247,6 +311,9 @@ def drop_leftovers(path: Path) -> None:
 def release(path: Path, name: str = LOCK) -> None:
     """Drop the lock (run.lock, or ``name``) if this process holds it."""
     lock = Path(path) / name
+    beat = _HEARTBEATS.pop((str(Path(path).resolve()), name), None)
+    if beat is not None:  # stopped first: it must not write the lock back after it goes
+        beat.stop()
     try:
         if json.loads(lock.read_text()).get("pid") == os.getpid():
             lock.unlink()
@@ -276,6 +343,13 @@ def run_state(path: Path, info: dict) -> tuple[str, str]:
     if status != "running":
         return str(status), f"run.json says {status}"
     w = info.get("writer") if isinstance(info.get("writer"), dict) else {}
+    try:  # the lock's heartbeat, rewritten by a timer, is fresher than run.json's (written after samples)
+        held = json.loads((Path(path) / LOCK).read_text())
+    except (OSError, ValueError):
+        held = None
+    if isinstance(held, dict) and (held.get("pid"), held.get("host")) == (w.get("pid"), w.get("host")) \
+            and heartbeat_age(held) < heartbeat_age(w):
+        w = held
     who = f"pid {w.get('pid')} on {w.get('host')}"
     beat = w.get("heartbeat_at") or w.get("started_at")
     if w.get("host") == socket.gethostname():
@@ -284,7 +358,7 @@ def run_state(path: Path, info: dict) -> tuple[str, str]:
             return "running", f"running ({who}, last heartbeat {beat})"
         return "stale", (f"stale: the process that wrote it is gone ({who}, last heartbeat {beat}); "
                          "run.json says running and its Parquet files were never closed")
-    age = time.time() - float(w.get("heartbeat_unix") or 0.0)
+    age = heartbeat_age(w)
     if age > STALE_AFTER_S:
         return "stale", (f"stale: no heartbeat from its writer for {age:.0f} s ({who}, last heartbeat {beat}); "
                          "its process is taken to be gone")
