@@ -8,7 +8,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from cosim.config.base import Coord, Point, _Section
+from cosim.config.base import Point, Point3, _Section
 
 __all__ = ["VEHICLE_DEFAULTS", "VehicleConfig", "CollisionConfig", "WindConfig", "EnergyConfig"]
 
@@ -78,7 +78,7 @@ class WindConfig(_Section):
     the run's seed. The vehicle flies its command relative to the air (the point model is not
     blown)."""
 
-    velocity_mps: Point | tuple[Coord, Coord, Coord] = Field(
+    velocity_mps: Point | Point3 = Field(
         (0.0, 0.0), description="steady wind [vx, vy] or [vx, vy, vz] (m/s; vz moves altitude only with "
         "controller.dimensions = 3: in 2 the altitude is held)")
     gust_sigma_mps: float = Field(0.0, ge=0, description="standard deviation of each gust component (m/s; 0: none)")

@@ -9,7 +9,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from cosim.config.base import Point, _Section
+from cosim.config.base import Pair, Point, _Section
 
 __all__ = ["SinrConfig", "CsmaConfig", "JammerConfig", "CAUSES", "MODULATIONS"]
 
@@ -140,7 +140,7 @@ class JammerConfig(_Section):
         50e-6, ge=0, description="reactive: from the end of the sensing to the burst"
     )
     burst_s: float = Field(2e-3, gt=0, description="reactive: length of a burst (s)")
-    active_s: tuple[float, float] = Field((0.0, 1e300), description="[start, end) of the jammer's life (s)")
+    active_s: Pair = Field((0.0, 1e300), description="[start, end) of the jammer's life (s)")
 
     @model_validator(mode="after")
     def _where(self):

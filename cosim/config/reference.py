@@ -47,10 +47,24 @@ def key_rows(model: type[BaseModel], prefix: str = "") -> list[str]:
     return rows
 
 
+def _full(ann) -> str:
+    """A type written out whole (its parameters too), bounded coordinates as float."""
+    text = re.sub(r"(typing\.)?Annotated\[float, FieldInfo\(.*?\]\)\]", "float", str(ann))
+    return text.replace("typing.", "")
+
+
 def _type_name(ann) -> str:
     if typing.get_origin(ann) is Literal:
         return " \\| ".join(f'"{a}"' for a in typing.get_args(ann))
+    if typing.get_origin(ann) is typing.Union and any(typing.get_origin(a) is typing.Annotated
+                                                      for a in typing.get_args(ann)):
+        inner = [typing.get_args(a)[0] if typing.get_origin(a) is typing.Annotated else a for a in typing.get_args(ann)]
+        return " \\| ".join("None" if a is type(None) else _full(a) for a in inner)
+    if typing.get_origin(ann) is typing.Annotated:  # a point read from a list
+        ann = typing.get_args(ann)[0]
+        return str(ann).replace("typing.", "") if typing.get_args(ann) and "|" in str(ann) else _type_name(ann)
     text = getattr(ann, "__name__", None) or str(ann)
+    text = re.sub(r"Annotated\[(tuple\[[^\]]*\]), BeforeValidator\(.*?\)\]", r"\1", text)
     text = re.sub(r"Annotated\[float, FieldInfo\(.*?\]\)\]", "float", text)  # a bounded coordinate
     return text.replace("typing.", "").replace("|", "\\|")
 

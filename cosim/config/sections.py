@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 from pydantic import AliasChoices, Field, model_validator
 
-from cosim.config.base import Point, _Section
+from cosim.config.base import Pair, Point, _Section
 from cosim.config.radio import CsmaConfig, SinrConfig
 
 SPEED_OF_LIGHT_MPS = 299_792_458.0
@@ -442,7 +442,7 @@ class ReceiverConfig(_Section):
     prr_window: int = Field(
         20, ge=1, le=64, description="prr: beacons over which the reception ratio is estimated (sequence numbers)"
     )
-    prr_prior: tuple[float, float] = Field(
+    prr_prior: Pair = Field(
         (1.0, 1.0), description="prr: a Beta prior [heard, missed] in pseudo-beacons: the estimate is (k + heard) / "
         "(n + heard + missed) over the n beacon numbers of the window since the first heard, k of them heard "
         "([1, 1]: Laplace's rule; a link is not admitted on one packet; [0, 0]: the plain fraction)")

@@ -30,6 +30,13 @@ CONFIGS = {
     "unknown key in a section, with a suggestion": (replace("gain = 0.5", "gian = 0.5"), "did you mean 'gain'"),
     "unknown section": (GOOD + "\n[radio]\npower = 1\n", "'radio'"),
     "string for a float": (replace("duration_s = 500.0", 'duration_s = "long"'), "time.duration_s"),
+    # the strict base converts nothing silently (true was a 1 s run, "yes" was true)
+    "boolean for a float": (replace("duration_s = 500.0", "duration_s = true"), "time.duration_s"),
+    "number as a string": (replace("duration_s = 500.0", 'duration_s = "500"'), "time.duration_s"),
+    "string for a boolean": (replace("enabled = true", 'enabled = "yes"'), "detection.enabled"),
+    "strings as a position": (replace("[7, 0], [7, -20]", '["7", "0"], [7, -20]'), "swarm.positions_m"),
+    "booleans as a position": (replace("[7, 0], [7, -20]", "[true, 0], [7, -20]"), "swarm.positions_m"),
+    "float for an integer": (GOOD + "\n[output]\nrow_group_rows = 1000.5\n", "output.row_group_rows"),
     "negative period": (replace("control_period_s = 1.0", "control_period_s = -1.0"), "time.control_period_s"),
     "zero period": (replace("control_period_s = 1.0", "control_period_s = 0.0"), "time.control_period_s"),
     "nan": (replace("alpha = 1e-5", "alpha = nan"), "channel.alpha"),
