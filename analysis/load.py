@@ -6,7 +6,6 @@ loader works with whichever Parquet files are present.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +15,17 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.dataset as ds
 
-from cosim.errors import CosimError
+from .checks import (
+    DamagedRun,
+    NotARunFolder,
+    TablesDropped,
+    check_run,
+    error_line,
+    n_agents,
+    read_checked,
+    read_run_json,
+    value_problem,
+)
 
 __all__ = [
     "Run",
@@ -33,6 +42,7 @@ __all__ = [
 ]
 
 TABLES = ("agents", "events", "metrics", "packets", "estimates")
+_ = error_line  # (re-exported: the runs layer reads it from here)
 
 
 def _nullable_ints(df: pd.DataFrame, schema: pa.Schema) -> pd.DataFrame:
@@ -77,8 +87,10 @@ class Run:
             return tables[name]
         if name in TABLES:
             f = Path(self.__dict__["path"]) / f"{name}.parquet"
-            if f.is_file():
-                tables[name] = read_table(f)
+            if f.is_file():  # its data pages and values checked as it is read (cosim.analysis.checks)
+                if "_n" not in self.__dict__:
+                    self.__dict__["_n"] = n_agents(self.__dict__["info"])
+                tables[name] = read_checked(f, name, self.__dict__["_n"])
                 return tables[name]
             raise AttributeError(f"this run has no {name}.parquet")
         raise AttributeError(name)
@@ -166,106 +178,23 @@ def _upper(module: str):
     return importlib.import_module(f"cosim.analysis.{module}")
 
 
-class DamagedRun(CosimError, ValueError):
-    """A run folder that cannot be read as it says: the message names the file and what is wrong."""
-
-
-class TablesDropped(DamagedRun):
-    """A run whose sweep kept its counters only (``keep = "summary"``): its tables are gone on purpose."""
-
-
-class NotARunFolder(DamagedRun, FileNotFoundError):
-    """The path is no run folder at all (no such folder, or no run.json in it)."""
-
-
-def read_run_json(path: str | Path) -> dict:
-    """A run folder's run.json as a dict; DamagedRun (one line) when it is missing, empty, not
-    JSON or not a run's record."""
-    p = Path(path)
-    f = p / "run.json"
-    if not p.exists():
-        raise NotARunFolder(f"{p}: no such folder")
-    if not p.is_dir():
-        raise NotARunFolder(f"{p}: not a folder")
-    if not f.is_file():
-        raise NotARunFolder(f"{p}: not a run folder (no run.json)")
-    try:
-        text = f.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DamagedRun(f"{f}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
-    if not text.strip():
-        raise DamagedRun(f"{f}: empty")
-    try:
-        info = json.loads(text)
-    except ValueError as exc:
-        raise DamagedRun(f"{f}: not JSON ({exc})") from None
-    if not isinstance(info, dict) or not isinstance(info.get("status"), str):
-        raise DamagedRun(f"{f}: not a cosim run record (no 'status')")
-    return info
-
-
-def check_run(path: str | Path, info: dict | None = None, tables: Iterable[str] = TABLES) -> list[str]:
-    """What is wrong with a run folder, one sentence per problem naming the file (empty: nothing).
-
-    Checks run.json (readable, a run record), whether its writer is gone while it says running
-    (stale), and that each Parquet file opens and holds the rows run.json counts. Reads only the
-    files' footers.
-    """
-    import pyarrow.parquet as pq
-
-    from cosim.recording.folders import run_state
-
-    p = Path(path)
-    try:
-        info = read_run_json(p) if info is None else info
-    except DamagedRun as exc:
-        return [str(exc)]
-    problems = []
-    state, sentence = run_state(p, info)
-    if state == "stale":
-        problems.append(f"{p}: {sentence}")
-    if state == "running":
-        return problems  # files still being written: their footers are not there yet
-    rows = info.get("rows") if isinstance(info.get("rows"), dict) else {}
-    if info.get("tables_dropped"):  # removed on purpose by its sweep: none is expected
-        rows = {}
-    for t in tables:
-        f = p / f"{t}.parquet"
-        if not f.is_file():
-            if rows.get(t):
-                problems.append(f"{f}: missing, run.json counts {rows[t]} rows")
-            continue
-        try:
-            n = pq.ParquetFile(f).metadata.num_rows
-        except Exception as exc:  # pyarrow raises several kinds for a damaged file
-            problems.append(f"{f}: unreadable ({error_line(exc)})")
-            continue
-        if t in rows and rows[t] != n:
-            problems.append(f"{f}: holds {n} rows, run.json counts {rows[t]}")
-    return problems
-
-
-def error_line(exc: BaseException) -> str:
-    """The first line of an exception's message (at most 200 characters), or its type's name."""
-    text = str(exc).strip().splitlines()
-    return (text[0][:200] if text else "") or type(exc).__name__
-
-
 def load_run(path: str | Path, tables: Iterable[str] = TABLES, check: bool = True) -> Run:
     """Read run.json and each Parquet file present in a run folder (categorical columns as pandas
-    categories). With ``check`` (the default) a damaged folder (see ``check_run``) raises
-    DamagedRun naming the file and what is wrong."""
+    categories). With ``check`` (the default) a damaged folder (see ``check_run``: run.json, and
+    every table's footer and schema) raises DamagedRun naming the file and what is wrong; each
+    table read, now or later through ``run.<table>``, also has its pages and values checked."""
     p = Path(path)
     info = read_run_json(p)
     tables = tuple(tables)
     if info.get("tables_dropped") and tables:
         raise TablesDropped(f"{p}: no tables to load: {info['tables_dropped']}")
-    if check:
-        problems = check_run(p, info, tables)
+    if check:  # every table's footer and schema (cheap), whether it is read now or later
+        problems = check_run(p, info)
         if problems:
             more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
             raise DamagedRun(problems[0] + more)
-    out = {t: read_table(p / f"{t}.parquet") for t in tables if (p / f"{t}.parquet").is_file()}
+    n = n_agents(info)
+    out = {t: read_checked(p / f"{t}.parquet", t, n) for t in tables if (p / f"{t}.parquet").is_file()}
     return Run(p, info, out)
 
 
@@ -408,12 +337,17 @@ def _run_table(run_dir: Path, info: dict, table: str, columns, expr):
     if info.get("tables_dropped"):  # its sweep kept counters only
         return None, f"{run_dir}: {info['tables_dropped']}"
     f = run_dir / f"{table}.parquet"
-    if not f.is_file():
-        return None, ""
-    problems = check_run(run_dir, info, (table,))
+    problems = check_run(run_dir, info, (table,))  # also a file run.json counts that is gone, or a folder
     if problems:
         return None, problems[0]
-    return ds.dataset(f, format="parquet").to_table(columns=columns, filter=expr), ""
+    if not f.is_file():
+        return None, ""
+    try:
+        tbl = ds.dataset(f, format="parquet").to_table(columns=columns, filter=expr)
+    except (OSError, pa.ArrowException, ValueError) as exc:  # corrupt data pages
+        return None, f"{f}: unreadable ({error_line(exc)})"
+    why = value_problem(f, table, tbl.to_pandas(), n_agents(info))
+    return (None, why) if why else (tbl, "")
 
 
 def _get(cfg: dict, key: str):

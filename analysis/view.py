@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .checks import n_agents, read_checked
 from .load import DamagedRun, load_run
 
 __all__ = ["render", "view_data"]
@@ -210,7 +211,7 @@ def _from_packets(run, run_dir: Path, cfg: dict, frames: np.ndarray, series: dic
     f = run_dir / "packets.parquet"
     if not f.is_file() or not pq.ParquetFile(f).metadata.num_rows or run.info.get("engine") != "des":
         return None, none
-    pk = pd.read_parquet(f, columns=_PACKET_COLUMNS)
+    pk = read_checked(f, "packets", n_agents(run.info), columns=_PACKET_COLUMNS)
     bins = np.append(frames, np.inf)
     idx = np.clip(np.searchsorted(bins, pk.t_tx_s.to_numpy(), side="right") - 1, 0, len(frames) - 1)
     in_range = pk.distance_m.to_numpy() <= _comm_range(cfg)

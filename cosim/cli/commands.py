@@ -70,6 +70,11 @@ def main(argv: list[str] | None = None) -> None:
             signal.signal(s, h)
 
 
+def _one_line(message: str) -> str:
+    """click lists an option's choices one per line ("Choose from:\\n\\tcsv,\\n\\tns2"): one line."""
+    return " ".join(part.strip() for part in message.splitlines() if part.strip())
+
+
 def _main(args: list[str], debug: bool) -> None:
     try:
         cli.main(args=args, prog_name="cosim", standalone_mode=False)
@@ -89,7 +94,7 @@ def _main(args: list[str], debug: bool) -> None:
             if exc.ctx is not None and exc.ctx.command is not None and exc.ctx.command.name != "cli"
             else " (see 'cosim --help')"
         )
-        fail(exc.format_message() + hint)
+        fail(_one_line(exc.format_message()) + hint)
         sys.exit(EXIT_USAGE)
     except click.exceptions.ClickException as exc:
         if debug:

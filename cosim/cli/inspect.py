@@ -252,7 +252,7 @@ def _validate_run(path: Path, overrides) -> None:
         info = read_run_json(path)
     except DamagedRun as exc:
         raise UsageProblem(str(exc)) from None
-    problems = check_run(path, info)
+    problems = check_run(path, info, deep=True)  # every data page decoded, every value checked
     state, sentence = run_state(path, info)
     if problems:
         for line in problems:

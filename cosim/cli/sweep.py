@@ -40,7 +40,7 @@ from cosim.recording.signals import on_interrupt
               "current folder, nor an installed cosim.behaviours entry point (its code runs), repeatable.")
 def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrides, allow_modules):
     """Run every grid point x seed of SWEEP (a TOML sweep file)."""
-    from cosim.runs.sweep import SweepNotWritten, run_sweep
+    from cosim.runs.sweep import SweepCutShort, run_sweep
     from cosim.runs.sweep_file import load_sweep
 
     if workers and scheduler:
@@ -62,7 +62,7 @@ def sweep(sweep_file, workers, scheduler, resume, overwrite, out, quiet, overrid
             on_warning=lambda line: click.echo(f"cosim: warning: {line}", err=True),
             progress=False if quiet else None,
         )
-    except SweepNotWritten as exc:
+    except SweepCutShort as exc:  # a full disk, a scheduler gone: the finished runs are kept
         click.echo(str(folder))
         fail(str(exc))
         sys.exit(1)

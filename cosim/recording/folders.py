@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import socket
 import threading
 import time
@@ -199,6 +200,10 @@ class _Heartbeat:
         self.thread.start()
 
     def _run(self) -> None:
+        from .signals import STOP_SIGNALS
+
+        if hasattr(signal, "pthread_sigmask"):  # a Ctrl-C is the main thread's, never this one's
+            signal.pthread_sigmask(signal.SIG_BLOCK, set(STOP_SIGNALS))
         while not self.stopped.wait(HEARTBEAT_S):
             self.beat()
 

@@ -251,6 +251,28 @@ def _row(task: RunTask, info: dict | None, error: str | None, wall: float, metri
     return row
 
 
+def derived_row(task: RunTask, info: dict | None, error: str | None, wall: float) -> dict:
+    """A run's summary row from its files: run.json (``info``), its metrics and events tables and
+    the outcomes read from its tables (what ``execute_run`` writes to row.json, and what
+    ``--resume`` puts in the summary for a run it keeps)."""
+    out = Path(task.out)
+    metrics = events = None
+    try:
+        if (out / "metrics.parquet").exists():
+            metrics = pd.read_parquet(out / "metrics.parquet", columns=["t_s", "J_n", "r_n"])
+        if (out / "events.parquet").exists():
+            events = pd.read_parquet(out / "events.parquet", columns=["kind", "latency_s"])
+    except Exception:  # a half-written file of a failed run: the row still goes in
+        pass
+    row = _row(task, info, error, wall, metrics, events)
+    if info is not None:
+        try:
+            row.update(run_outcomes(out, parse_config(task.config, source=task.key)))
+        except Exception:  # the row still goes in
+            pass
+    return row
+
+
 def execute_run(task: RunTask) -> dict:
     """Run one task in this process; never raises for a failing run (its row says failed)."""
     from cosim.runs.runner import run_experiment
@@ -272,20 +294,7 @@ def execute_run(task: RunTask) -> dict:
             info = json.loads((out / "run.json").read_text())
         if info is not None:
             info["status"] = "failed"
-    metrics = events = None
-    try:
-        if (out / "metrics.parquet").exists():
-            metrics = pd.read_parquet(out / "metrics.parquet", columns=["t_s", "J_n", "r_n"])
-        if (out / "events.parquet").exists():
-            events = pd.read_parquet(out / "events.parquet", columns=["kind", "latency_s"])
-    except Exception:  # a half-written file of a failed run: the row still goes in
-        pass
-    row = _row(task, info, error, time.time() - t0, metrics, events)
-    if info is not None:
-        try:
-            row.update(run_outcomes(out, parse_config(task.config, source=task.key)))
-        except Exception:  # the row still goes in
-            pass
+    row = derived_row(task, info, error, time.time() - t0)
     out.mkdir(parents=True, exist_ok=True)
     (out / "row.json").write_text(json.dumps(row, default=str))
     if task.keep == "summary" and row["status"] == "complete":  # the sweep asked for counters only
@@ -296,9 +305,11 @@ def execute_run(task: RunTask) -> dict:
 
 
 def finished_row(task: RunTask) -> tuple[dict | None, str]:
-    """On resume: the run's row if the run is whole (row.json and run.json say complete, the config
-    hash is the sweep's for this point, every Parquet file opens with the rows run.json counts),
-    else (None, why it is run again; "" when it never finished)."""
+    """On resume: the run's row if the run is whole (row.json and run.json say complete and agree,
+    the config hash is the sweep's for this point, every Parquet file is cosim's with the rows
+    run.json counts and every page decodes to values a run writes), derived again from the run's
+    files (row.json is where a run says it finished, not what the summary holds); else (None, why
+    it is run again; "" when it never finished)."""
     from cosim.analysis.load import DamagedRun, check_run, read_run_json
 
     out = Path(task.out)
@@ -321,10 +332,10 @@ def finished_row(task: RunTask) -> tuple[dict | None, str]:
         return None, f"{out / 'row.json'}: {why}"
     if task.keep == "summary":  # its tables were dropped on purpose: run.json and row.json are the run
         return row, ""
-    problems = check_run(out, info)
+    problems = check_run(out, info, deep=True)
     if problems:
         return None, problems[0]
-    return row, ""
+    return derived_row(task, info, None, float(row.get("wall_time_s") or 0.0)), ""
 
 
 def _row_disagrees(task: RunTask, row: dict, info: dict) -> str:

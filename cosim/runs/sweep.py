@@ -11,11 +11,14 @@ Execution: Dask's concurrent.futures executor (``Client.get_executor``) on an em
 ``LocalCluster`` (worker processes, one thread each, loopback only) or on an existing scheduler
 (``--scheduler`` / ``DASK_SCHEDULER_ADDRESS``). A run that raises is recorded as ``failed`` with its
 error and the others go on; a run whose worker dies is rescheduled by Dask, and recorded as
-``failed`` after ``allowed-failures`` deaths.
+``failed`` after ``allowed-failures`` deaths. The local workers are forked from a fork server
+that ignores SIGINT (a terminal's Ctrl-C is the sweep's, which closes them); a scheduler that goes
+away is ``SchedulerLost``, its runs in flight cancelled, not failed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -44,11 +47,23 @@ from cosim.recording.sweep_summary import SummaryWriter
 from cosim.runs.outcomes import SUMMARY_COLUMNS, execute_run, failed_row, finished_row
 from cosim.runs.sweep_file import SweepProblem, iter_tasks, load_sweep, point_values, sweep_columns, warning_lines
 
-__all__ = ["Sweep", "SweepNotWritten", "run_sweep"]
+__all__ = ["Sweep", "SweepCutShort", "SweepNotWritten", "SchedulerLost", "run_sweep"]
 
 
-class SweepNotWritten(CosimError):
+#: run in each local worker as it starts (distributed's preload): SIGINT ignored there
+WORKER_PRELOAD = "cosim.runs.worker_setup"
+
+
+class SweepCutShort(CosimError):
+    """A sweep that ended before its last run for a reason outside it; its finished runs are kept."""
+
+
+class SweepNotWritten(SweepCutShort):
     """The sweep's summary or sweep.json could not be written (a full disk); its runs are kept."""
+
+
+class SchedulerLost(SweepCutShort):
+    """The Dask scheduler went away mid-sweep: the runs in flight were cancelled, not failed."""
 
 
 class Sweep:
@@ -228,58 +243,75 @@ class Sweep:
         # a Ctrl-C waits until the cluster is up (a second or two): a cluster stopped half built
         # cannot be closed, and distributed's exit hook then prints a traceback
         with critical():
+            _forkserver_ignoring_sigint()
             self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50)
+                                        host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50,
+                                        preload=[WORKER_PRELOAD])
             self.client = Client(self.cluster)
 
     def execute(self) -> None:
         """Every run to do, through a bounded window of runs in flight (the client holds neither
         every task nor every row); each finished run's row goes into the summary."""
+        from concurrent.futures import CancelledError
+
         from distributed.scheduler import KilledWorker
 
         from cosim.runs.progress import progress_bar
 
         client, summary = self.client, self.summary
-        with client:
-            ex = client.get_executor(pure=False)
-            window = max(8, 4 * (sum(client.nthreads().values()) or self.n_workers))
-            bar = progress_bar(self.n_tasks, self.progress, "run", self.sw.name, delay_s=0.0)
-            if bar is None:
-                from tqdm import tqdm
+        ex = client.get_executor(pure=False)
+        window = max(8, 4 * (sum(client.nthreads().values()) or self.n_workers))
+        bar = progress_bar(self.n_tasks, self.progress, "run", self.sw.name, delay_s=0.0)
+        if bar is None:
+            from tqdm import tqdm
 
-                bar = tqdm(total=self.n_tasks, disable=True)
-            pending: dict = {}
-            source = self.todo()
-            try:
-                while True:
-                    for t in source:
-                        task = replace(t, plugin_places=self.plugin_places, allow_modules=self.allow_modules)
-                        pending[ex.submit(execute_run, task)] = t
-                        if len(pending) >= window:
-                            break
-                    bar.n = summary.rows  # the whole runs found on resume count as done
-                    bar.refresh()
-                    if not pending:
-                        break
-                    fut = _next_done(list(pending))
-                    t = pending.pop(fut)
+            bar = tqdm(total=self.n_tasks, disable=True)
+        pending: dict = {}
+        source = self.todo()
+        try:
+            while True:
+                for t in source:
+                    task = replace(t, plugin_places=self.plugin_places, allow_modules=self.allow_modules)
                     try:
-                        row = fut.result()
-                    except KilledWorker as exc:
-                        row = failed_row(t, f"worker died running this task ({exc})")
-                        Path(t.out).mkdir(parents=True, exist_ok=True)
-                        (Path(t.out) / "row.json").write_text(json.dumps(row, default=str))
-                    except Exception as exc:
-                        row = failed_row(t, f"{type(exc).__name__}: {exc}")
-                    summary.add(row)
-            finally:
-                bar.close()
+                        pending[ex.submit(execute_run, task)] = t
+                    except Exception:
+                        if client.status == "running":
+                            raise
+                        raise SchedulerLost(self._lost(len(pending))) from None
+                    if len(pending) >= window:
+                        break
+                bar.n = summary.rows  # the whole runs found on resume count as done
+                bar.refresh()
+                if not pending:
+                    break
+                fut = _next_done(list(pending))
+                t = pending.pop(fut)
+                try:
+                    row = fut.result()
+                except CancelledError:  # cosim cancels nothing: the client lost its scheduler
+                    raise SchedulerLost(self._lost(len(pending) + 1)) from None
+                except KilledWorker as exc:
+                    row = failed_row(t, f"worker died running this task ({exc})")
+                    Path(t.out).mkdir(parents=True, exist_ok=True)
+                    (Path(t.out) / "row.json").write_text(json.dumps(row, default=str))
+                except Exception as exc:
+                    row = failed_row(t, f"{type(exc).__name__}: {exc}")
+                summary.add(row)
+        finally:
+            bar.close()
+
+    def _lost(self, in_flight: int) -> str:
+        where = f"--scheduler {self.scheduler}" if self.scheduler else "the local cluster"
+        return (f"{where}: the scheduler went away after {self.summary.rows} of {self.n_tasks} runs; "
+                f"{in_flight} in flight were cancelled, not failed; the finished ones are in "
+                f"{self.out / 'summary.parquet'} (cosim sweep --resume runs the rest)")
 
     def close(self, status: str, error: str | None, wall_time_s: float) -> None:
         """Stop the cluster, merge the summary and write sweep.json's final state. A full disk
         here is recorded (``self.not_written``), never raised over the sweep's own ending."""
-        if self.client is not None:  # closed already, unless a Ctrl-C came before its with-block
-            self.client.close()
+        with contextlib.suppress(Exception):  # (a client whose scheduler is gone may say so again)
+            if self.client is not None:  # closed already, unless a Ctrl-C came before its with-block
+                self.client.close(timeout=10)
         if self.cluster is not None:
             self.cluster.close()
         (self.out / RESERVE).unlink(missing_ok=True)
@@ -310,7 +342,8 @@ class Sweep:
         self.open()
         t0 = time.time()
         status, error = "complete", None
-        with dask.config.set({"distributed.scheduler.allowed-failures": self.allowed_failures}):
+        with dask.config.set({"distributed.scheduler.allowed-failures": self.allowed_failures,
+                              "distributed.worker.multiprocessing-method": "forkserver"}), _client_logs_quiet():
             try:
                 raise_pending()
                 self.start_cluster()
@@ -319,6 +352,9 @@ class Sweep:
                 status = "interrupted"
                 raise
             except SweepProblem:
+                raise
+            except SchedulerLost as exc:
+                status, error = "failed", str(exc)
                 raise
             except Exception as exc:  # the sweep.json must not say complete
                 status, error = "failed", f"{type(exc).__name__}: {error_line(exc)}"
@@ -352,6 +388,41 @@ def _next_done(futures, poll_s: float = 0.5):
         done, _ = wait(futures, timeout=poll_s, return_when=FIRST_COMPLETED)
         if done:
             return next(f for f in futures if f in done)  # (the first in submission order among them)
+
+
+def _forkserver_ignoring_sigint() -> None:
+    """Start multiprocessing's fork server with SIGINT ignored, for the local cluster's workers
+    to be forked from (distributed's ``multiprocessing-method = "forkserver"``). The server
+    hands its own disposition on to every worker it forks, now and when the nanny restarts one,
+    and Python and asyncio leave an ignored SIGINT alone: a terminal's Ctrl-C, sent to the whole
+    process group, then stops only this process, whose main thread closes the workers (each
+    printed a traceback of its own before). SIGINT is ignored here only while the server's
+    process is made (a fork and an exec), so a Ctrl-C meant for the sweep is not lost."""
+    import multiprocessing.forkserver
+    import signal
+
+    if not hasattr(signal, "pthread_sigmask"):  # (POSIX only; Windows has no process groups)
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _client_logs_quiet():
+    """distributed's client logs a lost scheduler as an ERROR with two tracebacks on every try to
+    reconnect; the sweep says it once, as SchedulerLost."""
+    import logging
+
+    log = logging.getLogger("distributed.client")
+    old = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(old)
 
 
 def _config_warning(line: str) -> None:

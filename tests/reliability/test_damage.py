@@ -102,10 +102,7 @@ def test_plot_and_compare_on_damaged_runs_say_one_line_naming_the_file(good_run,
         code, _, err = cosim(capsys, "plot", d)
         one_line_error(code, err, needle, str(d))
         code, _, err = cosim(capsys, "compare", good_run, d, "--out", tmp_path / f"{name}.png")
-        if name == "truncated_parquet":  # compare reads only metrics and events, which are whole
-            assert code == 0, err
-        else:
-            one_line_error(code, err, needle)
+        one_line_error(code, err, needle)  # (compare checks every file's footer, not only those it reads)
         code, _, err = cosim(capsys, "validate", d)
         assert code == 2 and needle in err and "Traceback" not in err, (name, err)
     code, out, err = cosim(capsys, "validate", good_run)
@@ -116,7 +113,10 @@ def test_plot_of_a_run_that_never_sampled_and_of_paths_that_are_not_runs(good_ru
     from cosim.recording.run_folder import RunFolder
 
     empty = tmp_path / "interrupted_at_once"
-    f = RunFolder(empty, {"name": "x"}, 0, "lockstep", ("agents", "events", "metrics"), 100)
+    from cosim.config import config_to_dict, load_config
+
+    cfg = config_to_dict(load_config(FIG6_COSIM))
+    f = RunFolder(empty, cfg, 0, "lockstep", ("agents", "events", "metrics"), 100)
     f.finish("interrupted", 0.0, error="interrupted by signal")
     code, _, err = cosim(capsys, "plot", empty)
     one_line_error(code, err, "holds no samples to plot", "'interrupted'")
@@ -141,7 +141,8 @@ def test_load_runs_skips_unreadable_runs_and_says_which(good_run, tmp_path):
     assert len(df) == 2 * 4
     skipped = df.attrs["skipped"]
     # every damaged copy that has a metrics table, or no readable run.json, is named with its problem
-    expected = {str(d) for name, (d, _) in cases.items() if name != "missing_parquet"}
+    # (the copy whose metrics file is gone while run.json counts its rows is named too)
+    expected = {str(d) for name, (d, _) in cases.items()}
     expected -= {str(cases["truncated_parquet"][0])}  # its metrics table is whole: read
     assert set(skipped) == expected, skipped
     assert any("skipped" in str(w.message) for w in caught)
@@ -350,10 +351,23 @@ def test_resume_checks_each_finished_run_before_keeping_it(tmp_path, good_run):
 
     assert json.loads((good_run / "run.json").read_text())["config_sha256"] == h
     ok = _copy(good_run, tmp_path, "ok")
-    assert _finished_row(task(ok)) == ({"status": "complete", "run": "ok"}, "")
+    row, why = _finished_row(task(ok))  # derived from the run's files, not copied from row.json
+    info = json.loads((ok / "run.json").read_text())
+    assert why == "" and row["run"] == "ok" and row["status"] == "complete"
+    assert row["sim_time_s"] == info["sim_time_s"]
+    assert row["final_J_n"] == pd.read_parquet(ok / "metrics.parquet").J_n.iloc[-1]
     for name, (d, _needle) in _damage(good_run, tmp_path).items():
         row, why = _finished_row(task(d))
         assert row is None and why, name
+    # pages that do not decode, with the footer and the row count intact: run again (they were kept)
+    bad_pages = _copy(good_run, tmp_path, "bad_pages")
+    f = bad_pages / "agents.parquet"
+    b = bytearray(f.read_bytes())
+    for k in range(4, min(len(b) // 2, 4 + pq.ParquetFile(f).metadata.row_group(0).column(0).total_compressed_size)):
+        b[k] ^= 0xFF
+    f.write_bytes(bytes(b))
+    row, why = _finished_row(task(bad_pages))
+    assert row is None and "agents.parquet" in why, why
     other = _copy(good_run, tmp_path, "other_config")
     t = task(other)
     row, why = _finished_row(RunTask(t.key, (), 0, 0, {}, t.out, "0" * 64))
@@ -392,6 +406,16 @@ def test_resume_reruns_damaged_runs_and_refuses_a_changed_sweep(tmp_path, capsys
                json.loads((r / "run.json").read_text())["event_counts"].get("jam_detected", 0) for r in runs}
     assert {int(s_): int(d) for s_, d in zip(summary.seed, summary.detections)} == counted
     assert whole.stat().st_mtime_ns == before  # the whole run was not touched
+    # a kept run's row is derived from its files again: a row.json value no table says is not copied
+    row = json.loads((runs[2] / "row.json").read_text())
+    row["final_J_n"] = 123.0
+    (runs[2] / "row.json").write_text(json.dumps(row))
+    code, _, err = cosim(capsys, "sweep", f, "--out", out, "--workers", "1", "--resume", "--quiet")
+    assert code == 0, err
+    summary = pd.read_parquet(out / "summary.parquet").set_index("seed")
+    seed2 = json.loads((runs[2] / "run.json").read_text())["seed"]
+    assert summary.final_J_n[seed2] == pd.read_parquet(whole).J_n.iloc[-1] != 123.0
+    assert whole.stat().st_mtime_ns == before
     for r in runs:
         assert len(pd.read_parquet(r / "metrics.parquet")) == 3 and len(pd.read_parquet(r / "agents.parquet")) == 21
     f.write_text(f.read_text().replace('"time.duration_s" = 2.0', '"time.duration_s" = 3.0'))
