@@ -196,7 +196,7 @@ class _Heartbeat:
     def __init__(self, lock: Path, writer: dict):
         self.lock, self.writer = lock, dict(writer)
         self.stopped = threading.Event()
-        self.thread = threading.Thread(target=self._run, name=f"cosim-heartbeat-{lock.name}", daemon=True)
+        self.thread = threading.Thread(target=self._run, name=f"cosim-heartbeat {lock}", daemon=True)
         self.thread.start()
 
     def _run(self) -> None:

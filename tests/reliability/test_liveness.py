@@ -80,7 +80,7 @@ def test_the_heartbeat_comes_from_a_timer_not_from_the_next_sample(tmp_path, mon
 
     monkeypatch.setattr(folders, "HEARTBEAT_S", 0.2)
     out = tmp_path / "run"
-    seen = []
+    seen, seen_threads = [], []
     real = lockstep.oracle_views
     calls = {"n": 0}
 
@@ -94,6 +94,8 @@ def test_the_heartbeat_comes_from_a_timer_not_from_the_next_sample(tmp_path, mon
             from cosim.recording.folders import run_state
 
             seen.append(run_state(out, json.loads((out / "run.json").read_text()))[1])
+            seen_threads.extend(t for t in __import__("threading").enumerate()
+                                if t.name == f"cosim-heartbeat {out / 'run.lock'}")
         return real(*a, **k)
 
     monkeypatch.setattr(lockstep, "oracle_views", slow)
@@ -101,7 +103,9 @@ def test_the_heartbeat_comes_from_a_timer_not_from_the_next_sample(tmp_path, mon
     assert seen and seen[0] > 1.0, seen  # beaten during the step's last half second
     assert seen[1].startswith("running")
     assert not (out / "run.lock").exists() and not (out / "run.lock.tmp").exists()  # stopped, then released
-    assert not [t for t in __import__("threading").enumerate() if t.name.startswith("cosim-heartbeat")]
+    # (this run's heartbeat: other tests in this process may hold locks of their own)
+    assert not [t for t in __import__("threading").enumerate() if t.name == f"cosim-heartbeat {out / 'run.lock'}"]
+    assert any(t.name.startswith("cosim-heartbeat") for t in seen_threads)  # (the name the check looks for)
 
 
 def test_the_process_start_names_this_process():
