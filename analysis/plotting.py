@@ -12,6 +12,8 @@ from pathlib import Path
 
 import matplotlib
 
+from cosim.recording.folders import note_written
+
 
 def _in_kernel() -> bool:
     ip = sys.modules.get("IPython")
@@ -150,6 +152,7 @@ def save_atomic(write, path) -> Path:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    note_written(path)  # (in a run's or a sweep's figures folder: cosim's record of what it wrote)
     return path
 
 

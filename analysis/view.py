@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from cosim.recording.folders import note_written
+
 from .checks import n_agents, read_checked
 from .load import DamagedRun, load_run
 
@@ -260,6 +262,7 @@ def render(run_dir: str | Path, out: str | Path | None = None, **options) -> tup
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    note_written(out)
     info = {**data["meta"], "bytes": out.stat().st_size}
     return out, info
 

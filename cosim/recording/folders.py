@@ -21,6 +21,7 @@ from pathlib import Path
 from cosim.errors import CosimError
 
 __all__ = ["RUN_FILES", "FIGURE_FILES", "written_by_cosim", "clear_run_folder", "clear_sweep_folder",
+           "foreign_files", "note_written", "file_sizes", "FIGURES_RECORD",
            "FolderBusy", "acquire", "release", "live_writer", "run_state", "HEARTBEAT_S", "config_sha256"]
 
 _TABLES = ("agents", "events", "metrics", "packets", "estimates")
@@ -55,7 +56,7 @@ def drop_run_tables(path: Path) -> None:
     write_json_atomic(path / "run.json", info)
     for name in RUN_TABLE_FILES:
         _remove(path / name)
-    _remove_figures(path / "figures")
+    _remove_figures(path / "figures", path / "run.json")
 
 
 #: the figure files cosim writes (figures/ of a run, _figures/ of a sweep): only these are removed
@@ -77,36 +78,158 @@ def written_by_cosim(path: Path) -> bool:
     return isinstance(data, dict) and all(k in data for k in keys)
 
 
-def _remove_figures(d: Path) -> None:
-    """cosim's figure files in folder d, then d if nothing else is in it (a user's file keeps it)."""
+# ---------------------------------------------------------------- cosim's own record of its files
+#: in a figures folder: the files cosim wrote there and their sizes (``note_written``)
+FIGURES_RECORD = ".cosim-files.json"
+
+
+def file_sizes(folder: Path, names) -> dict[str, int]:
+    """{name: size} of those of ``names`` that are files in ``folder`` (what run.json's and
+    sweep.json's ``files`` record when they are written last)."""
+    out = {}
+    for name in names:
+        f = Path(folder) / name
+        if f.is_file() and not f.is_symlink():
+            out[name] = f.stat().st_size
+    return out
+
+
+def note_written(path: Path) -> None:
+    """Add ``path`` (a figure, the viewer's page) with its size to its folder's record: the file
+    ``--overwrite`` may remove because cosim wrote it. Never raises (a figure stays written)."""
+    import json
+
+    path = Path(path)
+    rec = path.parent / FIGURES_RECORD
+    home = path.parent.parent
+    if path.parent.name not in ("figures", "_figures") or not (
+            (home / "run.json").is_file() or (home / "sweep.json").is_file()):
+        return  # a file written elsewhere (compare --out, view --out): no folder of cosim's to record in
+    try:
+        files = _record(rec) or {}
+        files[path.name] = path.stat().st_size
+        tmp = rec.with_name(rec.name + ".tmp")
+        tmp.write_text(json.dumps(files))
+        os.replace(tmp, rec)
+    except OSError:
+        pass
+
+
+def _record(f: Path) -> dict | None:
+    """A record of files (a figures folder's), or None when there is none or it is not readable."""
+    import json
+
+    try:
+        data = json.loads(Path(f).read_text())
+    except (OSError, ValueError):
+        return None
+    return {k: v for k, v in data.items() if isinstance(v, int)} if isinstance(data, dict) else None
+
+
+def _json_files(f: Path) -> dict | None:
+    """run.json's or sweep.json's ``files`` record (None: none, as a run killed before its end)."""
+    import json
+
+    try:
+        data = json.loads(Path(f).read_text())
+    except (OSError, ValueError):
+        return None
+    files = data.get("files") if isinstance(data, dict) else None
+    return {k: v for k, v in files.items() if isinstance(v, int)} if isinstance(files, dict) else None
+
+
+def _not_ours(folder: Path, names, record: dict | None) -> list[str]:
+    """Which of ``names`` in ``folder`` are files cosim did not write, by its record: another size
+    than the record's, or absent from a record that exists. Without a record (a run killed
+    before its end, a folder of an older cosim) the names are cosim's."""
+    if record is None:
+        return []
+    out = []
+    for name in names:
+        f = folder / name
+        if f.is_symlink() or f.exists():
+            if name not in record:
+                out.append(f"{f} (cosim's record of what it wrote there does not list it)")
+            elif not f.is_file() or f.is_symlink() or f.stat().st_size != record[name]:
+                size = f.stat().st_size if f.is_file() else "not a file"
+                out.append(f"{f} (its size is {size}, cosim wrote {record[name]} bytes)")
+    return out
+
+
+def _figures_record(d: Path, owner: Path) -> dict | None:
+    """What cosim wrote into figures folder ``d``; ``owner`` (run.json or sweep.json) keeps a record
+    of its own files since cosim kept records, so then no figures record means no figure of cosim's."""
+    rec = _record(d / FIGURES_RECORD)
+    if rec is None and _json_files(owner) is not None:
+        return {}
+    return rec
+
+
+def foreign_files(path: Path, sweep: bool = False) -> list[str]:
+    """The files in a run folder (or a sweep folder and its runs) that bear the name of one cosim
+    writes but are not the one it wrote, by cosim's own record; ``--overwrite`` refuses them
+    (removing them, or writing over them, would lose a file of the user's)."""
+    path = Path(path)
+    if not sweep:
+        return (_not_ours(path, RUN_TABLE_FILES, _json_files(path / "run.json"))
+                + _not_ours(path / "figures", FIGURE_FILES, _figures_record(path / "figures", path / "run.json")))
+    out = _not_ours(path, ("summary.parquet",), _json_files(path / "sweep.json"))
+    for name in ("figures", "_figures"):
+        out += _not_ours(path / name, FIGURE_FILES, _figures_record(path / name, path / "sweep.json"))
+    for run_json in sorted(path.rglob("run.json")):
+        if written_by_cosim(run_json) and all("=" in c for c in run_json.parent.relative_to(path).parts):
+            out += foreign_files(run_json.parent)
+    return out
+
+
+def _remove_named(folder: Path, names, record: dict | None) -> None:
+    """Remove those of ``names`` that cosim wrote into ``folder`` (all of them when it kept no record)."""
+    bad = set(_not_ours(folder, names, record))
+    for name in names:
+        if not any(b.startswith(f"{folder / name} (") for b in bad):
+            _remove(folder / name)
+
+
+def _remove_figures(d: Path, owner: Path) -> None:
+    """cosim's figure files in folder d (by its record), then d if nothing else is in it (a
+    user's file keeps it)."""
     if not d.is_dir() or d.is_symlink():
         _remove(d) if d.is_symlink() else None
         return
-    for name in FIGURE_FILES:
+    _remove_named(d, FIGURE_FILES, _figures_record(d, owner))
+    for name in (FIGURES_RECORD, FIGURES_RECORD + ".tmp"):
         _remove(d / name)
     if not any(d.iterdir()):
         d.rmdir()
 
 
 def clear_run_folder(path: Path) -> list[Path]:
-    """Remove the files cosim writes into a run folder; returns what is left (the user's)."""
+    """Remove the files cosim wrote into a run folder (its tables by run.json's record of them,
+    its figures by theirs); returns what is left (the user's)."""
     path = Path(path)
+    record = _json_files(path / "run.json")
+    _remove_named(path, RUN_TABLE_FILES, record)
     for name in RUN_FILES:
+        if name not in RUN_TABLE_FILES and name not in ("run.json", "run.json.tmp"):
+            _remove(path / name)
+    _remove_figures(path / "figures", path / "run.json")
+    for name in ("run.json", "run.json.tmp"):  # last: its record says what else is cosim's
         _remove(path / name)
-    _remove_figures(path / "figures")
     return sorted(path.iterdir()) if path.is_dir() else []
 
 
 def clear_sweep_folder(path: Path) -> list[Path]:
     """Remove a sweep's own files and its run folders; returns what is left (the user's)."""
     path = Path(path)
-    for name in SWEEP_FILES:
-        _remove(path / name)
+    _remove_named(path, ("summary.parquet",), _json_files(path / "sweep.json"))
     for name in ("figures", "_figures"):
-        _remove_figures(path / name)
+        _remove_figures(path / name, path / "sweep.json")
     for child in list(path.iterdir()):
         if child.is_dir() and not child.is_symlink() and "=" in child.name:
             _clear_run_tree(child)
+    for name in SWEEP_FILES:  # sweep.json last: its record says what else is cosim's
+        if name != "summary.parquet":
+            _remove(path / name)
     return sorted(path.iterdir())
 
 

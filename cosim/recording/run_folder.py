@@ -13,7 +13,7 @@ from typing import Any
 
 from cosim import __version__
 from cosim.recording import folders
-from cosim.recording.folders import acquire, config_sha256, now_iso, release
+from cosim.recording.folders import RUN_TABLE_FILES, acquire, config_sha256, file_sizes, now_iso, release
 from cosim.recording.provenance import provenance
 from cosim.recording.schema import SCHEMAS
 from cosim.recording.signals import critical, held
@@ -150,6 +150,8 @@ class RunFolder:
         self.info["rows"] = {name: w.rows for name, w in self.tables.items()}
         errs = [e for e in [error, *close_errors] if e]
         self.info["error"] = "; ".join(errs) if errs else None
+        # what this run wrote, with sizes: --overwrite removes these and nothing else of that name
+        self.info["files"] = file_sizes(self.path, RUN_TABLE_FILES)
         try:
             write_json_atomic(self.path / "run.json", self.info)
         finally:

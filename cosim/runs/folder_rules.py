@@ -14,6 +14,7 @@ from cosim.recording.folders import (
     clear_run_folder,
     describe,
     drop_leftovers,
+    foreign_files,
     live_writer,
     path_too_long,
     written_by_cosim,
@@ -82,6 +83,11 @@ def prepare_run_folder(out: str | Path | None, cfg: RunConfig, overwrite: bool =
             if not written_by_cosim(path / "run.json"):
                 raise RunFolderProblem(f"{flag}: its run.json was not written by cosim; --overwrite removes only a "
                                        "cosim run's files, so choose another --out")
+            foreign = foreign_files(path)
+            if foreign:
+                raise RunFolderProblem(f"{flag}: {foreign[0]} is not the file cosim wrote there; --overwrite "
+                                       "removes only what cosim wrote and would write over it, so move it or "
+                                       "choose another --out")
             try:
                 clear_run_folder(path)  # only what cosim wrote; the user's own files stay
             except OSError as exc:

@@ -36,6 +36,8 @@ from cosim.recording.folders import (
     acquire,
     clear_sweep_folder,
     describe,
+    file_sizes,
+    foreign_files,
     live_writer,
     path_too_long,
     release,
@@ -321,6 +323,7 @@ class Sweep:
         except OSError as exc:
             self.not_written = f"cannot write {summary_path}: {exc.strerror or exc}"
             status, error = "failed", self.not_written
+        self.meta["files"] = file_sizes(self.out, ("summary.parquet",))  # (what --overwrite may remove)
         self.meta.update(status=status, wall_time_s=round(wall_time_s, 3), finished=self.summary.rows,
                          failed=self.summary.failed, skipped_complete=self.skipped,
                          rerun_not_whole=len(self.rerun), rerun_reasons=self.rerun, summary=str(summary_path),
@@ -467,6 +470,10 @@ def _prepare_folder(out: Path, meta_path: Path, overwrite: bool) -> None:
         if meta_path.exists() and not written_by_cosim(meta_path):
             raise SweepProblem(f"--out {out}: its sweep.json was not written by cosim; --overwrite removes only a "
                                "cosim sweep's files, so choose another --out")
+        foreign = foreign_files(out, sweep=True)
+        if foreign:
+            raise SweepProblem(f"--out {out}: {foreign[0]} is not the file cosim wrote there; --overwrite removes "
+                               "only what cosim wrote and would write over it, so move it or choose another --out")
         try:
             clear_sweep_folder(out)  # a sweep's own files only: the user's stay
         except OSError as exc:

@@ -366,3 +366,58 @@ def test_a_second_sweep_into_a_live_sweep_is_refused_and_the_first_is_untouched(
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["status"] == "complete" and meta["finished"] == 2 and not (out / "sweep.lock").exists()
     assert len(pd.read_parquet(out / "summary.parquet")) == 2
+
+
+def test_overwrite_goes_by_cosims_record_of_what_it_wrote(tmp_path):
+    """run.json records the tables with their sizes, a figures folder the figures: a file of the
+    user's under a name cosim writes (their own trajectories.png, a metrics.parquet put in place
+    of the run's) is refused, never removed or written over; what cosim wrote goes."""
+    import json
+
+    out = tmp_path / "r"
+    assert cosim("run", FIG6, "--out", out, "--set", "time.duration_s=2", "--quiet", "--no-baseline").returncode == 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["files"]["metrics.parquet"] == (out / "metrics.parquet").stat().st_size > 0
+    record = json.loads((out / "figures" / ".cosim-files.json").read_text())
+    assert record["trajectories.png"] == (out / "figures" / "trajectories.png").stat().st_size
+    again = ("run", FIG6, "--out", out, "--set", "time.duration_s=2", "--quiet", "--overwrite", "--no-baseline")
+    # the user's own version of a figure cosim draws
+    (out / "figures" / "trajectories.png").write_bytes(b"my edited figure")
+    r = cosim(*again)
+    assert r.returncode == 2 and "trajectories.png" in r.stderr and "is not the file cosim wrote" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert (out / "figures" / "trajectories.png").read_bytes() == b"my edited figure"
+    assert (out / "metrics.parquet").exists() and (out / "run.json").exists()  # nothing removed
+    (out / "figures" / "trajectories.png").unlink()
+    # a table cosim writes, replaced by the user's
+    (out / "metrics.parquet").write_bytes(b"their own metrics")
+    r = cosim(*again)
+    assert r.returncode == 2 and "metrics.parquet" in r.stderr and "cosim wrote" in r.stderr
+    assert (out / "metrics.parquet").read_bytes() == b"their own metrics"
+    (out / "metrics.parquet").unlink()
+    # a figure name cosim uses but did not write here (this run drew no delivery figure): the user's
+    (out / "figures" / "delivery.png").write_bytes(b"mine too")
+    r = cosim(*again)
+    assert r.returncode == 2 and "delivery.png" in r.stderr and "does not list it" in r.stderr
+    (out / "figures" / "delivery.png").unlink()
+    # what is left is cosim's own: replaced, and the new run records its own files
+    r = cosim(*again)
+    assert r.returncode == 0, r.stderr
+    new = json.loads((out / "run.json").read_text())
+    assert set(new["files"]) >= {"agents.parquet", "events.parquet", "metrics.parquet"}
+
+
+@pytest.mark.slow
+def test_sweep_overwrite_goes_by_the_record_of_the_summary(tmp_path):
+    import json
+
+    out = tmp_path / "sw"
+    f = _sweep(tmp_path)
+    assert cosim("sweep", f, "--out", out, "--workers", "1", "--quiet").returncode == 0
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["files"]["summary.parquet"] == (out / "summary.parquet").stat().st_size
+    (out / "summary.parquet").write_bytes(b"my summary")
+    r = cosim("sweep", f, "--out", out, "--overwrite", "--workers", "1", "--quiet")
+    assert r.returncode == 2 and "summary.parquet" in r.stderr and "is not the file cosim wrote" in r.stderr
+    assert (out / "summary.parquet").read_bytes() == b"my summary"
+    assert len(list(out.rglob("run.json"))) == 2  # nothing removed
