@@ -28,7 +28,7 @@ from cosim.errors import CosimError
 __all__ = ["DamagedRun", "TablesDropped", "NotARunFolder", "read_run_json", "check_run", "error_line",
            "config_problem", "schema_problem", "value_problem", "read_checked", "STATUSES"]
 
-TABLES = ("agents", "events", "metrics", "packets", "estimates")
+TABLES = ("agents", "events", "metrics", "packets", "estimates", "protocol")
 #: the states run.json can say
 STATUSES = ("running", "complete", "failed", "interrupted")
 

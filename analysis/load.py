@@ -41,7 +41,7 @@ __all__ = [
     "check_run",
 ]
 
-TABLES = ("agents", "events", "metrics", "packets", "estimates")
+TABLES = ("agents", "events", "metrics", "packets", "estimates", "protocol")
 _ = error_line  # (re-exported: the runs layer reads it from here)
 
 

@@ -16,10 +16,11 @@ cosim) and ``cosim.analysis`` (reading run folders back) are installed inside it
 
 __version__ = "0.1.0"
 
-__all__ = ["load_config", "run", "load", "sweep", "RunConfig", "ConfigError", "Run", "DamagedRun", "__version__"]
+__all__ = ["load_config", "run", "load", "sweep", "RunConfig", "ConfigError", "Run", "DamagedRun", "Protocol",
+           "__version__"]
 
 _API = {"load_config": "api", "run": "api", "load": "api", "sweep": "api", "RunConfig": "config",
-        "ConfigError": "config", "Run": "analysis.load", "DamagedRun": "analysis.load"}
+        "ConfigError": "config", "Run": "analysis.load", "DamagedRun": "analysis.load", "Protocol": "protocol"}
 
 
 def __getattr__(name: str):  # imported on first use: `import cosim` (and the command's start) stays fast

@@ -71,6 +71,24 @@ class RunConfig(_Section):
     wind: WindConfig = WindConfig()
     energy: EnergyConfig = EnergyConfig()
     jammers: list[JammerConfig] = Field([], description="jammers that emit power (medium.channel = \"sinr\")")
+    protocols: list[str] = Field(
+        [], max_length=16,
+        description="network protocols of your own on every agent, each 'package.module:Name' (a cosim.Protocol "
+                    "subclass, loaded like a behaviour: docs/protocols.md); des engine only")
+    protocol_options: dict[str, dict[str, bool | int | float | str | list]] = Field(
+        {}, description="options per protocol, a table named after its class (the instance's self.options)")
+
+    @field_validator("protocols")
+    @classmethod
+    def _protocols_named(cls, v):
+        from cosim.plugins import SPEC
+
+        for spec in v:
+            if not SPEC.match(spec):
+                raise ValueError(f"'{spec}' is not 'package.module:Name'")
+        if len(set(v)) != len(v):
+            raise ValueError("a protocol is named twice")
+        return v
 
     @property
     def n_agents(self) -> int:
@@ -167,6 +185,18 @@ class RunConfig(_Section):
             raise ValueError(f"mobility.trace_path: {tr.n} agents in {mob['trace_path']}, "
                              f"{len(swarm['positions_m'])} in swarm.positions_m")
         return {**data, "swarm": swarm}
+
+    @model_validator(mode="after")
+    def _protocols_on_des(self):
+        if self.protocols and self.engine != "des":
+            raise ValueError("protocols: the lockstep engine has no radio (every agent reads every true position); "
+                             "protocols run on engine = \"des\"")
+        names = {spec.rpartition(":")[2].rpartition(".")[2] for spec in self.protocols}
+        for key in self.protocol_options:
+            if key not in names:
+                raise ValueError(f"protocol_options.{key}: names no protocol of this run (their class names: "
+                                 f"{', '.join(sorted(names)) or 'none'})")
+        return self
 
     @model_validator(mode="after")
     def _delays_shorter_than_beacon_period(self):

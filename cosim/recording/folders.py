@@ -24,7 +24,7 @@ __all__ = ["RUN_FILES", "FIGURE_FILES", "written_by_cosim", "clear_run_folder", 
            "foreign_files", "note_written", "file_sizes", "FIGURES_RECORD",
            "FolderBusy", "acquire", "release", "live_writer", "run_state", "HEARTBEAT_S", "config_sha256"]
 
-_TABLES = ("agents", "events", "metrics", "packets", "estimates")
+_TABLES = ("agents", "events", "metrics", "packets", "estimates", "protocol")
 RUN_FILES = ("run.json", "run.json.tmp", "row.json", ".cosim-write-test", "run.lock", "run.lock.tmp", ".cosim-reserve",
              *(f"{t}.parquet" for t in _TABLES))
 RUN_TABLE_FILES = tuple(f"{t}.parquet" for t in _TABLES)

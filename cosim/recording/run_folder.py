@@ -41,11 +41,13 @@ class RunFolder:
     """A run folder: run.json plus one TableWriter per Parquet file."""
 
     def __init__(self, path: Path, config: dict, seed: int, engine: str, tables: tuple[str, ...], row_group_rows: int,
-                 oracles: list[str] | None = None, warnings: list[str] | None = None):
+                 oracles: list[str] | None = None, warnings: list[str] | None = None, schemas: dict | None = None):
         with held():  # an interrupt now waits until the folder is whole, so finish() can close it
-            self._open(path, config, seed, engine, tables, row_group_rows, oracles, warnings)
+            self._open(path, config, seed, engine, tables, row_group_rows, oracles, warnings, schemas)
 
-    def _open(self, path, config, seed, engine, tables, row_group_rows, oracles, warnings=None) -> None:
+    def _open(self, path, config, seed, engine, tables, row_group_rows, oracles, warnings=None,
+              schemas=None) -> None:
+        """(``schemas``: of tables whose columns the run decides, protocol.parquet's)"""
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         self.writer = acquire(self.path)  # one writer per run folder (FolderBusy otherwise)
@@ -92,7 +94,8 @@ class RunFolder:
         self.tables: dict[str, TableWriter] = {}
         try:
             for name in tables:
-                self.tables[name] = TableWriter(self.path / f"{name}.parquet", SCHEMAS[name], meta, row_group_rows)
+                schema = (schemas or {}).get(name) or SCHEMAS[name]
+                self.tables[name] = TableWriter(self.path / f"{name}.parquet", schema, meta, row_group_rows)
         except Exception as exc:  # cannot even open the files: the folder says so
             self._finish("failed", 0.0, error=f"{type(exc).__name__}: {exc}")
             raise

@@ -110,7 +110,7 @@ METRICS = pa.schema(
     ]
 )
 
-PACKET_KINDS = ["beacon", "jam"]
+PACKET_KINDS = ["beacon", "jam", "message"]
 
 PACKETS = pa.schema(
     [
@@ -210,6 +210,14 @@ def markdown() -> str:
             null = "yes" if f.nullable else "no"
             out.append(f"| `{f.name}` | {f.type} | {md.get('unit', '')} | {null} | {md.get('description', '')} |")
         out.append("")
+    out += ["## protocol.parquet", "",
+            "Written only by a run with `protocols` (docs/protocols.md): one row per `provider.log(...)` call.",
+            "", "| column | type | unit | nullable | meaning |", "|---|---|---|---|---|",
+            "| `t_s` | double | s | no | simulated time of the call |",
+            "| `agent` | int32 | 1 | no | the agent whose protocol instance logged it |",
+            "| `protocol` | dictionary<values=string, indices=int8> |  | no | the protocol's class name |",
+            "| (declared) | double, int64, bool or string |  | yes | each column a protocol declares in its "
+            "`columns`; null in the rows of protocols that do not declare it, or left it out |", ""]
     return "\n".join(out)
 
 

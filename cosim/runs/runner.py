@@ -53,9 +53,16 @@ def run_experiment(cfg: RunConfig, out_dir: Path, overwrite: bool = False, progr
         tables = tables[:-1]
     if cfg.localisation.enabled:
         tables = (*tables, "estimates")
+    schemas = {}
+    if cfg.protocols:  # protocol.parquet: its columns are the protocols' own
+        from cosim.engines.des.protocols import load_protocols, protocol_schema
+
+        tables = (*tables, "protocol")
+        schemas["protocol"] = protocol_schema(load_protocols(cfg.protocols))
     with held():  # a signal here waits for the try below, which closes the folder
         folder = RunFolder(out_dir, config_to_dict(cfg), cfg.seed, cfg.engine, tables, cfg.output.row_group_rows,
-                           oracles=cfg.oracles() + behaviour_oracle(cfg), warnings=config_warnings(cfg))
+                           oracles=cfg.oracles() + behaviour_oracle(cfg), warnings=config_warnings(cfg),
+                           schemas=schemas)
         rec = Recorder(folder, Observer(sc, cfg.output.algebraic_connectivity),
                        localisation=cfg.localisation if cfg.localisation.enabled else None, progress=progress)
         mission = Mission(sc, cfg.time.stop_at_rule, rec.event)
@@ -86,6 +93,13 @@ def check_plugins(cfg: RunConfig) -> None:
         load_behaviour(cfg.controller.behaviour)
     except ValueError as exc:
         raise ConfigError(f"controller.behaviour: {exc}") from None
+    if cfg.protocols:
+        from cosim.engines.des.protocols import load_protocols
+
+        try:
+            load_protocols(cfg.protocols)
+        except ValueError as exc:
+            raise ConfigError(f"protocols: {exc}") from None
 
 
 def _summary(rec: Recorder, mission: Mission) -> dict:

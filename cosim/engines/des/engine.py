@@ -54,6 +54,14 @@ class DesEngine:
 
     def __init__(self, cfg: RunConfig, sc: Scenario, rec: Recorder, mission: Mission | None = None):
         check_simpy_layout()
+        self.protocol_classes = []
+        if cfg.protocols:  # their beacon fields make every beacon longer: the radio's beacon size
+            from cosim.engines.des.protocols import beacon_bytes, load_protocols
+
+            self.protocol_classes = load_protocols(cfg.protocols)
+            extra = beacon_bytes(self.protocol_classes)
+            if extra:
+                cfg = cfg.with_values({"beacon.size_bytes": cfg.beacon.size_bytes + extra})
         self.cfg, self.sc, self.rec = cfg, sc, rec
         self.mission = mission if mission is not None else Mission(sc, cfg.time.stop_at_rule, rec.event)
         self.n = n = cfg.n_agents
@@ -108,6 +116,16 @@ class DesEngine:
                                waypoints=sc.mission() if cfg.destination.waypoints_m else None,
                                track_peers=cfg.detection.backoff == "rejoin",
                                per_encounter=cfg.detection.per_encounter)
+        self.protocols = None
+        if cfg.protocols:  # the run's own network protocols (cosim.protocol), on every agent
+            from cosim.engines.des.protocols import ProtocolHost
+
+            self.protocols = ProtocolHost(
+                self.env, n, cfg.protocols, self.protocol_classes, cfg.protocol_options, motion=self.motion,
+                tables=self.tables, sharing=self.sharing, knowledge=self.knowledge,
+                entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
+                table_writer=rec.folder.tables.get("protocol"))
+            self.radio.attach_protocols(self.protocols)
         rec.count_from(packets=self.medium.counts, radio=None if sinr else self.radio.counts,
                        jammers=self._jammer_summary if self.jammers is not None and self.jammers.m else None,
                        physics=self.physics.summary)
@@ -257,13 +275,29 @@ class DesEngine:
     def radio_processes(self) -> list:
         """The processes that put packets on the medium: the radio's one process (beacon
         windows, or the shared channel's generators and MAC). A radio that runs one process per
-        agent returns those instead."""
+        agent returns those instead. With a protocol that hears or fills beacons the channels of
+        links send each beacon as its own event (a window would send a later beacon before an
+        earlier one's arrival reached a protocol)."""
+        if self.protocols is not None and self.protocols.beacons and not isinstance(self.radio, SinrRadio):
+            return [self._beacons_one_by_one(i) for i in range(self.n)]
         return [self.radio.process()]
+
+    def _beacons_one_by_one(self, i: int):
+        period, phase, m = self.cfg.beacon.period_s, float(self.radio.phases[i]), 0
+        t = phase
+        while t <= self.end:  # a beacon at the end instant still reaches the final sample
+            yield at_heap_time(self.env, t, Priority.RADIO)
+            if not self.motion.silent(np.array([i]), np.array([t]))[0]:  # (crashed or landed: off)
+                self.radio.send_one(i, t)
+            m += 1
+            t = phase + m * period
 
     # ------------------------------------------------------------ run
     def run(self) -> float:
         self.start()
         self.env.run(until=self.stop)
+        if self.protocols is not None:
+            self.protocols.finish()
         return self.t_reached
 
     def start(self) -> None:
@@ -273,6 +307,8 @@ class DesEngine:
         self.medium.rebuild(0.0)
         env.process(self.sampler())
         env.process(self.topology())
+        if self.protocols is not None:
+            self.protocols.start()
         for p in self.radio_processes():
             env.process(p)
         if self.cfg.mobility.model == "controller":

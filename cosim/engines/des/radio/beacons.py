@@ -322,12 +322,20 @@ class Radio:
                 sh.announce(i, float(g.ts[b0 + k]), self.motion.position)
         if l1 == l0:
             return
+        if self.protocols is not None and self.protocols.beacons:  # (their fields, as each beacon goes)
+            for k in range(b0, b1):
+                self.protocols.beacon_sent(int(g.srcs[k]), float(g.ts[k]))
         t_rx, measured = self.medium.account(g, b0, l0, l1, d, "beacon", seqs)
         na = len(t_rx)
         if not na:
             return
         sel = np.nonzero(d.admitted)[0] + l0
         dsts, src, tx = g.dst[sel], g.src[sel], g.tx[sel]
+        if self.protocols is not None and self.protocols.beacons:
+            q = g.q_src[tx]
+            for dst, j, t0, tr, qm, (x, y) in zip(dsts.tolist(), src.tolist(), g.t[sel].tolist(), t_rx.tolist(),
+                                                  measured.tolist(), q.tolist()):
+                self.protocols.beacon_arrived(dst, j, t0, tr, qm, x, y)
         sl = link_slots(tb, g, sel)
         # the table fields: t_rx, t_tx, x, y, vx, vy, quality (an entry), and carried (pending);
         # those a beacon's links share (t_tx, x, y, vx, vy, carried) are set once per beacon
@@ -358,6 +366,16 @@ class Radio:
         if self.carries:
             sh.noted_pending(dsts, block[:, 7], src, t_rx, slots=sl)
 
+    # ------------------------------------------------------------ protocol messages
+    protocols = None  # the run's ProtocolHost (cosim.engines.des.protocols), when it has protocols
+
+    def attach_protocols(self, host) -> None:
+        self.protocols = host
+        host.send_frame = self.send_message
+
+    def send_message(self, src: int, t: float, out) -> None:
+        send_message_links(self, src, t, out)
+
     # ------------------------------------------------------------ flooded reports
     def send_report(self, src: int, t: float, report) -> None:
         """A flooded jam report (pid, hops, ttl) from src at t; each admitted copy arrives as a
@@ -378,6 +396,25 @@ class Radio:
         for dst, tr in zip(g.dst[d.admitted].tolist(), t_rx.tolist()):
             ev = at_heap_time(self.env, tr, Priority.RADIO)
             ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
+
+
+def send_message_links(radio, src: int, t: float, out) -> None:
+    """A protocol message (cosim.engines.des.protocols.Outgoing) from src at t on a channel of
+    links: drawn as one transmission of its own size; each admitted copy arrives as a SimPy event
+    at its receiver's protocol."""
+    md = radio.medium
+    if radio.motion.down is not None and radio.motion.down[src] <= t:  # crashed or landed: the radio is off
+        return
+    seqs = md.next_seqs(np.array([src]))
+    g = md.links(np.array([src]), np.array([t]))
+    l1 = int(g.off[1])
+    if not l1:
+        return
+    d = md.draw(g, 0, l1, "message", size_bytes=out.size_bytes)
+    t_rx, measured = md.account(g, 0, 0, l1, d, "message", seqs, size_bytes=out.size_bytes)
+    host = radio.protocols
+    for dst, tr, qm in zip(g.dst[d.admitted].tolist(), t_rx.tolist(), measured.tolist()):
+        host.deliver_at(dst, src, tr, out, qm)
 
 
 def _first(a: int, b: int, test, none, block: int = 256):

@@ -97,6 +97,17 @@ class SinrRadio:
         sharing.attach_sender(self.send_report)
         tables.resolve_before_reads(self.flush)
 
+    # ------------------------------------------------------------ protocol messages
+    protocols = None  # the run's ProtocolHost (cosim.engines.des.protocols), when it has protocols
+
+    def attach_protocols(self, host) -> None:
+        self.protocols = host
+        host.send_frame = self.send_message
+
+    def send_message(self, src: int, t: float, out) -> None:
+        """A protocol message (``Outgoing``): generated now, then the MAC as for any frame."""
+        self.generate(src, t, "message", out)
+
     # ------------------------------------------------------------ generation
     def process(self):
         """Every agent's beacon generations, one event each (time order, ties in agent order)."""
@@ -154,7 +165,12 @@ class SinrRadio:
                 if sh.announce_due(np.array([i]), counts)[0]:
                     sh.announce(i, t, self.motion.position)
         seq = md.take_seq(i)
-        size, frames = (self.size[kind], 1) if not carried else self.beacon_frames(carried)  # grows with its points
+        if kind == "beacon" and self.protocols is not None and self.protocols.beacons:
+            self.protocols.beacon_sent(i, t)  # (their fields, as it goes on air)
+        if kind == "message":  # a protocol's: its own size
+            size, frames = report.size_bytes, 1
+        else:
+            size, frames = (self.size[kind], 1) if not carried else self.beacon_frames(carried)  # grows with its points
         tx = md.register(i, t, kind, size, t_gen, seq, carried, report, frames)
         if kind == "beacon":
             md.beacon_no[i] += 1
@@ -166,7 +182,7 @@ class SinrRadio:
 
     def _ended(self, i: int, tx) -> None:
         t = self.env.now
-        if tx.kind == "jam":
+        if tx.kind in ("jam", "message"):  # (its copies are events at their arrival)
             self.flush(t)
         self.mac.airtime_over(i, t)
 
@@ -187,6 +203,11 @@ class SinrRadio:
         if not admitted.any():
             return
         dsts = g.dst[admitted]
+        if tx.kind == "message":
+            host, src, out = self.protocols, tx.src, tx.report
+            for dst, tr, qm in zip(dsts.tolist(), t_rx[admitted].tolist(), measured[admitted[delivered]].tolist()):
+                host.deliver_at(dst, src, tr, out, qm)
+            return
         if tx.kind == "jam":
             on_report = self.sharing.on_report
             src, report = tx.src, tx.report
@@ -195,6 +216,10 @@ class SinrRadio:
                 ev.callbacks.append(lambda _e, dst=dst, tr=tr: on_report(dst, src, tr, report))
             return
         tb, sh = self.tables, self.sharing
+        if self.protocols is not None and self.protocols.beacons:
+            x, y = (float(v) for v in g.q_src[0])
+            for dst, tr, qm in zip(dsts.tolist(), t_rx[admitted].tolist(), measured[admitted[delivered]].tolist()):
+                self.protocols.beacon_arrived(dst, tx.src, tx.t0, tr, qm, x, y)
         na = len(dsts)
         src = np.full(na, tx.src)
         block = np.empty((na, tb.width))  # t_rx, t_tx, x, y, vx, vy, quality, carried (, z, vz)

@@ -42,7 +42,7 @@ class Mac:
         """A packet of radio i, ready at t: queued (dropped when the queue is full)."""
         md = self.radio.medium
         if len(self.queue[i]) >= self.queue_len:
-            md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_queue")
+            md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_queue", pkt[2])
             return
         self.queue[i].append(pkt)
         if not self.busy[i]:
@@ -67,7 +67,7 @@ class NoMac(Mac):
         radio = self.radio
         md = radio.medium
         if radio.on_air_until[i] > t:
-            md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_busy")
+            md.dropped(i, t, pkt[0], pkt[1], md.take_seq(i), "dropped_busy", pkt[2])
             return
         radio.start_tx(i, t, pkt)
 
@@ -116,9 +116,9 @@ class Csma(Mac):
             return
         nb, be = nb + 1, min(be + 1, c.max_be)
         if nb > c.max_backoffs:
-            kind, t_gen, _r = self.queue[i].popleft()
+            kind, t_gen, report = self.queue[i].popleft()
             md = radio.medium
-            md.dropped(i, t, kind, t_gen, md.take_seq(i), "dropped_busy")
+            md.dropped(i, t, kind, t_gen, md.take_seq(i), "dropped_busy", report)
             self.airtime_over(i, t)
             return
         self._backoff(i, t, nb, be)

@@ -335,15 +335,16 @@ class Medium:
             inside[m] |= ends_in
         return touch, inside, jam
 
-    def draw(self, g: Links, l0: int, l1: int, kind: str) -> Draws:
-        """Delivery, delays, log sampling and admission of links l0..l1-1, in link order."""
+    def draw(self, g: Links, l0: int, l1: int, kind: str, size_bytes: int | None = None) -> Draws:
+        """Delivery, delays, log sampling and admission of links l0..l1-1, in link order
+        (``size_bytes``: a protocol message's own size, instead of its kind's)."""
         md = self.md
         p = g.p[l0:l1]
         delivered = self.channel.delivered(p, self.rng_channel)
         nd = int(np.count_nonzero(delivered))
         dl = np.zeros(nd)
         if nd and self.channel.delays:
-            dl = np.full(nd, self.fixed_delay[kind])
+            dl = np.full(nd, self.fixed_delay[kind] if size_bytes is None else self._fixed(size_bytes))
             if md.propagation_delay:
                 dl = dl + g.r[l0:l1][delivered] / SPEED_OF_LIGHT_MPS
             if self.jitter:
@@ -367,7 +368,8 @@ class Medium:
         for r, st in zip(self._streams, states):
             r.bit_generator.state = st
 
-    def account(self, g: Links, b0: int, l0: int, l1: int, d: Draws, kind: str, seqs: np.ndarray):
+    def account(self, g: Links, b0: int, l0: int, l1: int, d: Draws, kind: str, seqs: np.ndarray,
+                size_bytes: int | None = None):
         """Count links l0..l1-1 and write their packet log (transmissions from b0 on, with
         sequence numbers ``seqs``); commit the reception-ratio state. Returns the arrival time
         and the measured quality of each admitted link."""
@@ -387,6 +389,7 @@ class Medium:
             full = np.full(l1 - l0, np.nan)
             full[delivered] = dl
         if self.log_mode != "counters" and self.packets is not None:
+            on_air = self.frame_bytes[kind] if size_bytes is None else size_bytes + self.md.overhead_bytes
             measured = np.full(l1 - l0, np.nan)
             measured[delivered] = d.measured
             keep = d.logged
@@ -404,7 +407,7 @@ class Medium:
                     quality_measured=measured if keep is None else measured[keep],
                     t_gen_s=t, cause=np.where(delivered if keep is None else delivered[keep], "received", "lost"),
                     sinr_db=np.full(m, np.nan), interferer_agent=np.full(m, np.nan),
-                    interferer_jammer=np.full(m, np.nan), bytes_on_air=np.full(m, self.frame_bytes[kind], np.int32),
+                    interferer_jammer=np.full(m, np.nan), bytes_on_air=np.full(m, on_air, np.int32),
                 )
         if not na:
             return np.zeros(0), np.zeros(0)

@@ -453,8 +453,9 @@ class SinrMedium(Medium):
             bytes_on_air=np.full(m, tx.nbytes, np.int32),
         )
 
-    def dropped(self, src: int, t: float, kind: str, t_gen: float, seq: int, cause: str) -> None:
-        """A packet that never went on air: counted, and logged once per candidate receiver."""
+    def dropped(self, src: int, t: float, kind: str, t_gen: float, seq: int, cause: str, report=None) -> None:
+        """A packet that never went on air: counted, and logged once per candidate receiver
+        (``report``: what it carried; a protocol message has its own size)."""
         self.counts[cause] += 1
         g = self.links(np.array([src]), np.array([t]))
         nd = len(g.dst)
@@ -463,5 +464,5 @@ class SinrMedium(Medium):
         nan = np.full(nd, np.nan)
         no = np.zeros(nd, bool)
         tx = Transmission(-1, src, kind, t_gen, t, t, seq, 0, None, g, None)
-        tx.nbytes = self.sizes[kind] + self.overhead
+        tx.nbytes = (report.size_bytes if kind == "message" else self.sizes[kind]) + self.overhead
         self._log(tx, g, np.full(nd, cause), np.zeros(nd), no, no, nan, nan, nan, nan, nan)

@@ -1,0 +1,165 @@
+"""Network protocols of your own: one instance per agent, driven by the des engine's radio.
+
+A protocol is a class named in the config (``protocols = ["my_protocols:Counter"]``, loaded like a
+behaviour: only from a place you trust, see ``cosim.plugins``), with options from
+``protocol_options`` (a table per class name). Each agent gets its own instance. The engine
+calls:
+
+- ``start()`` once, at t = 0, agent by agent in index order;
+- ``on_timer(name)`` when a timer the protocol set fires;
+- ``on_message(msg)`` when one of its messages from another agent is received (``Message``: what
+  was sent and what the receiver measured);
+- ``beacon_fields()`` as its agent's beacon goes on air (the fields it adds, ``beacon_bytes`` of
+  them), and ``on_beacon(beacon)`` for each beacon of another agent its receiver admits;
+- ``finish()`` once, at the end of the run.
+
+Through ``self.provider`` (``Provider``) it sends messages of a given size (broadcast, or to one
+agent: the MAC, the airtime and the channel's losses apply as to any frame), sets and cancels
+timers, reads what its agent knows (its own position, its neighbour table, the jam points it
+knows), hands the controller a jam point it decided on, and writes rows to ``protocol.parquet``
+(columns it declares in ``columns``). It sees no ground truth: nothing of the jamming geometry,
+the jammers or the other agents' true positions reaches it.
+
+docs/protocols.md has the interface with a worked example.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+__all__ = ["Protocol", "Provider", "Message", "Beacon", "Neighbour", "COLUMN_TYPES"]
+
+#: the types a protocol's columns may have (protocol.parquet)
+COLUMN_TYPES = ("float64", "int64", "bool", "string")
+
+
+@dataclass(frozen=True)
+class Message:
+    """A protocol message as its receiver got it."""
+
+    #: the sender's agent id
+    src: int
+    #: the receiver's id, or None for a broadcast
+    dst: int | None
+    #: what the sender passed to ``send`` (the same object: treat it as read-only)
+    payload: Any
+    #: its size in bytes, as the sender said (its airtime follows from it)
+    size_bytes: int
+    #: when it was sent and when it arrived (s)
+    t_sent: float
+    t_received: float
+    #: what the receiver measured on it (``receiver.quality``: the link quality it would admit a
+    #: beacon by); NaN where the receiver measures nothing
+    quality: float
+
+
+@dataclass(frozen=True)
+class Beacon:
+    """One of another agent's beacons as this agent received it."""
+
+    src: int
+    #: what the sender's instance of this protocol put on it (its ``beacon_fields()``)
+    fields: dict
+    #: where the beacon said its sender was
+    x_m: float
+    y_m: float
+    t_sent: float
+    t_received: float
+    #: what the receiver measured on it (its ``receiver.quality``)
+    quality: float
+
+
+@dataclass(frozen=True)
+class Neighbour:
+    """One entry of an agent's neighbour table: what the last beacon it heard from ``id`` said."""
+
+    id: int
+    #: where that beacon said the sender was (extrapolated when ``receiver.extrapolate``)
+    x_m: float
+    y_m: float
+    #: the quality measured on it (the receiver's ``quality``)
+    quality: float
+    #: seconds since it arrived
+    age_s: float
+
+
+class Provider:
+    """What a protocol may do; the engine gives each instance its own (``self.provider``)."""
+
+    #: the agent this provider acts for
+    agent: int
+
+    @property
+    def now(self) -> float:
+        """The simulated time (s)."""
+        raise NotImplementedError
+
+    def send(self, payload: Any, size_bytes: int, dst: int | None = None) -> None:
+        """Put a message on air now: to every agent in reach (``dst=None``) or to one, which alone
+        hands it to its protocol (the others hear the frame: it still takes the channel)."""
+        raise NotImplementedError
+
+    def schedule(self, delay_s: float, name: str = "") -> int:
+        """Call ``on_timer(name)`` ``delay_s`` from now; returns a handle for ``cancel``."""
+        raise NotImplementedError
+
+    def cancel(self, handle: int) -> None:
+        """A timer not to fire (one that fired or was cancelled already: nothing happens)."""
+        raise NotImplementedError
+
+    def position(self) -> tuple[float, float]:
+        """Where this agent is (its own navigation)."""
+        raise NotImplementedError
+
+    def neighbours(self) -> list[Neighbour]:
+        """This agent's neighbour table now: the entries that have not timed out."""
+        raise NotImplementedError
+
+    def known_jam_points(self) -> list[tuple[float, float]]:
+        """The jam points this agent knows (its own detections, what it learned, the config's)."""
+        raise NotImplementedError
+
+    def learn_jam_point(self, x_m: float, y_m: float, source: int | None = None) -> bool:
+        """Hand the controller a jam point (the controller then avoids it); False if the agent
+        knew one there already. ``source``: the agent it came from (events.peer)."""
+        raise NotImplementedError
+
+    def log(self, **row: Any) -> None:
+        """A row of protocol.parquet: the protocol's declared columns (those left out are null);
+        t_s, agent and protocol are added."""
+        raise NotImplementedError
+
+
+class Protocol:
+    """The base class of a protocol (see the module docstring). Override what you need."""
+
+    #: protocol.parquet columns this protocol writes: name -> one of COLUMN_TYPES
+    columns: ClassVar[dict[str, str]] = {}
+    #: bytes its fields add to each of its agent's beacons (their airtime grows with them)
+    beacon_bytes: ClassVar[int] = 0
+
+    def __init__(self, agent: int, provider: Provider, options: dict):
+        self.agent = agent
+        self.provider = provider
+        self.options = options
+
+    def start(self) -> None:
+        """At t = 0."""
+
+    def on_timer(self, name: str) -> None:
+        """A timer set with ``provider.schedule(delay, name)`` fired."""
+
+    def on_message(self, msg: Message) -> None:
+        """A message of this protocol arrived."""
+
+    def beacon_fields(self) -> dict:
+        """Its agent's beacon goes on air now: the fields to put on it (``beacon_bytes`` of them),
+        which the receivers' instances of this protocol get as ``Beacon.fields``."""
+        return {}
+
+    def on_beacon(self, beacon: Beacon) -> None:
+        """A beacon of another agent arrived (every beacon this agent's receiver admits)."""
+
+    def finish(self) -> None:
+        """At the end of the run."""
