@@ -85,7 +85,8 @@ class Behaviour:
 class PaperBehaviour(Behaviour):
     """The paper's controller: gradient + movement, isolation test, back-off. With
     ``controller.movement.turn = "adaptive"`` it keeps each agent's turn direction for the
-    encounter it is in (``cosim.models.controllers.adaptive_turn``)."""
+    encounter it is in (``cosim.models.controllers.adaptive_turn``), or takes the one its
+    protocols agreed on (``views.turn_hint``: cosim.protocols.agreed_turn)."""
 
     def __init__(self, params: StepParams, config):
         super().__init__(params, config)
@@ -98,8 +99,12 @@ class PaperBehaviour(Behaviour):
         ids = np.arange(views.m) if views.agent is None else np.asarray(views.agent)
         mp = self.params.movement
         if views.t_s >= self.params.movement_start_s - 1e-9 * self.params.h_s:
-            self.signs[ids] = adaptive_turn(views.position, views.destination, views.nearest_jam,
-                                            views.nearest_jam_distance_m, mp, self.signs[ids])
+            signs = adaptive_turn(views.position, views.destination, views.nearest_jam,
+                                  views.nearest_jam_distance_m, mp, self.signs[ids])
+            if views.turn_hint is not None:  # a sense the agent's protocols agreed on (cosim.protocols)
+                hint = np.asarray(views.turn_hint)
+                signs = np.where((signs != 0) & (hint != 0), hint, signs)
+            self.signs[ids] = signs
         return paper_step(views, self.params, self.signs[ids])
 
 

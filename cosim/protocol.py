@@ -130,6 +130,24 @@ class Provider:
         t_s, agent and protocol are added."""
         raise NotImplementedError
 
+    def destination(self) -> tuple[float, float]:
+        """Where this agent's controller steers to now (its waypoint, or the destination)."""
+        raise NotImplementedError
+
+    #: the distance within which a known jam point steers the controller (avoidance and edge
+    #: following: max(b_0, e_f))
+    jam_reach_m: float
+
+    def nearest_jam_point(self) -> tuple[float, float, float] | None:
+        """(x, y, distance) of the nearest jam point this agent knows, or None."""
+        raise NotImplementedError
+
+    def set_turn(self, sign: int) -> None:
+        """The sense the controller turns round a jam point (+1 clockwise, -1 counterclockwise),
+        in place of its own adaptive choice (``controller.movement.turn = "adaptive"``); 0 gives
+        the choice back."""
+        raise NotImplementedError
+
 
 class Protocol:
     """The base class of a protocol (see the module docstring). Override what you need."""

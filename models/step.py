@@ -103,6 +103,9 @@ class AgentViews:
     last_linked_step: np.ndarray | None = None  # (m, 2): the last step taken while linked (NaN: never)
     last_linked_peers: np.ndarray | None = None  # (m, 2): where its neighbours were, as known, when last linked
     agent: np.ndarray | None = None  # (m,): which agent each row is (None: rows 0..m-1 are agents 0..m-1)
+    # (m,) the turn sense each agent's protocols agreed on (+1 clockwise, -1 counterclockwise, 0:
+    # none); the adaptive turn takes it for an encounter in place of its own choice. None: no protocol
+    turn_hint: np.ndarray | None = None
     # altitudes (controller.dimensions, swarm.altitude_m): the agent's own (m,) and each link's as
     # known (k,: as the beacons carried them); None: every distance is horizontal. ``vertical``:
     # the gradient acts in 3-D (dimensions = 3), else in the horizontal plane

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = [
     ("cosim.models",),
     ("cosim.errors", "cosim"),  # ``cosim`` itself: the version; its API names are imported lazily
-    ("cosim.behaviour", "cosim.plugins", "cosim.protocol"),
+    ("cosim.behaviour", "cosim.plugins", "cosim.protocol", "cosim.protocols"),
     ("cosim.config",),
     ("cosim.recording",),
     ("cosim.engines",),

@@ -166,6 +166,10 @@ def validate(config, overrides):
     if ":" in cfg.controller.behaviour:
         click.echo(f"cosim: note: {config}: controller.behaviour names plug-in code ('{cfg.controller.behaviour}'); "
                    "validate does not import it (a run does, from a trusted place only)", err=True)
+    own = [p for p in cfg.protocols if not p.startswith("cosim.")]
+    if own:
+        click.echo(f"cosim: note: {config}: protocols name plug-in code ({', '.join(own)}); validate does not "
+                   "import it (a run does, from a trusted place only)", err=True)
     click.echo(json.dumps(config_to_dict(cfg), indent=2))
 
 

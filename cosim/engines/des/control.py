@@ -65,6 +65,8 @@ class Control:
         self.in_isolation = np.zeros(n, bool)  # isolated since the last reconnection
         self.warmup_s = warmup_s
         self.per_encounter = per_encounter
+        #: (n,) the turn senses the agents' protocols set (ProtocolHost.turn), or None
+        self.turn_hint = None
 
     def views(self, t: float) -> AgentViews:
         """What every agent knows at t (its table is brought up to date first)."""
@@ -86,7 +88,15 @@ class Control:
             known_jams=self.knowledge.known_counts(), destination=self.destinations(t, q, ri, pos[:, 0], pos[:, 1]),
             may_isolate=np.full(self.n, self.n >= 2 and t >= self.warmup_s), jam_reach_m=self.knowledge.reach_m,
             altitude=z_own, link_altitude=z_links, vertical=alt is not None and alt.moving,
+            turn_hint=None if self.turn_hint is None else self.turn_hint.copy(),
         )
+
+    def destinations_now(self, i: int) -> tuple[float, float]:
+        """Where agent i steers to now (its current waypoint, or the destination)."""
+        d = self.destination if self.waypoints is None or len(self.waypoints) < 2 else self.waypoints[self.target]
+        d = np.asarray(d, float)
+        q = d[i] if d.ndim == 2 else d
+        return float(q[0]), float(q[1])
 
     def destinations(self, t: float, q: np.ndarray, ri: np.ndarray, x: np.ndarray, y: np.ndarray):
         """Each agent's waypoint. An agent goes on to the next when its own estimate of the swarm's

@@ -106,6 +106,27 @@ class _AgentProvider(Provider):
     def log(self, **row) -> None:
         self.host.log(self.k, self.agent, self.now, row)
 
+    def destination(self) -> tuple[float, float]:
+        return self.host.destination(self.agent)
+
+    @property
+    def jam_reach_m(self) -> float:
+        return float(self.host.knowledge.reach_m)
+
+    def nearest_jam_point(self) -> tuple[float, float, float] | None:
+        pts = self.known_jam_points()
+        if not pts:
+            return None
+        x, y = self.position()
+        d = [float(np.hypot(px - x, py - y)) for px, py in pts]
+        k = int(np.argmin(d))
+        return pts[k][0], pts[k][1], d[k]
+
+    def set_turn(self, sign: int) -> None:
+        if sign not in (-1, 0, 1):
+            raise ValueError(f"set_turn: +1 (clockwise), -1 (counterclockwise) or 0, not {sign!r}")
+        self.host.turn[self.agent] = int(sign)
+
 
 class ProtocolHost:
     """Every protocol instance of a run, their timers and messages (see the module docstring)."""
@@ -127,6 +148,11 @@ class ProtocolHost:
             opts = dict(options.get(cls.__name__, {}))
             self.instances.append([cls(i, _AgentProvider(self, k, i), opts) for i in range(n)])
         self.counts = {"sent": 0, "received": 0, "timers": 0}
+        #: the turn sense each agent's protocols set (+1 clockwise, -1 counterclockwise, 0: none):
+        #: the controller's adaptive turn takes it (views.turn_hint)
+        self.turn = np.zeros(n, dtype=np.int64)
+        #: where agent i steers to (set by the engine: its current waypoint or the destination)
+        self.destination: Callable = lambda i: (float("nan"), float("nan"))
         #: the protocols that put fields on beacons, and those that hear beacons
         self.fielders = [k for k, cls in enumerate(classes) if cls.beacon_fields is not Protocol.beacon_fields]
         self.hearers = [k for k, cls in enumerate(classes) if cls.on_beacon is not Protocol.on_beacon]
