@@ -4,7 +4,7 @@ on the paper's channel. Per run: arrival (the stop rule), jam detections, agents
 with the protocol, how the swarm agreed (per encounter: proposals, agents that turned with the
 winning one, seconds from the proposal to the last adoption, largest hop count).
 
-    python tools/turn_agreement.py OUT_DIR [--seeds 3] [--workers 2]
+    python tools/turn_agreement.py OUT_DIR [--seeds 3] [--workers 2] [--variants 2 --merge OLD.csv]
 
 It prints a Markdown table per scenario (docs/findings.md, "An agreed turn direction").
 """
@@ -74,14 +74,26 @@ def main(argv=None) -> None:
     ap.add_argument("out")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--variants", help="only these variants (their numbers in VARIANTS, comma-separated)")
+    ap.add_argument("--merge", help="a turn_agreement.csv of an earlier run: its rows of the variants "
+                                    "not run now go into the tables")
     a = ap.parse_args(argv)
     import pandas as pd
 
+    only = None if a.variants is None else {int(x) for x in a.variants.split(",")}
     jobs = [(s, v, seed, str(Path(a.out) / f"{k}-{j}-seed{seed}"))
-            for k, s in enumerate(SCENARIOS) for j, v in enumerate(VARIANTS) for seed in range(1, a.seeds + 1)]
+            for k, s in enumerate(SCENARIOS) for j, v in enumerate(VARIANTS) for seed in range(1, a.seeds + 1)
+            if only is None or j in only]
     with ProcessPoolExecutor(a.workers) as ex:
         rows = list(ex.map(one, jobs))
     df = pd.DataFrame(rows)
+    if a.merge:
+        old = pd.read_csv(a.merge)
+        old = old[~old.variant.isin(set(df.variant))]
+        order = {v: j for j, v in enumerate(VARIANTS)}
+        df = pd.concat([old, df], ignore_index=True)
+        df = df.sort_values(["scenario", "variant", "seed"], key=lambda c: c.map(order) if c.name == "variant" else
+                            c.map({s: k for k, s in enumerate(SCENARIOS)}) if c.name == "scenario" else c)
     df.to_csv(Path(a.out) / "turn_agreement.csv", index=False)
     for scenario, d in df.groupby("scenario", sort=False):
         print(f"\n### {scenario} ({a.seeds} seeds)\n")

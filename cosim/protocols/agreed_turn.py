@@ -6,9 +6,11 @@ towards the destination; agents on either side of an area choose opposite ways a
 tears. With this protocol:
 
 - an agent whose nearest known jam point comes within the controller's reach (``jam_reach_m``:
-  an encounter starts) and that holds no proposal for that encounter **proposes** its own sense
-  (the adaptive turn's: clockwise when the clockwise turn vector points towards its destination,
-  as ``cosim.models.controllers.adaptive_turn``), stamped with the time and its id;
+  an encounter starts) and that holds no proposal for that encounter **proposes** a sense,
+  stamped with the time and its id: the one it is turning with if it is still in an encounter
+  (its nearest point moved on along the same area), else the adaptive turn's (clockwise when the
+  clockwise turn vector points towards its destination, as
+  ``cosim.models.controllers.adaptive_turn``);
 - every beacon carries the proposals its sender holds, one per encounter, the newest three
   (``beacon_bytes = 36``: 12 each for the sense, the proposer, the time, the hops, the point);
 - an agent **adopts** a heard proposal when it holds none for that encounter (no proposal whose
@@ -106,7 +108,9 @@ class AgreedTurn(Protocol):
             self._forget_expired()
             k = self._for(jx, jy)
             if k is None:  # nobody it heard proposed for this encounter: it does
-                sense = preferred_sense(pv.position(), (jx, jy), pv.destination())
+                # still turning round an area (its nearest point moved on to another one, as along
+                # a long or U-shaped area): it keeps its sense; else the adaptive turn's choice
+                sense = self.turning or preferred_sense(pv.position(), (jx, jy), pv.destination())
                 self.held.append((pv.now, self.agent, sense, 0, jx, jy))
                 self.held = sorted(self.held)[-self.MAX_HELD:]
                 k = self._for(jx, jy)
