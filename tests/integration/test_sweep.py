@@ -460,6 +460,7 @@ def test_unguarded_call_looks_at_the_scripts_own_top_level(tmp_path, monkeypatch
     assert at(1) is None
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_two_sweeps_in_one_python_process_both_run(tmp_path):
     # the first sweep of a process imports distributed inside dask.config.set; its exit used to
     # drop distributed's defaults, and the second sweep failed with KeyError: 'comm'

@@ -61,6 +61,7 @@ def _tables_read_as_run_json_says(out: pathlib.Path) -> dict:
     return info
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_a_full_disk_with_the_default_row_groups_leaves_every_file_readable(tiny):
     # 65,536-row packet groups (several MB as Arrow data) on a 2 MiB disk: before, the group's
     # write failed part way and packets.parquet had no footer (unreadable, 0 rows in run.json)
@@ -74,6 +75,7 @@ def test_a_full_disk_with_the_default_row_groups_leaves_every_file_readable(tiny
     assert not (out / "run.lock").exists() and not (out / ".cosim-reserve").exists()
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_a_run_refused_on_a_full_disk_leaves_a_folder_the_next_run_can_use(tiny, tmp_path):
     mnt, leave = tiny
     leave(0)
@@ -94,6 +96,7 @@ def test_a_run_refused_on_a_full_disk_leaves_a_folder_the_next_run_can_use(tiny,
     assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_a_full_temporary_folder_costs_the_baseline_not_the_run(tiny, tmp_path):
     mnt, leave = tiny
     (mnt / "tmp").mkdir()
@@ -106,6 +109,7 @@ def test_a_full_temporary_folder_costs_the_baseline_not_the_run(tiny, tmp_path):
     assert (out / "figures" / "trajectories.png").is_file()
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_a_sweep_on_a_nearly_full_disk_ends_in_one_line_and_a_true_sweep_json(tiny, tmp_path):
     mnt, leave = tiny
     sweep = tmp_path / "s.toml"
@@ -180,6 +184,7 @@ def _small_sweep(tmp_path):
     return sweep, out
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_a_damaged_sweep_json_on_resume_never_advises_overwrite(capsys, tmp_path):
     sweep, out = _small_sweep(tmp_path)
     capsys.readouterr()
@@ -193,6 +198,7 @@ def test_a_damaged_sweep_json_on_resume_never_advises_overwrite(capsys, tmp_path
     assert json.loads((out / "sweep.json").read_text())["skipped_complete"] == 2
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_a_sweep_json_left_running_by_a_dead_sweep_is_called_stale(capsys, tmp_path):
     _, out = _small_sweep(tmp_path)
     capsys.readouterr()

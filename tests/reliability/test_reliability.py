@@ -368,6 +368,7 @@ def test_a_second_sweep_into_a_live_sweep_is_refused_and_the_first_is_untouched(
     assert len(pd.read_parquet(out / "summary.parquet")) == 2
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_overwrite_goes_by_cosims_record_of_what_it_wrote(tmp_path):
     """run.json records the tables with their sizes, a figures folder the figures: a file of the
     user's under a name cosim writes (their own trajectories.png, a metrics.parquet put in place

@@ -54,6 +54,7 @@ STILL = {"swarm.positions_m": [[0, 0], [10, 0], [0, 10], [10, 10], [5, 5]], "med
          "destination.position_m": [500, 500]}
 
 
+@pytest.mark.slow  # (real processes or a full tmpfs: CI runs it; the quick suite skips it)
 def test_the_docs_example_runs_with_the_installed_command_from_the_current_folder(tmp_path):
     """The worked example from docs/protocols.md, saved in the folder the command runs from."""
     exe = shutil.which("cosim")
