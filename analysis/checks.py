@@ -26,7 +26,8 @@ import pyarrow as pa
 from cosim.errors import CosimError
 
 __all__ = ["DamagedRun", "TablesDropped", "NotARunFolder", "read_run_json", "check_run", "error_line",
-           "config_problem", "schema_problem", "value_problem", "read_checked", "STATUSES"]
+           "config_problem", "schema_problem", "value_problem", "read_checked", "nullable_ints", "n_agents",
+           "checked_columns", "STATUSES"]
 
 TABLES = ("agents", "events", "metrics", "packets", "estimates", "protocol")
 #: the states run.json can say
@@ -99,13 +100,26 @@ def config_problem(path: Path, info: dict) -> str | None:
 
 
 def n_agents(info: dict) -> int | None:
-    """How many agents the run's config has (None if it cannot be told)."""
-    from cosim.config import ConfigError, parse_config
+    """How many agents the run's config has (its swarm's positions: run.json keeps the resolved
+    config), None if it cannot be told; read from the dict, not parsed again."""
+    cfg = info.get("config")
+    swarm = cfg.get("swarm") if isinstance(cfg, dict) else None
+    pos = swarm.get("positions_m") if isinstance(swarm, dict) else None
+    return len(pos) if isinstance(pos, list) else None
 
-    try:
-        return parse_config(info.get("config") or {}).n_agents
-    except (ConfigError, TypeError, ValueError):
-        return None
+
+def nullable_ints(df: pd.DataFrame, schema: pa.Schema) -> pd.DataFrame:
+    """Integer columns that may hold nulls (events.peer, events.hops) as pandas nullable integers
+    (Int32), not float64; always, so a column's type does not depend on whether a null occurred."""
+    for f in schema:
+        if f.nullable and pa.types.is_integer(f.type) and f.name in df.columns:
+            df[f.name] = df[f.name].astype(f"Int{f.type.bit_width}")
+    return df
+
+
+def checked_columns(table: str) -> list[str]:
+    """The columns ``value_problem`` looks at in ``table``."""
+    return [*_FINITE.get(table, ()), *_IDS.get(table, ())]
 
 
 def _type_fits(want: pa.DataType, got: pa.DataType) -> bool:
@@ -170,11 +184,9 @@ def read_checked(f: Path, table: str, n: int | None, columns: list[str] | None =
     naming the file otherwise (a read error is never taken for a write error)."""
     import pyarrow.parquet as pq
 
-    from .load import _nullable_ints
-
     try:
         t = pq.read_table(f, columns=columns)
-        df = _nullable_ints(t.to_pandas(), t.schema)
+        df = nullable_ints(t.to_pandas(), t.schema)
     except (OSError, pa.ArrowException, ValueError) as exc:
         raise DamagedRun(f"{f}: unreadable ({error_line(exc)})") from None
     why = value_problem(f, table, df, n)

@@ -20,8 +20,10 @@ from .checks import (
     NotARunFolder,
     TablesDropped,
     check_run,
+    checked_columns,
     error_line,
     n_agents,
+    nullable_ints,
     read_checked,
     read_run_json,
     value_problem,
@@ -39,19 +41,10 @@ __all__ = [
     "NotARunFolder",
     "read_run_json",
     "check_run",
+    "error_line",
 ]
 
 TABLES = ("agents", "events", "metrics", "packets", "estimates", "protocol")
-_ = error_line  # (re-exported: the runs layer reads it from here)
-
-
-def _nullable_ints(df: pd.DataFrame, schema: pa.Schema) -> pd.DataFrame:
-    """Integer columns that may hold nulls (events.peer, events.hops) as pandas nullable integers
-    (Int32), not float64; always, so a column's type does not depend on whether a null occurred."""
-    for f in schema:
-        if f.nullable and pa.types.is_integer(f.type) and f.name in df.columns:
-            df[f.name] = df[f.name].astype(f"Int{f.type.bit_width}")
-    return df
 
 
 def read_table(path: str | Path, columns: list[str] | None = None) -> pd.DataFrame:
@@ -60,7 +53,7 @@ def read_table(path: str | Path, columns: list[str] | None = None) -> pd.DataFra
     import pyarrow.parquet as pq
 
     t = pq.read_table(path, columns=columns)
-    return _nullable_ints(t.to_pandas(), t.schema)
+    return nullable_ints(t.to_pandas(), t.schema)
 
 
 @dataclass
@@ -311,7 +304,7 @@ def load_runs(root, table: str = "metrics", where: dict[str, Any] | None = None,
     df = pd.DataFrame()
     if parts:
         t = pa.concat_tables(parts, promote_options="default")
-        df = _nullable_ints(t.to_pandas(), t.schema)
+        df = nullable_ints(t.to_pandas(), t.schema)
     df.attrs["skipped"] = skipped
     return df
 
@@ -346,7 +339,8 @@ def _run_table(run_dir: Path, info: dict, table: str, columns, expr):
         tbl = ds.dataset(f, format="parquet").to_table(columns=columns, filter=expr)
     except (OSError, pa.ArrowException, ValueError) as exc:  # corrupt data pages
         return None, f"{f}: unreadable ({error_line(exc)})"
-    why = value_problem(f, table, tbl.to_pandas(), n_agents(info))
+    looked_at = [c for c in checked_columns(table) if c in tbl.column_names]  # (not the whole table twice)
+    why = value_problem(f, table, tbl.select(looked_at).to_pandas(), n_agents(info)) if looked_at else None
     return (None, why) if why else (tbl, "")
 
 

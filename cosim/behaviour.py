@@ -27,7 +27,7 @@ import numpy as np
 
 from cosim.models.controllers import adaptive_turn
 from cosim.models.step import AgentViews, Step, StepParams, paper_step
-from cosim.plugins import SPEC, import_trusted
+from cosim.plugins import SPEC, load_object
 
 __all__ = ["Behaviour", "PaperBehaviour", "AgentConfig", "load_behaviour", "check_behaviour_name", "make_behaviour",
            "behaviour_oracle", "step_params", "BUILTIN"]
@@ -124,18 +124,7 @@ def load_behaviour(spec: str) -> type:
     if spec in BUILTIN:
         return BUILTIN[spec]
     check_behaviour_name(spec)
-    module, _, name = spec.partition(":")
-    try:
-        mod = import_trusted(module)  # only from where the user trusts (cosim/plugins.py)
-    except ValueError:
-        raise
-    except Exception as exc:  # the user's module may fail in any way on import
-        raise ValueError(f"cannot import module '{module}': {type(exc).__name__}: {exc}") from None
-    obj = mod
-    for part in name.split("."):
-        obj = getattr(obj, part, None)
-        if obj is None:
-            raise ValueError(f"module '{module}' has no '{name}'")
+    obj = load_object(spec)  # only from where the user trusts (cosim/plugins.py)
     if not isinstance(obj, type) or not callable(getattr(obj, "step", None)):
         raise ValueError(f"'{spec}' is not a class with a step(views) method")
     return obj

@@ -26,7 +26,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["ENTRY_POINT_GROUP", "SPEC", "trusted", "import_trusted", "trust_state"]
+__all__ = ["ENTRY_POINT_GROUP", "SPEC", "trusted", "import_trusted", "load_object", "trust_state"]
 
 #: the entry-point group an installed package declares its behaviours in
 ENTRY_POINT_GROUP = "cosim.behaviours"
@@ -92,3 +92,21 @@ def import_trusted(module: str) -> ModuleType:
                 f"package's '{ENTRY_POINT_GROUP}' entry point, so its code is not run; to run it, pass "
                 f"--allow-module {top} (Python: allow_modules=['{top}'])")
     return importlib.import_module(module)
+
+
+def load_object(spec: str):
+    """The object ``"package.module:Name"`` names (Name may be dotted), its module imported from a
+    trusted place only; ValueError with the reason otherwise (the module's own error included)."""
+    module, _, name = spec.partition(":")
+    try:
+        mod = import_trusted(module)
+    except ValueError:
+        raise
+    except Exception as exc:  # the user's module may fail in any way on import
+        raise ValueError(f"cannot import module '{module}': {type(exc).__name__}: {exc}") from None
+    obj = mod
+    for part in name.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise ValueError(f"module '{module}' has no '{name}'")
+    return obj

@@ -115,44 +115,41 @@ def note_written(path: Path) -> None:
         pass
 
 
-def _record(f: Path) -> dict | None:
-    """A record of files (a figures folder's), or None when there is none or it is not readable."""
-    import json
-
-    try:
-        data = json.loads(Path(f).read_text())
-    except (OSError, ValueError):
-        return None
+def _sizes(data) -> dict | None:
+    """A record of files ({name: size}) from what a JSON file held, or None if it is not one."""
     return {k: v for k, v in data.items() if isinstance(v, int)} if isinstance(data, dict) else None
 
 
-def _json_files(f: Path) -> dict | None:
-    """run.json's or sweep.json's ``files`` record (None: none, as a run killed before its end)."""
+def _record(f: Path, key: str | None = None) -> dict | None:
+    """The record of files in JSON file ``f`` (a figures folder's own; with ``key``, run.json's or
+    sweep.json's ``files``); None when there is none (a run killed before its end) or it is not
+    readable."""
     import json
 
     try:
         data = json.loads(Path(f).read_text())
     except (OSError, ValueError):
         return None
-    files = data.get("files") if isinstance(data, dict) else None
-    return {k: v for k, v in files.items() if isinstance(v, int)} if isinstance(files, dict) else None
+    if key is not None:
+        data = data.get(key) if isinstance(data, dict) else None
+    return _sizes(data)
 
 
-def _not_ours(folder: Path, names, record: dict | None) -> list[str]:
-    """Which of ``names`` in ``folder`` are files cosim did not write, by its record: another size
-    than the record's, or absent from a record that exists. Without a record (a run killed
-    before its end, a folder of an older cosim) the names are cosim's."""
+def _not_ours(folder: Path, names, record: dict | None) -> dict[str, str]:
+    """Those of ``names`` in ``folder`` that are files cosim did not write, by its record (another
+    size than the record's, or absent from a record that exists), each with why. Without a record
+    (a run killed before its end, a folder of an older cosim) the names are cosim's."""
     if record is None:
-        return []
-    out = []
+        return {}
+    out = {}
     for name in names:
         f = folder / name
         if f.is_symlink() or f.exists():
             if name not in record:
-                out.append(f"{f} (cosim's record of what it wrote there does not list it)")
+                out[name] = f"{f} (cosim's record of what it wrote there does not list it)"
             elif not f.is_file() or f.is_symlink() or f.stat().st_size != record[name]:
                 size = f.stat().st_size if f.is_file() else "not a file"
-                out.append(f"{f} (its size is {size}, cosim wrote {record[name]} bytes)")
+                out[name] = f"{f} (its size is {size}, cosim wrote {record[name]} bytes)"
     return out
 
 
@@ -160,7 +157,7 @@ def _figures_record(d: Path, owner: Path) -> dict | None:
     """What cosim wrote into figures folder ``d``; ``owner`` (run.json or sweep.json) keeps a record
     of its own files since cosim kept records, so then no figures record means no figure of cosim's."""
     rec = _record(d / FIGURES_RECORD)
-    if rec is None and _json_files(owner) is not None:
+    if rec is None and _record(owner, "files") is not None:
         return {}
     return rec
 
@@ -171,11 +168,12 @@ def foreign_files(path: Path, sweep: bool = False) -> list[str]:
     (removing them, or writing over them, would lose a file of the user's)."""
     path = Path(path)
     if not sweep:
-        return (_not_ours(path, RUN_TABLE_FILES, _json_files(path / "run.json"))
-                + _not_ours(path / "figures", FIGURE_FILES, _figures_record(path / "figures", path / "run.json")))
-    out = _not_ours(path, ("summary.parquet",), _json_files(path / "sweep.json"))
+        figures = _figures_record(path / "figures", path / "run.json")
+        return [*_not_ours(path, RUN_TABLE_FILES, _record(path / "run.json", "files")).values(),
+                *_not_ours(path / "figures", FIGURE_FILES, figures).values()]
+    out = [*_not_ours(path, ("summary.parquet",), _record(path / "sweep.json", "files")).values()]
     for name in ("figures", "_figures"):
-        out += _not_ours(path / name, FIGURE_FILES, _figures_record(path / name, path / "sweep.json"))
+        out += _not_ours(path / name, FIGURE_FILES, _figures_record(path / name, path / "sweep.json")).values()
     for run_json in sorted(path.rglob("run.json")):
         if written_by_cosim(run_json) and all("=" in c for c in run_json.parent.relative_to(path).parts):
             out += foreign_files(run_json.parent)
@@ -184,9 +182,9 @@ def foreign_files(path: Path, sweep: bool = False) -> list[str]:
 
 def _remove_named(folder: Path, names, record: dict | None) -> None:
     """Remove those of ``names`` that cosim wrote into ``folder`` (all of them when it kept no record)."""
-    bad = set(_not_ours(folder, names, record))
+    bad = _not_ours(folder, names, record)
     for name in names:
-        if not any(b.startswith(f"{folder / name} (") for b in bad):
+        if name not in bad:
             _remove(folder / name)
 
 
@@ -207,7 +205,7 @@ def clear_run_folder(path: Path) -> list[Path]:
     """Remove the files cosim wrote into a run folder (its tables by run.json's record of them,
     its figures by theirs); returns what is left (the user's)."""
     path = Path(path)
-    record = _json_files(path / "run.json")
+    record = _record(path / "run.json", "files")
     _remove_named(path, RUN_TABLE_FILES, record)
     for name in RUN_FILES:
         if name not in RUN_TABLE_FILES and name not in ("run.json", "run.json.tmp"):
@@ -221,7 +219,7 @@ def clear_run_folder(path: Path) -> list[Path]:
 def clear_sweep_folder(path: Path) -> list[Path]:
     """Remove a sweep's own files and its run folders; returns what is left (the user's)."""
     path = Path(path)
-    _remove_named(path, ("summary.parquet",), _json_files(path / "sweep.json"))
+    _remove_named(path, ("summary.parquet",), _record(path / "sweep.json", "files"))
     for name in ("figures", "_figures"):
         _remove_figures(path / name, path / "sweep.json")
     for child in list(path.iterdir()):

@@ -121,13 +121,13 @@ class DesEngine:
             from cosim.engines.des.protocols import ProtocolHost
 
             self.protocols = ProtocolHost(
-                self.env, n, cfg.protocols, self.protocol_classes, cfg.protocol_options, motion=self.motion,
+                self.env, n, self.protocol_classes, cfg.protocol_options, motion=self.motion,
                 tables=self.tables, sharing=self.sharing, knowledge=self.knowledge,
                 entry_timeout_s=cfg.receiver.entry_timeout_s, extrapolate=cfg.receiver.extrapolate,
                 table_writer=rec.folder.tables.get("protocol"))
             self.radio.attach_protocols(self.protocols)
             self.control.turn_hint = self.protocols.turn
-            self.protocols.destination = lambda i: self.control.destinations_now(i)
+            self.protocols.destination = self.control.destinations_now
         rec.count_from(packets=self.medium.counts, radio=None if sinr else self.radio.counts,
                        jammers=self._jammer_summary if self.jammers is not None and self.jammers.m else None,
                        physics=self.physics.summary)

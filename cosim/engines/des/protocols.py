@@ -131,10 +131,9 @@ class _AgentProvider(Provider):
 class ProtocolHost:
     """Every protocol instance of a run, their timers and messages (see the module docstring)."""
 
-    def __init__(self, env, n: int, specs: list[str], classes: list[type], options: dict, *, motion, tables,
+    def __init__(self, env, n: int, classes: list[type], options: dict, *, motion, tables,
                  sharing, knowledge, entry_timeout_s: float, extrapolate: bool, table_writer=None):
         self.env, self.n = env, n
-        self.specs = specs
         self.motion, self.tables, self.sharing, self.knowledge = motion, tables, sharing, knowledge
         self.timeout, self.extrapolate = entry_timeout_s, extrapolate
         self.writer = table_writer
@@ -147,7 +146,6 @@ class ProtocolHost:
         for k, cls in enumerate(classes):
             opts = dict(options.get(cls.__name__, {}))
             self.instances.append([cls(i, _AgentProvider(self, k, i), opts) for i in range(n)])
-        self.counts = {"sent": 0, "received": 0, "timers": 0}
         #: the turn sense each agent's protocols set (+1 clockwise, -1 counterclockwise, 0: none):
         #: the controller's adaptive turn takes it (views.turn_hint)
         self.turn = np.zeros(n, dtype=np.int64)
@@ -189,19 +187,16 @@ class ProtocolHost:
         timer = self.timers.pop(handle, None)
         if timer is not None:
             k, i, name = timer
-            self.counts["timers"] += 1
             self.instances[k][i].on_timer(name)
 
     # ------------------------------------------------------------ messages
     def send(self, src: int, out: Outgoing) -> None:
-        self.counts["sent"] += 1
         self.send_frame(src, self.env.now, out)
 
     def arrived(self, dst: int, src: int, t_rx: float, out: Outgoing, quality: float) -> None:
         """An admitted copy of ``out`` from src reaches dst at t_rx (called at that instant)."""
         if out.dst is not None and out.dst != dst:
             return  # addressed to another agent: heard, not handed over
-        self.counts["received"] += 1
         self.instances[out.k][dst].on_message(Message(src, out.dst, out.payload, out.size_bytes, out.t_sent, t_rx,
                                                       float(quality)))
 
@@ -289,22 +284,11 @@ def beacon_bytes(classes: list[type]) -> int:
 def load_protocols(specs: list[str]) -> list[type]:
     """The classes the config's ``protocols`` name, imported from trusted places only
     (cosim.plugins); ValueError naming the one that cannot be used."""
-    from cosim.plugins import import_trusted
+    from cosim.plugins import load_object
 
     out = []
     for spec in specs:
-        module, _, name = spec.partition(":")
-        try:
-            mod = import_trusted(module)
-        except ValueError:
-            raise
-        except Exception as exc:  # the user's module may fail in any way on import
-            raise ValueError(f"cannot import module '{module}': {type(exc).__name__}: {exc}") from None
-        obj = mod
-        for part in name.split("."):
-            obj = getattr(obj, part, None)
-            if obj is None:
-                raise ValueError(f"module '{module}' has no '{name}'")
+        obj = load_object(spec)
         if not (isinstance(obj, type) and issubclass(obj, Protocol)):
             raise ValueError(f"'{spec}' is not a subclass of cosim.Protocol")
         out.append(obj)
