@@ -55,7 +55,7 @@ def count_run(n: int, duration: float, seed: int = 0) -> dict:
     import cosim.engines.des.radio.medium as med
     import cosim.models.step as step
     from cosim.engines.des.radio.receivers import RssiReceiver  # the swarm workload's receiver
-    from cosim.runs.bench import workload_config
+    from cosim.runs.bench import POINT, workload_config
     from cosim.runs.runner import run_experiment
 
     counts = {"rho": 0, "a": 0, "measure": 0}
@@ -74,7 +74,7 @@ def count_run(n: int, duration: float, seed: int = 0) -> dict:
         counts["measure"] += len(out[0])
         return out
 
-    cfg = workload_config("swarm", n, duration, seed)
+    cfg = workload_config("swarm", n, duration, seed, POINT)
     step.rho_printed, med.reception_probability, RssiReceiver.measure = rho, a, measure
     try:
         with tempfile.TemporaryDirectory(prefix="cosim-floor-") as tmp:

@@ -49,9 +49,9 @@ def still_config(n: int, duration: float, shrink: float, seed: int = 0):
     """The swarm workload's config with its agents held still and nothing but the channel at work,
     its grid shrunk by ``shrink`` about the origin."""
     from cosim.config import apply_overrides, config_to_dict, parse_config
-    from cosim.runs.bench import workload_config
+    from cosim.runs.bench import POINT, workload_config
 
-    data = config_to_dict(workload_config("swarm", n, duration, seed))
+    data = config_to_dict(workload_config("swarm", n, duration, seed, POINT))
     data["swarm"]["positions_m"] = [[x / shrink, y / shrink] for x, y in data["swarm"]["positions_m"]]
     return parse_config(apply_overrides(data, list(STILL)))
 
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
     ap.add_argument("--one-swarm", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.one or a.one_swarm:
-        from cosim.runs.bench import measure, workload_config
+        from cosim.runs.bench import POINT, measure, workload_config
 
         if a.one:
             n, d, s = int(a.one[0]), float(a.one[1]), float(a.one[2])
@@ -167,7 +167,7 @@ def main(argv=None) -> int:
         n, d = int(a.one_swarm[0]), float(a.one_swarm[1])
         totals, untime = timed_parts()
         try:
-            row = measure(workload_config("swarm", n, d), n, segment_s=PIECE_S)
+            row = measure(workload_config("swarm", n, d, sets=POINT), n, segment_s=PIECE_S)
         finally:
             untime()
         print(json.dumps({**row, "parts": {label: round(totals.get(label, 0.0), 3) for *_, label in PARTS}}))

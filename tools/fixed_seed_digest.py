@@ -65,8 +65,8 @@ def _check_checkout() -> None:
 
 _this_checkout()
 
-from cosim.config import apply_overrides, config_to_dict, load_config, parse_config  # noqa: E402
-from cosim.runs.bench import workload_config  # noqa: E402
+from cosim.config import load_config  # noqa: E402
+from cosim.runs.bench import POINT, workload_config  # noqa: E402
 from cosim.runs.runner import run_experiment  # noqa: E402
 
 PAPER = ROOT / "experiments" / "paper"
@@ -75,7 +75,7 @@ IDEAL = ['engine="des"', 'medium.channel="ideal"', "beacon.period_s=1.0", 'beaco
 
 
 def _bench(workload, n, duration_s, *sets):
-    return parse_config(apply_overrides(config_to_dict(workload_config(workload, n, duration_s)), list(sets)))
+    return workload_config(workload, n, duration_s, sets=POINT + tuple(sets))
 
 
 def cases():

@@ -58,12 +58,19 @@ def _int_list(text: str) -> list[int]:
     help="Also cut each run every S simulated seconds: wall, packets, us per delivery, known jam points.",
 )
 @click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a key of every workload's config (dotted), repeatable: e.g. vehicle.model=point.",
+)
+@click.option(
     "--compare-ns3",
     "compare_ns3",
     is_flag=True,
     help="comm-sinr only: cosim and ns-3's lr-wpan alternately on the same static layouts (the crosscheck extra).",
 )
-def bench(workload, agents, duration_s, repeat, as_json, out, segment_s, compare_ns3):
+def bench(workload, agents, duration_s, repeat, as_json, out, segment_s, overrides, compare_ns3):
     """Measure the des engine: wall time, deliveries, cost per delivery, peak memory."""
     import pandas as pd
 
@@ -71,6 +78,9 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s, compare
     from cosim.runs.capacity import check_fits
 
     ns = _int_list(agents)
+    sets = tuple(overrides)
+    if compare_ns3 and sets:
+        raise UsageProblem("--set: not with --compare-ns3 (ns-3's side is fixed: the static comm-sinr layout)")
     if compare_ns3:
         _compare_ns3(workload, ns, duration_s, repeat, as_json)
         return
@@ -81,13 +91,14 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s, compare
     for w in wls:
         for n in ns:
             try:
-                check_fits(workload_config(w, n, duration_s), f"--workload {w} --agents {n}")
+                cfg = workload_config(w, n, duration_s, sets=sets)
+                check_fits(cfg, f"--workload {w} --agents {n}")
             except ConfigError as exc:
                 raise UsageProblem(str(exc).replace("swarm.positions_m: ", "")) from None
     out_path = Path(out) if out else Path("runs") / "bench" / f"bench-{time.strftime('%Y%m%d-%H%M%S')}.parquet"
     _check_writable(out_path)  # before the benchmark: its results must have somewhere to go
     rows = []
-    for row in run_bench(wls, ns, duration_s, repeat, segment_s=segment_s):
+    for row in run_bench(wls, ns, duration_s, repeat, segment_s=segment_s, sets=sets):
         rows.append(row)
         if as_json:
             click.echo(json.dumps(row))

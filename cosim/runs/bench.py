@@ -9,10 +9,12 @@
   candidate within the interference reach (232 m) is a reception evaluated
   against the summed interference; ``us_per_reception`` is its cost.
 - ``swarm``: the full co-simulation: the paper's controller on N agents on a
-  jittered grid at about 20 neighbours in range (25.2 m spacing), beacons
-  and control at 10 Hz, the paper channel with 2 ms latency and 0-5 ms
-  jitter, one square jamming area in the middle of the swarm, piggybacked
-  jam points.
+  jittered grid at about 20 neighbours in range (25.2 m spacing), flown by
+  multirotor vehicles (``vehicle.model = "multirotor"``: 10 m/s, 2.5 m/s^2,
+  a 0.2 s lag, 0.05 s physics steps), beacons and control at 10 Hz, the
+  paper channel with 2 ms latency and 0-5 ms jitter, one square jamming area
+  in the middle of the swarm, piggybacked jam points. ``--set
+  vehicle.model=point`` runs the paper's point agents instead.
 
 The candidate graph is rebuilt every 0.25 s (comm) and 0.1 s (swarm): its
 margin is 2 x twice the fastest agent's speed x the period, and at 1 s it
@@ -49,14 +51,24 @@ import numpy as np
 
 from cosim.config import parse_config
 
-__all__ = ["WORKLOADS", "workload_config", "run_one", "measure", "run_bench"]
+__all__ = ["WORKLOADS", "POINT", "workload_config", "run_one", "measure", "run_bench"]
 
 WORKLOADS = ("comm-unit-disk", "swarm", "comm-sinr")
+#: the override that flies the swarm workload's agents as the paper's points (as it did before its
+#: multirotors): the fixed-seed digests, the engine's equivalence tests and the floor tools use it
+POINT = ('vehicle.model="point"',)
 SPACING_M = math.sqrt(math.pi * 63.646**2 / 20.0)  # ~20 neighbours within the paper's range R
 
 
-def workload_config(workload: str, n: int, duration_s: float, seed: int = 0):
-    """The RunConfig of a benchmark workload with n agents."""
+def workload_config(workload: str, n: int, duration_s: float, seed: int = 0, sets: tuple = ()):
+    """The RunConfig of a benchmark workload with n agents (``sets``: KEY=VALUE overrides, as
+    ``cosim run --set``; a bad one is a ConfigError naming it)."""
+    if sets:
+        from cosim.config import apply_overrides, config_to_dict
+        from cosim.config.raw import given_keys
+
+        base = config_to_dict(workload_config(workload, n, duration_s, seed))
+        return parse_config(apply_overrides(base, list(sets)), f"--workload {workload}", given_keys(list(sets)))
     rng = np.random.default_rng(np.random.SeedSequence([seed, n, WORKLOADS.index(workload)]))
     common = {
         "name": f"bench-{workload}-{n}",
@@ -117,6 +129,7 @@ def _swarm_workload(n: int, duration_s: float, rng, common: dict) -> dict:
         "time": {"duration_s": duration_s, "control_period_s": 0.1},
         "swarm": {"positions_m": pos.tolist()},
         "destination": {"position_m": [extent * 3, extent * 3]},
+        "vehicle": {"model": "multirotor"},
         "controller": {"gradient": {"gain": 0.5}, "movement": {
             "destination_speed_mps": 2.0, "avoid_speed_mps": 3.0, "avoid_outer_m": 20.0,
             "edge_speed_mps": 1.0, "edge_radius_m": 5.0, "repeat": "once"}},
@@ -216,12 +229,8 @@ def run_one(
     """Run one workload in this process (with ``sets``, KEY=VALUE overrides) and return its
     measurements (with ``segment_s``, also ``segments``: the run cut every that many simulated
     seconds)."""
-    from cosim.config import apply_overrides, config_to_dict
-
-    cfg = workload_config(workload, n, duration_s, seed)
-    if sets:
-        cfg = parse_config(apply_overrides(config_to_dict(cfg), list(sets)))
-    return {"workload": workload, **measure(cfg, n, segment_s)}
+    cfg = workload_config(workload, n, duration_s, seed, sets)
+    return {"workload": workload, **({"sets": list(sets)} if sets else {}), **measure(cfg, n, segment_s)}
 
 
 def measure(cfg, n: int, segment_s: float | None = None) -> dict:

@@ -16,10 +16,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.config import apply_overrides, config_to_dict, load_config, parse_config
+from cosim.config import config_to_dict, load_config, parse_config
 from cosim.engines.des.engine import DesEngine
 from cosim.engines.des.radio.beacons import Radio
-from cosim.runs.bench import workload_config
+from cosim.runs.bench import POINT, workload_config
 from cosim.runs.runner import run_experiment
 from tests.conftest import PAPER
 from tests.equivalence.per_beacon_engine import PerBeaconEngine
@@ -29,7 +29,7 @@ IDEAL = ['medium.channel="ideal"', "beacon.period_s=1.0", 'beacon.phase="zero"',
 
 
 def _bench(workload, n, duration_s, *sets):
-    return parse_config(apply_overrides(config_to_dict(workload_config(workload, n, duration_s)), list(sets)))
+    return workload_config(workload, n, duration_s, sets=POINT + tuple(sets))
 
 
 # The fig6 cases end at 120 s, after the jamming area is met and left (about 38-91 s) but before

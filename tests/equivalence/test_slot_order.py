@@ -12,7 +12,7 @@ from cosim.config import apply_overrides, config_to_dict, parse_config
 from cosim.engines.des.linkstore import LinkStore
 from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.tables import NeighbourTables
-from cosim.runs.bench import workload_config
+from cosim.runs.bench import POINT, workload_config
 from cosim.runs.runner import run_experiment
 
 FILES = ("agents", "events", "packets")
@@ -20,7 +20,7 @@ FILES = ("agents", "events", "packets")
 
 def _config():
     # 100 agents spreading jam points on beacons, every packet logged
-    return parse_config(apply_overrides(config_to_dict(workload_config("swarm", 100, 12.0)),
+    return parse_config(apply_overrides(config_to_dict(workload_config("swarm", 100, 12.0, sets=POINT)),
                                         ['logging.packets="all"']))
 
 

@@ -171,3 +171,23 @@ def test_compare_ns3_refuses_other_workloads_and_a_missing_ns3(monkeypatch):
     monkeypatch.setattr(side, "ns3_available", lambda: False)
     r = cosim_in_process("bench", "--workload", "comm-sinr", "--compare-ns3", cwd=ROOT)
     assert r.returncode == 2 and "ns-3 is not installed" in r.stderr
+
+
+def test_the_swarm_flies_multirotors_and_set_overrides_any_workload_key(tmp_path):
+    """The swarm workload is flown by multirotor vehicles; ``--set`` changes a key of the workloads' configs
+    (the JSON row says which), and a bad key or value is one line naming the workload and the override."""
+    from cosim.runs.bench import run_one
+
+    assert workload_config("swarm", 30, 1.0).vehicle.model == "multirotor"
+    point = workload_config("swarm", 30, 1.0, sets=('vehicle.model="point"',))
+    assert point.vehicle.model == "point" and point.swarm == workload_config("swarm", 30, 1.0).swarm
+    flown, held = run_one("swarm", 12, 1.0), run_one("swarm", 12, 1.0, sets=("vehicle.model=point",))
+    assert "sets" not in flown and held["sets"] == ["vehicle.model=point"]
+    assert flown["transmissions"] == held["transmissions"] == 12 * 10  # the same beacons, other flights
+    for bad, said in (("vehicle.modl=1", "unknown key 'vehicle.modl'"), ("vehicle.model=1", "vehicle.model")):
+        r = cosim_in_process("bench", "--workload", "swarm", "--agents", "7", "--set", bad,
+                             "--out", tmp_path / "b.parquet", cwd=ROOT)
+        assert r.returncode == 2 and f"--workload swarm, --set {bad}" in r.stderr and said in r.stderr
+        assert "Traceback" not in r.stderr and not (tmp_path / "b.parquet").exists()
+    r = cosim_in_process("bench", "--workload", "comm-sinr", "--compare-ns3", "--set", "seed=1", cwd=ROOT)
+    assert r.returncode == 2 and "--set" in r.stderr and "--compare-ns3" in r.stderr

@@ -28,10 +28,10 @@ def test_the_bound_is_each_pieces_deliveries_at_the_still_cost_of_its_density(to
 
 
 def test_the_still_channel_is_the_swarm_workloads_radio_with_nothing_else(tool):
-    from cosim.runs.bench import measure, workload_config
+    from cosim.runs.bench import POINT, measure, workload_config
 
     n = 30
-    base = workload_config("swarm", n, 2.0)
+    base = workload_config("swarm", n, 2.0, sets=POINT)
     cfg = tool.still_config(n, 2.0, 1.5)
     assert [[x / 1.5, y / 1.5] for x, y in base.swarm.positions_m] == [list(p) for p in cfg.swarm.positions_m]
     assert cfg.mobility.model == "random_waypoint" and cfg.mobility.speed_mps == 1e-6
@@ -57,16 +57,16 @@ def test_bad_arguments_exit_2_naming_the_option(tool, args, capsys):
 def test_the_parts_timers_change_no_count_and_nest_as_printed(tool):
     from cosim.engines.des.engine import DesEngine
     from cosim.engines.des.radio.beacons import Radio
-    from cosim.runs.bench import measure, workload_config
+    from cosim.runs.bench import POINT, measure, workload_config
 
     plain_window, plain_sample = Radio.__dict__["send_window"], DesEngine.__dict__["sample"]
     totals, untime = tool.timed_parts()
     try:
-        timed = measure(workload_config("swarm", 30, 3.0), 30, segment_s=1)
+        timed = measure(workload_config("swarm", 30, 3.0, sets=POINT), 30, segment_s=1)
     finally:
         untime()
     assert Radio.__dict__["send_window"] is plain_window and DesEngine.__dict__["sample"] is plain_sample
-    plain = measure(workload_config("swarm", 30, 3.0), 30)
+    plain = measure(workload_config("swarm", 30, 3.0, sets=POINT), 30)
     for k in (
         "transmissions",
         "deliveries",
