@@ -137,8 +137,8 @@ class Control:
         iso = np.asarray(step.isolated, bool)
         self.f_terms[:] = step.f
         taken = step.taken
-        h = self.motion.h
-        speeds = np.hypot(taken[:, 0], taken[:, 1]) / h
+        # the speeds the steps make: a vehicle flies no faster than its bound, whatever it is commanded
+        speeds = self.motion.planned_speeds(taken)
         # agents whose tick has effects beyond a hold, in index order
         eventful = np.nonzero(iso | (~iso & self.in_isolation) | (~iso & self.sharing.has_work()))[0]
         pos = 0

@@ -124,10 +124,14 @@ class VehicleMotion:
         self.down = np.full(n, np.inf)  # when each agent stopped (crashed or landed)
 
     def _at(self, idx: np.ndarray, ts: np.ndarray) -> np.ndarray:
-        s = (np.asarray(ts, float) - self.t0[idx]) / self.dt
-        j = np.clip(np.floor(s).astype(np.int64), 0, self.k - 1)
+        s = (np.asarray(ts, float) - self.t0.take(idx)) / self.dt
+        j = np.floor(s).astype(np.int64)
+        np.clip(j, 0, self.k - 1, out=j)
         f = np.minimum(s - j, 1.0)[:, None]
-        p0, p1 = self.path[idx, j], self.path[idx, j + 1]
+        # rows of the paths as one (n (k + 1), 2) table: one gather per end, not two index arrays
+        flat = idx * (self.k + 1) + j
+        rows = self.path.reshape(-1, 2)
+        p0, p1 = rows.take(flat, axis=0), rows.take(flat + 1, axis=0)
         out = p0 + (p1 - p0) * f
         beyond = s > self.k
         if beyond.any():  # after the path's end (no tick yet): on at the last velocity
@@ -154,10 +158,14 @@ class VehicleMotion:
         idx = np.arange(len(self.t0)) if idx is None else np.asarray(idx)
         if ts is None:
             return self.vel[idx, self.k]
-        s = np.clip((np.asarray(ts, float) - self.t0[idx]) / self.dt, 0, self.k)
-        j = np.clip(np.floor(s).astype(np.int64), 0, self.k - 1)
+        s = np.clip((np.asarray(ts, float) - self.t0.take(idx)) / self.dt, 0, self.k)
+        j = np.floor(s).astype(np.int64)
+        np.clip(j, 0, self.k - 1, out=j)
         f = (s - j)[:, None]
-        return self.vel[idx, j] + (self.vel[idx, j + 1] - self.vel[idx, j]) * f
+        flat = idx * (self.k + 1) + j
+        rows = self.vel.reshape(-1, 2)
+        v0 = rows.take(flat, axis=0)
+        return v0 + (rows.take(flat + 1, axis=0) - v0) * f
 
     def hold(self, i: int, t: float, step: np.ndarray) -> None:
         self.hold_many(np.array([i]), t, np.asarray(step, float)[None, :])
