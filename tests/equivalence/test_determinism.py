@@ -37,6 +37,7 @@ def test_different_seeds_differ(tmp_path):
     assert not pa_.equals(pb)
 
 
+@pytest.mark.slow
 def test_global_random_state_neither_read_nor_changed(tmp_path):
     cfg = load_config(FIG6C, SHORT)
     np.random.seed(123)

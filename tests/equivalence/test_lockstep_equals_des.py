@@ -53,6 +53,7 @@ STARTS_INSIDE = "swarm.positions_m=[[7, 0], [7, -20], [0, -10], [35, -20], [58, 
     ("disc_40m", [DISC40]),  # agent 5 at (52, 13) starts inside the disc
     ("starts_inside_the_square", [STARTS_INSIDE]),  # agent 6 starts at (40, 30)
 ])
+@pytest.mark.slow
 def test_an_agent_that_starts_inside_an_area_is_isolated_on_both_engines(paper_run, case, sets):
     """No des-only guard: an agent that has never had a link may be isolated from its first
     tick, as in lockstep, and the trajectories stay equal."""

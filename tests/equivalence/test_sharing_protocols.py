@@ -82,6 +82,7 @@ def test_flood_as_a_protocol_quick(tmp_path):
     assert _counts(a)["event_counts"].get("jam_learned", 0) > 0
 
 
+@pytest.mark.slow
 def test_the_oracle_as_a_protocol_flies_the_same_and_differs_only_in_hops(tmp_path):
     a, b = _both(tmp_path, PAPER / "fig6_cosim.toml", [
         "seed=5", "jamming.areas.0.active_s=[0.0, 90.0]", "time.duration_s=120.0"], "oracle")
@@ -94,6 +95,7 @@ def test_the_oracle_as_a_protocol_flies_the_same_and_differs_only_in_hops(tmp_pa
     assert learned_a.hops.isna().all() and (learned_b.hops == 1).all()
 
 
+@pytest.mark.slow
 def test_a_wrong_rule_is_caught(tmp_path):
     """The power of the comparison: a piggyback protocol that forgets to add its hop gives other
     events (the hops of what is learned)."""

@@ -64,6 +64,7 @@ def never(tmp_path_factory):
     return info, _frames(tmp / "run"), disorder
 
 
+@pytest.mark.slow
 def test_renumbering_at_every_rebuild_gives_the_files_of_never(never, tmp_path, monkeypatch):
     info, calls, _ = _run(tmp_path, "always", monkeypatch, 0.0)  # every rebuild that finds disorder
     assert len(calls) > 20 and min(calls) > 500  # it did renumber, many times, many links
@@ -76,6 +77,7 @@ def test_renumbering_at_every_rebuild_gives_the_files_of_never(never, tmp_path, 
         pd.testing.assert_frame_equal(got[name], ref[name], check_exact=True)
 
 
+@pytest.mark.slow
 def test_a_renumbering_that_forgets_the_unread_links_changes_the_files(never, tmp_path, monkeypatch):
     """The comparison's power: the tables' lists of links not yet read left in the old numbers."""
 
@@ -89,6 +91,7 @@ def test_a_renumbering_that_forgets_the_unread_links_changes_the_files(never, tm
     assert any(not got[name].equals(never[1][name]) for name in FILES)
 
 
+@pytest.mark.slow
 def test_the_default_keeps_a_senders_links_in_consecutive_slots(never, tmp_path, monkeypatch):
     """As the swarm moves, new links take new slots and a sender's links scatter (more than half
     of the consecutive ones in 12 s here); the default renumbering keeps the fraction under its

@@ -45,6 +45,7 @@ def _pair(engine, dz, *extra):
         "time.duration_s=1500.0", "time.stop_at_rule=false", *extra])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 def test_layered_agents_hold_the_best_link_distance_in_three_dimensions(tmp_path, engine):
     # the gradient holds the 3-D distance of best link quality r*: 30 m apart in altitude, the
@@ -113,6 +114,7 @@ def test_a_jammer_overhead_reaches_an_agent_through_the_height_between_them():
     assert flat == pytest.approx(10 ** (mean_rx_dbm(np.array([30.0]), p, 10.0) / 10), rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_jamming_prism_jams_only_links_through_its_altitude_band(tmp_path, engine):
     # a swarm at 100 m over a jamming area 0..50 m high: no link jammed, no detection, as if no area;

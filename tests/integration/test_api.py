@@ -33,6 +33,7 @@ def test_load_config_from_a_path_a_dict_or_a_config_with_dict_or_list_overrides(
         a.with_values({"jamming.areas.3.radius_m": 1})
 
 
+@pytest.mark.slow
 def test_run_and_load_return_a_run_with_lazy_tables(tmp_path):
     import cosim
 
@@ -136,6 +137,7 @@ def test_load_runs_reads_list_index_keys_and_refuses_unknown_ones_with_a_hint(tm
         load_runs(tmp_path, "metrics", params=["jamming.areas.1.radius_m"])
 
 
+@pytest.mark.slow
 def test_compare_labels_runs_apart_and_writes_next_to_the_first(tmp_path, capsys):
     import cosim
 

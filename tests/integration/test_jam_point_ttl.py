@@ -19,6 +19,7 @@ def run(tmp_path, name, *extra):
     return load_run(tmp_path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig6", "fig6_cosim"])
 def test_expired_points_no_longer_steer_anyone(tmp_path, name):
     ttl = 5.0

@@ -207,6 +207,7 @@ def test_far_links_are_candidates_but_not_admitted(packets):
     assert (near.admitted == near.delivered).all()
 
 
+@pytest.mark.slow
 def test_p_zero_never_and_p_one_always(tmp_path):
     # unit disk: p = 1 within range, p = 0 beyond; the strip makes p = 0 for the inside agent
     cfg = static_config(time={"duration_s": 20.0}, medium={"channel": "unit_disk", "unit_disk_range_m": 55.0})

@@ -114,6 +114,7 @@ def test_corpus_is_large_enough():
     assert len(CONFIGS) + len(COMMAND_LINES) >= 20
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "kind, case",
     [

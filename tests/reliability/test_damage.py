@@ -433,6 +433,7 @@ def test_resume_reruns_damaged_runs_and_refuses_a_changed_sweep(tmp_path, capsys
     assert (pd.read_parquet(out / "summary.parquet").sim_time_s == 3.0).all()
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_the_local_cluster_starts_waits_for_it_and_closes_it(tmp_path, monkeypatch):
     """A signal landing inside LocalCluster's start-up (simulated: the CLI's handler marks it
     pending, as it does inside a critical block): the sweep ends interrupted, the cluster closed."""
@@ -528,6 +529,7 @@ def test_memory_before_the_first_sample_does_not_grow_with_the_run_length():
     assert peaks["1e12"] < peaks["10"] + 2_000_000, peaks
 
 
+@pytest.mark.slow
 def test_warnings_are_summarised_and_vectorised(capsys):
     from cosim.config import parse_config
     from cosim.config.warnings import coincident_pairs, config_warnings

@@ -127,6 +127,7 @@ def test_a_sweep_on_a_nearly_full_disk_ends_in_one_line_and_a_true_sweep_json(ti
         assert not (out / "sweep.lock").exists()
 
 
+@pytest.mark.slow
 def test_a_bench_out_that_cannot_be_written_is_refused_before_it_measures(capsys, tmp_path):
     (tmp_path / "ro").mkdir()
     (tmp_path / "ro").chmod(0o500)

@@ -95,6 +95,7 @@ def test_a_signal_inside_a_command_says_interrupted(monkeypatch, capsys):
     assert exc.value.code == 130 and err.strip() == "cosim: error: interrupted", err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["validate", "sweep"])
 def test_an_interrupt_caught_after_it_left_string_code_still_exits_130(tmp_path, command):
     """CPython marks a KeyboardInterrupt that leaves code run by exec or eval of a string (the

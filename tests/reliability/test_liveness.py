@@ -70,6 +70,7 @@ def test_another_hosts_lock_with_an_old_heartbeat_is_taken_over(dead_run, capsys
     assert code == 2 and "another cosim run is writing there" in err
 
 
+@pytest.mark.slow
 def test_the_heartbeat_comes_from_a_timer_not_from_the_next_sample(tmp_path, monkeypatch):
     """A step that takes 1.5 s (a slow resolution, a large sample) with heartbeats due every
     0.2 s: the lock's heartbeat is fresh while the step still runs."""

@@ -308,6 +308,7 @@ def test_an_interrupt_a_finalizer_swallowed_still_stops_the_run(tmp_path, monkey
     assert CRITICAL.requested is False  # nothing left to raise in a later run in this process
 
 
+@pytest.mark.slow
 def test_overwrite_removes_only_what_cosim_wrote_and_only_from_its_own_folders(tmp_path):
     """--overwrite removed the user's figures/paper_fig1.pdf, a metrics.parquet of their own and a
     folder lr=0.1/ in folders whose run.json or sweep.json another tool wrote."""

@@ -59,6 +59,7 @@ def test_changing_what_an_agent_cannot_know_changes_nothing_a_behaviour_does(tmp
     pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
+@pytest.mark.slow
 def test_the_same_change_moves_an_oracle_and_run_json_lists_it(tmp_path):
     info_a, a = _run(tmp_path, "plain", "OracleCheat")
     info_b, b = _run(tmp_path, "changed", "OracleCheat", FAR)

@@ -25,6 +25,7 @@ def assert_regular_hexagon(q):
     np.testing.assert_allclose(d[18:] / short.mean(), 2.0, rtol=2e-3)
 
 
+@pytest.mark.slow
 def test_fig6_published_numbers(paper_run):
     run = paper_run("fig6")
     m = run.metrics
@@ -66,6 +67,7 @@ def test_fig6_stop_at_rule_ends_the_run_there(paper_run):
     np.testing.assert_array_equal(a[["x_m", "y_m"]].to_numpy(), stopped.agents[["x_m", "y_m"]].to_numpy())
 
 
+@pytest.mark.slow
 def test_fig2_reaches_destination_square_in_hexagon(paper_run):
     run = paper_run("fig2")
     m = run.metrics
@@ -84,6 +86,7 @@ JAM3 = np.array(
 )
 
 
+@pytest.mark.slow
 def test_fig3_avoids_known_jam_points(paper_run):
     run = paper_run("fig3")
     off = paper_run("fig3", "controller.movement.avoid_speed_mps=0")
@@ -107,6 +110,7 @@ def wall_crossings(agents, y=50.0, x0=10.0, x1=40.0):
     return n
 
 
+@pytest.mark.slow
 def test_fig4_follows_the_edge(paper_run):
     run = paper_run("fig4")
     off = paper_run("fig4", "controller.movement.edge_speed_mps=0")

@@ -188,6 +188,7 @@ def test_every_figure_is_a_real_image(runs, tmp_path):
         assert im.format == "GIF" and im.n_frames == len(frames) == 20
 
 
+@pytest.mark.slow
 def test_plotted_series_equal_recomputed_metrics(runs, tmp_path):
     run = load_run(runs["des1"])
     _, plotted = plot_metrics(run, tmp_path)

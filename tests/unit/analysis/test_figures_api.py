@@ -41,6 +41,7 @@ def test_into_the_users_axes_and_figure(run, tmp_path):
         plt.close(x)
 
 
+@pytest.mark.slow
 def test_run_plot_and_the_run_show_in_a_notebook(run, tmp_path):
     import shutil
 
@@ -56,6 +57,7 @@ def test_run_plot_and_the_run_show_in_a_notebook(run, tmp_path):
     assert "cosim run" in table and "des, " in table and "agents.parquet" in table and "<script" not in table
 
 
+@pytest.mark.slow
 def test_figures_say_what_they_show(run, paper_run, tmp_path):
     from cosim.analysis.compare import compare_runs, config_differences
     from cosim.analysis.figures import plot_jam_knowledge
@@ -81,6 +83,7 @@ def test_figures_say_what_they_show(run, paper_run, tmp_path):
     assert png.is_file()
 
 
+@pytest.mark.slow
 def test_a_signal_while_a_figure_is_written_leaves_the_previous_one(tmp_path, monkeypatch):
     """Figures (and the viewer's page) go to a hidden file and are renamed: a Ctrl-C mid-write
     left the previous good file at 0 bytes before."""

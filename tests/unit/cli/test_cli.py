@@ -25,6 +25,7 @@ def cosim(*args, cwd=None):
     return cosim_in_process(*args, cwd=cwd or ROOT)
 
 
+@pytest.mark.slow
 def test_run_prints_folder_and_summary(tmp_path):
     out = tmp_path / "run"
     r = cosim_subprocess("run", FIG6, "--out", out, "--no-plot")

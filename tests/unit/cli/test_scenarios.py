@@ -27,6 +27,7 @@ def test_list_shows_every_shipped_config_with_its_description(tmp_path):
     assert "Paper Fig 6 on the des engine" in fig6
 
 
+@pytest.mark.slow
 def test_init_copies_a_config_and_a_sweep_with_its_base_and_never_replaces(tmp_path):
     r = cosim("init", "fig6_cosim", "mine", cwd=tmp_path)
     assert r.returncode == 0 and (tmp_path / "mine" / "fig6_cosim.toml").is_file(), r.stderr

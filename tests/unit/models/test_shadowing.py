@@ -37,6 +37,7 @@ def corr_interval(x, y):
     return math.tanh(math.atanh(r) - h), math.tanh(math.atanh(r) + h)
 
 
+@pytest.mark.slow
 def test_a_link_is_log_normal_with_sigma_and_the_same_both_ways():
     rng = np.random.default_rng(1)
     x = []

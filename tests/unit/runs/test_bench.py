@@ -173,6 +173,7 @@ def test_compare_ns3_refuses_other_workloads_and_a_missing_ns3(monkeypatch):
     assert r.returncode == 2 and "ns-3 is not installed" in r.stderr
 
 
+@pytest.mark.slow
 def test_the_swarm_flies_multirotors_and_set_overrides_any_workload_key(tmp_path):
     """The swarm workload is flown by multirotor vehicles; ``--set`` changes a key of the workloads' configs
     (the JSON row says which), and a bad key or value is one line naming the workload and the override."""

@@ -1,6 +1,8 @@
+"""The candidate lists are rebuilt when an agent may outrun their margin, and only then."""
+
 import inspect
 
-import numpy as np
+import pytest
 
 from cosim.engines.des.radio.medium import Medium
 from cosim.runs.bench import workload_config
@@ -19,6 +21,7 @@ def _rebuilds_by_caller(cfg, tmp_path, monkeypatch):
     return callers
 
 
+@pytest.mark.slow
 def test_a_vehicle_commanded_past_its_envelope_rebuilds_no_candidates(tmp_path, monkeypatch):
     """The candidate margin is twice the fastest flight; a multirotor flies at most its bound, however fast it
     is commanded, so a tick never rebuilds the candidates for it (the point model flies what it is told and does)."""

@@ -40,6 +40,7 @@ def _last_beacon_before(eng, j, t):
 SINR = ('medium.channel="sinr"', 'medium.mac="none"')
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", [(), SINR], ids=["paper", "sinr"])
 @pytest.mark.parametrize("tick", [40.0, 61.0])
 def test_what_happens_to_the_truth_after_the_last_beacon_changes_nothing_in_the_next_step(tmp_path, tick, channel):

@@ -246,6 +246,7 @@ def test_beacon_fields_reach_every_receiver_of_that_beacon(tmp_path):
     assert len(t) == 5 * 4 * len(sent[0]) and set(t.agent) == set(range(5))
 
 
+@pytest.mark.slow
 def test_a_protocol_that_only_listens_changes_no_trajectory(tmp_path):
     """With beacon_bytes = 0 the beacons go one event each (a window cannot wait for a protocol) and
     every file of the run is the one it is without the protocol."""

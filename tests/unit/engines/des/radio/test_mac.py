@@ -127,6 +127,7 @@ def test_random_jammer_duty_cycle(tmp_path):
     assert n > 4500 and abs(jammed - expect) < 0.1, (jammed, expect)
 
 
+@pytest.mark.slow
 def test_transmit_queue_overflows_when_the_channel_cannot_carry_the_load(tmp_path):
     # one sender generating 4x what the channel carries: the queue fills, and overflow is counted
     cfg = load_config_for("aloha", [[0, 0], [10, 0]], 0.0008, 2.0, medium={"queue_packets": 4})
@@ -138,6 +139,7 @@ def test_transmit_queue_overflows_when_the_channel_cannot_carry_the_load(tmp_pat
     assert (waited.t_tx_s - waited.t_gen_s).max() > 3 * 100 * 8 / 250e3  # queueing delay
 
 
+@pytest.mark.slow
 def test_reactive_jammer_hits_only_packets_it_could_sense(tmp_path):
     # jammer at the origin, 30 dBm, senses >= -80 dBm. N (20 m: -79 dBm at the jammer) triggers
     # it; F (60 m: -93 dBm) does not. Both their receivers are within the jammer's reach.

@@ -42,6 +42,7 @@ def test_shadowing_is_log_normal_symmetric_and_correlated_in_time(tmp_path):
     assert abs(wrong.std() - 1) > 0.05
 
 
+@pytest.mark.slow
 def test_nakagami_fading_has_unit_mean_and_variance_one_over_m(tmp_path):
     m = 2.0
     pk = one_link(tmp_path, {"fading": "nakagami", "nakagami_m": m}, duration=100.0)
@@ -97,6 +98,7 @@ def shadowing_of(pk):
     return pk.sinr_db.to_numpy() - (rx_dbm(pk.distance_m.to_numpy()) - noise_dbm())
 
 
+@pytest.mark.slow
 def test_shadowing_decorrelates_with_the_distance_moved(tmp_path):
     # agent 1 flies +y at 0.5 m/s from the centre of a ring of 16 static agents (30 m); each of
     # its 16 links is sampled once per metre it moved: successive samples correlate
@@ -142,6 +144,7 @@ class Mover0(Mover):
         return Step(computed=s, taken=s, isolated=np.zeros(views.m, bool), f=np.zeros((3, views.m)))
 
 
+@pytest.mark.slow
 def test_receivers_a_metre_apart_hear_one_sender_through_nearly_the_same_shadowing(tmp_path):
     # 80 triples 1 km apart (beyond each other's reach): a sender and two receivers 40 m from it,
     # 1 m apart. The two links' shadowing correlates as exp(-1 / d_corr) (0.951 at 20 m); an

@@ -99,6 +99,7 @@ def test_rssi_noise_is_log_normal_with_the_configured_sigma_and_a_wrong_sigma_fa
     assert not _rssi_check(x, 2.2) and not _rssi_check(x, 1.8)  # the check has the power to tell
 
 
+@pytest.mark.slow
 def test_rssi_keeps_zero_and_one_and_admits_on_the_measurement():
     md = _medium("rssi", rssi_error_db=3.0)
     below_pt_admitted = above_pt_refused = 0

@@ -74,6 +74,7 @@ def _expected(cfg, pk, lock: bool):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("G", [0.25, 2.0])
 def test_the_centre_receives_one_frame_at_a_time_as_the_replayed_receiver_says(tmp_path, G):
     cfg, pk = _run(G, tmp_path)
@@ -96,6 +97,7 @@ def test_the_centre_receives_one_frame_at_a_time_as_the_replayed_receiver_says(t
     assert abs(z_free) > Z, (G, z_free)
 
 
+@pytest.mark.slow
 def test_threshold_reception_keeps_the_textbook_aloha_curve_with_the_lock(tmp_path):
     # equal powers: any overlap leaves SINR <= 0 dB against 3 dB, lock or not, so the lock changes
     # nothing: P = (e^{-lambda T} / (1 + lambda T))^39 (test_aloha.py has the whole curve)
@@ -112,6 +114,7 @@ def test_threshold_reception_keeps_the_textbook_aloha_curve_with_the_lock(tmp_pa
     assert (to_c.cause == "receiver_busy").any()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("capture", ["none", "preamble"])
 def test_a_stronger_frame_in_the_locked_frames_preamble_takes_the_lock_only_with_capture(tmp_path, capture):
     # the listener at 0; A 5 m away, B 20 m away (18 dB weaker); Poisson frames, no MAC, threshold

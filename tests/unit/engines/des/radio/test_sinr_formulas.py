@@ -96,6 +96,7 @@ def jammer_sinr(x):
     return mw(rx_dbm(SEP)) / (mw(noise_dbm()) + mw(rx_dbm(d_j, JAM_DBM)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("x", [18.0, 22.0, 26.0, 34.0])
 def test_constant_jammer_at_distance_against_the_formula(tmp_path, x):
     cfg = radio_config(
@@ -121,6 +122,7 @@ def test_constant_jammer_at_distance_against_the_formula(tmp_path, x):
         assert abs(zscore(k, n, float(per_success(weaker)))) > Z
 
 
+@pytest.mark.slow
 def test_half_duplex_same_instants_and_poisson(tmp_path):
     # periodic beacons at the same instants: each agent is on air whenever the other sends
     same = radio_config([[0, 0], [10, 0]], duration_s=5.0, beacon={"phase": "zero"})
