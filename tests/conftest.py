@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import os
 import pathlib
+import sys
 
 import pytest
+
+# The suite starts some two hundred Python processes (the command, sweeps' workers, tools), each
+# importing cosim from its source. With PYTHONDONTWRITEBYTECODE set (as many container images
+# set it) each of them compiles every module again and pytest rewrites every test module's
+# asserts again in each worker: measured, the quick set took 103 s with it and 71 s without
+# (2 workers). So the suite keeps bytecode: in its own processes and in those it starts.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAPER = ROOT / "experiments" / "paper"
