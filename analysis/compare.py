@@ -10,7 +10,7 @@ import pandas as pd  # noqa: E402
 from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .load import load_run  # noqa: E402
 from .metrics import summary  # noqa: E402
-from .plotting import save_atomic
+from .plotting import lay_out_tight, save_atomic
 
 __all__ = ["compare_table", "compare_runs"]
 
@@ -107,7 +107,7 @@ def compare_runs(run_dirs, out: Path | None = None, labels: list[str] | None = N
     fig.suptitle(what, fontsize=9)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    lay_out_tight(fig)
     save_atomic(lambda tmp: fig.savefig(tmp, dpi=120, format=Path(out).suffix[1:] or None), out)
     plt.close(fig)
     return text, out

@@ -29,7 +29,8 @@ import numpy as np  # noqa: E402
 
 from cosim.models.radio import JammerPath  # noqa: E402
 
-__all__ = ["COLORS", "FORMATS", "color", "draw_areas", "draw_destination", "figure_file", "save", "subplots"]
+__all__ = ["COLORS", "FORMATS", "color", "draw_areas", "draw_destination", "figure_file", "lay_out_tight", "save",
+           "subplots"]
 
 
 COLORS = plt.get_cmap("tab10").colors
@@ -156,11 +157,19 @@ def save_atomic(write, path) -> Path:
     return path
 
 
+def lay_out_tight(fig) -> None:
+    """``fig.tight_layout()``, once: without the engine's reset, the placeholder engine that
+    tight_layout leaves makes ``savefig`` lay out and draw the whole figure once more before it
+    renders (the same pixels; a run's six figures took a quarter longer)."""
+    fig.tight_layout()
+    fig.set_layout_engine(None)
+
+
 def save(fig, path: Path | None, tight: bool = True):
     """Write ``fig`` to ``path`` and return the path; without a path return the Figure."""
     own = getattr(fig, "_cosim_own", False)
     if tight and own:
-        fig.tight_layout()
+        lay_out_tight(fig)
     if path is None:
         return fig
     save_atomic(lambda tmp: fig.savefig(tmp, dpi=_OPTS["dpi"], format=Path(path).suffix[1:] or None), path)

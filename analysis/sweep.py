@@ -11,7 +11,7 @@ import pandas as pd  # noqa: E402
 
 from . import plotting as _backend  # noqa: F401  (Agg, except in a Jupyter kernel)
 from .metrics import clopper_pearson  # noqa: E402
-from .plotting import save_atomic
+from .plotting import lay_out_tight, save_atomic
 
 __all__ = ["is_sweep", "load_sweep_summary", "grid_keys", "summarise", "plot_sweep", "sweep_dataset", "FIGURES"]
 
@@ -170,7 +170,7 @@ def plot_sweep(path: str | Path, fmt: str = "png", dpi: int = 150) -> tuple[Path
     axes[0].legend(fontsize=7)
     fig.suptitle(f"sweep {meta.get('name')}: {len(df)} runs, mean and 95% interval per grid point "
                  "(success: Clopper-Pearson; time, detections: t)")
-    fig.tight_layout()
+    lay_out_tight(fig)
     path_png = out / f"sweep.{fmt}"
     save_atomic(lambda tmp: fig.savefig(tmp, dpi=dpi, format=Path(path_png).suffix[1:] or None), path_png)
     plt.close(fig)
