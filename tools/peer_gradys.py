@@ -21,8 +21,10 @@ building the scenario); repetitions alternate between the two, so a busy spell h
 
 GrADyS is not a dependency of cosim: the first run makes a virtual environment (default
 ``~/.cache/cosim-peer/gradysim-<version>``) and installs the pinned release into it from the
-package index; later runs reuse it. Prints one line per run and the medians, and the ratio of
-the medians of wall time and of microseconds per delivery.
+package index, its dependencies at the versions of ``tools/peer_gradys_constraints.txt`` (those
+it had when docs/performance.md's numbers were measured); later runs reuse it. Prints one line
+per run and the medians, and the ratio of the medians of wall time and of microseconds per
+delivery.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ import venv
 from pathlib import Path
 
 GRADYS_VERSION = "0.8.2"
+#: GrADyS's dependencies at the versions they had when it was measured (pip constraints)
+CONSTRAINTS = Path(__file__).with_name("peer_gradys_constraints.txt")
 
 _GRADYS_SCRIPT = r'''
 import json, random, sys, time
@@ -98,7 +102,8 @@ def gradys_python(root: Path) -> Path:
     if not py.exists():
         print(f"installing gradysim=={GRADYS_VERSION} into {root} (once)", file=sys.stderr)
         venv.create(root, with_pip=True)
-        subprocess.run([str(py), "-m", "pip", "install", "-q", f"gradysim=={GRADYS_VERSION}"], check=True)
+        subprocess.run([str(py), "-m", "pip", "install", "-q", "-c", str(CONSTRAINTS), f"gradysim=={GRADYS_VERSION}"],
+                       check=True)
     return py
 
 
