@@ -79,9 +79,11 @@ def bench(workload, agents, duration_s, repeat, as_json, out, segment_s, overrid
 
     ns = _int_list(agents)
     sets = tuple(overrides)
-    if compare_ns3 and sets:
-        raise UsageProblem("--set: not with --compare-ns3 (ns-3's side is fixed: the static comm-sinr layout)")
     if compare_ns3:
+        given = [name for name, value in (("--set", sets), ("--out", out), ("--segments", segment_s)) if value]
+        if given:  # (else they would be ignored)
+            raise UsageProblem(f"{', '.join(given)}: not with --compare-ns3 (it prints its table, or JSON lines "
+                               "with --json; ns-3's side is fixed: the static comm-sinr layout)")
         _compare_ns3(workload, ns, duration_s, repeat, as_json)
         return
     wls = WORKLOADS if workload == "all" else tuple(w.strip() for w in workload.split(","))

@@ -117,7 +117,6 @@ void Run(std::vector<double> xs, std::vector<double> ys, std::vector<std::vector
 """
 
 
-
 def ns3_available() -> bool:
     """Whether ns-3's Python bindings import (the ``crosscheck`` extra)."""
     import importlib.util

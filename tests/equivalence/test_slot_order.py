@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.config import apply_overrides, config_to_dict, parse_config
 from cosim.engines.des.linkstore import LinkStore
 from cosim.engines.des.radio.medium import Medium
 from cosim.engines.des.tables import NeighbourTables
@@ -20,8 +19,7 @@ FILES = ("agents", "events", "packets")
 
 def _config():
     # 100 agents spreading jam points on beacons, every packet logged
-    return parse_config(apply_overrides(config_to_dict(workload_config("swarm", 100, 12.0, sets=POINT)),
-                                        ['logging.packets="all"']))
+    return workload_config("swarm", 100, 12.0, sets=POINT + ('logging.packets="all"',))
 
 
 def _run(tmp_path, name, monkeypatch, reorder_at):

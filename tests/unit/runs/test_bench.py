@@ -153,9 +153,8 @@ def test_compare_ns3_alternates_and_prints_the_ratio(tmp_path, monkeypatch):
 
 def test_the_static_comm_sinr_holds_its_nodes_still(tmp_path):
     from cosim.cli.bench import STATIC_SINR
-    from cosim.config import apply_overrides, config_to_dict, parse_config
 
-    cfg = parse_config(apply_overrides(config_to_dict(workload_config("comm-sinr", 6, 2.0)), list(STATIC_SINR)))
+    cfg = workload_config("comm-sinr", 6, 2.0, sets=STATIC_SINR)
     run_experiment(cfg, tmp_path / "r")
     ag = load_run(tmp_path / "r").agents
     start = np.asarray(cfg.swarm.positions_m)
@@ -192,3 +191,5 @@ def test_the_swarm_flies_multirotors_and_set_overrides_any_workload_key(tmp_path
         assert "Traceback" not in r.stderr and not (tmp_path / "b.parquet").exists()
     r = cosim_in_process("bench", "--workload", "comm-sinr", "--compare-ns3", "--set", "seed=1", cwd=ROOT)
     assert r.returncode == 2 and "--set" in r.stderr and "--compare-ns3" in r.stderr
+    r = cosim_in_process("bench", "--workload", "comm-sinr", "--compare-ns3", "--out", tmp_path / "c.parquet", cwd=ROOT)
+    assert r.returncode == 2 and "--out: not with --compare-ns3" in r.stderr and not (tmp_path / "c.parquet").exists()
